@@ -1,0 +1,12 @@
+"""synth: safe, high-stiffness controller synthesis for series-elastic actuators."""
+from .errors import SynthError, SpecError, GainFileError, CertificationError
+from .model import Plant, Gains, Structure, Design, PortModel
+from .spec import ProblemSpec, load_spec
+from .certify import Certificate, certify
+from .check import check, check_design
+
+__version__ = "0.1.0"
+
+__all__ = ["SynthError", "SpecError", "GainFileError", "CertificationError", "Plant", "Gains",
+           "Structure", "Design", "PortModel", "ProblemSpec", "load_spec", "Certificate",
+           "certify", "check", "check_design", "__version__"]

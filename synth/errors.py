@@ -1,0 +1,21 @@
+"""The synth exception family (rooted in one type, as python-control does)."""
+
+
+class SynthError(Exception):
+    """Base class of every error synth raises on purpose."""
+
+
+class SpecError(SynthError):
+    """The problem spec is malformed; the message names the field and the problem."""
+
+
+class GainFileError(SynthError):
+    """A gain file is malformed or does not match the spec it is checked against."""
+
+
+class CertificationError(SynthError):
+    """A certificate could not be computed (never raised for a *negative* verdict)."""
+
+
+class OutputExistsError(SynthError):
+    """An output file exists and ``--force`` was not given."""
