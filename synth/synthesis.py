@@ -1,0 +1,572 @@
+"""Max-stiffness synthesis: frequency-gridded CasADi NLP, refined until the exact
+certificate holds, with deterministic multi-start.
+
+Problem (the paper's eqs. 3-6), for each structure of the spec::
+
+    max   J(theta)                       J = K_imp r(theta)   (rendered_stiffness)
+                                         J = K_imp            (k_imp)
+    s.t.  Re Z_s(j w_k) + shift >= margin    for every grid frequency w_k (and w = 0)
+          theta in the box of the spec
+
+with r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp and shift = B_l at the
+load port (Re{J_l s + B_l + Z_s} = Re Z_s + B_l), 0 at the spring port.  Re Z_s is the
+exact real-part polynomial ratio of :mod:`synth._ports_generated` (pole at s = 0
+deflated), so the grid includes w = 0 exactly.
+
+Decision variables are scaled to O(1): a parameter whose box spans a decade or more
+with lo > 0 is log-scaled, value = lo (hi/lo)^z, z in [0, 1]; K_imp = K z and
+B_imp = B_l z (linear, in units of the plant's own stiffness and damping); the map
+is inverted exactly for warm starts (:class:`Scaling`).
+
+Search and refinement: every start of a small deterministic set (box centre plus a
+seeded Latin hypercube over the gains other than K_imp; K_imp of each start is the
+grid estimate of its feasible maximum) is solved on the initial grid.  The two best
+distinct solutions are then refined: the port condition is evaluated on a dense
+log grid (3000 points, 1e-5..1e7 rad/s, plus w = 0); the violating frequencies and
+their neighbourhood are appended to the NLP grid and the NLP is re-solved with an
+IPOPT warm start (multipliers kept), up to ``solver.max_rounds`` rounds or until the
+K_imp back-off still needed is below 1e-4 (relative).  Finally K_imp is set to the
+exact upper end of the feasible K_imp interval for the solution's other gains
+(:func:`synth.interval.kimp_interval`, exact rational arithmetic); the exact
+certificate (:func:`synth.certify.certify`) is run on that design, and whether K_imp
+moved up ("polished"), down ("backed off") or stayed ("converged") is reported.
+Nothing uncertified is ever returned as certified.
+
+Closed-loop stability (Delta Hurwitz) is not a constraint of the NLP: it does not
+depend on K_imp or B_imp, and the exact interval and certificate reject unstable
+designs, so an unstable NLP solution is simply not certified.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+import time
+from typing import Callable, Optional
+
+import casadi as ca
+import numpy as np
+
+from .certify import Certificate, certify
+from .errors import SpecError
+from .interval import kimp_interval
+from .model import Design, Gains, Plant, PortModel, Structure, coefficient_forms
+from .spec import FREE_PARAMS, ProblemSpec
+
+STATUSES = ("certified", "infeasible", "failed")
+
+
+# --------------------------------------------------------------------------- scaling
+@dataclass(frozen=True)
+class Scaling:
+    """Invertible map between scaled NLP variables z and physical parameters."""
+
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]     # 'log' | 'lin'
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    unit: tuple[float, ...]    # for 'lin': value = unit * z
+
+    @classmethod
+    def build(cls, names, bounds: dict, plant: Plant) -> "Scaling":
+        kinds, lo, hi, unit = [], [], [], []
+        for n in names:
+            b_lo, b_hi = bounds[n]
+            if b_lo > 0 and b_hi / b_lo >= 10.0:
+                kinds.append("log"); unit.append(1.0)
+            else:
+                kinds.append("lin")
+                unit.append({"K_imp": plant.K, "B_imp": plant.B_l}.get(n, max(abs(b_hi), 1e-300)))
+            lo.append(b_lo); hi.append(b_hi)
+        return cls(tuple(names), tuple(kinds), tuple(lo), tuple(hi), tuple(unit))
+
+    def z_bounds(self):
+        zl, zu = [], []
+        for k, lo, hi, u in zip(self.kinds, self.lo, self.hi, self.unit):
+            if k == "log":
+                zl.append(0.0); zu.append(1.0)
+            else:
+                zl.append(lo / u); zu.append(hi / u)
+        return np.array(zl), np.array(zu)
+
+    def to_physical(self, z):
+        """z -> parameter values (works on floats and CasADi symbols)."""
+        out = []
+        for i, (k, lo, hi, u) in enumerate(zip(self.kinds, self.lo, self.hi, self.unit)):
+            if k == "log":
+                out.append(lo * (hi / lo) ** z[i] if not isinstance(z[i], (float, np.floating))
+                           else lo * (hi / lo) ** float(z[i]))
+            else:
+                out.append(u * z[i])
+        return out
+
+    def to_scaled(self, values) -> np.ndarray:
+        z = []
+        for v, k, lo, hi, u in zip(values, self.kinds, self.lo, self.hi, self.unit):
+            z.append(math.log(v / lo) / math.log(hi / lo) if k == "log" else v / u)
+        return np.array(z, dtype=float)
+
+
+# --------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class StructureResult:
+    structure: Structure
+    status: str                      # certified | infeasible | failed
+    design: Optional[Design]
+    rendered_stiffness: float        # [N/m]
+    certificate: Optional[Certificate]
+    seconds: float
+    port: str
+    objective: str
+    starts: int = 0
+    starts_agreed: int = 0
+    points_added: int = 0           # grid points added by refinement
+    kimp_adjustment: str = ""        # converged | polished | backed off
+    message: str = ""
+    best_margin: float = math.nan    # for infeasible structures [N s/m]
+    best_margin_omega: float = math.nan
+
+    @property
+    def rendered_ratio(self) -> float:
+        return self.rendered_stiffness / self.design.plant.K if self.design else math.nan
+
+    @property
+    def k_imp_ratio(self) -> float:
+        return self.design.gains.K_imp / self.design.plant.K if self.design else math.nan
+
+    def to_dict(self) -> dict:
+        g = self.design.gains if self.design else None
+        gains = None
+        if g is not None:
+            gains = {"K_p": g.K_p, "K_d": g.K_d,
+                     "f_dob_hz": g.f_dob_hz if self.structure.architecture != "none" else None,
+                     "B_imp": g.B_imp, "K_imp": g.K_imp}
+        cert = None
+        if self.certificate is not None:
+            c = self.certificate.to_dict()
+            cert = {k: c[k] for k in ("passive", "margin", "worst_omega", "method")}
+        return {
+            "architecture": self.structure.architecture,
+            "feedforward": self.structure.feedforward,
+            "status": self.status,
+            "gains": gains,
+            "rendered_stiffness": self.rendered_stiffness if self.design else None,
+            "rendered_ratio": self.rendered_ratio if self.design else None,
+            "k_imp_ratio": self.k_imp_ratio if self.design else None,
+            "certificate": cert,
+            "seconds": self.seconds,
+            "starts": self.starts,
+            "starts_agreed": self.starts_agreed,
+            "points_added": self.points_added,
+            "kimp_adjustment": self.kimp_adjustment,
+            "message": self.message,
+            "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
+        }
+
+
+@dataclass(frozen=True)
+class SynthesisResult:
+    spec_name: str
+    port: str
+    objective: str
+    results: tuple[StructureResult, ...]
+
+    @property
+    def ok(self) -> bool:
+        """Every structure certified or found infeasible (exit code 0)."""
+        return all(r.status in ("certified", "infeasible") for r in self.results)
+
+    def ranked(self) -> list[StructureResult]:
+        """Certified structures, best objective first."""
+        cert = [r for r in self.results if r.status == "certified"]
+        key = (lambda r: r.rendered_stiffness) if self.objective == "rendered_stiffness" \
+            else (lambda r: r.design.gains.K_imp)
+        return sorted(cert, key=key, reverse=True)
+
+    def to_dict(self) -> dict:
+        return {"spec": self.spec_name, "port": self.port, "objective": self.objective,
+                "results": [r.to_dict() for r in self.results]}
+
+
+# --------------------------------------------------------------------------- NLP
+@dataclass
+class _Problem:
+    plant: Plant
+    structure: Structure
+    fixed: dict
+    scaling: Scaling
+    port: str
+    objective: str
+    margin: float
+    solver_name: str
+    solver_options: dict
+
+    def params(self, z) -> dict:
+        vals = dict(self.fixed)
+        vals.update(zip(self.scaling.names, self.scaling.to_physical(z)))
+        return vals
+
+    def design(self, vals: dict) -> Design:
+        return Design(self.plant, self.structure,
+                      Gains(K_p=float(vals["K_p"]), K_d=float(vals["K_d"]),
+                            f_dob_hz=float(vals["f_dob_hz"]), K_imp=float(vals["K_imp"]),
+                            B_imp=float(vals["B_imp"]), q_damping=float(vals["q_damping"])))
+
+    @property
+    def shift(self) -> float:
+        return self.plant.B_l if self.port == "load" else 0.0
+
+    @property
+    def b_ref(self) -> float:
+        return self.plant.B_l
+
+    def build(self, capacity: int):
+        """One nlpsol per structure: the grid x_k = w_k^2 is a parameter vector of length
+        ``capacity``; unused slots get lbg = -inf (inactive)."""
+        nz = len(self.scaling.names)
+        z = ca.SX.sym("z", nz)
+        xp = ca.SX.sym("x", capacity)
+        v = self.params([z[i] for i in range(nz)])
+        forms = coefficient_forms(self.plant, self.structure, v["K_p"], v["K_d"],
+                                  2 * math.pi * v["f_dob_hz"], v["q_damping"])
+        R = [a + v["B_imp"] * b + v["K_imp"] * c
+             for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
+        D = list(forms["D"])
+        g = (_horner(R, xp) / _horner(D, xp) + self.shift - self.margin) / self.b_ref
+        ratio = forms["N_ref"][0] / forms["Delta"][0]
+        if self.objective == "rendered_stiffness":
+            J = -v["K_imp"] * ratio / self.plant.K
+        else:
+            J = -v["K_imp"] / self.plant.K
+        nlp = {"x": z, "p": xp, "f": J, "g": g}
+        opts = {"print_time": False}
+        if self.solver_name == "ipopt":
+            opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
+                         "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 300,
+                         "ipopt.mu_strategy": "adaptive"})
+        opts.update(self.solver_options)
+        self._solver = ca.nlpsol("max_stiffness", self.solver_name, nlp, opts)
+        self._nlp, self._opts, self._warm_solver = nlp, opts, None
+        self._capacity = capacity
+        return self._solver
+
+    def solve(self, z0, x_grid, zl, zu, warm=None):
+        """Solve on the grid ``x_grid`` from ``z0``; ``warm`` = (lam_x, lam_g) of a previous
+        solve on a prefix of this grid (warm start of the interior point method)."""
+        if len(x_grid) > self._capacity:
+            self.build(2 * len(x_grid))
+        cap = self._capacity
+        x = np.zeros(cap)
+        lbg = np.full(cap, -np.inf)
+        n = len(x_grid)
+        x[:n] = x_grid
+        lbg[:n] = 0.0
+        args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
+        solver = self._solver
+        if warm is not None and self.solver_name == "ipopt":
+            if self._warm_solver is None:
+                wopts = dict(self._opts)
+                wopts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                              "ipopt.warm_start_bound_push": 1e-9,
+                              "ipopt.warm_start_mult_bound_push": 1e-9})
+                wopts.update(self.solver_options)
+                self._warm_solver = ca.nlpsol("max_stiffness_warm", "ipopt", self._nlp, wopts)
+            solver = self._warm_solver
+            args.update(lam_x0=warm[0], lam_g0=warm[1])
+        sol = solver(**args)
+        st = solver.stats()
+        zs = np.clip(np.array(sol["x"]).ravel(), zl, zu)
+        self.last_multipliers = (np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel())
+        return float(sol["f"]), zs, st.get("return_status", ""), bool(st.get("success", False))
+
+
+def _zip_pad(*lists):
+    n = max(len(v) for v in lists)
+    return zip(*[list(v) + [0] * (n - len(v)) for v in lists])
+
+
+def _horner(c, x):
+    out = c[-1]
+    for a in reversed(c[:-1]):
+        out = out * x + a
+    return out
+
+
+def _starts(scaling: Scaling, n: int, seed: int) -> list[np.ndarray]:
+    """Deterministic starts over the non-K_imp variables: box centre, then a seeded
+    Latin hypercube.  (K_imp of each start is set feasible from the exact interval.)"""
+    zl, zu = scaling.z_bounds()
+    rng = np.random.default_rng(seed)
+    d = len(zl)
+    pts = [0.5 * (zl + zu)]
+    m = max(n - 1, 0)
+    if m:
+        u = (rng.permuted(np.tile(np.arange(m), (d, 1)), axis=1).T + rng.random((m, d))) / m
+        pts += list(zl + u * (zu - zl))
+    return pts[:n]
+
+
+def _grid(spec: ProblemSpec) -> np.ndarray:
+    """Initial NLP grid in x = w^2: w = 0 exactly, then log-spaced w."""
+    g = spec.solver.grid
+    w = np.geomspace(g.omega_min, g.omega_max, g.points)
+    return np.concatenate([[0.0], w]) ** 2
+
+
+# dense grid for the numeric checks between NLP rounds (the exact test comes last)
+_DENSE_W = np.concatenate([[0.0], np.geomspace(1e-5, 1e7, 3000)])
+
+
+def _re_dense(prob: _Problem, design: Design):
+    """(A, R_K) on the dense grid: Re Z_s + shift - margin = A + K_imp R_K (per unit D)."""
+    f = coefficient_forms(prob.plant, prob.structure, design.gains.K_p, design.gains.K_d,
+                          design.gains.w_q, design.gains.q_damping)
+    x = _DENSE_W ** 2
+    D = _horner(list(f["D"]), x)
+    A = (_horner(list(f["R_0"]), x) + design.gains.B_imp * _horner(list(f["R_B"]), x)) / D
+    A = A + prob.shift - prob.margin
+    RK = _horner(list(f["R_K"]), x) / D
+    return A, RK
+
+
+def _numeric_kimp_hi(prob: _Problem, design: Design) -> float:
+    """Grid estimate of the largest feasible K_imp for the design's other gains (or nan)."""
+    A, RK = _re_dense(prob, design)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = -A / RK
+    neg, pos = RK < 0, RK > 0
+    hi = np.min(h[neg]) if neg.any() else math.inf
+    lo = max(np.max(h[pos]) if pos.any() else -math.inf, 0.0)
+    if np.any((RK == 0) & (A < 0)) or lo > hi:
+        return math.nan
+    return float(hi)
+
+
+def _violations(prob: _Problem, design: Design, tol: float) -> list[float]:
+    """Grid frequencies (with neighbours) where the NLP solution violates the port
+    condition by more than ``tol`` [N s/m] on the dense grid; empty if none."""
+    A, RK = _re_dense(prob, design)
+    re = A + design.gains.K_imp * RK
+    if re.min() >= -tol:
+        return []
+    idx = np.where(re < -tol)[0]
+    # local minima inside the violating set, plus its two ends
+    mins = [i for i in idx if (i == 0 or re[i] <= re[i - 1]) and (i == len(re) - 1 or re[i] <= re[i + 1])]
+    out = []
+    for i in sorted(set(mins) | {idx[0], idx[-1]}):
+        w0 = _DENSE_W[i]
+        out += [0.0] if w0 == 0 else [w0 * f for f in (0.9, 0.97, 1.0, 1.03, 1.1)]
+    return out
+
+
+def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
+                         time_limit: float | None = None) -> StructureResult:
+    """Solve, refine and certify one structure (see the module docstring)."""
+    t0 = time.perf_counter()
+    plant = spec.plant_model
+    c = spec.controller
+    free = [n for n in FREE_PARAMS if not c.bound(n).fixed]
+    if structure.architecture == "none" and "f_dob_hz" in free:
+        free.remove("f_dob_hz")  # Q does not exist without a DOB
+    fixed = {n: c.bound(n).lo for n in FREE_PARAMS if n not in free}
+    fixed["q_damping"] = c.q_damping
+    if structure.architecture == "none":
+        fixed["f_dob_hz"] = c.f_dob_hz.lo
+    bounds = {n: (c.bound(n).lo, c.bound(n).hi) for n in free}
+    scaling = Scaling.build(free, bounds, plant)
+    prob = _Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
+                    spec.solver.name, dict(spec.solver.options))
+    if "K_imp" not in free:
+        return _fixed_kimp(prob, spec, t0)
+    k_index = scaling.names.index("K_imp")
+    zl, zu = scaling.z_bounds()
+    x_grid = _grid(spec)
+    try:
+        prob.build(len(x_grid) + 64)
+    except RuntimeError as e:
+        return _finish(prob, spec, None, t0, 0, 0, 0, "", f"solver setup failed: {e}",
+                       math.nan, math.nan)
+    cands = []  # (nlp objective, z, points added by refinement)
+    starts = _starts(scaling, spec.solver.starts, spec.solver.seed)
+    for z0 in starts:
+        if time_limit is not None and time.perf_counter() - t0 > time_limit and cands:
+            break
+        z0 = np.array(z0, dtype=float)
+        z0[k_index] = 0.0
+        k0 = _numeric_kimp_hi(prob, prob.design(prob.params(list(z0))))
+        if not math.isfinite(k0):
+            k0 = plant.K if math.isnan(k0) else c.K_imp.hi
+        z0[k_index] = min(max(k0, c.K_imp.lo), c.K_imp.hi) / scaling.unit[k_index]
+        try:
+            f_val, z, status, success = prob.solve(z0, x_grid, zl, zu)
+        except RuntimeError:
+            continue
+        cands.append((f_val, z, prob.last_multipliers))
+    cands.sort(key=lambda t: t[0])
+    n_done = len(cands)
+    agreed = 0
+    if cands:
+        best_f = cands[0][0]
+        agreed = sum(1 for f, _, _ in cands if abs(f - best_f) <= 1e-3 * max(abs(best_f), 1e-12))
+    # distinct solutions (starts that converged to the same point count once here)
+    distinct = []
+    for cnd in cands:
+        if all(np.max(np.abs(cnd[1] - o[1])) > 1e-4 for o in distinct):
+            distinct.append(cnd)
+    # refine the two best distinct solutions on the dense numeric check, warm-started,
+    # until the K_imp back-off that the exact polish would need is below 1e-4 (relative)
+    refined = []
+    for f_val, z, mult in distinct[:2]:
+        grid = x_grid
+        prob.last_multipliers = mult
+        warm = None
+        for _ in range(spec.solver.max_rounds):
+            d = prob.design(prob.params(list(z)))
+            k_hi = _numeric_kimp_hi(prob, d)
+            if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4):
+                break
+            add = np.array(_violations(prob, d, 0.0)) ** 2
+            add = add[~np.isin(add, grid)]
+            if add.size == 0:
+                break
+            grid = np.concatenate([grid, add])  # appended: earlier multipliers stay aligned
+            lam_x, lam_g = prob.last_multipliers
+            lam_g = np.concatenate([lam_g[:len(grid) - add.size], np.zeros(prob._capacity - len(grid) + add.size)])[:prob._capacity]
+            warm = (lam_x, lam_g)
+            try:
+                f_val, z, status, success = prob.solve(z, grid, zl, zu, warm=warm)
+            except RuntimeError:
+                break
+        refined.append((f_val, z, len(grid) - len(x_grid)))
+    cands = sorted(refined + [(f, z, 0) for f, z, _ in distinct[2:]], key=lambda t: t[0])
+    # exact polish / back-off of K_imp, best candidate first; keep the better of the
+    # first two that certify
+    certified = []
+    for f_val, z, n_added in cands:
+        res = _polish(prob, spec, z)
+        if res is not None:
+            certified.append((res[0] * -1.0, res, n_added))
+            if len(certified) >= 2:
+                break
+    if certified:
+        certified.sort(key=lambda t: t[0])
+        _, (obj, design, cert, adj), n_added = certified[0]
+        return _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
+                       math.nan, math.nan)
+    best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
+    msg = "no NLP solution could be certified" if n_done else "every start failed in the solver"
+    return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
+
+
+def _polish(prob: _Problem, spec: ProblemSpec, z):
+    """Exact K_imp for the NLP's other gains: (objective, design, certificate, adjustment)."""
+    port, margin = prob.port, spec.safety.margin
+    design = prob.design(prob.params(list(z)))
+    k_nlp = design.gains.K_imp
+    iv = kimp_interval(design, port, margin)
+    c = spec.controller
+    if not iv.feasible:
+        return None
+    hi = min(iv.hi, c.K_imp.hi)
+    lo = max(iv.lo, c.K_imp.lo)
+    if lo > hi:
+        return None
+    k_best = lo if (prob.objective == "rendered_stiffness" and iv.ratio < 0) else hi
+    if not math.isfinite(k_best):
+        return None
+    design = design.with_gains(K_imp=k_best)
+    cert = certify(design, port, margin)
+    if not cert.passive:  # the interval end was confirmed exactly: this would be a bug
+        return None
+    rel = (k_best - k_nlp) / max(abs(k_nlp), 1e-12)
+    adj = "converged" if abs(rel) <= 1e-6 else ("polished" if rel > 0 else "backed off")
+    pm = PortModel.from_design(design)
+    obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" else design.gains.K_imp
+    return obj, design, cert, adj
+
+
+def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):
+    """Best margin found over the box (a feasibility NLP: max t s.t. Re_k >= t), and where
+    it binds; used to report infeasible structures."""
+    nz = len(prob.scaling.names)
+    z = ca.SX.sym("z", nz)
+    tvar = ca.SX.sym("t")
+    v = prob.params([z[i] for i in range(nz)])
+    forms = coefficient_forms(prob.plant, prob.structure, v["K_p"], v["K_d"],
+                              2 * math.pi * v["f_dob_hz"], v["q_damping"])
+    R = [a + v["B_imp"] * b + v["K_imp"] * c
+         for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
+    D = list(forms["D"])
+    x = _grid(spec)
+    g = ca.vertcat(*[(_horner(R, xk) / _horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
+                     for xk in x])
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
+    solver = ca.nlpsol("max_margin", "ipopt", {"x": ca.vertcat(z, tvar), "f": -tvar, "g": g}, opts)
+    best = (-math.inf, math.nan)
+    for z0 in starts:
+        try:
+            sol = solver(x0=np.concatenate([z0, [0.0]]), lbx=np.concatenate([zl, [-1e6]]),
+                         ubx=np.concatenate([zu, [1e6]]), lbg=0.0, ubg=np.inf)
+        except RuntimeError:
+            continue
+        zz = np.clip(np.array(sol["x"]).ravel()[:nz], zl, zu)
+        cert = certify(prob.design(prob.params(list(zz))), prob.port, prob.margin)
+        if cert.margin > best[0]:
+            best = (cert.margin, cert.worst_omega)
+    return best
+
+
+def _fixed_kimp(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:
+    """K_imp fixed by the spec: nothing to maximise over K_imp; certify the other gains
+    on a coarse exact search (all other parameters must then be fixed too)."""
+    if prob.scaling.names:
+        raise SpecError("controller.K_imp: synthesize needs K_imp free ([lo, hi]) when other "
+                        "gains are free")
+    design = prob.design(prob.params([]))
+    cert = certify(design, prob.port, spec.safety.margin)
+    return _finish(prob, spec, (design, cert) if cert.passive else None, t0, 0, 0, 0, "",
+                   "" if cert.passive else cert.reason, cert.margin, cert.worst_omega)
+
+
+def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_margin, best_w):
+    secs = time.perf_counter() - t0
+    if best is None:
+        status = "infeasible" if math.isfinite(best_margin) and best_margin < spec.safety.margin \
+            else "failed"
+        if status == "infeasible":
+            msg = (f"no design in these bounds was found passive at the {prob.port} port; best "
+                   f"margin {best_margin:.4g} N s/m at {best_w:.4g} rad/s")
+        return StructureResult(prob.structure, status, None, math.nan, None, secs, prob.port,
+                               prob.objective, starts, agreed, points_added, adj, msg,
+                               best_margin, best_w)
+    design, cert = best
+    pm = PortModel.from_design(design)
+    return StructureResult(prob.structure, "certified", design, pm.rendered_stiffness, cert, secs,
+                           prob.port, prob.objective, starts, agreed, points_added, adj, msg)
+
+
+def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None = None,
+               progress: Callable[[str, int, int], None] | None = None,
+               time_limit: float | None = None) -> SynthesisResult:
+    """Synthesise and certify every structure of ``spec`` (see the module docstring).
+
+    ``port``/``objective`` override the spec; ``progress(label, i, n)`` is called before
+    each structure; ``time_limit`` [s] bounds the multi-start of each structure.
+    """
+    port = port or spec.safety.port
+    objective = objective or spec.objective
+    structures = spec.controller.structures()
+    cache: dict[str, StructureResult] = {}
+    out = []
+    for i, s in enumerate(structures):
+        if progress:
+            progress(s.label, i, len(structures))
+        if s.key in cache:  # e.g. none/original is the same loop as none/zero
+            r = cache[s.key]
+            out.append(replace(r, structure=s, design=replace(r.design, structure=s) if r.design else None,
+                               seconds=0.0, message=(r.message + " " if r.message else "")
+                               + f"(same loop as {r.structure.label})"))
+            continue
+        r = synthesize_structure(spec, s, port, objective, time_limit)
+        cache[s.key] = r
+        out.append(r)
+    return SynthesisResult(spec.name, port, objective, tuple(out))
