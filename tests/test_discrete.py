@@ -1,0 +1,202 @@
+"""synth.discrete: block transfer functions, Tustin sections, sampled-data re-check."""
+import math
+import warnings
+
+import numpy as np
+import pytest
+import sympy as sp
+from numpy.testing import assert_allclose
+
+from synth import derive
+from synth.certify import certify
+from synth.discrete import (SOS, TF, DiscretePassivityWarning, continuous_blocks,
+                            continuous_z_spring_from_blocks, discrete_check, discretize,
+                            sampled_loop_poles, sampled_re_z_spring, sampled_z_spring, tustin)
+from synth.model import Design, Gains, Plant, PortModel, Structure
+
+# The RFSEA of problems/rfsea_icra2020.yaml (the paper's Table sys_params, spring coordinates).
+PLANT = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+# Nominal model deliberately off by 10 %/20 % so Jh_m/Bh_m cannot be confused with J_m/B_m.
+PLANT_OFF = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4,
+                  Jh_m=7.04e-6, Bh_m=7.2e-5)
+STRUCTS = [("none", "zero"), ("none", "original"), ("none", "proposed"), ("dobm", "zero"),
+           ("dobm", "original"), ("dobm", "proposed"), ("dobt", "zero"), ("dobt", "original"),
+           ("dobt", "proposed")]
+GAINS = Gains(K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=0.5 * 141350.0, B_imp=20.0, q_damping=0.8)
+
+
+def design(arch, ff, gains=GAINS, plant=PLANT_OFF, conv="normalized"):
+    return Design(plant, Structure(arch, ff, conv), gains)
+
+
+@pytest.mark.parametrize("arch,ff", STRUCTS)
+def test_feedforward_matches_derive(arch, ff):
+    """C_ff coefficients equal synth.derive.feedforward_polys with the numbers substituted."""
+    d = design(arch, ff)
+    p, g = d.plant, d.gains
+    subs = {derive.P["K"]: p.K, derive.P["N"]: p.N, derive.P["Jh_m"]: p.Jh_m,
+            derive.P["Bh_m"]: p.Bh_m, derive.P["w_q"]: g.w_q, derive.P["zeta"]: g.q_damping}
+    cn, cd = derive.feedforward_polys(arch, ff)
+    s_vals = 1j * np.array([0.3, 7.0, 120.0, 900.0, 4000.0])
+    ref = [complex(sp.N((cn / cd).subs(subs).subs(derive.s, v))) for v in s_vals]
+    assert_allclose(continuous_blocks(d)["C_ff"](s_vals), ref, rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("arch,ff", STRUCTS)
+@pytest.mark.parametrize("conv", ["normalized", "raw"])
+def test_block_reduction_reproduces_generated_port(arch, ff, conv):
+    """Two methods: Z_s from the blocks (our reduction) vs the sympy-generated closed form."""
+    d = design(arch, ff, conv=conv)
+    w = np.logspace(-2, 5, 80)
+    assert_allclose(continuous_z_spring_from_blocks(d, w), PortModel.from_design(d).z_spring(w),
+                    rtol=1e-10)
+
+
+def test_nominal_inverse_blocks():
+    d = design("dobt", "zero")
+    b = continuous_blocks(d)
+    s = 1j * np.array([1.0, 300.0])
+    p = d.plant
+    assert_allclose(b["P_inv"](s), (s * (p.Jh_m * s + p.Bh_m) + p.K * p.N**2) / (p.K * p.N))
+    assert_allclose(b["F"](s), b["Q"](s) * b["P_inv"](s), rtol=1e-13)
+    dm = continuous_blocks(design("dobm", "zero"))
+    assert_allclose(dm["F"](s), dm["Q"](s) * (p.Jh_m * s + p.Bh_m), rtol=1e-13)
+    assert continuous_blocks(design("none", "zero"))["Q"] is None
+
+
+def test_tustin_is_the_bilinear_substitution():
+    """H_d(z) = H(c (z-1)/(z+1)) exactly, for second- and first-order blocks."""
+    c = 1987.0
+    z = np.exp(1j * np.array([0.01, 0.3, 1.0, 2.5]))
+    sz = c * (z - 1) / (z + 1)
+    for tf in (TF((3.0, 0.2, 1e-3), (5.0, 0.7, 2e-3)), TF((3.0, 0.2), (5.0, 0.7)),
+               TF((3.0,), (5.0, 0.7, 2e-3)), TF((2.0,), (1.0,))):
+        sec = tustin(tf, c)
+        assert_allclose(sec(z), tf(sz), rtol=1e-12)
+    first = tustin(TF((3.0, 0.2), (5.0, 0.7)), c)
+    assert first.b2 == 0.0 and first.a2 == 0.0   # no spurious pole at z = -1
+
+
+def test_sos_convention_is_the_difference_equation():
+    """The documented convention y[k] = b0 u[k] + b1 u[k-1] + b2 u[k-2] - a1 y[k-1] - a2 y[k-2]
+    has the frequency response SOS.__call__ claims (impulse response -> DTFT)."""
+    sec = SOS(0.2, -0.1, 0.05, -1.1, 0.4)
+    n = 400
+    u = np.zeros(n); u[0] = 1.0
+    y = np.zeros(n)
+    for k in range(n):
+        y[k] = (sec.b0 * u[k] + sec.b1 * (u[k - 1] if k >= 1 else 0) + sec.b2 * (u[k - 2] if k >= 2 else 0)
+                - sec.a1 * (y[k - 1] if k >= 1 else 0) - sec.a2 * (y[k - 2] if k >= 2 else 0))
+    th = np.array([0.05, 0.7, 2.0])
+    dtft = np.array([np.sum(y * np.exp(-1j * t * np.arange(n))) for t in th])
+    assert_allclose(sec(np.exp(1j * th)), dtft, rtol=1e-10)
+
+
+def test_prewarp_matches_q_exactly_at_its_cutoff():
+    d = design("dobm", "zero")
+    b = discretize(d, 1000.0)
+    wq = d.gains.w_q
+    qc = continuous_blocks(d)["Q"](1j * wq)
+    assert_allclose(b.sections["Q"](np.exp(1j * wq / 1000.0)), qc, rtol=1e-12)
+    assert b.prewarp_hz == 50.0
+    # DC gain of Q preserved exactly (up to rounding)
+    assert_allclose(b.sections["Q"](1.0), 1.0, rtol=1e-14)
+    plain = discretize(d, 1000.0, prewarp=False)
+    assert plain.prewarp_hz is None
+    assert abs(plain.sections["Q"](np.exp(1j * wq / 1000.0)) - qc) > 1e-3
+
+
+def test_derivative_rolloff_pole():
+    """Documented: C has one pole at z = (2/T - w_d)/(2/T + w_d), w_d = 2 pi 10 fs."""
+    b = discretize(design("none", "zero"), 1000.0)
+    wd = 2 * math.pi * 1e4
+    pole = (2e3 - wd) / (2e3 + wd)
+    assert_allclose(-b.sections["C"].a1, pole, rtol=1e-12)
+    assert b.sections["C"].a2 == 0.0
+    assert b.derivative_rolloff_hz == 1e4
+
+
+def test_q_cutoff_above_nyquist_rejected():
+    d = design("dobm", "zero", gains=Gains(1.0, 0.05, 600.0, 1e4))
+    with pytest.raises(ValueError, match="Nyquist"):
+        discretize(d, 1000.0)
+
+
+@pytest.mark.parametrize("arch,ff", [("none", "zero"), ("dobm", "proposed"), ("dobt", "proposed")])
+def test_sampled_data_converges_to_continuous(arch, ff):
+    """As fs -> inf with no delay, the sampled-data Z_s tends to the continuous Z_s, and the
+    sampled-data load margin tends to the exact continuous margin (synth.certify)."""
+    d = design(arch, ff, plant=PLANT)
+    w = np.logspace(-1, 3, 40)
+    zc = PortModel.from_design(d).z_spring(w)
+    zs = sampled_z_spring(d, w, 1e6, 0)
+    assert_allclose(zs, zc, rtol=2e-3)
+    chk = discrete_check(d, 1e6, 0, continuous=None)
+    cert = certify(d, "load")
+    assert chk["load"].stable
+    assert abs(chk["load"].margin - cert.margin) <= 2e-3 * abs(cert.margin)
+    assert_allclose(chk["load"].margin - chk["spring"].margin, PLANT.B_l, rtol=1e-12)
+
+
+def test_delay_costs_passivity_and_is_flagged():
+    """The computation delay lowers the sampled-data margin; when a continuous-passive
+    design loses passivity the check says so and warns (DiscretePassivityWarning)."""
+    d = design("dobt", "proposed", plant=PLANT, gains=Gains(1.0, 0.05, 50.0, 141350.0, 0.0))
+    cont = {"load": certify(d, "load")}   # flag the load port only
+    assert cont["load"].passive
+    m = [discrete_check(d, 1000.0, k, continuous=cont)["load"].margin for k in (0, 1, 2)]
+    assert m[0] > m[1] > m[2]
+    # required margin just below / above the sampled-data margin: the boundary
+    ok = discrete_check(d, 1000.0, 1, required_margin=m[1] - 1e-6, continuous=cont)
+    assert ok["load"].passive and not ok["load"].lost_passivity
+    with pytest.warns(DiscretePassivityWarning, match="load port"):
+        bad = discrete_check(d, 1000.0, 1, required_margin=m[1] + 1e-6, continuous=cont)
+    assert not bad["load"].passive and bad["load"].lost_passivity
+    assert "below required margin" in bad["load"].reason
+
+
+def test_long_delay_destabilises_the_sampled_loop():
+    """A stiff torque loop with many samples of delay is unstable (poles outside |z| = 1);
+    the stability part of the check is independent of the real-part grid."""
+    d = design("none", "zero", plant=PLANT, gains=Gains(10.0, 0.1, 50.0, 1e4))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        fast = discrete_check(d, 1000.0, 0)
+        slow = discrete_check(d, 1000.0, 12)
+    assert fast["load"].stable
+    assert not slow["load"].stable and not slow["load"].passive
+    assert slow["load"].max_pole_modulus > 1.0
+
+
+def test_loop_poles_match_a_time_domain_simulation():
+    """Independent check of the sampled loop: simulate runtime controller + exact ZOH plant
+    and compare the decay rate with the dominant eigenvalue modulus."""
+    from scipy.linalg import expm
+
+    from synth.runtime import Controller
+
+    d = design("dobm", "zero", plant=PLANT, gains=Gains(1.0, 0.05, 50.0, 1e4))
+    b = discretize(d, 1000.0)
+    poles = sampled_loop_poles(d, b, 1)
+    rho = np.max(np.abs(poles))
+    ctrl = Controller.from_design(d, 1000.0, 1)
+    p = d.plant
+    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+    E = expm(np.block([[A, np.array([[1 / p.J_m], [0.0]])], [np.zeros((1, 3))]]) * 1e-3)
+    Phi, Gam = E[:2, :2], E[:2, 2]
+    x = np.array([0.0, 1.0])   # 1 N initial spring force
+    u_prev = 0.0
+    norms = []
+    for k in range(3000):
+        u = ctrl.step(x[1], x[0], 0.0, 0.0)
+        x = Phi @ x + Gam * u_prev
+        u_prev = u
+        norms.append(abs(x[1]) + abs(u))
+    rate = (np.max(norms[2000:2100]) / np.max(norms[1000:1100])) ** (1 / 1000)
+    assert_allclose(rate, rho, rtol=2e-3)
+
+
+def test_sampled_re_z_spring_grid_function():
+    d = design("dobt", "proposed", plant=PLANT)
+    w = np.linspace(1.0, 3000.0, 7)
+    assert_allclose(sampled_re_z_spring(d, w, 1000.0, 1), sampled_z_spring(d, w, 1000.0, 1).real)
