@@ -18,7 +18,8 @@ from .errors import SynthError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Synthesise and certify passive high-stiffness SEA controllers.")
-out = Console()
+# Wide tables when piped (rich would wrap them at 80 columns); a terminal keeps its width.
+out = Console(width=None if sys.stdout.isatty() else 200)
 err = Console(stderr=True)
 
 
@@ -94,6 +95,8 @@ def main() -> None:  # console-script entry point
                   markup=False, highlight=False, soft_wrap=True)
         sys.exit(3)
 
+
+from . import cli_synthesize  # noqa: E402,F401
 
 if __name__ == "__main__":
     main()

@@ -546,11 +546,13 @@ def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_m
 
 def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None = None,
                progress: Callable[[str, int, int], None] | None = None,
-               time_limit: float | None = None) -> SynthesisResult:
+               time_limit: float | None = None,
+               on_result: Callable[[StructureResult], None] | None = None) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
     ``port``/``objective`` override the spec; ``progress(label, i, n)`` is called before
-    each structure; ``time_limit`` [s] bounds the multi-start of each structure.
+    each structure; ``time_limit`` [s] bounds the multi-start of each structure;
+    ``on_result(result)`` is called after each structure.
     """
     port = port or spec.safety.port
     objective = objective or spec.objective
@@ -565,8 +567,12 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
             out.append(replace(r, structure=s, design=replace(r.design, structure=s) if r.design else None,
                                seconds=0.0, message=(r.message + " " if r.message else "")
                                + f"(same loop as {r.structure.label})"))
+            if on_result:
+                on_result(out[-1])
             continue
         r = synthesize_structure(spec, s, port, objective, time_limit)
         cache[s.key] = r
         out.append(r)
+        if on_result:
+            on_result(r)
     return SynthesisResult(spec.name, port, objective, tuple(out))
