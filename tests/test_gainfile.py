@@ -1,0 +1,245 @@
+"""synth.gainfile: write / read / verify, atomicity, rejection of malformed files."""
+import json
+import os
+import shutil
+import warnings
+from pathlib import Path
+
+import pytest
+import yaml
+from numpy.testing import assert_allclose
+
+from synth import gainfile as gfm
+from synth.check import check
+from synth.discrete import DiscretePassivityWarning
+from synth.errors import GainFileError, OutputExistsError
+from synth.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
+from synth.runtime import Controller
+from synth.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXED = ROOT / "problems" / "rfsea_fixed.yaml"
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return load_spec(FIXED)
+
+
+@pytest.fixture(scope="module")
+def results(spec):
+    return {r.structure.label: r for r in check(spec)}
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory, spec, results):
+    """One YAML gain file per distinct structure of the fixed spec."""
+    d = tmp_path_factory.mktemp("gains")
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        for label, r in results.items():
+            p = d / gain_file_name(spec, r.structure)
+            out[label] = write_gain_file(p, spec, r.design, {"spring": r.spring, "load": r.load})
+    return out
+
+
+def _yaml(p):
+    return yaml.safe_load(Path(p).read_text())
+
+
+def _rewrite(src, dst, mutate):
+    doc = _yaml(src)
+    mutate(doc)
+    Path(dst).write_text(yaml.safe_dump(doc, sort_keys=False))
+    return dst
+
+
+def test_round_trip_identical_numbers(written, results, spec):
+    for label, p in written.items():
+        gf = read_gain_file(p)
+        r = results[label]
+        assert gf.design == r.design                       # every gain and plant value, exactly
+        assert gf.spec_sha256 == spec.source_hash and gf.spec_name == spec.name
+        assert gf.format_version == 1
+        doc = gfm.gain_document(spec, r.design, {"spring": r.spring, "load": r.load}, warn=False)
+        back = gf.data
+        # generator may differ only if the package version changed mid-test: it does not
+        assert back == json.loads(json.dumps(doc))          # the whole document, bit for bit
+        assert back["certificates"]["continuous"]["load"] == r.load.to_dict()
+
+
+@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+def test_json_twin_round_trips(tmp_path, spec, results):
+    r = results["dobt/proposed"]
+    py = write_gain_file(tmp_path / "a.yaml", spec, r.design, {"load": r.load})
+    pj = write_gain_file(tmp_path / "a.json", spec, r.design, {"load": r.load}, fmt="json")
+    assert read_gain_file(pj).data == read_gain_file(py).data
+    json.loads(pj.read_text())   # plain JSON, no NaN/inf
+
+
+def test_both_port_certificates_and_discrete_recheck(written):
+    for p in written.values():
+        d = read_gain_file(p).data
+        for kind in ("continuous", "discrete"):
+            assert set(d["certificates"][kind]) == {"spring", "load"}
+        disc = d["certificates"]["discrete"]["load"]
+        assert disc["sample_rate_hz"] == 1000.0 and disc["delay_samples"] == 1
+        assert "sampled-data" in disc["method"]
+        assert_allclose(disc["margin"] - d["certificates"]["discrete"]["spring"]["margin"], 100.0,
+                        rtol=1e-12)
+
+
+def test_lost_passivity_is_warned_and_recorded(tmp_path, spec, results):
+    """dobt/proposed of the paper at K_imp = K: continuous spring port passive (margin 0 at
+    DC), sampled-data spring port not (the delay makes Re Z_s < 0 near 26 rad/s)."""
+    r = results["dobt/proposed"]
+    assert r.spring.passive
+    with pytest.warns(DiscretePassivityWarning, match="spring port"):
+        p = write_gain_file(tmp_path / "w.yaml", spec, r.design, {"load": r.load})
+    d = read_gain_file(p).data["certificates"]
+    assert d["discrete"]["spring"]["lost_passivity"] is True
+    assert "spring port" in d["discrete_warning"]
+    assert d["discrete"]["load"]["passive"] is True
+
+
+def test_verify_recertifies(written, spec, results):
+    for label, p in written.items():
+        res = verify_gain_file(spec, p)
+        assert res.design == results[label].design
+        assert res.load == results[label].load and res.spring == results[label].spring
+
+
+def test_runtime_loads_every_file(written, results):
+    for label, p in written.items():
+        ctrl = Controller.from_gain_file(p)
+        ref = Controller.from_design(results[label].design, 1000.0)
+        assert ctrl.architecture == results[label].structure.architecture
+        assert list(ctrl._coef) == list(ref._coef)
+        assert [ctrl.step(1.0, 2.0, 1e-4, 0.1) for _ in range(5)] == \
+               [ref.step(1.0, 2.0, 1e-4, 0.1) for _ in range(5)]
+
+
+def test_refuses_to_overwrite(written, spec, results):
+    p = written["dobm/zero"]
+    before = p.read_bytes()
+    r = results["dobm/zero"]
+    with pytest.raises(OutputExistsError, match="exists"):
+        write_gain_file(p, spec, r.design, {"load": r.load})
+    assert p.read_bytes() == before
+
+
+def test_failure_mid_write_leaves_nothing(tmp_path, spec, results, monkeypatch):
+    """Simulated crash after part of the text was written: no target, no temp file; with
+    force=True over an existing file, the old file is intact."""
+    r = results["dobt/proposed"]
+    target = tmp_path / "x.yaml"
+
+    def boom(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(gfm.os, "fsync", boom)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        with pytest.raises(OSError, match="No space"):
+            write_gain_file(target, spec, r.design, {"load": r.load})
+        assert list(tmp_path.iterdir()) == []
+        target.write_text("old contents\n")
+        with pytest.raises(OSError):
+            write_gain_file(target, spec, r.design, {"load": r.load}, force=True)
+    assert target.read_text() == "old contents\n"
+    assert [q.name for q in tmp_path.iterdir()] == ["x.yaml"]
+
+
+@pytest.mark.parametrize("mutate,match", [
+    (lambda d: d.update(format_version=2), r"format_version: unsupported version 2"),
+    (lambda d: d.update(format_version="1"), r"format_version: must be an integer"),
+    (lambda d: d.pop("format_version"), r"format_version: missing key"),
+    (lambda d: d["gains"].pop("K_d"), r"gains\.K_d: missing key"),
+    (lambda d: d.pop("certificates"), r"certificates: missing key"),
+    (lambda d: d["certificates"]["discrete"].pop("load"), r"certificates\.discrete\.load: missing key"),
+    (lambda d: d["gains"].update(K_p="1.0"), r"gains\.K_p: must be a number"),
+    (lambda d: d["plant"].update(K=-1.0), r"plant\.K: must be positive"),
+    (lambda d: d["structure"].update(architecture="pid"), r"structure\.architecture: unknown value"),
+    (lambda d: d["discrete"]["sections"].update(Q=None), r"discrete\.sections\.Q: required"),
+    (lambda d: d["discrete"]["sections"]["F"].update(b1=0.5), r"discrete\.sections\.F\.b1: .*does not match"),
+    (lambda d: d["gains"].update(K_d=0.06), r"does not match the gains"),
+    (lambda d: d.update(extra=1), r"extra: unknown key"),
+    (lambda d: d["discrete"].update(delay_samples=1.5), r"discrete\.delay_samples: must be a non-negative integer"),
+])
+def test_malformed_rejected_with_field_named(tmp_path, written, mutate, match):
+    bad = _rewrite(written["dobt/proposed"], tmp_path / "bad.yaml", mutate)
+    with pytest.raises(GainFileError, match=match) as e:
+        read_gain_file(bad)
+    assert "\n" not in str(e.value) and str(bad) in str(e.value)
+
+
+def test_not_yaml_or_not_a_mapping(tmp_path):
+    p = tmp_path / "g.yaml"
+    p.write_text("gains: [1, 2\n")
+    with pytest.raises(GainFileError, match="invalid YAML"):
+        read_gain_file(p)
+    p.write_text("- 1\n- 2\n")
+    with pytest.raises(GainFileError, match="must be a mapping"):
+        read_gain_file(p)
+    with pytest.raises(GainFileError, match="no such file"):
+        read_gain_file(tmp_path / "missing.yaml")
+    j = tmp_path / "g.json"
+    j.write_text("{bad json")
+    with pytest.raises(GainFileError, match="invalid JSON"):
+        read_gain_file(j)
+
+
+def _spec_variant(tmp_path, name, edit):
+    text = FIXED.read_text()
+    new = edit(text)
+    assert new != text
+    p = tmp_path / name
+    p.write_text(new)
+    return load_spec(p)
+
+
+def test_verify_rejects_mismatches(tmp_path, written, spec):
+    p = written["dobt/proposed"]
+    # another spec (different hash), even with identical content apart from a comment
+    other = _spec_variant(tmp_path, "c.yaml", lambda t: t + "# a comment\n")
+    with pytest.raises(GainFileError, match="spec.sha256"):
+        verify_gain_file(other, p)
+    # architecture not in the spec: rewrite the file's spec hash to match so the
+    # structure check is what fires
+    arch_spec = _spec_variant(tmp_path, "a.yaml",
+                              lambda t: t.replace("architecture: [none, dobm, dobt]",
+                                                  "architecture: [none, dobm]"))
+    q = _rewrite(p, tmp_path / "q.yaml",
+                 lambda d: d["spec"].update(sha256=arch_spec.source_hash))
+    with pytest.raises(GainFileError, match=r"structure\.architecture: 'dobt' is not among"):
+        verify_gain_file(arch_spec, q)
+    plant_spec = _spec_variant(tmp_path, "p.yaml", lambda t: t.replace("K: 141350.0", "K: 141000.0"))
+    q = _rewrite(p, tmp_path / "q2.yaml",
+                 lambda d: d["spec"].update(sha256=plant_spec.source_hash))
+    with pytest.raises(GainFileError, match=r"plant\.K: 141350\.0 in the gain file, 141000\.0"):
+        verify_gain_file(plant_spec, q)
+
+
+def test_verify_rejects_a_false_certificate(tmp_path, written, spec):
+    p = written["dobt/zero"]          # not passive in continuous time
+    q = _rewrite(p, tmp_path / "lie.yaml",
+                 lambda d: d["certificates"]["continuous"]["load"].update(passive=True))
+    with pytest.raises(GainFileError, match=r"certificates\.continuous\.load: records passive=True"):
+        verify_gain_file(spec, q)
+
+
+def test_cli_check_gains(written):
+    from typer.testing import CliRunner
+
+    from synth.cli import app
+
+    res = CliRunner().invoke(app, ["check", str(FIXED), "--gains", str(written["dobt/proposed"]),
+                                   "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["results"][0]["architecture"] == "dobt"
+    assert out["results"][0]["load"]["passive"] is True
+    bad = CliRunner().invoke(app, ["check", str(ROOT / "problems" / "rfsea_icra2020.yaml"),
+                                   "--gains", str(written["dobt/proposed"])])
+    assert bad.exit_code == 2 and "spec.sha256" in bad.output
