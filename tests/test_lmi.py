@@ -1,0 +1,230 @@
+"""The KYP-LMI certificate (synth.lmi) against the exact one (synth.certify) and a grid.
+
+Two methods for one answer: the exact Sturm certificate and the SDP share only the block
+equations, so agreement on a few hundred random designs is evidence for both.
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+
+from synth.certify import certify
+from synth.derive import STRUCTURE_KEYS
+from synth.lmi import (LmiCertificate, _weighted, even_part_in_x, lmi_certify,
+                       lmi_certify_ports, port_polynomials, realisation, scale_port)
+from synth.model import Design, Gains, Plant, PortModel, Structure
+
+# The RFSEA of problems/rfsea_fixed.yaml (Haninger et al., ICRA 2020, Table sys_params).
+RFSEA = dict(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+STRUCTURES = [Structure(*k.split("_")) for k in STRUCTURE_KEYS]
+GRID = np.logspace(-6, 8, 4000)  # rad/s
+
+
+def _lu(rng, lo, hi):
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def random_design(rng, structure: Structure) -> Design:
+    """RFSEA-like plant (each parameter x [0.3, 3]), nominal mismatch, random gains."""
+    pl = {k: v * _lu(rng, 0.3, 3) for k, v in RFSEA.items()}
+    plant = Plant(**pl, Jh_m=pl["J_m"] * _lu(rng, 0.5, 2), Bh_m=pl["B_m"] * _lu(rng, 0.3, 3))
+    gains = Gains(K_p=_lu(rng, 0.05, 20), K_d=_lu(rng, 0.002, 0.3), f_dob_hz=_lu(rng, 3, 300),
+                  K_imp=pl["K"] * _lu(rng, 1e-3, 3),
+                  B_imp=0.0 if rng.random() < 0.5 else _lu(rng, 1, 1e4),
+                  q_damping=_lu(rng, 0.3, 2))
+    return Design(plant, structure, gains)
+
+
+def rfsea_design(structure: Structure, **gains) -> Design:
+    g = dict(K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=141350.0, B_imp=0.0)
+    g.update(gains)
+    return Design(Plant(**RFSEA), structure, Gains(**g))
+
+
+# --- the transformation -------------------------------------------------------------
+
+@pytest.mark.parametrize("structure", STRUCTURES, ids=lambda s: s.key)
+def test_realisation_reproduces_port(structure):
+    """z0 [C (j sigma - A)^-1 B + D] + r0/(j w) = Z_s(j w) at sigma = w / w0 (model.py)."""
+    d = rfsea_design(structure, B_imp=30.0, K_imp=5e4)
+    n, delta, _ = port_polynomials(d)
+    sp = scale_port(n, delta)
+    A, B, C, D, _t = realisation(sp.num, sp.den, sp.d0)
+    w = np.logspace(-2, 5, 15)
+    sig = w / float(sp.w0)
+    zt = np.array([(C @ np.linalg.solve(1j * s * np.eye(A.shape[0]) - A, B))[0, 0] + D
+                   for s in sig])
+    z = float(sp.z0) * zt + float(sp.r0) / (1j * w)
+    assert_allclose(z, PortModel.from_design(d).z_spring(w), rtol=1e-9)
+    assert float(sp.r0) == pytest.approx(PortModel.from_design(d).dc_residue, rel=1e-12)
+    # den is monic and Hurwitz in sigma; balancing does not inflate the companion matrix
+    # and leaves its entries on the scale of its eigenvalues
+    assert sp.den[-1] == 1
+    lam = np.linalg.eigvals(A)
+    assert np.all(lam.real < 0)
+    comp = np.zeros_like(A)
+    comp[:-1, 1:] = np.eye(A.shape[0] - 1)
+    comp[-1, :] = -np.array([float(c) for c in sp.den[:-1]])
+    assert np.linalg.norm(A) <= np.linalg.norm(comp) * (1 + 1e-12)
+    assert np.max(np.abs(A)) <= 100 * np.max(np.abs(lam))
+
+
+def test_weighted_real_part_is_the_weighted_original():
+    """Re F(j sigma) = (1 + sigma^2)^a Re Z~(j sigma) / sigma^(2b) (spring port, Re -> 0)."""
+    d = rfsea_design(Structure("dobm", "zero"), K_p=0.3, K_imp=2e4)
+    n, delta, _ = port_polynomials(d)
+    sp = scale_port(n, delta)
+    r, q0, a, b = _weighted(sp, Fraction(0))
+    assert a >= 1  # Z' strictly proper: the weight lifts the end at infinity
+    sig = np.logspace(-3, 3, 13)
+
+    def ev(c, z):
+        return sum(float(v) * z ** k for k, v in enumerate(c))
+
+    f_re = np.array([(ev(r, 1j * s) / ev(sp.den, 1j * s)).real + float(q0) for s in sig])
+    z_re = np.array([(ev(sp.num, 1j * s) / ev(sp.den, 1j * s)).real + float(sp.d0) for s in sig])
+    assert_allclose(f_re, (1 + sig**2) ** a * z_re / sig ** (2 * b), rtol=1e-8)
+    # and the exact even-part helper agrees with complex evaluation
+    P = even_part_in_x(sp.num, sp.den)
+    assert_allclose([ev(P, s**2) for s in sig],
+                    [(ev(sp.num, 1j * s) * ev(sp.den, -1j * s)).real for s in sig], rtol=1e-9)
+
+
+# --- known answers and boundaries ----------------------------------------------------
+
+def test_rfsea_fixed_known_answers():
+    """The paper's fixed design (problems/rfsea_fixed.yaml): verdicts of the exact test."""
+    for s in STRUCTURES:
+        d = rfsea_design(s)
+        lm = lmi_certify_ports(d)
+        for port in ("spring", "load"):
+            ex = certify(d, port)
+            assert lm[port].verdict in ("passive", "not passive")
+            assert lm[port].passive == ex.passive, (s.key, port)
+            if ex.stable:
+                assert abs(lm[port].margin - ex.margin) <= lm[port].tolerances["nu_abs"]
+
+
+def test_boundary_at_the_index():
+    """Passive at index - band, not passive at index + band (interior minimum, load port)."""
+    d = rfsea_design(Structure("dobt", "zero"), K_imp=2e4, B_imp=50.0)
+    ex = certify(d, "load")
+    assert 0 < ex.worst_omega < math.inf  # interior minimum (margin -64.5 N s/m)
+    c0 = lmi_certify(d, "load")
+    band = c0.tolerances["nu_abs"]
+    below = lmi_certify(d, "load", required_margin=ex.margin - 2 * band)
+    above = lmi_certify(d, "load", required_margin=ex.margin + 2 * band)
+    at = lmi_certify(d, "load", required_margin=ex.margin)
+    assert below.verdict == "passive"
+    assert above.verdict == "not passive"
+    assert at.verdict == "unknown"  # interior tangency: the LMI does not pretend
+    assert certify(d, "load", ex.margin - 2 * band).passive
+    assert not certify(d, "load", ex.margin + 2 * band).passive
+
+
+def test_failed_solve_is_unknown_never_passive():
+    d = rfsea_design(Structure("none", "zero"), B_imp=200.0)
+    good = lmi_certify(d, "load")
+    assert good.verdict == "passive"
+    bad = lmi_certify(d, "load", solver_opts={"max_iter": 1})
+    assert bad.verdict == "unknown" and not bad.passive
+    assert bad.solver_status != "optimal"
+    assert bad.to_dict()["nu"] is None
+
+
+def test_unstable_is_not_passive():
+    # a DOB whose nominal motor inertia is a fifth of the true one destabilises the loop
+    d = Design(Plant(**RFSEA, Jh_m=0.2 * RFSEA["J_m"]), Structure("dobt", "zero"),
+               Gains(K_p=1.0, K_d=1e-3, f_dob_hz=50.0, K_imp=141350.0))
+    assert not certify(d, "spring").stable
+    c = lmi_certify(d, "spring")
+    assert c.verdict == "not passive" and not c.stable
+
+
+def test_certificate_object():
+    c = lmi_certify(rfsea_design(Structure("none", "zero")), "load")
+    assert isinstance(c, LmiCertificate)
+    d = c.to_dict()
+    assert d["method"] == "kyp-lmi (cvxpy/clarabel)"
+    assert set(d) >= {"port", "verdict", "passive", "nu", "margin", "solver_status",
+                      "tolerances"}
+    with pytest.raises(Exception):
+        c.verdict = "passive"  # frozen
+    with pytest.raises(ValueError):
+        lmi_certify(rfsea_design(Structure("none", "zero")), "motor")
+
+
+# --- a few hundred random designs: exact vs LMI vs grid ---------------------------------
+
+N_PER_STRUCTURE = 42  # 294 designs, 588 port certificates
+
+
+def test_random_designs_agree():
+    rng = np.random.default_rng(20260613)
+    counts = {"agree": 0, "unknown": 0, "passive": 0, "not passive": 0, "unstable": 0}
+    worst_rel = 0.0
+    for s in STRUCTURES:
+        for _ in range(N_PER_STRUCTURE):
+            d = random_design(rng, s)
+            lm = lmi_certify_ports(d)
+            pm = PortModel.from_design(d)
+            re = pm.re_z_spring(GRID)
+            for port in ("spring", "load"):
+                ex = certify(d, port)
+                c = lm[port]
+                shift = d.plant.B_l if port == "load" else 0.0
+                if not ex.stable:
+                    counts["unstable"] += 1
+                    assert c.verdict == "not passive"
+                    assert np.max(np.roots(pm.delta[::-1]).real) >= 0
+                    continue
+                band = c.tolerances["nu_abs"]
+                # the index is accurate to well inside the decision band
+                assert abs(c.margin - ex.margin) <= band / 100, (s.key, port, c, ex)
+                worst_rel = max(worst_rel, abs(c.margin - ex.margin) / c.tolerances["z0_N_s_per_m"])
+                clear = abs(ex.margin - ex.required_margin) > band
+                if c.verdict == "unknown":
+                    counts["unknown"] += 1
+                    assert not clear, (s.key, port, c)
+                    continue
+                assert c.passive == ex.passive, (s.key, port, c, ex)
+                counts["agree"] += 1
+                counts[c.verdict] += 1
+                # the dense grid agrees with both
+                gmin = float(np.min(re)) + shift
+                z0 = c.tolerances["z0_N_s_per_m"]
+                if ex.passive:
+                    assert gmin >= -1e-9 * z0, (s.key, port, gmin)
+                else:
+                    assert ex.residue_ok and ex.properness_ok
+                    w = ex.worst_omega
+                    at_worst = (pm.re_z_spring(np.array([w]))[0] + shift if math.isfinite(w)
+                                else ex.margin)
+                    assert_allclose(at_worst, ex.margin, rtol=1e-6, atol=1e-9 * z0)
+                    assert min(gmin, at_worst) < 0
+    # The sample exercises both verdicts and the boundary; unknowns are rare.
+    assert counts["passive"] > 100 and counts["not passive"] > 100, counts
+    assert counts["unknown"] <= 0.02 * (counts["agree"] + counts["unknown"]), counts
+    assert worst_rel < 1e-7, worst_rel
+
+
+def test_lightly_damped_mode_uses_the_balanced_realisation():
+    """Regression: a closed-loop mode with damping ratio 4.6e-4 made Clarabel stop with
+    InsufficientProgress on the companion/ssbal realisation; the Gramian-balanced one solves
+    (found by test_random_designs_agree)."""
+    d = Design(Plant(J_m=4.606688045126292e-06, B_m=1.986309173489932e-05, J_l=3.4404382716260025,
+                     B_l=271.69533263100925, K=269710.42717337154, N=0.00035380996935887156,
+                     Jh_m=3.442341324206123e-06, Bh_m=1.217038864753469e-05),
+               Structure("dobt", "proposed"),
+               Gains(K_p=8.331254727657033, K_d=0.008013989854678107, f_dob_hz=77.26932202713189,
+                     K_imp=426474.7929345372, B_imp=2216.6355895154343,
+                     q_damping=0.3535921391891551))
+    ex = certify(d, "spring")
+    c = lmi_certify(d, "spring")
+    assert c.tolerances["realisation"].startswith("Gramian-balanced")
+    assert c.verdict == "not passive" and not ex.passive
+    assert abs(c.margin - ex.margin) <= c.tolerances["nu_abs"] / 100
