@@ -98,5 +98,7 @@ def main() -> None:  # console-script entry point
 
 from . import cli_synthesize  # noqa: E402,F401
 
+from . import cli_export  # noqa: E402,F401
+
 if __name__ == "__main__":
     main()

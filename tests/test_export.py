@@ -1,0 +1,109 @@
+"""synth export: the C header compiles and its reference step equals the Python runtime;
+the ros2 parameter YAML carries the gains and sections."""
+import shutil
+import subprocess
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from synth.check import check
+from synth.cli import app
+from synth.discrete import DiscretePassivityWarning
+from synth.gainfile import read_gain_file, write_gain_file
+from synth.runtime import Controller
+from synth.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXED = ROOT / "problems" / "rfsea_fixed.yaml"
+LABELS = ("none/proposed", "dobm/proposed", "dobt/proposed")
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    spec = load_spec(FIXED)
+    d = tmp_path_factory.mktemp("export")
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        for r in check(spec):
+            if r.structure.label in LABELS:
+                out[r.structure.label] = write_gain_file(
+                    d / f"{r.structure.architecture}.yaml", spec, r.design, {"load": r.load})
+    return out
+
+
+C_MAIN = r"""
+#include <stdio.h>
+#include "gains.h"
+int main(void) {
+    synth_state_t s = {0};
+    for (int k = 0; k < 200; ++k) {
+        double t = 1e-3 * k;
+        double u = synth_step(&s, 3.0 * __builtin_sin(90.0 * t), 40.0 * __builtin_cos(33.0 * t),
+                              1e-4 * t, 2e-3 * __builtin_sin(7.0 * t));
+        printf("%.17g\n", u);
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+@pytest.mark.parametrize("label", LABELS)
+def test_c_header_compiles_and_matches_runtime(files, tmp_path, label):
+    hdr = tmp_path / "gains.h"
+    res = CliRunner().invoke(app, ["export", str(files[label]), "--format", "c-header",
+                                   "-o", str(hdr)])
+    assert res.exit_code == 0, res.output
+    (tmp_path / "main.c").write_text(C_MAIN)
+    exe = tmp_path / "a.out"
+    subprocess.run(["cc", "-std=c99", "-O0", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off",
+                    "-o", str(exe), str(tmp_path / "main.c"), "-lm"], check=True, cwd=tmp_path)
+    got = np.array([float(v) for v in subprocess.run([str(exe)], capture_output=True, text=True,
+                                                     check=True).stdout.split()])
+    ctrl = Controller.from_gain_file(files[label])
+    t = 1e-3 * np.arange(200)
+    ref = np.array([ctrl.step(3.0 * np.sin(90.0 * ti), 40.0 * np.cos(33.0 * ti), 1e-4 * ti,
+                              2e-3 * np.sin(7.0 * ti)) for ti in t])
+    # same operations in the same order in IEEE double: equal up to libm's sin/cos ulps
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-15 * np.max(np.abs(ref)))
+
+
+def test_c_header_refuses_overwrite_and_bad_prefix(files, tmp_path):
+    hdr = tmp_path / "g.h"
+    hdr.write_text("keep\n")
+    res = CliRunner().invoke(app, ["export", str(files["dobt/proposed"]), "--format", "c-header",
+                                   "-o", str(hdr)])
+    assert res.exit_code == 2 and "exists" in res.output and hdr.read_text() == "keep\n"
+    res = CliRunner().invoke(app, ["export", str(files["dobt/proposed"]), "--format", "c-header",
+                                   "--prefix", "9x"])
+    assert res.exit_code == 2 and "C identifier" in res.output
+    res = CliRunner().invoke(app, ["export", str(files["dobt/proposed"]), "--format", "matlab"])
+    assert res.exit_code == 2 and "--format" in res.output
+
+
+def test_ros2_parameters(files):
+    res = CliRunner().invoke(app, ["export", str(files["dobm/proposed"]), "--format", "ros2",
+                                   "--node", "knee"])
+    assert res.exit_code == 0, res.output
+    doc = yaml.safe_load(res.stdout)
+    p = doc["knee"]["ros__parameters"]
+    gf = read_gain_file(files["dobm/proposed"])
+    assert p["architecture"] == "dobm" and p["gains"]["K_imp"] == gf.gains.K_imp
+    assert p["sections"]["Q"] == [gf.data["discrete"]["sections"]["Q"][k]
+                                  for k in ("b0", "b1", "b2", "a1", "a2")]
+    assert set(p["sections"]) == {"C", "C_ff", "Q", "F"}
+    res = CliRunner().invoke(app, ["export", str(files["none/proposed"]), "--format", "ros2"])
+    assert set(yaml.safe_load(res.stdout)["sea_torque_controller"]["ros__parameters"]["sections"]) \
+        == {"C", "C_ff"}   # ROS 2 parameters have no null: unused sections are left out
+
+
+def test_export_rejects_a_bad_gain_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("format_version: 7\n")
+    res = CliRunner().invoke(app, ["export", str(bad), "--format", "ros2"])
+    assert res.exit_code == 2 and "format_version: unsupported version 7" in res.output
