@@ -220,8 +220,7 @@ def discretize(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ, *
         raise ValueError("derivative_rolloff_hz must be positive")
     blocks = continuous_blocks(design)
     arch = design.structure.architecture
-    use_q = arch != "none" or design.structure.key == "dobm_proposed"
-    if prewarp and use_q:
+    if prewarp and arch != "none":          # without a DOB there is no Q to pre-warp for
         if g.w_q * T / 2 >= math.pi / 2:
             raise ValueError(f"Q cutoff {g.f_dob_hz:g} Hz is at or above Nyquist "
                              f"({sample_rate_hz / 2:g} Hz): cannot pre-warp")
