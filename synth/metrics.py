@@ -196,7 +196,7 @@ def _breakpoints(r: _Ratio, w_lo: float, w_hi: float, n: int = 4000) -> list[flo
 
 
 def z_region_value(design: Design, k_imp: float | None = None, *, omega_max: float | None = None,
-                   omega_lo: float = 1e-9, tail_tol: float = 1e-6, epsrel: float = 1e-10) -> ZRegion:
+                   omega_lo: float = 1e-12, tail_tol: float = 1e-9, epsrel: float = 1e-10) -> ZRegion:
     """Z-region [rad/s] of ``design`` with Z_u at ``k_imp`` (default: the design's K_imp).
 
     ``omega_max`` None integrates to infinity with a rigorous tail bound <= ``tail_tol``

@@ -98,3 +98,25 @@ def test_torque_bandwidth_matches_python_control(a, f):
     assert_allclose(bw.dc_gain, pm.rendered_ratio_per_kimp, rtol=1e-12)
     # -3 dB point: |T(j w_b)| = |T(0)| / sqrt(2)
     assert_allclose(abs(pm.torque_tracking(bw.omega)), abs(bw.dc_gain) / math.sqrt(2), rtol=1e-9)
+
+
+@pytest.mark.parametrize("K_p", [0.05, 0.1, 0.3])
+def test_z_region_known_answer_bode_integral(K_p):
+    """Analytic known answer (Bode's sensitivity integral).  For eps = K_imp N_ref/(s N_w)
+    of relative degree 1, with no poles in Re s > 0 and 1 + eps (the zeros of Z_u)
+    minimum phase, int_0^inf ln|1 + eps(jw)| dw = (pi/2) lim_{s->inf} s eps(s).  Without
+    a DOB lim s eps = K_imp g N K K_d / (J_m K) = K_imp N^2 K_d / J_m (normalised C).
+    At low K_p, ln|1 + eps| >= 0 on the whole axis (no breakpoints), so the Z-region
+    (the integral of |ln|.||) equals that value."""
+    k_imp = 1e4
+    d = _design("none", "zero", Gains(K_p=K_p, K_d=0.05, f_dob_hz=50.0, K_imp=k_imp))
+    pm = PortModel.from_design(d)
+    zeros_zu = np.roots(pm.numerator[::-1])
+    assert np.all(zeros_zu.real < 0)  # minimum phase: the theorem applies
+    z = z_region_value(d)
+    assert z.breakpoints == 0
+    expected = math.pi / 2 * k_imp * PLANT.N ** 2 * 0.05 / PLANT.J_m
+    # the integrand is >= 0, so the neglected head and tail only add: the stated bounds
+    # must bracket the analytic value
+    assert z.value - z.quad_error - 1e-12 <= expected <= z.value + z.error_bound + 1e-12
+    assert_allclose(z.value, expected, rtol=1e-9)

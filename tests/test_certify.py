@@ -1,0 +1,129 @@
+"""Exact passivity certificate: boundary tests, grid agreement, Routh, DC binding."""
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from conftest import RFSEA, RFSEA_MISMATCH, STRUCTURES, make_design
+from synth.certify import certify, nonnegative_on_halfline, routh_hurwitz
+from synth.interval import kimp_interval
+from synth.model import PortModel
+
+DENSE = np.concatenate([[0.0], np.geomspace(1e-6, 1e8, 200001)])
+
+
+@pytest.mark.parametrize("arch,ff", STRUCTURES)
+@pytest.mark.parametrize("port", ["spring", "load"])
+def test_boundary_at_largest_passive_kimp(arch, ff, port):
+    """A design at its largest passive K_imp passes; at K_imp (1 + 1e-4) it fails."""
+    base = make_design(arch, ff, RFSEA, K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=0.0)
+    iv = kimp_interval(base, port)
+    if not iv.feasible or iv.hi == 0.0:
+        pytest.skip(f"no positive passive K_imp for {arch}/{ff} at the {port} port")
+    at = certify(base.with_gains(K_imp=iv.hi), port)
+    past = certify(base.with_gains(K_imp=iv.hi * (1 + 1e-4)), port)
+    assert at.passive, at.reason
+    assert not past.passive
+    assert past.margin < 0 <= at.margin + 1e-9 * RFSEA.B_l
+
+
+def test_boundary_cases_exist_for_every_architecture():
+    """The skip above must not hide whole architectures: each has a boundary at the load port."""
+    for arch in ("none", "dobm", "dobt"):
+        base = make_design(arch, "zero", RFSEA, K_imp=0.0)
+        iv = kimp_interval(base, "load")
+        assert iv.feasible and 0 < iv.hi < math.inf
+
+
+def _random_designs(n, seed):
+    rng = np.random.default_rng(seed)
+    for i in range(n):
+        arch, ff = STRUCTURES[i % len(STRUCTURES)]
+        plant = RFSEA_MISMATCH if i % 2 else RFSEA
+        yield make_design(arch, ff, plant,
+                          K_p=float(10 ** rng.uniform(-1, 1)), K_d=float(10 ** rng.uniform(-2, -1)),
+                          f_dob_hz=float(10 ** rng.uniform(1, 2)),
+                          K_imp=float(rng.uniform(0, 2.5) * RFSEA.K),
+                          B_imp=float(rng.choice([0.0, rng.uniform(0, 50)])))
+
+
+@pytest.mark.parametrize("port", ["spring", "load"])
+def test_exact_verdict_agrees_with_dense_grid(port):
+    """Wherever a dense log grid's minimum is clear of zero, the verdicts agree, and the
+    exact margin is never above the grid minimum (the grid only samples the infimum)."""
+    n_clear = 0
+    for d in _random_designs(70, seed=1 if port == "load" else 2):
+        c = certify(d, port)
+        pm = PortModel.from_design(d)
+        shift = d.plant.B_l if port == "load" else 0.0
+        grid_min = float(np.min(pm.re_z_spring(DENSE))) + shift
+        assert c.margin <= grid_min + 1e-9 * max(1.0, abs(grid_min))
+        if not c.stable:
+            assert not c.passive
+            continue
+        if abs(grid_min) > 1e-3 * d.plant.B_l:
+            n_clear += 1
+            assert c.passive == (grid_min > 0), (d, c, grid_min)
+    assert n_clear > 40
+
+
+def test_margin_matches_grid_minimum_where_it_is_interior():
+    d = make_design("none", "zero", RFSEA, K_p=1.0, K_d=0.05, K_imp=1.5 * RFSEA.K)
+    c = certify(d, "spring")
+    pm = PortModel.from_design(d)
+    w = np.geomspace(c.worst_omega / 1.01, c.worst_omega * 1.01, 20001)
+    re = pm.re_z_spring(w)
+    np.testing.assert_allclose(c.margin, re.min(), rtol=1e-9)
+    np.testing.assert_allclose(c.worst_omega, w[np.argmin(re)], rtol=1e-5)
+
+
+def test_binding_frequency_at_dc_is_found():
+    """DOBm without feedforward: the Q-filter lag gives negative damping as w -> 0, so the
+    binding frequency is w = 0 - a grid starting at 1 Hz would miss the violation."""
+    d = make_design("dobm", "zero", RFSEA, K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=RFSEA.K)
+    c = certify(d, "spring")
+    assert not c.passive
+    assert c.worst_omega == 0.0
+    pm = PortModel.from_design(d)
+    grid_from_1hz = np.geomspace(2 * np.pi, 1e5, 2000)
+    assert pm.re_z_spring(grid_from_1hz).min() > c.margin
+
+
+def test_unstable_loop_is_not_passive():
+    d = make_design("none", "zero", RFSEA, K_p=-2.0, K_d=0.05)  # positive torque feedback
+    c = certify(d, "load")
+    assert not c.stable and not c.passive
+    assert "unstable" in c.reason
+
+
+def test_routh_agrees_with_roots():
+    rng = np.random.default_rng(3)
+    for _ in range(400):
+        deg = int(rng.integers(1, 8))
+        roots = []
+        while len(roots) < deg:
+            re = rng.normal() * 10 ** rng.uniform(-2, 3)
+            im = rng.normal() * 10 ** rng.uniform(-2, 3)
+            if len(roots) <= deg - 2 and rng.random() < 0.5:
+                roots += [complex(re, im), complex(re, -im)]
+            else:
+                roots.append(complex(re, 0))
+        c = np.real(np.poly(roots))[::-1]
+        expect = all(r.real < 0 for r in roots)
+        if min(abs(r.real) for r in roots) < 1e-6 * max(abs(r) for r in roots):
+            continue  # too close to the axis for the float roots to be the reference
+        assert routh_hurwitz([Fraction(v) for v in c]) == expect
+
+
+def test_nonnegative_on_halfline_known_cases():
+    F = Fraction
+    assert nonnegative_on_halfline([F(1), F(-2), F(1)])          # (x - 1)^2
+    assert not nonnegative_on_halfline([F(1) - F(1, 10**12), F(-2), F(1)])  # (x - 1)^2 - 1e-12
+    assert nonnegative_on_halfline([F(2), F(3), F(1)])           # (x + 1)(x + 2): roots negative
+    assert not nonnegative_on_halfline([F(-1), F(0), F(1)])      # x^2 - 1
+    assert nonnegative_on_halfline([F(0), F(1)])                 # x: zero at 0 only
+    assert not nonnegative_on_halfline([F(0), F(-1)])
+    assert nonnegative_on_halfline([F(0), F(0), F(1), F(-2), F(1)])  # x^2 (x - 1)^2
+    assert nonnegative_on_halfline([F(0), F(1), F(-2), F(1)])    # x (x - 1)^2
+    assert not nonnegative_on_halfline([F(-1), F(3), F(-3), F(1)])  # (x - 1)^3
