@@ -55,8 +55,11 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
             results = run_check(ps)
     except SynthError as e:
         fail(str(e))
+    warnings = [w for r in results for w in r.disagreements()]
     if as_json:
         print(json.dumps({"spec": ps.name, "results": [r.to_dict() for r in results]}, indent=2))
+        for w in warnings:
+            err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
         return
     t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} N/m)")
     for col in ("structure", "K_imp/K", "rendered [N/m]", "rendered/K",
@@ -75,6 +78,14 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         for c in (r.spring, r.load):
             if not c.passive:
                 out.print(f"  {r.structure.label} {c.port} port: {c.reason}", markup=False)
+    lm = [x for r in results for x in (r.lmi_spring, r.lmi_load) if x is not None]
+    if lm:
+        unknown = sum(x.verdict == "unknown" for x in lm)
+        out.print(f"  second certificate ({lm[0].method}): {len(lm) - unknown - len(warnings)} "
+                  f"of {len(lm)} port verdicts agree, {unknown} unknown (margin within solver "
+                  f"tolerance of the requirement), {len(warnings)} disagree", markup=False)
+    for w in warnings:
+        out.print(f"WARNING: {w}", style="bold red", markup=False, highlight=False, soft_wrap=True)
 
 
 def main() -> None:  # console-script entry point
@@ -95,8 +106,6 @@ def main() -> None:  # console-script entry point
                   markup=False, highlight=False, soft_wrap=True)
         sys.exit(3)
 
-
-from . import cli_reproduce  # noqa: E402,F401
 
 from . import cli_synthesize  # noqa: E402,F401
 

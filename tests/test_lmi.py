@@ -228,3 +228,55 @@ def test_lightly_damped_mode_uses_the_balanced_realisation():
     assert c.tolerances["realisation"].startswith("Gramian-balanced")
     assert c.verdict == "not passive" and not ex.passive
     assert abs(c.margin - ex.margin) <= c.tolerances["nu_abs"] / 100
+
+
+# --- synth check reports both certificates ---------------------------------------------
+
+def test_check_json_reports_both_certificates():
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, "-m", "synth", "check", "problems/rfsea_fixed.yaml",
+                        "--json"], cwd=root, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert len(doc["results"]) == 9
+    for res in doc["results"]:
+        assert res["warnings"] == []
+        for port in ("spring", "load"):
+            ex, lm = res[port], res[port]["lmi"]
+            assert lm["method"] == "kyp-lmi (cvxpy/clarabel)"
+            assert ex["method"].startswith("exact-rational")
+            assert lm["verdict"] == ("passive" if ex["passive"] else "not passive")
+    assert "WARNING" not in r.stderr
+
+
+def test_disagreement_is_flagged_loudly(monkeypatch):
+    from dataclasses import replace
+
+    from typer.testing import CliRunner
+
+    import importlib
+
+    check_mod = importlib.import_module("synth.check")  # synth.check is also a function
+    from synth.cli import app
+
+    real = check_mod.check
+
+    def lying_check(spec):
+        out = real(spec)
+        r = out[3]  # dobm/zero: exact says not passive at both ports
+        assert not r.load.passive
+        out[3] = replace(r, lmi_load=replace(r.lmi_load, verdict="passive", passive=True))
+        return out
+
+    monkeypatch.setattr(check_mod, "check", lying_check)
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    res = CliRunner().invoke(app, ["check", str(root / "problems/rfsea_fixed.yaml")])
+    assert res.exit_code == 0
+    lines = [ln for ln in res.output.splitlines() if "WARNING" in ln]
+    assert len(lines) == 1 and "dobm/zero load port: CERTIFICATES DISAGREE" in lines[0]
+    assert "1 disagree" in res.output
