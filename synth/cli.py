@@ -107,6 +107,8 @@ def main() -> None:  # console-script entry point
         sys.exit(3)
 
 
+from . import cli_reproduce  # noqa: E402,F401
+
 from . import cli_synthesize  # noqa: E402,F401
 
 from . import cli_export  # noqa: E402,F401
