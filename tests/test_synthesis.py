@@ -1,0 +1,101 @@
+"""Synthesis: every answer certified, independently re-checked, and globally optimal
+against a differential-evolution search over the same box."""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from synth.baseline import de_optimum
+from synth.certify import certify
+from synth.model import PortModel, Structure
+from synth.spec import load_spec, spec_from_dict
+from synth.synthesis import Scaling, synthesize, synthesize_structure
+
+PAPER = ROOT / "problems" / "rfsea_icra2020.yaml"
+DENSE = np.concatenate([[0.0], np.geomspace(1e-6, 1e8, 100001)])
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return load_spec(PAPER)
+
+
+@pytest.fixture(scope="module")
+def load_result(spec):
+    return synthesize(spec, port="load")
+
+
+def test_every_structure_certified_and_rechecked(load_result):
+    assert load_result.ok
+    for r in load_result.results:
+        assert r.status == "certified", (r.structure, r.message)
+        c = certify(r.design, "load")           # independent recomputation
+        assert c.passive and r.certificate.passive
+        pm = PortModel.from_design(r.design)
+        assert pm.re_z_spring(DENSE).min() + r.design.plant.B_l >= -1e-7 * r.design.plant.B_l
+        # K_imp is the exact largest passive value: 1e-4 more breaks the certificate
+        assert not certify(r.design.with_gains(K_imp=r.design.gains.K_imp * (1 + 1e-4)), "load").passive
+        g = r.design.gains
+        assert 0.1 <= g.K_p <= 10 and 0.01 <= g.K_d <= 0.1 and 10 <= g.f_dob_hz <= 100
+
+
+def test_same_loop_structures_share_results(load_result):
+    by = {r.structure.label: r for r in load_result.results}
+    assert by["none/original"].rendered_stiffness == by["none/zero"].rendered_stiffness
+    assert by["dobm/original"].rendered_stiffness == by["dobm/zero"].rendered_stiffness
+
+
+def test_proposed_feedforward_raises_dobm_stiffness(load_result):
+    """The paper's claim for its C_ff (eq. cff_good) holds for DOBm in our model."""
+    by = {r.structure.label: r for r in load_result.results}
+    assert by["dobm/proposed"].rendered_stiffness > by["dobm/zero"].rendered_stiffness
+
+
+def test_spring_port_caps_kimp_at_K(spec):
+    """Paper, Section II-D: under spring-port passivity the maximum is K."""
+    res = synthesize(spec, port="spring", objective="k_imp")
+    for r in res.results:
+        if r.status == "certified":
+            assert r.design.gains.K_imp <= spec.plant.K * (1 + 1e-9)
+    by = {r.structure.label: r for r in res.results}
+    for label in ("none/zero", "none/proposed", "dobm/proposed", "dobt/proposed"):
+        assert by[label].design.gains.K_imp == pytest.approx(spec.plant.K, rel=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("arch,ff", [("none", "zero"), ("dobm", "proposed"), ("dobt", "zero")])
+@pytest.mark.parametrize("port", ["load", "spring"])
+def test_optimum_at_least_as_good_as_differential_evolution(spec, arch, ff, port):
+    st = Structure(arch, ff)
+    ours = synthesize_structure(spec, st, port, "rendered_stiffness")
+    de = de_optimum(spec, st, port, "rendered_stiffness", seed=1, maxiter=40)
+    assert ours.status == "certified" and de is not None
+    assert ours.rendered_stiffness >= de.objective * (1 - 1e-3)
+
+
+def test_infeasible_box_is_reported_with_best_margin():
+    """A box with no passive design: DOBt with zero feedforward at the spring port needs
+    K_imp near K with low K_p; forcing K_imp >= 1.5 K leaves nothing passive."""
+    data = load_spec(PAPER).model_dump(exclude={"source_hash"})
+    data["controller"].update(architecture=["dobt"], feedforward=["zero"], K_imp=[1.5 * 141350.0, 1e7])
+    for k in ("K_p", "K_d", "f_dob_hz", "K_imp", "B_imp"):
+        b = data["controller"][k]
+        data["controller"][k] = [b["lo"], b["hi"]] if isinstance(b, dict) else b
+    data["safety"]["port"] = "spring"
+    spec = spec_from_dict(data)
+    res = synthesize(spec)
+    r = res.results[0]
+    assert r.status == "infeasible"
+    assert r.design is None and r.best_margin < 0 and "best margin" in r.message
+    assert res.ok  # infeasible is an answer, not a failure
+
+
+def test_scaling_round_trip():
+    from conftest import RFSEA
+    sc = Scaling.build(["K_p", "K_d", "f_dob_hz", "K_imp"],
+                       {"K_p": (0.1, 10), "K_d": (0.01, 0.1), "f_dob_hz": (10, 100),
+                        "K_imp": (0.0, 1e7)}, RFSEA)
+    vals = [3.3, 0.047, 61.0, 2.2e5]
+    np.testing.assert_allclose(sc.to_physical(sc.to_scaled(vals)), vals, rtol=1e-13)
+    assert sc.kinds == ("log", "log", "log", "lin")
