@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -12,10 +13,6 @@ from rich.table import Table
 
 from .cli import app, err, fail, out, _fmt_omega
 from .errors import SynthError
-
-
-def gain_file_name(spec_name: str, structure, port: str, objective: str) -> str:
-    return f"{spec_name}__{structure.architecture}_{structure.feedforward}__{port}_{objective}.yaml"
 
 
 @app.command()
@@ -52,16 +49,19 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     structures = ps.controller.structures()
     targets = {}
     if outdir is not None:
+        from .gainfile import gain_file_name
+
         if outdir.exists() and not outdir.is_dir():
             fail(f"--outdir: {outdir} exists and is not a directory")
         for s in structures:
-            target = outdir / gain_file_name(ps.name, s, port, objective)
+            target = outdir / gain_file_name(ps, s)
             if target.exists() and not force:
                 fail(f"--outdir: {target} exists (use --force to overwrite)")
             targets[s.label] = target
 
     done: list[StructureResult] = []
     written: list[Path] = []
+    notes: list[str] = []  # warnings raised while writing gain files (discrete re-check)
     progress = Progress(TextColumn("[bold]synthesize[/] {task.description}"), BarColumn(),
                         TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                         console=err, transient=True, disable=as_json and not err.is_terminal)
@@ -80,9 +80,13 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
 
             outdir.mkdir(parents=True, exist_ok=True)
             for r in result.results:
-                if r.status == "certified":
+                if r.status != "certified":
+                    continue
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
                     written.append(write_gain_file(targets[r.structure.label], ps, r.design,
                                                    {port: r.certificate}, force=force))
+                notes.extend(str(w.message) for w in caught)
     except KeyboardInterrupt:
         err.print(f"synth: interrupted after {len(done)} of {len(structures)} structures; "
                   f"gain files written: {len(written)}", markup=False)
@@ -97,6 +101,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
         _print_table(result, ps)
         for p in written:
             out.print(f"wrote {p}", markup=False, highlight=False)
+    for note in notes:
+        err.print(f"synth: warning: {note}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(0 if result.ok else 1)
 
 
