@@ -113,5 +113,7 @@ from . import cli_synthesize  # noqa: E402,F401
 
 from . import cli_export  # noqa: E402,F401
 
+from . import cli_sim  # noqa: E402,F401
+
 if __name__ == "__main__":
     main()

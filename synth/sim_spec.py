@@ -178,7 +178,8 @@ class EnvironmentSpec(_Strict):
 
 
 def _default_envs():
-    return (EnvironmentSpec(stiffness_N_per_m=1.0e6), EnvironmentSpec(stiffness_N_per_m=1.0e7))
+    # a decade grid of stiff walls, 0.7 K to 70 K for the RFSEA (K = 141350 N/m)
+    return tuple(EnvironmentSpec(stiffness_N_per_m=k) for k in (1.0e5, 1.0e6, 1.0e7))
 
 
 class ValidationSpec(_Strict):
