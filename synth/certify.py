@@ -127,7 +127,16 @@ def min_real_part(R, D):
     """min over x >= 0 of R(x)/D(x) (D > 0), with its argmin x (inf for the limit)."""
     R = _trim(R)
     D = _trim(D)
-    cands = [(Fraction(R[0]) / D[0], Fraction(0))]
+    # a common root at x = 0 (e.g. Delta(0) = 0 when K_p = 0: a marginal mode that the
+    # stability test already rejects) is divided out; a remaining D(0) = 0 is a pole
+    while len(R) > 1 and len(D) > 1 and R[0] == 0 and D[0] == 0:
+        R, D = R[1:], D[1:]
+    if D[0] == 0:
+        if R[0] < 0 or (R[0] == 0 and all(r == 0 for r in R)):
+            return Fraction(-10**300) if R[0] < 0 else Fraction(0), Fraction(0)
+        cands = []
+    else:
+        cands = [(Fraction(R[0]) / D[0], Fraction(0))]
     # limit x -> inf
     if len(R) < len(D):
         lim = Fraction(0)
@@ -149,6 +158,8 @@ def min_real_part(R, D):
                 # relative refinement near large roots
                 pass
             cands.append((_frac_polyval(R, xm) / _frac_polyval(D, xm), xm))
+    if not cands:
+        return (lim, math.inf) if lim is not None else (Fraction(10**300), math.inf)
     best = min(cands, key=lambda t: t[0])
     if lim is not None and lim < best[0]:
         return lim, math.inf
@@ -190,7 +201,7 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
     Pcoef = [r + (shift - m) * d for r, d in _zip_pad(R, D)]
     real_part_ok = nonnegative_on_halfline(Pcoef)
     mn, xw = min_real_part(R, D)
-    margin = float(mn + shift)
+    margin = max(float(mn + shift), -math.inf)
     worst = math.inf if xw == math.inf else math.sqrt(float(xw))
     passive = stable and residue_ok and properness_ok and real_part_ok
     reasons = []

@@ -134,6 +134,16 @@ def _trim(c):
     return c
 
 
+def dc_ratio(num, den) -> float:
+    """lim_{s->0} num(s)/den(s) for ascending coefficient lists (inf for a pole at 0)."""
+    for a, b in zip(list(num) + [0.0] * len(den), den):
+        if b != 0:
+            return a / b
+        if a != 0:
+            return math.inf
+    return math.nan
+
+
 def polyval_asc(c, z):
     """Horner evaluation of an ascending coefficient list at z (array-friendly)."""
     out = 0 * z + c[-1] if hasattr(z, "shape") else c[-1]
@@ -212,8 +222,9 @@ class PortModel:
     # --- scalar metrics ------------------------------------------------------
     @property
     def dc_residue(self) -> float:
-        """lim_{s->0} s Z_s(s) = K_imp N_ref(0) / Delta(0) [N/m]."""
-        return self.design.gains.K_imp * self.forms["N_ref"][0] / self.forms["Delta"][0]
+        """lim_{s->0} s Z_s(s) = K_imp N_ref(0) / Delta(0) [N/m] (common roots at s = 0
+        divided out; inf for a higher-order pole)."""
+        return dc_ratio(self.numerator, self.delta)
 
     @property
     def rendered_stiffness(self) -> float:
@@ -223,7 +234,7 @@ class PortModel:
     @property
     def rendered_ratio_per_kimp(self) -> float:
         """Rendered stiffness per unit K_imp: N_ref(0) / Delta(0) (independent of K_imp)."""
-        return self.forms["N_ref"][0] / self.forms["Delta"][0]
+        return dc_ratio(self.forms["N_ref"], self.forms["Delta"])
 
     # --- LTI objects ----------------------------------------------------------
     def transfer_function(self, port: str = "spring"):

@@ -127,3 +127,14 @@ def test_nonnegative_on_halfline_known_cases():
     assert nonnegative_on_halfline([F(0), F(0), F(1), F(-2), F(1)])  # x^2 (x - 1)^2
     assert nonnegative_on_halfline([F(0), F(1), F(-2), F(1)])    # x (x - 1)^2
     assert not nonnegative_on_halfline([F(-1), F(3), F(-3), F(1)])  # (x - 1)^3
+
+
+def test_marginal_mode_at_dc_is_rejected_not_crashing():
+    """DOBm with K_p = 0 (allowed by the spec): Delta(0) = N_ref(0) = 0, a marginal mode
+    that cancels in Z_s.  The certificate must say 'unstable', and the rendered stiffness
+    is still the residue of Z_s at 0 (checked against the frequency response)."""
+    d = make_design("dobm", "zero", RFSEA, K_p=0.0)
+    c = certify(d, "load")
+    assert not c.passive and not c.stable
+    pm = PortModel.from_design(d)
+    np.testing.assert_allclose(pm.rendered_stiffness, abs(1e-6 * pm.z_spring(1e-6)), rtol=1e-5)
