@@ -301,6 +301,136 @@ def fig_z_region(spec: ProblemSpec, res: Resolution, tick) -> dict:
     return data
 
 
+# --------------------------------------------------------------------------- simulation
+#: K_imp multiples of the load-port maximum shown in Fig. PO_results.
+PO_FACTORS = (0.9, 1.1, 1.5)
+
+
+def _validate_module():
+    try:
+        from . import validate  # noqa: F401  (the simulation issue)
+    except Exception as e:
+        return None, f"synth.validate not importable ({type(e).__name__}: {e})"
+    return validate, ""
+
+
+def simulation_column(spec: ProblemSpec, table, tick) -> dict:
+    """Our "Simulation" column: the largest K_imp with every K_imp' in [0, K_imp]
+    coupled-stable with each default validation environment (exact Routh test of the
+    coupled characteristic polynomial, :func:`synth.validate.max_stable_stiffness`), at
+    the gains of the load-port K_imp optimum of each paper row."""
+    mod, why = _validate_module()
+    if mod is None:
+        return {"available": False, "reason": why}
+    from .sim_spec import parse_simulation
+
+    sim = parse_simulation(spec.simulation)
+    envs = [(e.stiffness_N_per_m, e.damping_Ns_per_m) for e in sim.validation.environments]
+    rows = {}
+    for r in table:
+        if not r["paper_row"]:
+            continue
+        g = r["load"].get("synth_k_imp_ratio_gains") or r["load"]["grid_k_imp_gains"]
+        if r["load"]["k_imp_ratio_method"] != "synthesize":
+            g = r["load"]["grid_k_imp_gains"]
+        if g is None:
+            continue
+        d = Design(spec.plant_model, Structure(r["architecture"], r["feedforward"],
+                                               spec.controller.gain_convention),
+                   Gains(g["K_p"], g["K_d"], g["f_dob_hz"], 0.0, g["B_imp"], spec.controller.q_damping))
+        m = mod.max_stable_stiffness(d, envs)
+        rows[r["paper_row"]] = {"eigen_max_ratio": m.eigen_max / spec.plant.K, "gains": g,
+                                "environments": [list(e) for e in envs]}
+        tick()
+    return {"available": True, "reason": "", "rows": rows}
+
+
+def coupled_stability_table(spec: ProblemSpec, quick: bool) -> dict:
+    """Table coupled_stab_table: FP/FN counts of the port conditions against coupled
+    stability (:func:`synth.validate.validate`, the paper's grid of controller settings)."""
+    mod, why = _validate_module()
+    if mod is None:
+        return {"available": False, "reason": why}
+    from .sim_spec import parse_simulation
+
+    sim = parse_simulation(spec.simulation)
+    if quick:  # the end points of each range of the paper's grid only
+        v = sim.validation
+        ends = {k: tuple(sorted({getattr(v, k)[0], getattr(v, k)[-1]})) for k in ("K_p", "K_d", "f_dob_hz")}
+        sim = sim.model_copy(update={"validation": v.model_copy(update=ends)})
+    res = mod.validate(spec.plant_model, sim, spec.controller.gain_convention,
+                       spec.controller.q_damping, confirm=not quick, max_stiffness=False)
+    d = res.to_dict()
+    return {"available": True, "reason": "", "by_structure": d["by_structure"],
+            "by_setting": d["by_setting"], "settings": d["settings"],
+            "ground_truth": d["ground_truth"], "confirmations": d["confirmations"],
+            "notes": d["notes"], "seconds": d["seconds"]}
+
+
+def po_results(spec: ProblemSpec, table, quick: bool, tick) -> dict:
+    """Fig. PO_results: passivity-observer energies of a hammer strike on the load, for each
+    paper row at its load-port optimum gains, at K_imp = PO_FACTORS x the load-port maximum."""
+    try:
+        from .simulate import simulate
+    except Exception as e:
+        return {"available": False, "reason": f"synth.simulate not importable ({type(e).__name__})"}
+    cfg = {"scenario": "hammer", "controller": "continuous", "duration_s": 0.5 if quick else 1.0}
+    out = {"available": True, "reason": "", "config": cfg, "series": {}}
+    for r in table:
+        if not r["paper_row"]:
+            continue
+        g = r["load"]["grid_k_imp_gains"] if r["load"]["k_imp_ratio_method"] != "synthesize" \
+            else r["load"]["synth_k_imp_ratio_gains"]
+        if g is None:
+            continue
+        d = Design(spec.plant_model, Structure(r["architecture"], r["feedforward"],
+                                               spec.controller.gain_convention),
+                   Gains(g["K_p"], g["K_d"], g["f_dob_hz"], 0.0, g["B_imp"], spec.controller.q_damping))
+        kmax = g["K_imp"]
+        runs = []
+        for fac in PO_FACTORS:
+            res = simulate(d.with_gains(K_imp=fac * kmax), cfg, scenario="hammer")
+            step = max(1, len(res.t) // 1500)
+            runs.append({"factor": fac, "K_imp": fac * kmax, "t": res.t[::step].tolist(),
+                         "E_load": res.energy["load"][::step].tolist(),
+                         "E_spring": res.energy["spring"][::step].tolist(),
+                         "E_min": res.energy_min, "violated": res.passivity_violated,
+                         "tolerance_J": res.energy_tolerance, "verdict": res.verdict.kind})
+            tick()
+        out["series"][f"{r['architecture']}/{r['feedforward']}"] = {"gains": g, "runs": runs}
+    return out
+
+
+def _plot_po(data, path: Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = list(data["series"])
+    fig, axs = plt.subplots(2, len(keys), figsize=(4.2 * len(keys), 6.5), constrained_layout=True,
+                            squeeze=False)
+    for j, key in enumerate(keys):
+        a, f = key.split("/")
+        for run, col in zip(data["series"][key]["runs"], ("C2", "C1", "C3")):
+            lab = f"K_imp = {run['factor']:g} x load max ({run['verdict']})"
+            axs[0, j].plot(run["t"], run["E_load"], color=col, label=lab)
+            axs[1, j].plot(run["t"], run["E_spring"], color=col, label=lab)
+        axs[0, j].set_title(f"{label(a, f)}\nload port: E = int tau_e w_l dt", fontsize=9)
+        axs[1, j].set_title("spring port: E = int tau_s w_l dt", fontsize=9)
+        for i in range(2):
+            ax = axs[i, j]
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel("energy into the SEA [J]")
+            ax.set_yscale("symlog", linthresh=1e-3)
+            ax.axhline(0.0, color="k", lw=0.6)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+    fig.suptitle("Passivity observer, hammer strike on the load (continuous controller); "
+                 "E < 0 = passivity violated", fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 # --------------------------------------------------------------------------- output
 def _nan(v):
     return None if (isinstance(v, float) and not math.isfinite(v)) else v
@@ -460,15 +590,17 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     """Regenerate the paper's tables and figures into ``out_dir``.
 
     ``progress(stage, done, total)`` is called as work completes.  ``use_synthesis``
-    None uses :func:`synth.synthesis.synthesize` for the table when it is importable.
+    None uses :func:`synth.synthesis.synthesize` for the table when it is importable and
+    the run is not ``quick`` (the quick run uses the exact box grid only, and the end
+    points of the paper's validation grid).
     """
     t0 = time.perf_counter()
     spec = load_spec(spec_path)
     res = Resolution.make(quick)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    if use_synthesis is None:
-        use_synthesis = _synthesis_available()
+    if use_synthesis is None:  # the quick (CI) run uses the exact grid only
+        use_synthesis = (not quick) and _synthesis_available()
     K = spec.plant.K
 
     nbox = 0
@@ -479,7 +611,8 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     totals = {"table stiff_results": n_table,
               "fig max_stiff_no_cff": 4 * 2 * res.sweep,
               "fig max_stiff_compare": 5 * res.sweep,
-              "fig z-region_cff_comparison": 5 * (res.sweep + 1)}
+              "fig z-region_cff_comparison": 5 * (res.sweep + 1),
+              "simulation column": 3, "fig PO_results": 3 * len(PO_FACTORS)}
     state = {"stage": "", "done": 0}
 
     def ticker(stage):
@@ -506,6 +639,15 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     t = time.perf_counter()
     zr = fig_z_region(spec, res, ticker("fig z-region_cff_comparison"))
     timings["fig z-region_cff_comparison"] = time.perf_counter() - t
+    t = time.perf_counter()
+    sim_col = simulation_column(spec, table, ticker("simulation column"))
+    timings["simulation column"] = time.perf_counter() - t
+    t = time.perf_counter()
+    coupled = coupled_stability_table(spec, quick)
+    timings["table coupled_stab_table"] = time.perf_counter() - t
+    t = time.perf_counter()
+    po = po_results(spec, table, quick, ticker("fig PO_results"))
+    timings["fig PO_results"] = time.perf_counter() - t
 
     files = []
     # ---- CSVs
@@ -560,7 +702,26 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     _plot_z_region(zr, out / "z-region_cff_comparison.png")
     files += ["max_stiff_no_cff.png", "max_stiff_compare.png", "z-region_cff_comparison.png"]
 
-    sim = _simulation_status()
+    if po["available"]:
+        rows = [[key, run["factor"], run["K_imp"], tt, el, es]
+                for key, sr in po["series"].items() for run in sr["runs"]
+                for tt, el, es in zip(run["t"], run["E_load"], run["E_spring"])]
+        _write_csv(out / "PO_results.csv", ["structure", "k_imp_factor", "K_imp_N_per_m", "t_s",
+                                            "E_load_J", "E_spring_J"], rows)
+        _plot_po(po, out / "PO_results.png")
+        files += ["PO_results.csv", "PO_results.png"]
+    if coupled["available"]:
+        rows = [[st, port, c["false_positive"], c["false_negative"], c["true_positive"],
+                 c["true_negative"], c["n"], *PAPER_COUPLED[port].get(st.split("/")[0], ("", ""))]
+                for st, per in coupled["by_setting"].items() for port, c in per.items()]
+        _write_csv(out / "coupled_stab_table.csv", ["structure", "port", "FP", "FN", "TP", "TN", "n",
+                                                    "paper_FP", "paper_FN"], rows)
+        files.append("coupled_stab_table.csv")
+    sim = {"column": sim_col, "coupled": coupled,
+           "po": {k: v for k, v in po.items() if k != "series"} | (
+               {"summary": {key: [{kk: run[kk] for kk in ("factor", "K_imp", "E_min", "violated", "verdict")}
+                                  for run in sr["runs"]] for key, sr in po["series"].items()}}
+               if po["available"] else {})}
     seconds = time.perf_counter() - t0
     results = {
         "spec": spec.name, "spec_sha256": spec.source_hash, "quick": quick,
@@ -575,7 +736,7 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     }
     (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2, allow_nan=False))
     files.append("results.json")
-    (out / "REPORT.md").write_text(report_markdown(results, table, zr, K))
+    (out / "REPORT.md").write_text(report_markdown(results, table, zr, K, po))
     files.append("REPORT.md")
     return Reproduction(out, quick, seconds, table, files, results)
 
@@ -592,8 +753,36 @@ def _jsonable(o):
     return o
 
 
-def report_markdown(results: dict, table, zr, K) -> str:
+def _coupled_markdown(c) -> str:
+    if not c["available"]:
+        return ("Not reproduced: " + c["reason"] + ".  The paper reports, over 80 experiments, "
+                "FP/FN = 0/12 (DOBm) and 0/15 (DOBt) for spring-port passivity and 0/0 and 1/0 "
+                "for load-port passivity.")
+    st = c["settings"]
+    lines = ["| structure | port | FP (ours) | FN (ours) | n | FP (paper) | FN (paper) |",
+             "|---|---|---|---|---|---|---|"]
+    for s_, per in c["by_setting"].items():
+        for port, n in per.items():
+            p = PAPER_COUPLED[port].get(s_.split("/")[0])
+            lines.append(f"| {s_} | {port} | {n['false_positive']} | {n['false_negative']} | {n['n']} | "
+                         f"{p[0] if p else '-'} | {p[1] if p else '-'} |")
+    envs = ", ".join(f"K_e = {e['stiffness_N_per_m']:g} N/m, B_e = {e['damping_Ns_per_m']:g} N s/m"
+                     for e in st["environments"])
+    conf = c["confirmations"]
+    agree = sum(x["agree"] for x in conf)
+    return ("\n".join(lines) + "\n\n" +
+            f"Per controller setting ({st['n_settings_per_structure']} per structure: K_p in {st['K_p']}, "
+            f"K_d in {st['K_d']} s, f_dob in {st['f_dob_hz']} Hz, K_imp = {st['K_imp']:g} N/m, "
+            f"B_imp = {st['B_imp']:g} N s/m, the paper's ranges); a setting counts as stable if it is "
+            f"coupled-stable with every environment ({envs}).  Ground truth: {c['ground_truth']}"
+            + (f"; {agree} of {len(conf)} sampled cases confirmed by time-domain simulation." if conf else
+               "; no time-domain confirmation in the quick run.")
+            + ("\n\n" + "\n".join(f"- note: {n}" for n in c["notes"]) if c["notes"] else ""))
+
+
+def report_markdown(results: dict, table, zr, K, po=None) -> str:
     sim = results["simulation"]
+    col = sim["column"]
     zrows = []
     for key, v in zr["series"].items():
         a, f = key.split("/")
@@ -605,6 +794,36 @@ def report_markdown(results: dict, table, zr, K) -> str:
               "certified value is reported" if results["used_synthesize"] else
               "an exact grid over the box (`synthesize` was not available): a certified lower "
               "bound on the box optimum")
+    if col["available"]:
+        simtab = ["| row | ours: max coupled-stable K_imp/K | paper simulation | paper experiment |",
+                  "|---|---|---|---|"]
+        for a, v in col["rows"].items():
+            simtab.append(f"| {ARCH_LABEL[a]} | {_fmt(v['eigen_max_ratio'])} | "
+                          f"{PAPER_STIFF[a]['simulation']:g} | ~{PAPER_STIFF[a]['experiment']:g} |")
+        envs = next(iter(col["rows"].values()))["environments"] if col["rows"] else []
+        simtxt = ("\n".join(simtab) + "\n\nOurs: the largest K_imp such that every K_imp' in [0, K_imp] "
+                  "is coupled-stable (exact Routh test of the coupled characteristic polynomial) with "
+                  "each linear environment (K_e [N/m], B_e [N s/m]) in " + str(envs) + ", at the gains of "
+                  "the load-port optimum of the row.  The paper does not state its simulation's "
+                  "environment.")
+    else:
+        simtxt = ("Simulation column not reported: " + col["reason"] + ".  The paper reports "
+                  "1.93 / 1.93 / 1.85 (simulation) and ~1.7 / ~1.8 / ~1.65 (experiment).")
+    if po and po.get("available"):
+        lines = ["| structure | K_imp / load max | min E_load [J] | min E_spring [J] | load violated | detector |",
+                 "|---|---|---|---|---|---|"]
+        for key, sr in po["series"].items():
+            for run in sr["runs"]:
+                lines.append(f"| {key} | {run['factor']:g} | {run['E_min']['load']:.3g} | "
+                             f"{run['E_min']['spring']:.3g} | {run['violated']['load']} | {run['verdict']} |")
+        potxt = ("![passivity observer](PO_results.png)\n\nData: `PO_results.csv`.  Hammer strike "
+                 f"(scenario `hammer`, defaults of `synth.sim_spec.HammerSpec`), {po['config']['controller']} "
+                 f"controller, {po['config']['duration_s']} s, at the load-port optimum gains of each row, "
+                 f"K_imp = {', '.join(f'{f:g}' for f in PO_FACTORS)} x its load-port maximum.  Passivity "
+                 f"observer E(t) = integral of force x load velocity; E < -{sr['runs'][0]['tolerance_J']:g} J "
+                 "counts as a violation.\n\n" + "\n".join(lines))
+    else:
+        potxt = "Not reproduced: " + (po or {}).get("reason", "simulator not available") + "."
     return f"""# Reproduction of Haninger, Asignacion & Oh (ICRA 2020)
 
 Generated by `synth reproduce` from `{results['spec']}` (sha256 `{results['spec_sha256'][:12]}`),
@@ -622,8 +841,9 @@ rows have no paper value.  The paper's column most plausibly means K_imp/K (see
 `docs/reproduction.md`).
 
 {table_markdown(table)}
-Simulation and experiment columns: the paper reports 1.93 / 1.93 / 1.85 (simulation)
-and ~1.7 / ~1.8 / ~1.65 (experiment).  {'Simulator available.' if sim['available'] else 'Our simulation column is not reported: ' + sim['reason'] + '.'}
+### Simulation column
+
+{simtxt}
 
 ## Fig. max_stiff_no_cff
 
@@ -652,9 +872,13 @@ table.  Gains K_p = {FIXED['K_p']}, K_d = {FIXED['K_d']} s, f_dob = {FIXED['f_do
 Data: `max_stiff_compare.csv`.  K_d = {COMPARE['K_d']} s, f_dob = {COMPARE['f_dob_hz']} Hz,
 B_imp = 0 (the paper's caption), load port.
 
-## Table coupled_stab_table and Fig. PO_results
+## Table coupled_stab_table
 
-{'(simulator available: see the simulation section)' if sim['available'] else 'Not reproduced: ' + sim['reason'] + '. The paper reports FP/FN = 0/12 (DOBm) and 0/15 (DOBt) for spring-port passivity, 0/0 and 1/0 for load-port passivity, over 80 experiments.'}
+{_coupled_markdown(sim['coupled'])}
+
+## Fig. PO_results
+
+{potxt}
 
 ## Timing
 

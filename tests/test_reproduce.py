@@ -308,6 +308,13 @@ def test_reproduce_quick_cli(tmp_path):
     for name in ("max_stiff_no_cff.png", "max_stiff_compare.png", "z-region_cff_comparison.png"):
         assert f"]({name})" in report
     res = json.loads((out / "results.json").read_text())
+    sim = res["simulation"]
+    if sim["po"]["available"]:  # the simulator has landed: its figure and table too
+        assert (out / "PO_results.png").read_bytes()[:4] == b"\x89PNG"
+        assert "](PO_results.png)" in report
+    if sim["coupled"]["available"]:
+        assert (out / "coupled_stab_table.csv").stat().st_size > 50
+        assert "| dobm/zero | load |" in report
     rows = {(r["architecture"], r["feedforward"]): r for r in res["stiff_results"]}
     # the quick grid contains the corners, so the table finds at least the pinned corner values
     assert rows[("none", "zero")]["load"]["k_imp_ratio"] >= BOX_OPT_LOAD["none"] * (1 - RTOL_EXACT)
@@ -318,3 +325,22 @@ def test_reproduce_quick_cli(tmp_path):
             e = row[port]
             if res["used_synthesize"] and e.get("synth_k_imp_ratio") is not None:
                 assert e["synth_k_imp_ratio"] >= e["grid_k_imp_ratio"] * (1 - 1e-3)
+
+
+@pytest.mark.parametrize("a,f", [("none", "zero"), ("dobm", "zero"), ("dobt", "original")])
+def test_synthesize_reaches_the_exact_box_values(a, f):
+    """Two methods for one answer: synthesize's certified optimum over the box is at
+    least the best exact value at the box corners (synthesize found these corners in the
+    full run; benchmarks/results/reproduce_paper.json)."""
+    from synth.reproduce import synthesized_optimum
+
+    so = synthesized_optimum(SPEC, Structure(a, f), "load", "k_imp")
+    assert so["status"] == "certified"
+    corners = [_hi(a, f, Gains(kp, kd, fq, 0.0), "load")
+               for kp in (0.1, 10.0) for kd in (0.01, 0.1) for fq in (10.0, 100.0)]
+    best = np.nanmax(np.array(corners, dtype=float))
+    assert so["value"] >= best * (1 - 1e-6)
+    # and it is certified: the design it returns is passive at the load port
+    d = Design(PLANT, Structure(a, f), Gains(**{k: so["gains"][k] for k in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")}))
+    from synth.certify import certify
+    assert certify(d, "load").passive
