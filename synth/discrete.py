@@ -27,15 +27,22 @@ Discretisation (``docs/gain-file.md``, "Discretisation"):
   differentiator would put an undamped pole at z = -1; the roll-off moves it to
   ``z = (2/T - w_d)/(2/T + w_d)`` (-0.939 at the default).
 
-Sampled-data re-check (``docs/gain-file.md``, "Discrete certificate"): the standard
-first-harmonic approximation.  The controller is the discrete blocks evaluated at
-``z = e^{j w T}``, its output passes a zero-order hold ``(1 - e^{-j w T})/(j w T)`` and a
-computation delay ``e^{-j w T d}`` to the continuous plant; the measurements are sampled
-without anti-alias filter and aliasing is neglected.  Re Z_s of that loop is evaluated on
-a dense log grid up to Nyquist and every local minimum is refined (bounded Brent).
+Sampled-data re-check (``docs/gain-file.md``, "Discrete certificate"): the load velocity
+is imposed as a sinusoid ``w_l = e^{j w t}``; the controller (the discrete blocks at
+``z = e^{j w T}``) sees the samples of the plant signals, its output reaches the
+continuous plant through a zero-order hold after ``delay_samples`` samples.  The samples
+of the plant outputs are ``P_w(jw) + z^-d G(z) U`` with ``G`` the exact ZOH discretisation
+of the plant (this sums every alias of the held input exactly), so the controller output
+``U`` and the fundamental of the continuous spring force follow in closed form per
+frequency: ``Z_s(w)`` is that fundamental over ``w_l``, and since the harmonics of tau_s
+are orthogonal to a sinusoidal ``w_l``, ``Re Z_s(w) |w_l|^2 / 2`` is exactly the mean power
+into the actuator.  It is exact for single sinusoids; a sampled-data loop is periodically
+time-varying, so this is not a proof of passivity for every input.  (No anti-alias
+filter is modelled: the measured signals are sampled as they are.)  Re Z_s is evaluated
+on a dense log grid up to Nyquist and every local minimum is refined (bounded Brent).
 Internal stability is checked exactly in the sampled model (ZOH-discretised plant, the
-discrete controller, the delay): the roots of its characteristic polynomial.  This is a
-numeric check, not an exact certificate.
+runtime difference equations, the delay): the eigenvalues of the closed loop.  Numeric
+(floating point), not an exact certificate.
 """
 from __future__ import annotations
 
@@ -303,14 +310,58 @@ def zoh_delay(omega, sample_rate_hz: float, delay_samples: int):
     return zoh * np.exp(-1j * wT * delay_samples)
 
 
+def zoh_plant(design: Design, sample_rate_hz: float):
+    """Exact zero-order-hold discretisation (Phi, Gamma) of the plant x = (w_m, tau_s), input u."""
+    from scipy.linalg import expm
+
+    p = design.plant
+    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+    Bu = np.array([[1.0 / p.J_m], [0.0]])
+    E = expm(np.block([[A, Bu], [np.zeros((1, 3))]]) / sample_rate_hz)
+    return E[:2, :2], E[:2, 2]
+
+
+def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_samples: int,
+               aliasing: bool = True, zoh=None):
+    """Fundamental of tau_s / w_l of the sampled-data loop, w_l = e^{j w t} imposed.
+
+    Plant: y = P_w w_l + P_u u_plant (rows of synth.derive.block_equations), u_plant the
+    ZOH of u delayed d samples.  The samples of y are Y = P_w(jw) + z^-d G(z) U with G the
+    exact ZOH discretisation of P_u (it sums every alias of the ZOH output exactly), the
+    controller U = K(z) Y, so U = K P_w / (1 - z^-d K G); the fundamental of the continuous
+    tau_s is P_w,tau + P_u,tau(jw) H0(jw) U with H0 the ZOH-and-delay response.
+    ``aliasing=False`` replaces z^-d G by P_u H0 (the first-harmonic approximation).
+    """
+    p = design.plant
+    w = np.asarray(omega, dtype=float)
+    s = 1j * w
+    den = s * (p.J_m * s + p.B_m) + p.K * p.N**2
+    pw_t, pw_m = p.K * (p.J_m * s + p.B_m) / den, -p.K * p.N / den
+    pu_t, pu_m = p.K * p.N / den, s / den
+    h0 = zoh_delay(w, sample_rate_hz, delay_samples)
+    if aliasing:
+        Phi, Gam = zoh_plant(design, sample_rate_hz) if zoh is None else zoh
+        z = np.exp(s / sample_rate_hz)
+        (a, b), (c, d) = Phi
+        det = (z - a) * (z - d) - b * c
+        zd = z ** (-delay_samples)
+        a_m = zd * ((z - d) * Gam[0] + b * Gam[1]) / det
+        a_t = zd * (c * Gam[0] + (z - a) * Gam[1]) / det
+    else:
+        a_t, a_m = h0 * pu_t, h0 * pu_m
+    kpw = ch["tau_s"] * pw_t + ch["omega_m"] * pw_m + ch["theta_l"] / s + ch["omega_l"]
+    ka = ch["tau_s"] * a_t + ch["omega_m"] * a_m
+    return pw_t + pu_t * h0 * kpw / (1.0 - ka)
+
+
 def sampled_z_spring(design: Design, omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
                      delay_samples: int = DEFAULT_DELAY_SAMPLES, blocks: DiscreteBlocks | None = None,
-                     **discretize_options) -> np.ndarray:
-    """Sampled-data Z_s(j omega) [N s/m] (first-harmonic approximation, module docstring)."""
+                     aliasing: bool = True, **discretize_options) -> np.ndarray:
+    """Sampled-data Z_s(j omega) [N s/m]: the fundamental of tau_s for w_l = e^{j omega t}."""
     if blocks is None:
         blocks = discretize(design, sample_rate_hz, **discretize_options)
     ch = discrete_controller_response(blocks, omega)
-    return _z_from_channels(design, omega, ch, zoh_delay(omega, blocks.sample_rate_hz, delay_samples))
+    return _z_sampled(design, omega, ch, blocks.sample_rate_hz, delay_samples, aliasing)
 
 
 def sampled_re_z_spring(design: Design, omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
@@ -332,16 +383,11 @@ def sampled_loop_poles(design: Design, blocks: DiscreteBlocks, delay_samples: in
     is the state space of the runtime difference equations
     (:meth:`synth.runtime.Controller.state_space`); ``delay_samples`` delay states carry u.
     """
-    from scipy.linalg import expm, eigvals
+    from scipy.linalg import eigvals
 
     from .runtime import Controller
 
-    p = design.plant
-    T = blocks.T
-    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
-    Bu = np.array([1.0 / p.J_m, 0.0])
-    E = expm(np.block([[A, Bu[:, None]], [np.zeros((1, 3))]]) * T)   # exact ZOH
-    Phi, Gam = E[:2, :2], E[:2, 2]
+    Phi, Gam = zoh_plant(design, blocks.sample_rate_hz)
     ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
                       blocks.sample_rate_hz, delay_samples)
     Ac, Bc, Cc, Dc = ctrl.state_space()
@@ -394,10 +440,11 @@ class SampledDataCheck:
 
 
 def _method(n):
-    return (f"sampled-data first-harmonic approximation: discrete controller at exp(jwT), "
-            f"ZOH and computation delay, continuous plant, aliasing neglected; Re Z_s on "
-            f"{n} log-spaced points up to Nyquist, each local minimum refined by bounded Brent; "
-            f"stability from the roots of the ZOH-sampled closed-loop polynomial (numeric)")
+    return (f"sampled-data steady state for a sinusoidal load velocity: discrete controller at "
+            f"exp(jwT), ZOH and computation delay, exact ZOH-discretised plant (all aliases), "
+            f"fundamental of tau_s; Re Z_s on {n} log-spaced points up to Nyquist, each local "
+            f"minimum refined by bounded Brent; stability from the eigenvalues of the sampled "
+            f"closed loop (numeric, floating point)")
 
 
 def minimize_on_grid(fun, w_lo: float, w_hi: float, points: int = 4000):
@@ -436,9 +483,9 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
     if blocks is None:
         blocks = discretize(design, sample_rate_hz, **discretize_options)
     w_nyq = math.pi * blocks.sample_rate_hz
-    hold = lambda w: zoh_delay(w, blocks.sample_rate_hz, delay_samples)  # noqa: E731
-    re_z = lambda w: _z_from_channels(design, w, discrete_controller_response(blocks, w),  # noqa: E731
-                                      hold(w)).real
+    zoh = zoh_plant(design, blocks.sample_rate_hz)
+    re_z = lambda w: _z_sampled(design, w, discrete_controller_response(blocks, w),  # noqa: E731
+                                blocks.sample_rate_hz, delay_samples, zoh=zoh).real
     mn, w_worst = minimize_on_grid(re_z, omega_min, w_nyq, points)
     poles = sampled_loop_poles(design, blocks, delay_samples)
     rho = float(np.max(np.abs(poles))) if poles.size else 0.0

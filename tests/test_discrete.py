@@ -123,7 +123,7 @@ def test_q_cutoff_above_nyquist_rejected():
 
 
 @pytest.mark.parametrize("arch,ff", [("none", "zero"), ("dobm", "proposed"), ("dobt", "proposed")])
-def test_sampled_data_converges_to_continuous(arch, ff):
+def test_sampled_data_converges_to_continuous(arch, ff):  # noqa: D103
     """As fs -> inf with no delay, the sampled-data Z_s tends to the continuous Z_s, and the
     sampled-data load margin tends to the exact continuous margin (synth.certify)."""
     d = design(arch, ff, plant=PLANT)
@@ -200,3 +200,59 @@ def test_sampled_re_z_spring_grid_function():
     d = design("dobt", "proposed", plant=PLANT)
     w = np.linspace(1.0, 3000.0, 7)
     assert_allclose(sampled_re_z_spring(d, w, 1000.0, 1), sampled_z_spring(d, w, 1000.0, 1).real)
+
+
+def _simulated_z_spring(d, fs, delay, periods, samples, sub=20, settle=2000):
+    """Independent measurement of the sampled-data Z_s: the runtime controller in closed
+    loop with the exact continuous plant (w_m, tau_s; ZOH input, `delay` samples late),
+    the load velocity w_l = sin(w t) imposed, w = 2 pi periods / (samples T); the
+    fundamental of the continuous tau_s(t) is projected over `samples` samples (the
+    steady state is periodic with that window) on `sub` points per sample."""
+    from scipy.linalg import expm
+
+    from synth.runtime import Controller
+
+    T = 1.0 / fs
+    w = 2 * math.pi * periods / (samples * T)
+    p = d.plant
+    A = np.zeros((4, 4))            # x = (w_m, tau_s, sin wt, cos wt)
+    A[0, 0], A[0, 1], A[1, 0], A[1, 2] = -p.B_m / p.J_m, -p.N / p.J_m, p.K * p.N, p.K
+    A[2, 3], A[3, 2] = w, -w
+    Bu = np.array([[1 / p.J_m], [0.0], [0.0], [0.0]])
+    h = T / sub
+    E = expm(np.block([[A, Bu], [np.zeros((1, 5))]]) * h)
+    Phi, Gam = E[:4, :4], E[:4, 4]
+    ctrl = Controller.from_design(d, fs, delay)
+    x = np.array([0.0, 0.0, 0.0, 1.0])
+    line = [0.0] * delay
+    n0 = samples * math.ceil(settle / samples)
+    acc = 0j
+    for k in range(n0 + samples):
+        u = ctrl.step(x[1], x[0], (1.0 - x[3]) / w, x[2])   # theta_l = int_0^t sin
+        if delay:
+            line.append(u)
+            u = line.pop(0)
+        for j in range(sub):
+            if k >= n0:
+                acc += x[1] * np.exp(-1j * w * (k * sub + j) * h) * h
+            x = Phi @ x + Gam * u
+    # w_l = Im e^{jwt}, tau_s = Im(Z e^{jwt}): the projection 2/T_w int tau e^{-jwt} is Z/j
+    return w, 1j * 2 * acc / (samples * T)
+
+
+@pytest.mark.parametrize("arch,ff", [("none", "proposed"), ("dobm", "proposed"), ("dobt", "proposed")])
+def test_sampled_data_z_matches_time_domain_sampled_loop(arch, ff):
+    """Two methods: the frequency-domain sampled-data Z_s (exact ZOH plant, all aliases)
+    against a simulation of the sampled loop with the exact continuous plant.  Measured
+    agreement 1e-12 .. 1.3e-9.  The first-harmonic approximation (aliasing=False) is
+    visibly worse for DOBm, which feeds back the motor velocity (relative degree 1 to u):
+    2.8e-5 at 31 rad/s."""
+    d = design(arch, ff, plant=PLANT, gains=Gains(1.0, 0.05, 50.0, 141350.0, 5.0))
+    for periods, samples in ((1, 200), (1, 20), (3, 8)):      # 31, 314, 2356 rad/s
+        w, z_sim = _simulated_z_spring(d, 1000.0, 1, periods, samples)
+        z_fd = sampled_z_spring(d, np.array([w]), 1000.0, 1)[0]
+        assert abs(z_fd - z_sim) <= 1e-8 * abs(z_sim), (w, z_fd, z_sim)
+    if arch == "dobm":
+        w, z_sim = _simulated_z_spring(d, 1000.0, 1, 1, 200)
+        z_fh = sampled_z_spring(d, np.array([w]), 1000.0, 1, aliasing=False)[0]
+        assert abs(z_fh - z_sim) > 1e-5 * abs(z_sim)
