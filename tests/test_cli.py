@@ -1,0 +1,87 @@
+"""The CLI end to end: every shipped problem spec runs, JSON shapes, exit codes."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+PROBLEMS = sorted((ROOT / "problems").glob("*.yaml"))
+
+
+def synth(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "synth", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def _all_fixed(path):
+    from synth.spec import load_spec
+    return not load_spec(path).controller.free_parameters()
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=[p.name for p in PROBLEMS])
+def test_every_problem_runs_through_the_cli(path, tmp_path):
+    if _all_fixed(path):
+        r = synth("check", path, "--json")
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(r.stdout)
+        assert doc["results"]
+        for res in doc["results"]:
+            assert set(res) >= {"architecture", "feedforward", "rendered_stiffness", "rendered_ratio",
+                                "k_imp_ratio", "spring", "load"}
+            for port in ("spring", "load"):
+                assert set(res[port]) >= {"passive", "margin", "worst_omega"}
+    else:
+        r = synth("synthesize", path, "--json", "-o", tmp_path / "out")
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(r.stdout)
+        assert set(doc) == {"spec", "port", "objective", "results"}
+        files = list((tmp_path / "out").iterdir())
+        certified = [x for x in doc["results"] if x["status"] == "certified"]
+        assert len(files) == len(certified) > 0
+        for x in certified:
+            assert set(x["gains"]) == {"K_p", "K_d", "f_dob_hz", "B_imp", "K_imp"}
+            assert x["certificate"]["passive"] is True
+        # every written gain file re-verifies against its spec
+        for f in files:
+            v = synth("check", path, "--gains", f, "--json")
+            assert v.returncode == 0, v.stderr
+            port = doc["port"]
+            assert json.loads(v.stdout)["results"][0][port]["passive"] is True
+
+
+def test_check_text_output_names_both_ports():
+    r = synth("check", ROOT / "problems" / "rfsea_fixed.yaml")
+    assert r.returncode == 0
+    assert "spring" in r.stdout and "load" in r.stdout and "dobt/proposed" in r.stdout
+
+
+def test_check_rejects_free_parameters_in_one_line():
+    r = synth("check", ROOT / "problems" / "rfsea_icra2020.yaml")
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "controller.K_p" in lines[0] and "Traceback" not in r.stderr
+
+
+def test_synthesize_refuses_to_overwrite(tmp_path):
+    spec = ROOT / "problems" / "rfsea_icra2020.yaml"
+    out = tmp_path / "o"
+    out.mkdir()
+    from synth.gainfile import gain_file_name
+    from synth.model import Structure
+    from synth.spec import load_spec
+    victim = out / gain_file_name(load_spec(spec), Structure("none", "zero"))
+    victim.write_text("precious\n")
+    r = synth("synthesize", spec, "-o", out)
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert victim.read_text() == "precious\n"
+    assert [p.name for p in out.iterdir()] == [victim.name]
+
+
+@pytest.mark.parametrize("args,needle", [(["--port", "elbow"], "--port"),
+                                         (["--objective", "speed"], "--objective"),
+                                         (["--time-limit", "-1"], "--time-limit")])
+def test_synthesize_bad_options(args, needle):
+    r = synth("synthesize", ROOT / "problems" / "rfsea_icra2020.yaml", *args)
+    assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
