@@ -33,6 +33,7 @@ from __future__ import annotations
 from array import array
 
 SECTIONS = ("C", "C_ff", "Q", "F")          # order of the sections in the coefficient array
+_C, _CFF, _Q, _F = range(4)
 
 
 def _sos(c, z, i, x):
@@ -69,7 +70,7 @@ class Controller:
             self._coef[5 * i:5 * i + 5] = array("d", vals)
         self._dob = architecture != "none"
         self._dobm = architecture == "dobm"
-        self._bq0 = self._coef[10]
+        self._bq0 = self._coef[5 * _Q]       # b0 of Q: its direct feedthrough
         if self._dob and not self._bq0 < 1.0:
             raise ValueError("Q section has b0 >= 1: the DOB loop has no solution")
         self.tau_ref = 0.0                   # last tau_ref [N]
@@ -106,13 +107,14 @@ class Controller:
         """One sample: measurements in, motor torque command u [N m] out."""
         c, z = self._coef, self._z
         tau_ref = self.K_imp * theta_l + self.B_imp * omega_l
-        v = _sos(c, z, 0, tau_ref - tau_s) + _sos(c, z, 1, tau_ref)
+        v = _sos(c, z, _C, tau_ref - tau_s) + _sos(c, z, _CFF, tau_ref)
         self.tau_ref = tau_ref
         if not self._dob:
             return v
-        p = _sos(c, z, 3, omega_m if self._dobm else tau_s)
-        u = (v - p + z[4]) / (1.0 - self._bq0)
-        self.dhat = p - _sos(c, z, 2, u)
+        p = _sos(c, z, _F, omega_m if self._dobm else tau_s)
+        zq = z[2 * _Q]                       # Q(u)[k] = bq0 u[k] + zq
+        u = (v - p + zq) / (1.0 - self._bq0)
+        self.dhat = p - _sos(c, z, _Q, u)    # advances the Q state with the final u
         return u
 
     def state_space(self):
