@@ -191,6 +191,20 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
             row.append(f"{c.false_negative} ({pc['false_negative']})" if pc else f"{c.false_negative}")
         t.add_row(*row)
     out.print(t)
+    if res.counts_sampled:
+        ts = Table(title=f"same, ground truth = the sampled-data loop (runtime controller at "
+                         f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, ZOH)")
+        ts.add_column("")
+        for s in arch_cols:
+            ts.add_column(f"{s}\n# FP", justify="right")
+            ts.add_column(f"{s}\n# FN", justify="right")
+        for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
+            row = [name]
+            for s in arch_cols:
+                c = res.counts_sampled[s][port]
+                row += [str(c.false_positive), str(c.false_negative)]
+            ts.add_row(*row)
+        out.print(ts)
     n_set = len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)
     envs = ", ".join(f"{e.stiffness_N_per_m:g} N/m" + (f" + {e.damping_Ns_per_m:g} N s/m" if e.damping_Ns_per_m else "")
                      for e in v.environments)
@@ -201,7 +215,8 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
     t2 = Table(title="per environment: unstable cases / spring-passive / load-passive")
     t2.add_column("structure")
     t2.add_column(escape("K_e [N/m]"), justify="right")
-    for c in ("unstable", "spring passive", "load passive", "spring FP/FN", "load FP/FN"):
+    for c in ("unstable", "unstable (sampled)", "spring passive", "load passive", "spring FP/FN",
+              "load FP/FN"):
         t2.add_column(c, justify="right")
     for s in arch_cols:
         for e in v.environments:
@@ -214,7 +229,9 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
             sfn = sum((not c.spring_passive) and c.stable for c in cs)
             lfp = sum(c.load_passive and not c.stable for c in cs)
             lfn = sum((not c.load_passive) and c.stable for c in cs)
-            t2.add_row(s, f"{e.stiffness_N_per_m:g}", f"{uns}/{len(cs)}", str(sp), str(lp),
+            uns_s = sum(c.sampled_stable is False for c in cs)
+            t2.add_row(s, f"{e.stiffness_N_per_m:g}", f"{uns}/{len(cs)}",
+                       f"{uns_s}/{len(cs)}" if res.counts_sampled else "-", str(sp), str(lp),
                        f"{sfp}/{sfn}", f"{lfp}/{lfn}")
     out.print(t2)
     if res.confirmations:

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 
@@ -366,3 +367,87 @@ def port_model(design: Design) -> PortModel:
 __all__ = ["Environment", "FREE", "CLAMP", "plant_matrices", "LinearController",
            "linear_controller", "closed_loop", "closed_loop_matrix", "coupled_polynomial",
            "coupled_stability", "CoupledStability", "poles", "design_forms"]
+
+
+# --- sampled-data loop (discrete runtime controller, ZOH, delay) ----------------------
+
+
+def controller_state_space(ctrl):
+    """Exact ``(Ac, Bc, Cc, Dc)`` of a linear runtime controller, by probing its step map.
+
+    ``ctrl`` is a :class:`synth.runtime.Controller` (state: the plain array ``_z`` of its
+    sections).  Its update is linear in ``[state, measurements]``, so one call per basis
+    vector gives the matrices exactly (up to rounding): ``x+ = Ac x + Bc y``,
+    ``u = Cc x + Dc y`` with ``y = [tau_s, omega_m, theta_l, omega_l]``.  The controller
+    is reset afterwards.
+    """
+    z = getattr(ctrl, "_z", None)
+    if z is None:
+        raise TypeError("controller_state_space needs a synth.runtime.Controller (state array _z)")
+    n = len(z)
+    Ac, Bc = np.zeros((n, n)), np.zeros((n, 4))
+    Cc, Dc = np.zeros(n), np.zeros(4)
+    for j in range(n + 4):
+        ctrl.reset()
+        y = [0.0] * 4
+        if j < n:
+            ctrl._z[j] = 1.0
+        else:
+            y[j - n] = 1.0
+        u = ctrl.step(*y)
+        col = np.array(ctrl._z, dtype=float)
+        if j < n:
+            Ac[:, j], Cc[j] = col, u
+        else:
+            Bc[:, j - n], Dc[j - n] = col, u
+    ctrl.reset()
+    return Ac, Bc, Cc, Dc
+
+
+@lru_cache(maxsize=64)
+def _sampled_plant(plant: Plant, stiffness: float, damping: float, T: float):
+    """ZOH sampling of SEA + bilateral wall (cached: a validation grid reuses few walls)."""
+    from scipy.linalg import expm
+
+    env = Environment("wall", stiffness, damping, 0.0) if stiffness > 0 or damping > 0 else FREE
+    Ap, Bp, out = plant_matrices(plant, env)
+    n = Ap.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ap
+    M[:n, n] = Bp[:, 0]
+    E = expm(M * T)
+    Cy = np.zeros((4, n))
+    Cy[0] = out["tau_s"][0]
+    Cy[1, 1] = Cy[2, 2] = Cy[3, 3] = 1.0
+    return E[:n, :n], E[:n, n], Cy
+
+
+def sampled_coupled_poles(design: Design, ctrl, stiffness: float, damping: float = 0.0,
+                          delay_samples: int = 1) -> np.ndarray:
+    """Eigenvalues (z-plane) of SEA + bilateral wall (ZOH-sampled exactly) + the discrete
+    runtime controller ``ctrl`` + ``delay_samples`` samples of computation delay.
+
+    The sampling instants see ``y = [tau_s, omega_m, x_l, omega_l]``; ``u[k]`` reaches the
+    motor at sample ``k + delay_samples`` and is held for one period.  Stable iff every
+    |eigenvalue| < 1.
+    """
+    Phi, Gam, Cy = _sampled_plant(design.plant, float(stiffness), float(damping),
+                                  1.0 / float(ctrl.sample_rate_hz))
+    n = Phi.shape[0]
+    Ac, Bc, Cc, Dc = controller_state_space(ctrl)
+    nc, d = Ac.shape[0], int(delay_samples)
+    N = n + nc + d
+    A = np.zeros((N, N))
+    # controller output u[k] = Cc xc + Dc Cy zp
+    u_row = np.concatenate([Dc @ Cy, Cc, np.zeros(d)])
+    A[:n, :n] = Phi
+    A[n:n + nc, :n] = Bc @ Cy
+    A[n:n + nc, n:n + nc] = Ac
+    if d == 0:
+        A[:n] += np.outer(Gam, u_row)
+    else:
+        A[:n, n + nc + d - 1] = Gam          # the oldest queued command is applied now
+        A[n + nc] = u_row                    # queue: q0[k+1] = u[k], q_i[k+1] = q_{i-1}[k]
+        for i in range(1, d):
+            A[n + nc + i, n + nc + i - 1] = 1.0
+    return np.linalg.eigvals(A)

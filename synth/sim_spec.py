@@ -197,6 +197,16 @@ class ValidationSpec(_Strict):
     confirm_sample_rate_hz: float = Field(
         20000.0, description="controller rate of the confirming simulations [Hz]")
     confirm_duration_s: float = 1.5
+    sampled: bool = Field(True, description="also decide each case for the sampled-data loop")
+    sampled_rate_hz: float = Field(1000.0, description="controller rate of the sampled ground truth [Hz]")
+    sampled_delay_samples: int = Field(1, description="computation delay of the sampled ground truth")
+
+    @field_validator("sampled_delay_samples")
+    @classmethod
+    def _sd(cls, v):
+        if not 0 <= v <= 100:
+            raise ValueError("must be in [0, 100]")
+        return v
 
     @field_validator("structures")
     @classmethod
@@ -228,7 +238,7 @@ class ValidationSpec(_Strict):
         return v
 
     _n = field_validator("K_imp", "B_imp")(classmethod(lambda c, v: _nonneg(v)))
-    _p = field_validator("confirm_sample_rate_hz", "confirm_duration_s")(classmethod(lambda c, v: _pos(v)))
+    _p = field_validator("confirm_sample_rate_hz", "confirm_duration_s", "sampled_rate_hz")(classmethod(lambda c, v: _pos(v)))
     _c = field_validator("confirm_cases")(classmethod(lambda c, v: _nonneg(v)))
 
 

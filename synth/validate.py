@@ -59,6 +59,8 @@ class Case:
     spring_margin: float
     load_margin: float
     simulated: dict | None = None
+    sampled_stable: bool | None = None      # sampled-data loop (runtime controller, ZOH, delay)
+    sampled_rho: float | None = None        # its spectral radius
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -97,6 +99,7 @@ class ValidationResult:
     confirmations: list
     max_stiffness: list
     seconds: float
+    counts_sampled: dict = field(default_factory=dict)   # structure -> port -> Counts
     notes: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -118,6 +121,12 @@ class ValidationResult:
                          "environments": [e.model_dump() for e in v.environments],
                          "n_settings_per_structure": len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)},
             "ground_truth": "exact Routh test of the continuous coupled characteristic polynomial",
+            "sampled": ({"sample_rate_hz": v.sampled_rate_hz, "delay_samples": v.sampled_delay_samples,
+                         "ground_truth": "eigenvalues of the ZOH-sampled SEA + wall with the discrete "
+                                         "runtime controller and the delay (|z| < 1)",
+                         "by_structure": {s: {p: c.to_dict() for p, c in per.items()}
+                                          for s, per in self.counts_sampled.items()}}
+                        if self.counts_sampled else None),
             "confirmations": self.confirmations,
             "max_stiffness": self.max_stiffness,
             "cases": [c.to_dict() for c in self.cases],
@@ -131,10 +140,15 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
     """Run the coupled-stability validation grid of ``sim.validation`` on ``plant``."""
     t0 = time.perf_counter()
     v = sim.validation
-    cases, counts, by_setting = [], {}, {}
+    cases, counts, by_setting, sampled = [], {}, {}, {}
+    if v.sampled:
+        from .closedloop import sampled_coupled_poles
+        from .runtime import Controller
     for label in v.structures:
         st = _structure(label, gain_convention)
         counts[label] = {"spring": Counts(), "load": Counts()}
+        if v.sampled:
+            sampled[label] = {"spring": Counts(), "load": Counts()}
         by_setting[label] = {"spring": Counts(), "load": Counts()}
         for kp, kd, fq in itertools.product(v.K_p, v.K_d, v.f_dob_hz):
             g = Gains(K_p=kp, K_d=kd, f_dob_hz=fq, K_imp=v.K_imp, B_imp=v.B_imp, q_damping=q_damping)
@@ -142,13 +156,23 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
             cs_, cl_ = certify(d, "spring"), certify(d, "load")
             all_stable = True
             fx, ff = design_forms(d, exact=True), design_forms(d)
+            ctrl = (Controller.from_design(d, v.sampled_rate_hz, v.sampled_delay_samples)
+                    if v.sampled else None)
             for env in v.environments:
                 cst = coupled_stability(d, env.stiffness_N_per_m, env.damping_Ns_per_m,
                                         exact_forms=fx, float_forms=ff)
                 all_stable &= cst.stable
-                cases.append(Case(label, kp, kd, fq, env.stiffness_N_per_m, env.damping_Ns_per_m,
-                                  cst.stable, cst.abscissa, cst.omega_dominant, cs_.passive,
-                                  cl_.passive, cs_.margin, cl_.margin))
+                case = Case(label, kp, kd, fq, env.stiffness_N_per_m, env.damping_Ns_per_m,
+                            cst.stable, cst.abscissa, cst.omega_dominant, cs_.passive,
+                            cl_.passive, cs_.margin, cl_.margin)
+                if ctrl is not None:
+                    ev = sampled_coupled_poles(d, ctrl, env.stiffness_N_per_m, env.damping_Ns_per_m,
+                                               v.sampled_delay_samples)
+                    case.sampled_rho = float(max(abs(ev)))
+                    case.sampled_stable = case.sampled_rho < 1.0
+                    sampled[label]["spring"].add(cs_.passive, case.sampled_stable)
+                    sampled[label]["load"].add(cl_.passive, case.sampled_stable)
+                cases.append(case)
                 counts[label]["spring"].add(cs_.passive, cst.stable)
                 counts[label]["load"].add(cl_.passive, cst.stable)
             by_setting[label]["spring"].add(cs_.passive, all_stable)
@@ -163,7 +187,7 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
             ms.append(max_stable_stiffness(d, [(e.stiffness_N_per_m, e.damping_Ns_per_m)
                                                for e in v.environments]).to_dict())
     res = ValidationResult(plant, v, cases, counts, by_setting, confirmations, ms,
-                           time.perf_counter() - t0)
+                           time.perf_counter() - t0, counts_sampled=sampled)
     load_fp = [c for c in cases if c.load_passive and not c.stable]
     if load_fp:
         res.notes.append(f"{len(load_fp)} load-port false positive(s): a passive environment "

@@ -5,6 +5,7 @@ import json
 import math
 import warnings
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -148,3 +149,31 @@ def test_cli_simulate(tmp_path):
     r = runner.invoke(app, ["simulate", str(bad), "--gains", str(gains)])
     assert r.exit_code == 2 and "simulation.hammer.mass_kg" in r.stderr
     assert "Traceback" not in r.output
+
+
+def test_sampled_loop_poles_match_simulation_and_continuous_limit():
+    """Third route: the z-plane eigenvalues of the ZOH-sampled SEA + wall with the runtime
+    controller (identified exactly from its step map) and the delay.  At 1 kHz / 1 sample
+    they predict the 1 kHz simulation (verdict and frequency); at 20 kHz / no delay their
+    growth rate approaches the continuous abscissa."""
+    from synth.closedloop import sampled_coupled_poles
+    from synth.runtime import Controller
+    from synth.simulate import simulate
+
+    bad = Design(PLANT, Structure("dobt", "original"),
+                 Gains(K_p=10.0, K_d=0.01, f_dob_hz=10.0, K_imp=1000.0, B_imp=0.1))
+    for k_e in (1e5, 1e7):
+        ctrl = Controller.from_design(bad, 1000.0, 1)
+        ev = sampled_coupled_poles(bad, ctrl, k_e, 0.0, 1)
+        i = int(np.argmax(np.abs(ev)))
+        rho, w = abs(ev[i]), abs(np.angle(ev[i])) * 1000.0
+        r = simulate(bad, {"duration_s": 2.0, "substeps": 1,
+                           "collision": {"wall_stiffness_N_per_m": k_e, "unilateral": False,
+                                         "gap_m": 0.0}},
+                     scenario="collision", controller=ctrl, delay_samples=1)
+        assert r.verdict.stable == (rho < 1.0)
+        assert 2 * math.pi * r.verdict.oscillation_hz == pytest.approx(w, rel=0.05)
+        fast = Controller.from_design(bad, 20000.0, 0)
+        rho_f = max(abs(sampled_coupled_poles(bad, fast, k_e, 0.0, 0)))
+        sigma = math.log(rho_f) * 20000.0
+        assert sigma == pytest.approx(coupled_stability(bad, k_e).abscissa, abs=0.1)
