@@ -310,11 +310,11 @@ def zoh_delay(omega, sample_rate_hz: float, delay_samples: int):
     return zoh * np.exp(-1j * wT * delay_samples)
 
 
-def zoh_plant(design: Design, sample_rate_hz: float):
+def zoh_plant(plant, sample_rate_hz: float):
     """Exact zero-order-hold discretisation (Phi, Gamma) of the plant x = (w_m, tau_s), input u."""
     from scipy.linalg import expm
 
-    p = design.plant
+    p = plant
     A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
     Bu = np.array([[1.0 / p.J_m], [0.0]])
     E = expm(np.block([[A, Bu], [np.zeros((1, 3))]]) / sample_rate_hz)
@@ -340,7 +340,7 @@ def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_sam
     pu_t, pu_m = p.K * p.N / den, s / den
     h0 = zoh_delay(w, sample_rate_hz, delay_samples)
     if aliasing:
-        Phi, Gam = zoh_plant(design, sample_rate_hz) if zoh is None else zoh
+        Phi, Gam = zoh_plant(design.plant, sample_rate_hz) if zoh is None else zoh
         z = np.exp(s / sample_rate_hz)
         (a, b), (c, d) = Phi
         det = (z - a) * (z - d) - b * c
@@ -387,7 +387,7 @@ def sampled_loop_poles(design: Design, blocks: DiscreteBlocks, delay_samples: in
 
     from .runtime import Controller
 
-    Phi, Gam = zoh_plant(design, blocks.sample_rate_hz)
+    Phi, Gam = zoh_plant(design.plant, blocks.sample_rate_hz)
     ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
                       blocks.sample_rate_hz, delay_samples)
     Ac, Bc, Cc, Dc = ctrl.state_space()
@@ -483,7 +483,7 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
     if blocks is None:
         blocks = discretize(design, sample_rate_hz, **discretize_options)
     w_nyq = math.pi * blocks.sample_rate_hz
-    zoh = zoh_plant(design, blocks.sample_rate_hz)
+    zoh = zoh_plant(design.plant, blocks.sample_rate_hz)
     re_z = lambda w: _z_sampled(design, w, discrete_controller_response(blocks, w),  # noqa: E731
                                 blocks.sample_rate_hz, delay_samples, zoh=zoh).real
     mn, w_worst = minimize_on_grid(re_z, omega_min, w_nyq, points)
@@ -514,4 +514,132 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
             warnings.warn(f"{design.structure.label} {port} port: passive in continuous time but "
                           f"NOT at {blocks.sample_rate_hz:g} Hz with {delay_samples} sample(s) "
                           f"delay: {out[port].reason}", DiscretePassivityWarning, stacklevel=2)
+    return out
+
+
+# --- the same sampled-data Re Z_s in real arithmetic, for CasADi -----------------------
+class _Cx:
+    """A complex number as a (re, im) pair of any real scalar type (float, CasADi SX/MX)."""
+
+    __slots__ = ("re", "im")
+
+    def __init__(self, re, im=0.0):
+        self.re, self.im = re, im
+
+    @staticmethod
+    def of(v):
+        if isinstance(v, _Cx):
+            return v
+        if isinstance(v, complex):
+            return _Cx(v.real, v.imag)
+        return _Cx(v, 0.0)
+
+    def __add__(self, o):
+        o = _Cx.of(o)
+        return _Cx(self.re + o.re, self.im + o.im)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        o = _Cx.of(o)
+        return _Cx(self.re - o.re, self.im - o.im)
+
+    def __rsub__(self, o):
+        return _Cx.of(o) - self
+
+    def __neg__(self):
+        return _Cx(-self.re, -self.im)
+
+    def __mul__(self, o):
+        o = _Cx.of(o)
+        return _Cx(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        o = _Cx.of(o)
+        d = o.re * o.re + o.im * o.im
+        return _Cx((self.re * o.re + self.im * o.im) / d, (self.im * o.re - self.re * o.im) / d)
+
+    def __rtruediv__(self, o):
+        return _Cx.of(o) / self
+
+
+def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping,
+                             omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+                             delay_samples: int = DEFAULT_DELAY_SAMPLES, prewarp: bool = True,
+                             derivative_rolloff_hz: float | None = None) -> list:
+    """Sampled-data Re Z_s(omega_i) [N s/m] as real expressions of the gains (floats or
+    CasADi symbols), one per grid frequency (numeric, rad/s).
+
+    The same quantity as :func:`sampled_re_z_spring` (exact ZOH plant, delay, the Tustin
+    blocks of :func:`discretize`), written without complex numbers: a Tustin block at
+    z = e^{j w T} is the continuous block at s = j c tan(w T/2) (c = w_q/tan(w_q T/2)
+    pre-warped, or 2/T), so the gains enter only through real rational functions and tan.
+    For an NLP that enforces the discrete condition (``export.enforce_discrete``).  The
+    grid must lie strictly below Nyquist (tan(w T/2) is infinite there).
+    """
+    p, st = plant, structure
+    T = 1.0 / sample_rate_hz
+    w_q = 2.0 * math.pi * f_dob_hz
+    if isinstance(w_q, (int, float, np.floating)):
+        tan = math.tan
+    else:  # a CasADi symbol (float() of one is nan, math.tan of one is nan)
+        import casadi
+
+        tan = casadi.tan
+    c_q = w_q / tan(w_q * T / 2.0) if (prewarp and st.architecture != "none") else 2.0 / T
+    fd = ROLLOFF_PER_SAMPLE_RATE * sample_rate_hz if derivative_rolloff_hz is None \
+        else derivative_rolloff_hz
+    w_d = 2.0 * math.pi * fd
+    g = c_scale(p, st)
+    K, N, Jh, Bh, zeta = p.K, p.N, p.Jh_m, p.Bh_m, q_damping
+    key, arch = st.key, st.architecture
+    w_arr = np.asarray(omega, dtype=float)
+    Phi, Gam = zoh_plant(p, sample_rate_hz)
+    out = []
+    for w in w_arr:
+        t = math.tan(w * T / 2.0)
+        s_c = _Cx(0.0, 2.0 / T * t)
+        s_q = _Cx(0.0, c_q * t)
+        C = g * (K_p + K_d * s_c / (1.0 + s_c / w_d))
+        q_den = s_q * s_q + 2.0 * zeta * w_q * s_q + w_q * w_q
+        Q = w_q * w_q / q_den
+        one_m_q = s_q * (s_q + 2.0 * zeta * w_q) / q_den        # 1 - Q without cancellation
+        pt_inv = (s_q * (Jh * s_q + Bh) + K * N * N) / (K * N)
+        if key.endswith("_zero"):
+            cff = _Cx(0.0)
+        elif key == "none_proposed":
+            cff = _Cx(N)
+        elif key == "dobm_proposed":
+            cff = N * one_m_q
+        elif key == "dobt_original":
+            cff = pt_inv * Q
+        else:  # dobt_proposed
+            cff = pt_inv * Q + N * one_m_q
+        if arch == "none":
+            den, f_m, f_t = _Cx(1.0), _Cx(0.0), _Cx(0.0)
+        elif arch == "dobm":
+            den, f_m, f_t = one_m_q, Q * (Jh * s_q + Bh), _Cx(0.0)
+        else:
+            den, f_m, f_t = one_m_q, _Cx(0.0), Q * pt_inv
+        g_t = -(C + f_t) / den
+        g_m = -f_m / den
+        h_ref = (C + cff) / den
+        # plant and hold: numeric complex numbers
+        s = 1j * w
+        pden = s * (p.J_m * s + p.B_m) + K * N**2
+        pw_t, pw_m = K * (p.J_m * s + p.B_m) / pden, -K * N / pden
+        pu_t = K * N / pden
+        h0 = complex(zoh_delay(np.array([w]), sample_rate_hz, delay_samples)[0])
+        z = complex(np.exp(s * T))
+        (a, b), (c, d) = Phi
+        det = (z - a) * (z - d) - b * c
+        zd = z ** (-delay_samples)
+        a_m = zd * ((z - d) * Gam[0] + b * Gam[1]) / det
+        a_t = zd * (c * Gam[0] + (z - a) * Gam[1]) / det
+        kpw = g_t * complex(pw_t) + g_m * complex(pw_m) + h_ref * _Cx(B_imp, -K_imp / w)  # I(jw)
+        ka = g_t * complex(a_t) + g_m * complex(a_m)
+        zs = complex(pw_t) + complex(pu_t * h0) * kpw / (1.0 - ka)
+        out.append(_Cx.of(zs).re)
     return out

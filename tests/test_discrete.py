@@ -11,7 +11,8 @@ from synth import derive
 from synth.certify import certify
 from synth.discrete import (SOS, TF, DiscretePassivityWarning, continuous_blocks,
                             continuous_z_spring_from_blocks, discrete_check, discretize,
-                            sampled_loop_poles, sampled_re_z_spring, sampled_z_spring, tustin)
+                            sampled_loop_poles, sampled_re_z_spring, sampled_re_z_spring_expr,
+                            sampled_z_spring, tustin)
 from synth.model import Design, Gains, Plant, PortModel, Structure
 
 # The RFSEA of problems/rfsea_icra2020.yaml (the paper's Table sys_params, spring coordinates).
@@ -256,3 +257,26 @@ def test_sampled_data_z_matches_time_domain_sampled_loop(arch, ff):
         w, z_sim = _simulated_z_spring(d, 1000.0, 1, 1, 200)
         z_fh = sampled_z_spring(d, np.array([w]), 1000.0, 1, aliasing=False)[0]
         assert abs(z_fh - z_sim) > 1e-5 * abs(z_sim)
+
+
+@pytest.mark.parametrize("arch,ff", STRUCTS)
+def test_real_arithmetic_expression_matches_numpy_and_casadi(arch, ff):
+    """sampled_re_z_spring_expr (real arithmetic, for the NLP) equals sampled_re_z_spring on
+    floats, and on CasADi symbols after substitution; its gradient is finite."""
+    import casadi as ca
+
+    p, st = PLANT_OFF, Structure(arch, ff)
+    g = Gains(1.3, 0.04, 60.0, 120000.0, 7.0, 0.9)
+    w = np.logspace(-2, math.log10(0.999 * math.pi * 1000.0), 25)
+    ref = sampled_re_z_spring(Design(p, st, g), w, 1000.0, 1)
+    got = np.array(sampled_re_z_spring_expr(p, st, g.K_p, g.K_d, g.f_dob_hz, g.K_imp, g.B_imp,
+                                            g.q_damping, w, 1000.0, 1))
+    # the SOS path evaluates 1 - Q near z = 1 with cancellation; the expression does not
+    assert_allclose(got, ref, rtol=1e-8, atol=1e-8)
+    x = ca.SX.sym("x", 5)
+    e = ca.vertcat(*sampled_re_z_spring_expr(p, st, x[0], x[1], x[2], x[3], x[4], g.q_damping,
+                                             w, 1000.0, 1))
+    fn = ca.Function("f", [x], [e, ca.jacobian(e, x)])
+    val, jac = fn([g.K_p, g.K_d, g.f_dob_hz, g.K_imp, g.B_imp])
+    assert_allclose(np.array(val).ravel(), got, rtol=1e-12, atol=1e-12)
+    assert np.all(np.isfinite(np.array(jac)))
