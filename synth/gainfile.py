@@ -91,7 +91,12 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
             raise GainFileError(f"certificates.{port}: expected the {port}-port Certificate")
         cont[port] = c
     ex = spec.export
-    blocks = discretize(design, ex.sample_rate_hz, prewarp=prewarp)
+    if ex.delay_samples < 0:
+        raise SpecError(f"export.delay_samples: must be a non-negative integer, got {ex.delay_samples}")
+    try:
+        blocks = discretize(design, ex.sample_rate_hz, prewarp=prewarp)
+    except ValueError as e:
+        raise SpecError(f"export.sample_rate_hz: {e}") from None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DiscretePassivityWarning)
         disc = discrete_check(design, ex.sample_rate_hz, ex.delay_samples, margin,

@@ -243,3 +243,38 @@ def test_cli_check_gains(written):
     bad = CliRunner().invoke(app, ["check", str(ROOT / "problems" / "rfsea_icra2020.yaml"),
                                    "--gains", str(written["dobt/proposed"])])
     assert bad.exit_code == 2 and "spec.sha256" in bad.output
+
+
+def test_q_cutoff_above_nyquist_is_a_spec_error(tmp_path, spec, results):
+    from synth.errors import SpecError
+
+    slow = spec.model_copy(update={"export": spec.export.model_copy(update={"sample_rate_hz": 90.0})})
+    r = results["dobm/zero"]
+    with pytest.raises(SpecError, match="export.sample_rate_hz: .*Nyquist"):
+        write_gain_file(tmp_path / "n.yaml", slow, r.design, {"load": r.load})
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+def test_synthesize_outdir_files_verify_and_load(tmp_path):
+    """Issue 4 'done when': synth synthesize -o writes one gain file per certified structure,
+    each with continuous and discrete certificates; synth check --gains re-verifies each;
+    the runtime controller loads each."""
+    from typer.testing import CliRunner
+
+    from synth.cli import app
+
+    spec_path = ROOT / "problems" / "rfsea_icra2020.yaml"
+    res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json"])
+    assert res.exit_code in (0, 1), res.output
+    files = sorted(tmp_path.glob("*.yaml"))
+    certified = [r for r in json.loads(res.stdout)["results"] if r["status"] == "certified"]
+    assert len(files) == len(certified) > 0
+    for f in files:
+        gf = read_gain_file(f)
+        assert set(gf.data["certificates"]["discrete"]) == {"spring", "load"}
+        chk = CliRunner().invoke(app, ["check", str(spec_path), "--gains", str(f), "--json"])
+        assert chk.exit_code == 0, chk.output
+        assert json.loads(chk.stdout)["results"][0]["load"]["passive"] is True
+        ctrl = Controller.from_gain_file(f)
+        assert ctrl.architecture == gf.structure.architecture
