@@ -278,3 +278,14 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
         assert json.loads(chk.stdout)["results"][0]["load"]["passive"] is True
         ctrl = Controller.from_gain_file(f)
         assert ctrl.architecture == gf.structure.architecture
+
+
+@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+def test_plain_tustin_file_round_trips(tmp_path, spec, results):
+    r = results["dobt/proposed"]
+    p = write_gain_file(tmp_path / "plain.yaml", spec, r.design, {"load": r.load}, prewarp=False)
+    gf = read_gain_file(p)
+    assert gf.data["discrete"]["prewarp_hz"] is None
+    assert list(Controller.from_gain_file(p)._coef) == \
+        list(Controller.from_design(r.design, 1000.0, prewarp=False)._coef)
+    assert verify_gain_file(spec, p).load == r.load
