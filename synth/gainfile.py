@@ -77,7 +77,7 @@ def _plant_dict(p: Plant) -> dict:
 
 
 def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = True,
-                  warn: bool = True) -> dict:
+                  derivative_rolloff_hz: float | None = None, warn: bool = True) -> dict:
     """The gain-file document (plain dict) of one design; see :func:`write_gain_file`."""
     if _plant_dict(design.plant) != _plant_dict(spec.plant_model):
         raise GainFileError("plant: the design's plant differs from the spec's plant")
@@ -94,7 +94,8 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
     if ex.delay_samples < 0:
         raise SpecError(f"export.delay_samples: must be a non-negative integer, got {ex.delay_samples}")
     try:
-        blocks = discretize(design, ex.sample_rate_hz, prewarp=prewarp)
+        blocks = discretize(design, ex.sample_rate_hz, prewarp=prewarp,
+                            derivative_rolloff_hz=derivative_rolloff_hz)
     except ValueError as e:
         raise SpecError(f"export.sample_rate_hz: {e}") from None
     with warnings.catch_warnings(record=True) as caught:
@@ -195,13 +196,15 @@ def _write_atomic(path: Path, text: str, force: bool) -> None:
 
 
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
-                    fmt: str = "yaml", prewarp: bool = True) -> Path:
+                    fmt: str = "yaml", prewarp: bool = True,
+                    derivative_rolloff_hz: float | None = None) -> Path:
     """Write the gain file of ``design`` (made from ``spec``) to ``path``; return the path.
 
     ``certificates``: port -> continuous :class:`synth.certify.Certificate`; a missing port is
     certified here (at ``spec.safety.margin``).  The discrete certificates are computed at
     ``spec.export`` (sample rate, delay); :class:`synth.discrete.DiscretePassivityWarning` is
     emitted when the sampled-data loop loses a passivity the continuous design had.
+    ``prewarp`` and ``derivative_rolloff_hz`` go to :func:`synth.discrete.discretize`.
     Atomic: a failure leaves no partial file and never touches an existing one.  Raises
     :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``.
     """
@@ -211,7 +214,8 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
         raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
     if not path.parent.is_dir():
         raise GainFileError(f"{path.parent}: no such directory")
-    text = _serialise(gain_document(spec, design, certificates, prewarp=prewarp), fmt)
+    text = _serialise(gain_document(spec, design, certificates, prewarp=prewarp,
+                                    derivative_rolloff_hz=derivative_rolloff_hz), fmt)
     _write_atomic(path, text, force)
     return path
 

@@ -283,9 +283,11 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
 @pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
 def test_plain_tustin_file_round_trips(tmp_path, spec, results):
     r = results["dobt/proposed"]
-    p = write_gain_file(tmp_path / "plain.yaml", spec, r.design, {"load": r.load}, prewarp=False)
+    p = write_gain_file(tmp_path / "plain.yaml", spec, r.design, {"load": r.load}, prewarp=False,
+                        derivative_rolloff_hz=2000.0)
     gf = read_gain_file(p)
     assert gf.data["discrete"]["prewarp_hz"] is None
-    assert list(Controller.from_gain_file(p)._coef) == \
-        list(Controller.from_design(r.design, 1000.0, prewarp=False)._coef)
+    assert gf.data["discrete"]["derivative_rolloff_hz"] == 2000.0
+    assert list(Controller.from_gain_file(p)._coef) == list(Controller.from_design(
+        r.design, 1000.0, prewarp=False, derivative_rolloff_hz=2000.0)._coef)
     assert verify_gain_file(spec, p).load == r.load
