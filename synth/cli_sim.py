@@ -241,7 +241,8 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
                   markup=False)
     if res.max_stiffness:
         t3 = Table(title="maximum K_imp / K (K_p = 1, K_d = 0.01 s, f_dob = 25 Hz, B_imp = 0); paper in brackets")
-        for c in ("structure", "spring pass.", "load pass.", "eigenvalues (all envs)"):
+        for c in ("structure", "spring pass.", "load pass.", "eigenvalues (configured envs)",
+                  "eigenvalues (+ worst lossless env)"):
             t3.add_column(c, justify="right")
         for m in res.max_stiffness:
             a = m["structure"].split("/")[0]
@@ -252,7 +253,8 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
                     ">20" if math.isinf(x) else f"{x:.4g}")
             t3.add_row(m["structure"], f"{r(m['spring_max_ratio'])} ({pp.get('spring', '-')})",
                        f"{r(m['load_max_ratio'])} ({pp.get('load', '-')})",
-                       f"{r(m['eigen_max_ratio'])} ({pp.get('simulation', '-')})")
+                       f"{r(m['eigen_max_ratio'])}",
+                       f"{r(m['worst_env_max_ratio'])} ({pp.get('simulation', '-')})")
         out.print(t3)
     for n in res.notes:
         out.print(f"  NOTE: {n}", markup=False)

@@ -30,7 +30,7 @@ continuous controller: ``[d, 1, x_ref]`` (``x_ref`` the impedance reference posi
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from functools import lru_cache
 
@@ -269,9 +269,13 @@ def closed_loop(design: Design, env: Environment, extra_viscous: float = 0.0):
     return A, B, out
 
 
-def closed_loop_matrix(design: Design, stiffness: float, damping: float = 0.0) -> np.ndarray:
-    """State matrix of the SEA + continuous controller + bilateral wall (K_e, B_e) at x = 0."""
+def closed_loop_matrix(design: Design, stiffness: float, damping: float = 0.0,
+                       mass: float = 0.0) -> np.ndarray:
+    """State matrix of the SEA + continuous controller + bilateral wall (K_e, B_e) at x = 0,
+    with ``mass`` [kg] rigidly attached to the load."""
     env = Environment("wall", stiffness, damping, 0.0) if stiffness > 0 or damping > 0 else FREE
+    if mass:
+        design = replace(design, plant=replace(design.plant, J_l=design.plant.J_l + mass))
     return closed_loop(design, env)[0]
 
 
@@ -286,9 +290,11 @@ def design_forms(design: Design, exact: bool = False) -> dict:
 
 
 def coupled_polynomial(design: Design, stiffness: float, damping: float = 0.0,
-                       exact: bool = False, forms: dict | None = None):
-    """Ascending coefficients of p(s) = (J_l s^2 + (B_l+B_e) s + K_e) Delta + n.
+                       exact: bool = False, forms: dict | None = None, mass: float = 0.0):
+    """Ascending coefficients of p(s) = ((J_l+m_e) s^2 + (B_l+B_e) s + K_e) Delta + n.
 
+    The environment ``Z_e = m_e s + B_e + K_e/s`` (``mass`` m_e [kg] rigidly attached to
+    the load, default 0: a spring-damper wall).
     ``forms``: precomputed :func:`design_forms` of the same design and exactness (they do
     not depend on K_imp, B_imp or the environment, so loops over those reuse them).
     """
@@ -305,7 +311,7 @@ def coupled_polynomial(design: Design, stiffness: float, damping: float = 0.0,
     for i, c in enumerate(nr):
         n[i] += K_imp * c
         n[i + 1] += B_imp * c
-    load = [cv(stiffness), cv(p.B_l) + cv(damping), cv(p.J_l)]
+    load = [cv(stiffness), cv(p.B_l) + cv(damping), cv(p.J_l) + cv(mass)]
     out = [zero] * (len(delta) + 2)
     for i, a in enumerate(load):
         for j, b in enumerate(delta):
@@ -333,9 +339,10 @@ class CoupledStability:
                 "damping": self.damping}
 
 
-def poles(design: Design, stiffness: float, damping: float = 0.0, forms: dict | None = None) -> np.ndarray:
+def poles(design: Design, stiffness: float, damping: float = 0.0, forms: dict | None = None,
+          mass: float = 0.0) -> np.ndarray:
     """Roots of the coupled polynomial (numerical; s scaled to its natural size first)."""
-    c = np.array(coupled_polynomial(design, stiffness, damping, forms=forms), dtype=float)
+    c = np.array(coupled_polynomial(design, stiffness, damping, forms=forms, mass=mass), dtype=float)
     # scale s = sigma t so that the coefficients are balanced (the companion matrix of the
     # raw coefficients spans > 100 decades); sigma from the geometric mean of the roots.
     deg = len(c) - 1
@@ -346,14 +353,16 @@ def poles(design: Design, stiffness: float, damping: float = 0.0, forms: dict | 
 
 
 def coupled_stability(design: Design, stiffness: float, damping: float = 0.0, *,
-                      exact_forms: dict | None = None, float_forms: dict | None = None) -> CoupledStability:
-    """Exact (Routh on the rational coefficients) coupled stability with Z_e = K_e/s + B_e.
+                      exact_forms: dict | None = None, float_forms: dict | None = None,
+                      mass: float = 0.0) -> CoupledStability:
+    """Exact (Routh on the rational coefficients) coupled stability with
+    Z_e = m_e s + B_e + K_e/s.
 
     ``exact_forms`` / ``float_forms``: precomputed :func:`design_forms` (exact / float).
     """
-    exact = coupled_polynomial(design, stiffness, damping, exact=True, forms=exact_forms)
+    exact = coupled_polynomial(design, stiffness, damping, exact=True, forms=exact_forms, mass=mass)
     stable = routh_hurwitz(exact)
-    r = poles(design, stiffness, damping, forms=float_forms)
+    r = poles(design, stiffness, damping, forms=float_forms, mass=mass)
     i = int(np.argmax(r.real))
     return CoupledStability(stable=stable, abscissa=float(r[i].real),
                             omega_dominant=float(abs(r[i].imag)), stiffness=float(stiffness),
@@ -423,7 +432,7 @@ def _sampled_plant(plant: Plant, stiffness: float, damping: float, T: float):
 
 
 def sampled_coupled_poles(design: Design, ctrl, stiffness: float, damping: float = 0.0,
-                          delay_samples: int = 1) -> np.ndarray:
+                          delay_samples: int = 1, mass: float = 0.0) -> np.ndarray:
     """Eigenvalues (z-plane) of SEA + bilateral wall (ZOH-sampled exactly) + the discrete
     runtime controller ``ctrl`` + ``delay_samples`` samples of computation delay.
 
@@ -431,7 +440,8 @@ def sampled_coupled_poles(design: Design, ctrl, stiffness: float, damping: float
     motor at sample ``k + delay_samples`` and is held for one period.  Stable iff every
     |eigenvalue| < 1.
     """
-    Phi, Gam, Cy = _sampled_plant(design.plant, float(stiffness), float(damping),
+    plant = replace(design.plant, J_l=design.plant.J_l + mass) if mass else design.plant
+    Phi, Gam, Cy = _sampled_plant(plant, float(stiffness), float(damping),
                                   1.0 / float(ctrl.sample_rate_hz))
     n = Phi.shape[0]
     Ac, Bc, Cc, Dc = controller_state_space(ctrl)

@@ -169,12 +169,14 @@ class DetectorSpec(_Strict):
 
 
 class EnvironmentSpec(_Strict):
-    """A linear environment Z_e = K_e/s + B_e on the load, for ``synth validate``."""
+    """A linear passive environment Z_e = m_e s + B_e + K_e/s on the load (bilateral), for
+    ``synth validate`` (m_e: a mass rigidly attached to the load)."""
 
     stiffness_N_per_m: float
     damping_Ns_per_m: float = 0.0
+    mass_kg: float = 0.0
 
-    _n = field_validator("stiffness_N_per_m", "damping_Ns_per_m")(classmethod(lambda c, v: _nonneg(v)))
+    _n = field_validator("stiffness_N_per_m", "damping_Ns_per_m", "mass_kg")(classmethod(lambda c, v: _nonneg(v)))
 
 
 def _default_envs():

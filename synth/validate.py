@@ -19,6 +19,8 @@ import itertools
 import math
 import time
 
+import numpy as np
+
 from .certify import certify, routh_hurwitz
 from .closedloop import coupled_polynomial, coupled_stability, design_forms
 from .interval import kimp_interval
@@ -51,6 +53,7 @@ class Case:
     f_dob_hz: float
     stiffness: float
     damping: float
+    mass: float
     stable: bool
     abscissa: float
     omega_dominant: float
@@ -160,14 +163,14 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
                     if v.sampled else None)
             for env in v.environments:
                 cst = coupled_stability(d, env.stiffness_N_per_m, env.damping_Ns_per_m,
-                                        exact_forms=fx, float_forms=ff)
+                                        exact_forms=fx, float_forms=ff, mass=env.mass_kg)
                 all_stable &= cst.stable
                 case = Case(label, kp, kd, fq, env.stiffness_N_per_m, env.damping_Ns_per_m,
-                            cst.stable, cst.abscissa, cst.omega_dominant, cs_.passive,
+                            env.mass_kg, cst.stable, cst.abscissa, cst.omega_dominant, cs_.passive,
                             cl_.passive, cs_.margin, cl_.margin)
                 if ctrl is not None:
                     ev = sampled_coupled_poles(d, ctrl, env.stiffness_N_per_m, env.damping_Ns_per_m,
-                                               v.sampled_delay_samples)
+                                               v.sampled_delay_samples, mass=env.mass_kg)
                     case.sampled_rho = float(max(abs(ev)))
                     case.sampled_stable = case.sampled_rho < 1.0
                     sampled[label]["spring"].add(cs_.passive, case.sampled_stable)
@@ -184,7 +187,7 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
             st = _structure(label, gain_convention)
             d = Design(plant, st, Gains(K_p=1.0, K_d=0.01, f_dob_hz=25.0, K_imp=0.0, B_imp=0.0,
                                         q_damping=q_damping))
-            ms.append(max_stable_stiffness(d, [(e.stiffness_N_per_m, e.damping_Ns_per_m)
+            ms.append(max_stable_stiffness(d, [(e.stiffness_N_per_m, e.damping_Ns_per_m, e.mass_kg)
                                                for e in v.environments]).to_dict())
     res = ValidationResult(plant, v, cases, counts, by_setting, confirmations, ms,
                            time.perf_counter() - t0, counts_sampled=sampled)
@@ -247,6 +250,7 @@ class MaxStiffness:
     structure: str
     K: float
     eigen_max: float            # largest K_imp [N/m] with [0, K_imp] coupled-stable in every env
+    worst_env_max: float        # ... against the constructed destabilising lossless environments
     spring_max: float           # kimp_interval(design, "spring").hi
     load_max: float             # kimp_interval(design, "load").hi
     environments: tuple
@@ -255,50 +259,98 @@ class MaxStiffness:
     def to_dict(self) -> dict:
         d = dict(self.__dict__)
         d["environments"] = [list(e) for e in self.environments]
-        for k in ("eigen_max", "spring_max", "load_max"):
+        for k in ("eigen_max", "worst_env_max", "spring_max", "load_max"):
             d[k + "_ratio"] = d[k] / self.K if math.isfinite(d[k]) else d[k]
         return d
 
 
 def _stable_all(design: Design, envs, forms) -> bool:
-    return all(routh_hurwitz(coupled_polynomial(design, k, b, exact=True, forms=forms))
-               for k, b in envs)
+    return all(routh_hurwitz(coupled_polynomial(design, e[0], e[1], exact=True, forms=forms,
+                                                mass=e[2] if len(e) > 2 else 0.0))
+               for e in envs)
+
+
+def destabilizing_environment(design: Design, points: int = 200, forms=None, worst_omega=None):
+    """A lossless passive environment that destabilises ``design``, or None.
+
+    For each frequency w where Re Z_l(jw) < 0 (Z_l = J_l s + B_l + Z_s, the load-port
+    impedance; a log grid on [1e-2, 1e5] rad/s plus ``worst_omega`` if given, e.g. the
+    certificate's worst frequency),
+    the reactance that cancels Im Z_l(jw) is a mass m_e = -Im Z_l/w (if Im Z_l < 0) or a
+    spring K_e = w Im Z_l: the coupled loop then has Z_l + Z_e = Re Z_l < 0 at jw.  Each
+    candidate is decided by the exact Routh test; the first unstable one is returned as
+    ``(omega, mass_kg, stiffness_N_per_m)``.  By passivity theory none exists when the
+    load port is passive; this constructs one when it is not.
+    """
+    from .model import PortModel
+
+    p = design.plant
+    pm = PortModel.from_design(design)
+    w = list(np.geomspace(1e-2, 1e5, points))
+    if worst_omega is not None and math.isfinite(worst_omega) and worst_omega > 0:
+        w.append(worst_omega)
+    w = np.array(sorted(w))
+    re = p.B_l + pm.z_spring(w).real
+    i = int(np.argmin(re))                       # refine the grid minimum of Re Z_l
+    if 0 < i < len(w) - 1:
+        from scipy.optimize import minimize_scalar
+
+        r = minimize_scalar(lambda lw: float(pm.z_spring(np.exp(lw)).real),
+                            bounds=(math.log(w[i - 1]), math.log(w[i + 1])), method="bounded",
+                            options={"xatol": 1e-10})
+        w = np.sort(np.append(w, math.exp(r.x)))
+    zl = 1j * w * p.J_l + p.B_l + pm.z_spring(w)
+    fx = forms if forms is not None else design_forms(design, exact=True)
+    for wi, z in sorted(zip(w, zl), key=lambda t: t[1].real):
+        if not z.real < 0:
+            break
+        x = z.imag
+        m, k = (-x / wi, 0.0) if x < 0 else (0.0, wi * x)
+        if not routh_hurwitz(coupled_polynomial(design, k, 0.0, exact=True, forms=fx, mass=m)):
+            return float(wi), float(m), float(k)
+    return None
+
+
+def _scan_bisect(ok, grid, rel_tol):
+    """Upper end of the last run of ``ok`` on ``[0] + grid``, refined by bisection towards
+    the next (failing) grid point; inf if the last grid point is ok, nan if none is."""
+    pts = [0.0] + list(grid)
+    flags = [ok(k) for k in pts]
+    if not any(flags):
+        return math.nan
+    i = max(j for j, f in enumerate(flags) if f)
+    if i == len(pts) - 1:
+        return math.inf
+    lo, hi = pts[i], pts[i + 1]
+    while hi - lo > rel_tol * hi:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def max_stable_stiffness(design: Design, envs, ratio_max: float = 20.0,
                          rel_tol: float = 1e-4) -> MaxStiffness:
-    """Largest K_imp such that every K_imp' in [0, K_imp] is coupled-stable with every env.
+    """Largest K_imp at which the design is coupled-stable with every environment.
 
-    Scans K_imp/K on a log grid (1e-3 .. ``ratio_max``), then bisects the first
-    stable -> unstable transition to ``rel_tol``.  ``inf`` if no instability up to the
-    end of the scan (reported as such, not extrapolated).
+    ``eigen_max``: with every configured environment ``envs`` ((K_e, B_e[, m_e]) tuples);
+    ``worst_env_max``: in addition with every lossless environment that
+    :func:`destabilizing_environment` constructs (a mass or spring resonating where
+    Re Z_l < 0), i.e. the simulation counterpart of the load-port bound.  Both scan
+    K_imp/K on a log grid (0 and 1e-3 .. ``ratio_max``, 121 points), take the last stable
+    grid point and bisect towards the next one to ``rel_tol``; ``inf`` if the last grid
+    point is stable (not extrapolated), ``nan`` if none is.
     """
     K = design.plant.K
     fx = design_forms(design, exact=True)   # independent of K_imp
     grid = [K * 10 ** (-3 + i * (math.log10(ratio_max) + 3) / 120) for i in range(121)]
-    lo = 0.0
-    hi = None
-    if not _stable_all(design.with_gains(K_imp=0.0), envs, fx):
-        eig = 0.0
-    else:
-        for k in grid:
-            if _stable_all(design.with_gains(K_imp=k), envs, fx):
-                lo = k
-            else:
-                hi = k
-                break
-        if hi is None:
-            eig = math.inf
-        else:
-            while hi - lo > rel_tol * hi:
-                mid = 0.5 * (lo + hi)
-                if _stable_all(design.with_gains(K_imp=mid), envs, fx):
-                    lo = mid
-                else:
-                    hi = mid
-            eig = lo
+    eig = _scan_bisect(lambda k: _stable_all(design.with_gains(K_imp=k), envs, fx), grid, rel_tol)
+    worst = _scan_bisect(lambda k: destabilizing_environment(design.with_gains(K_imp=k), forms=fx) is None
+                         and _stable_all(design.with_gains(K_imp=k), envs, fx), grid, rel_tol)
     ks, kl = kimp_interval(design, "spring"), kimp_interval(design, "load")
     g = design.gains
-    return MaxStiffness(design.structure.label, K, eig, ks.hi if ks.feasible else math.nan,
+    return MaxStiffness(design.structure.label, K, eig, worst, ks.hi if ks.feasible else math.nan,
                         kl.hi if kl.feasible else math.nan, tuple(tuple(e) for e in envs),
                         {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp})

@@ -42,13 +42,14 @@ def test_state_space_matches_coupled_polynomial(label):
     from the sympy-generated port polynomials.  Repeated roots (the cancelled Q modes at
     -w_q) are only determined to ~sqrt(eps), hence rtol 1e-5 on the matched roots."""
     d = design(label, K_p=2.0, K_d=0.03, f_dob_hz=40.0, K_imp=150000.0)
-    for k_e, b_e in [(0.0, 0.0), (1e4, 3.0), (1e6, 0.0), (1e8, 10.0)]:
-        ev = np.linalg.eigvals(closed_loop_matrix(d, k_e, b_e))
-        r = poles(d, k_e, b_e)
+    for k_e, b_e, m_e in [(0.0, 0.0, 0.0), (1e4, 3.0, 0.0), (1e6, 0.0, 0.0), (1e8, 10.0, 0.0),
+                          (1e5, 0.0, 50.0)]:
+        ev = np.linalg.eigvals(closed_loop_matrix(d, k_e, b_e, mass=m_e))
+        r = poles(d, k_e, b_e, mass=m_e)
         assert len(ev) == len(r)
         for e in ev:
             assert np.min(np.abs(r - e)) <= 1e-5 * max(abs(e), 1.0)
-        cs = coupled_stability(d, k_e, b_e)
+        cs = coupled_stability(d, k_e, b_e, mass=m_e)
         if abs(cs.abscissa) > 1e-6:
             assert cs.stable == (np.max(ev.real) < 0)
 

@@ -95,6 +95,27 @@ def test_max_stable_stiffness_boundary_and_passivity_bound():
     assert not all(routh_hurwitz(coupled_polynomial(past, k, b, exact=True)) for k, b in envs)
     assert m.spring_max == pytest.approx(PLANT.K, rel=1e-9)     # spring port: K_imp <= K
     assert m.spring_max <= m.load_max <= m.eigen_max
+    # against the worst lossless (passive) environments the load-port bound is tight
+    assert m.worst_env_max == pytest.approx(m.load_max, rel=1e-3)
+
+
+@pytest.mark.parametrize("label", ["none/zero", "dobm/zero", "dobm/proposed", "dobt/proposed"])
+def test_destabilizing_environment_at_the_load_port_bound(label):
+    """Boundary test of the load-port condition against passive environments: 0.1 % below
+    the exact bound no lossless environment destabilises the loop; 0.1 % above, the
+    constructed one (a mass or a spring, so passive) does, by the exact Routh test."""
+    from synth.interval import kimp_interval
+    from synth.validate import destabilizing_environment
+
+    a, f = label.split("/")
+    d = Design(PLANT, Structure(a, f), Gains(K_p=1.0, K_d=0.01, f_dob_hz=25.0, K_imp=0.0))
+    hi = kimp_interval(d, "load").hi
+    assert destabilizing_environment(d.with_gains(K_imp=0.999 * hi)) is None
+    found = destabilizing_environment(d.with_gains(K_imp=1.001 * hi))
+    assert found is not None
+    w, m, k = found
+    assert m >= 0 and k >= 0 and (m > 0) != (k > 0)
+    assert not coupled_stability(d.with_gains(K_imp=1.001 * hi), k, 0.0, mass=m).stable
 
 
 def test_cli_validate_json_and_bad_input(tmp_path):
