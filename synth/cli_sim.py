@@ -239,6 +239,11 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
         out.print(f"  simulation confirms {agree}/{len(res.confirmations)} sampled cases "
                   f"(runtime controller at {v.confirm_sample_rate_hz:g} Hz, no delay, bilateral wall)",
                   markup=False)
+        ss = [c for c in res.confirmations if "agree_sampled" in c]
+        if ss:
+            out.print(f"  and {sum(c['agree_sampled'] for c in ss)}/{len(ss)} sampled-data verdicts "
+                      f"(simulated at {v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay)",
+                      markup=False)
     if res.max_stiffness:
         t3 = Table(title="maximum K_imp / K (K_p = 1, K_d = 0.01 s, f_dob = 25 Hz, B_imp = 0); paper in brackets")
         for c in ("structure", "spring pass.", "load pass.", "eigenvalues (configured envs)",

@@ -234,14 +234,24 @@ def confirm_by_simulation(plant: Plant, cases, sim: SimulationSpec, gain_convent
                             "wall_damping_Ns_per_m": c.damping, "unilateral": False,
                             "gap_m": 0.0, "step_time_s": 0.0}
         cfg["disturbance"] = {}
+        if c.mass:
+            continue  # the simulator attaches no extra mass to the load
         r = simulate(d, cfg, scenario="collision")
         c.simulated = {"stable": r.verdict.stable, "kind": r.verdict.kind,
                        "oscillation_hz": r.verdict.oscillation_hz}
-        out.append({"structure": c.structure, "K_p": c.K_p, "K_d": c.K_d, "f_dob_hz": c.f_dob_hz,
-                    "stiffness": c.stiffness, "eigen_stable": c.stable, "abscissa": c.abscissa,
-                    "sim_stable": r.verdict.stable, "sim_kind": r.verdict.kind,
-                    "agree": r.verdict.stable == c.stable,
-                    "sample_rate_hz": v.confirm_sample_rate_hz})
+        row = {"structure": c.structure, "K_p": c.K_p, "K_d": c.K_d, "f_dob_hz": c.f_dob_hz,
+               "stiffness": c.stiffness, "eigen_stable": c.stable, "abscissa": c.abscissa,
+               "sim_stable": r.verdict.stable, "sim_kind": r.verdict.kind,
+               "agree": r.verdict.stable == c.stable,
+               "sample_rate_hz": v.confirm_sample_rate_hz}
+        if c.sampled_stable is not None:
+            # the sampled-data verdict against a simulation at that rate and delay
+            cfg.update(sample_rate_hz=v.sampled_rate_hz, delay_samples=v.sampled_delay_samples)
+            rs = simulate(d, cfg, scenario="collision")
+            row.update(sampled_stable=c.sampled_stable, sampled_rho=c.sampled_rho,
+                       sim_sampled_stable=rs.verdict.stable, sim_sampled_kind=rs.verdict.kind,
+                       agree_sampled=rs.verdict.stable == c.sampled_stable)
+        out.append(row)
     return out
 
 

@@ -65,6 +65,7 @@ def test_eigen_ground_truth_confirmed_by_simulation():
     assert any(not c["eigen_stable"] for c in r.confirmations)
     assert any(c["eigen_stable"] for c in r.confirmations)
     assert all(c["agree"] for c in r.confirmations), r.confirmations
+    assert all(c["agree_sampled"] for c in r.confirmations), r.confirmations
 
 
 def test_default_grid_load_port_has_no_false_positive():
