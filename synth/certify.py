@@ -116,6 +116,22 @@ def nonnegative_on_halfline(coeffs_ascending) -> bool:
     return True  # constant sign on (0, inf) equal to sign(LC) > 0, and P(0) >= 0 by continuity
 
 
+def positive_roots(poly, rel: float = 1e-13) -> list[Fraction]:
+    """Roots of ``poly`` (sympy Poly over QQ) in (0, inf): exactly isolated, each refined
+    to a relative width ``rel``; the midpoint of each isolating interval."""
+    out = []
+    rel_q = sp.Rational(rel)
+    for (a, b), _ in poly.intervals(inf=0):
+        if b <= 0:
+            continue
+        if a != b:
+            a, b = poly.refine_root(a, b, eps=max(abs(b) * rel_q, sp.Rational(1, 10**300)))
+        xm = (Fraction(int(a.p), int(a.q)) + Fraction(int(b.p), int(b.q))) / 2
+        if xm > 0:
+            out.append(xm)
+    return out
+
+
 def _frac_polyval(c, x):
     out = Fraction(0)
     for a in reversed(c):
@@ -147,16 +163,7 @@ def min_real_part(R, D):
     pR, pD = _poly(R), _poly(D)
     stat = sp.Poly(pR.diff(_X) * pD - pR * pD.diff(_X), _X, domain="QQ")
     if not stat.is_zero and stat.degree() > 0:
-        for (lo, hi), _m in stat.intervals(inf=0, eps=sp.Rational(1, 10**14)):
-            lo, hi = Fraction(int(lo.p), int(lo.q)), Fraction(int(hi.p), int(hi.q))
-            if hi <= 0:
-                continue
-            xm = (lo + hi) / 2
-            if xm <= 0:
-                continue
-            if lo > 0:
-                # relative refinement near large roots
-                pass
+        for xm in positive_roots(stat):
             cands.append((_frac_polyval(R, xm) / _frac_polyval(D, xm), xm))
     if not cands:
         return (lim, math.inf) if lim is not None else (Fraction(10**300), math.inf)

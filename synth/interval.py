@@ -16,7 +16,8 @@ import math
 
 import sympy as sp
 
-from .certify import _X, _frac_polyval, _poly, _trim, _zip_pad, nonnegative_on_halfline, routh_hurwitz
+from .certify import (_X, _frac_polyval, _poly, _trim, _zip_pad, nonnegative_on_halfline,
+                      positive_roots, routh_hurwitz)
 from .model import Design, coefficient_forms
 
 
@@ -135,12 +136,7 @@ def kimp_interval(design: Design, port: str = "load", required_margin: float = 0
 
 def _positive_roots(poly) -> list:
     """Midpoints of exact isolating intervals of the roots of ``poly`` in (0, inf)."""
-    out = []
-    for (a, b), _ in sp.Poly(poly, _X, domain="QQ").intervals(inf=0, eps=sp.Rational(1, 10**15)):
-        xm = (Fraction(int(a.p), int(a.q)) + Fraction(int(b.p), int(b.q))) / 2
-        if xm > 0:
-            out.append(xm)
-    return out
+    return positive_roots(sp.Poly(poly, _X, domain="QQ"))
 
 
 def _neighbours(k: float, n: int = 4):

@@ -24,7 +24,7 @@ grid estimate of its feasible maximum) is solved on the initial grid.  The two b
 distinct solutions are then refined: the port condition is evaluated on a dense
 log grid (3000 points, 1e-5..1e7 rad/s, plus w = 0); the violating frequencies and
 their neighbourhood are appended to the NLP grid and the NLP is re-solved with an
-IPOPT warm start (multipliers kept), up to ``solver.max_rounds`` rounds or until the
+restart from the previous solution, up to ``solver.max_rounds`` rounds or until the
 K_imp back-off still needed is below 1e-4 (relative).  Finally K_imp is set to the
 exact upper end of the feasible K_imp interval for the solution's other gains
 (:func:`synth.interval.kimp_interval`, exact rational arithmetic); the exact
@@ -245,13 +245,13 @@ class _Problem:
                          "ipopt.mu_strategy": "adaptive"})
         opts.update(self.solver_options)
         self._solver = ca.nlpsol("max_stiffness", self.solver_name, nlp, opts)
-        self._nlp, self._opts, self._warm_solver = nlp, opts, None
         self._capacity = capacity
         return self._solver
 
-    def solve(self, z0, x_grid, zl, zu, warm=None):
-        """Solve on the grid ``x_grid`` from ``z0``; ``warm`` = (lam_x, lam_g) of a previous
-        solve on a prefix of this grid (warm start of the interior point method)."""
+    def solve(self, z0, x_grid, zl, zu):
+        """Solve on the grid ``x_grid`` from ``z0`` (a re-solve starts from the previous
+        solution; a second, warm-start-configured nlpsol cost more to build than the few
+        extra interior-point iterations it saves)."""
         if len(x_grid) > self._capacity:
             self.build(2 * len(x_grid))
         cap = self._capacity
@@ -262,20 +262,9 @@ class _Problem:
         lbg[:n] = 0.0
         args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
         solver = self._solver
-        if warm is not None and self.solver_name == "ipopt":
-            if self._warm_solver is None:
-                wopts = dict(self._opts)
-                wopts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                              "ipopt.warm_start_bound_push": 1e-9,
-                              "ipopt.warm_start_mult_bound_push": 1e-9})
-                wopts.update(self.solver_options)
-                self._warm_solver = ca.nlpsol("max_stiffness_warm", "ipopt", self._nlp, wopts)
-            solver = self._warm_solver
-            args.update(lam_x0=warm[0], lam_g0=warm[1])
         sol = solver(**args)
         st = solver.stats()
         zs = np.clip(np.array(sol["x"]).ravel(), zl, zu)
-        self.last_multipliers = (np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel())
         return float(sol["f"]), zs, st.get("return_status", ""), bool(st.get("success", False))
 
 
@@ -400,7 +389,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             f_val, z, status, success = prob.solve(z0, x_grid, zl, zu)
         except RuntimeError:
             continue
-        cands.append((f_val, z, prob.last_multipliers))
+        cands.append((f_val, z, None))
     cands.sort(key=lambda t: t[0])
     n_done = len(cands)
     agreed = 0
@@ -412,13 +401,11 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     for cnd in cands:
         if all(np.max(np.abs(cnd[1] - o[1])) > 1e-4 for o in distinct):
             distinct.append(cnd)
-    # refine the two best distinct solutions on the dense numeric check, warm-started,
+    # refine the two best distinct solutions on the dense numeric check, restarted,
     # until the K_imp back-off that the exact polish would need is below 1e-4 (relative)
     refined = []
-    for f_val, z, mult in distinct[:2]:
+    for f_val, z, _ in distinct[:2]:
         grid = x_grid
-        prob.last_multipliers = mult
-        warm = None
         for _ in range(spec.solver.max_rounds):
             d = prob.design(prob.params(list(z)))
             k_hi = _numeric_kimp_hi(prob, d)
@@ -428,12 +415,9 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             add = add[~np.isin(add, grid)]
             if add.size == 0:
                 break
-            grid = np.concatenate([grid, add])  # appended: earlier multipliers stay aligned
-            lam_x, lam_g = prob.last_multipliers
-            lam_g = np.concatenate([lam_g[:len(grid) - add.size], np.zeros(prob._capacity - len(grid) + add.size)])[:prob._capacity]
-            warm = (lam_x, lam_g)
+            grid = np.concatenate([grid, add])
             try:
-                f_val, z, status, success = prob.solve(z, grid, zl, zu, warm=warm)
+                f_val, z, status, success = prob.solve(z, grid, zl, zu)
             except RuntimeError:
                 break
         refined.append((f_val, z, len(grid) - len(x_grid)))
@@ -442,14 +426,14 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     # first two that certify
     certified = []
     for f_val, z, n_added in cands:
+        if certified and f_val > certified[0][2] + 1e-3 * abs(certified[0][2]):
+            break  # clearly worse than a certified candidate: no need to polish it
         res = _polish(prob, spec, z)
         if res is not None:
-            certified.append((res[0] * -1.0, res, n_added))
-            if len(certified) >= 2:
-                break
+            certified.append((-res[0], res, f_val, n_added))
     if certified:
         certified.sort(key=lambda t: t[0])
-        _, (obj, design, cert, adj), n_added = certified[0]
+        _, (obj, design, cert, adj), _, n_added = certified[0]
         return _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
                        math.nan, math.nan)
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
