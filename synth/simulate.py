@@ -150,6 +150,7 @@ class SimResult:
     energy_tolerance: float
     metrics: dict = field(default_factory=dict)
     wall_position: float | None = None
+    wall_unilateral: bool = True
     work: dict = field(default_factory=dict)   # motor, disturbance, dissipated, balance_residual
 
     @property
@@ -347,7 +348,7 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     verdict = detect(t[::nsub], rec["tau_s"][::nsub], sc.force_scale, sim.detector, diverged)
     res = SimResult(sc.name, design, mode_name, fs, delay, nsub, t, rec, verdict,
                     {"load": en[0], "spring": en[1]}, sim.energy_tolerance_J,
-                    wall_position=sc.wall_position)
+                    wall_position=sc.wall_position, wall_unilateral=sc.unilateral)
     res.work = {"motor": en[2], "disturbance": en[3], "dissipated": en[4]}
     stored = 0.5 * (p.J_l * rec["w_l"] ** 2 + p.J_m * rec["w_m"] ** 2 + rec["tau_s"] ** 2 / p.K)
     # energy balance of the SEA: in at the load port + motor + disturbance work
@@ -510,7 +511,8 @@ def plot(res: SimResult, path) -> None:
     ax[0].plot(t, s["x_l"] * 1e3, label="load position $x_l$")
     ax[0].plot(t, s["x_ref"] * 1e3, "--", label="impedance reference $x_{ref}$")
     if res.wall_position is not None:
-        ax[0].axhline(res.wall_position * 1e3, color="k", lw=2, label="wall surface")
+        ax[0].axhline(res.wall_position * 1e3, color="k", lw=2,
+                      label="wall surface" if res.wall_unilateral else "wall rest position (bilateral)")
     if "x_h" in s:
         ax[0].plot(t, s["x_h"] * 1e3, ":", label="hammer position")
         lo, hi = np.min(s["x_l"]), np.max(s["x_l"])
