@@ -263,9 +263,29 @@ class _Problem:
         args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
         solver = self._solver
         sol = solver(**args)
+        _raise_if_interrupted()  # CasADi turns SIGINT inside IPOPT into a solver status
         st = solver.stats()
         zs = np.clip(np.array(sol["x"]).ravel(), zl, zu)
         return float(sol["f"]), zs, st.get("return_status", ""), bool(st.get("success", False))
+
+
+class _Interrupts:
+    """SIGINT bookkeeping: CasADi/IPOPT catch a Ctrl-C raised inside a solve and report it as
+    a solver failure ("NonIpopt_Exception_Thrown"), so a Ctrl-C is recorded here and
+    re-raised as KeyboardInterrupt when the solve returns."""
+
+    seen = False
+
+    @classmethod
+    def handler(cls, signum, frame):
+        cls.seen = True
+        raise KeyboardInterrupt
+
+
+def _raise_if_interrupted() -> None:
+    if _Interrupts.seen:
+        _Interrupts.seen = False
+        raise KeyboardInterrupt
 
 
 def _zip_pad(*lists):
@@ -538,8 +558,22 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
     each structure; ``time_limit`` [s] bounds the multi-start of each structure;
     ``on_result(result)`` is called after each structure.
     """
+    import signal
+    import threading
+
     port = port or spec.safety.port
     objective = objective or spec.objective
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, _Interrupts.handler)
+        try:
+            return _synthesize(spec, port, objective, progress, time_limit, on_result)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+            _Interrupts.seen = False
+    return _synthesize(spec, port, objective, progress, time_limit, on_result)
+
+
+def _synthesize(spec, port, objective, progress, time_limit, on_result) -> SynthesisResult:
     structures = spec.controller.structures()
     cache: dict[str, StructureResult] = {}
     out = []

@@ -85,3 +85,25 @@ def test_synthesize_refuses_to_overwrite(tmp_path):
 def test_synthesize_bad_options(args, needle):
     r = synth("synthesize", ROOT / "problems" / "rfsea_icra2020.yaml", *args)
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+
+
+def test_ctrl_c_leaves_no_partial_file_and_reports_progress(tmp_path):
+    """SIGINT during a long run (200 starts per structure): exit 130, a report of what was
+    completed, and no gain file (files are written only after every structure)."""
+    import signal
+    import time
+
+    import yaml
+    data = yaml.safe_load((ROOT / "problems" / "rfsea_icra2020.yaml").read_text())
+    data["solver"] = {"starts": 200}
+    spec = tmp_path / "long.yaml"
+    spec.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "synth", "synthesize", str(spec), "-o", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=120)
+    assert p.returncode == 130, stderr
+    assert "interrupted after" in stderr and "Traceback" not in stderr
+    assert not out.exists() or not any(out.iterdir())
