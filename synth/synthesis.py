@@ -199,6 +199,8 @@ class _Problem:
     margin: float
     solver_name: str
     solver_options: dict
+    discrete: tuple | None = None          # (sample_rate_hz, delay_samples) when enforced
+    discrete_omega: tuple = ()             # grid of the sampled-data constraints [rad/s]
 
     def params(self, z) -> dict:
         vals = dict(self.fixed)
@@ -232,6 +234,14 @@ class _Problem:
              for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
         D = list(forms["D"])
         g = (_horner(R, xp) / _horner(D, xp) + self.shift - self.margin) / self.b_ref
+        if self.discrete is not None and self.discrete_omega:
+            from .discrete import sampled_re_z_spring_expr
+
+            fs, delay = self.discrete
+            re_d = sampled_re_z_spring_expr(self.plant, self.structure, v["K_p"], v["K_d"],
+                                            v["f_dob_hz"], v["K_imp"], v["B_imp"], v["q_damping"],
+                                            np.array(self.discrete_omega), fs, delay)
+            g = ca.vertcat(g, *[(r + self.shift - self.margin) / self.b_ref for r in re_d])
         ratio = forms["N_ref"][0] / forms["Delta"][0]
         if self.objective == "rendered_stiffness":
             J = -v["K_imp"] * ratio / self.plant.K
@@ -260,6 +270,8 @@ class _Problem:
         n = len(x_grid)
         x[:n] = x_grid
         lbg[:n] = 0.0
+        if self.discrete is not None:
+            lbg = np.concatenate([lbg, np.zeros(len(self.discrete_omega))])
         args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
         solver = self._solver
         sol = solver(**args)
@@ -384,6 +396,9 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     scaling = Scaling.build(free, bounds, plant)
     prob = _Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
                     spec.solver.name, dict(spec.solver.options))
+    if spec.export.enforce_discrete:
+        prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
+        prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
     if "K_imp" not in free:
         return _fixed_kimp(prob, spec, t0)
     k_index = scaling.names.index("K_imp")
@@ -429,13 +444,18 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         for _ in range(spec.solver.max_rounds):
             d = prob.design(prob.params(list(z)))
             k_hi = _numeric_kimp_hi(prob, d)
-            if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4):
+            add_d = _discrete_violations(prob, d) if prob.discrete is not None else []
+            if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4) and not add_d:
                 break
             add = np.array(_violations(prob, d, 0.0)) ** 2
             add = add[~np.isin(add, grid)]
-            if add.size == 0:
+            add_d = [w for w in add_d if w not in prob.discrete_omega]
+            if add.size == 0 and not add_d:
                 break
             grid = np.concatenate([grid, add])
+            if add_d:  # the sampled-data constraints are built per frequency: rebuild
+                prob.discrete_omega = tuple(prob.discrete_omega) + tuple(add_d)
+                prob.build(prob._capacity)
             try:
                 f_val, z, status, success = prob.solve(z, grid, zl, zu)
             except RuntimeError:
@@ -445,10 +465,11 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     # exact polish / back-off of K_imp, best candidate first; keep the better of the
     # first two that certify
     certified = []
+    why: list[str] = []
     for f_val, z, n_added in cands:
         if certified and f_val > certified[0][2] + 1e-3 * abs(certified[0][2]):
             break  # clearly worse than a certified candidate: no need to polish it
-        res = _polish(prob, spec, z)
+        res = _polish(prob, spec, z, why)
         if res is not None:
             certified.append((-res[0], res, f_val, n_added))
     if certified:
@@ -457,35 +478,116 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         return _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
                        math.nan, math.nan)
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
-    msg = "no NLP solution could be certified" if n_done else "every start failed in the solver"
+    msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
+        else "every start failed in the solver"
     return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
 
 
-def _polish(prob: _Problem, spec: ProblemSpec, z):
-    """Exact K_imp for the NLP's other gains: (objective, design, certificate, adjustment)."""
+def _polish(prob: _Problem, spec: ProblemSpec, z, why: list | None = None):
+    """Exact K_imp for the NLP's other gains: (objective, design, certificate, adjustment),
+    or None (with the reason appended to ``why``)."""
+    why = [] if why is None else why
     port, margin = prob.port, spec.safety.margin
     design = prob.design(prob.params(list(z)))
     k_nlp = design.gains.K_imp
     iv = kimp_interval(design, port, margin)
     c = spec.controller
     if not iv.feasible:
+        why.append("no K_imp is passive for the NLP's other gains" if iv.stable
+                   else "the NLP's gains give an unstable loop")
         return None
     hi = min(iv.hi, c.K_imp.hi)
     lo = max(iv.lo, c.K_imp.lo)
     if lo > hi:
+        why.append(f"the passive K_imp interval [{iv.lo:.6g}, {iv.hi:.6g}] misses the box")
         return None
     k_best = lo if (prob.objective == "rendered_stiffness" and iv.ratio < 0) else hi
     if not math.isfinite(k_best):
+        why.append("unbounded K_imp")
         return None
     design = design.with_gains(K_imp=k_best)
+    discrete = None
+    if prob.discrete is not None:
+        got = _discrete_backoff(prob, design, lo)
+        if got is None:
+            why.append(f"the sampled-data condition at {prob.discrete[0]:g} Hz needs K_imp below "
+                       f"the continuous passive interval [{lo:.6g}, {hi:.6g}] N/m")
+            return None
+        design, discrete = got
     cert = certify(design, port, margin)
     if not cert.passive:  # the interval end was confirmed exactly: this would be a bug
         return None
-    rel = (k_best - k_nlp) / max(abs(k_nlp), 1e-12)
+    if discrete is not None:
+        cert = replace(cert, method=cert.method + "; and " + DISCRETE_METHOD)
+    rel = (design.gains.K_imp - k_nlp) / max(abs(k_nlp), 1e-12)
     adj = "converged" if abs(rel) <= 1e-6 else ("polished" if rel > 0 else "backed off")
     pm = PortModel.from_design(design)
     obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" else design.gains.K_imp
     return obj, design, cert, adj
+
+
+# ------------------------------------------------------------- sampled-data enforcement
+DISCRETE_METHOD = ("sampled-data condition (export.enforce_discrete) enforced in the NLP on a "
+                   "grid below Nyquist and checked by synth.discrete.discrete_check (dense log "
+                   "grid to Nyquist, every local minimum refined; numeric, not exact)")
+
+
+def _discrete_grid(fs: float) -> tuple:
+    return tuple(np.geomspace(1e-2, 0.98 * math.pi * fs, 40))
+
+
+def _discrete_re(prob: _Problem, design: Design, omega) -> np.ndarray:
+    from .discrete import sampled_re_z_spring
+
+    fs, delay = prob.discrete
+    return sampled_re_z_spring(design, omega, fs, delay) + prob.shift - prob.margin
+
+
+def _discrete_violations(prob: _Problem, design: Design) -> list[float]:
+    """Frequencies (below Nyquist) where the sampled-data condition fails on a dense grid."""
+    fs, _ = prob.discrete
+    w = np.geomspace(1e-3, 0.999 * math.pi * fs, 2000)
+    re = _discrete_re(prob, design, w)
+    if re.min() >= -1e-7 * prob.b_ref:
+        return []
+    out = []
+    for i in np.where(re < 0)[0]:
+        if (i == 0 or re[i] <= re[i - 1]) and (i == len(re) - 1 or re[i] <= re[i + 1]):
+            out += [float(w[i] * f) for f in (0.97, 1.0, 1.03) if w[i] * f < 0.999 * math.pi * fs]
+    return out
+
+
+def _discrete_backoff(prob: _Problem, design: Design, k_lo: float):
+    """Largest K_imp <= the design's whose sampled-data check passes.  The sampled-data
+    Z_s is affine in K_imp too, so the limit is min over w of -a(w)/b(w) where b < 0;
+    it is taken on a dense grid, tightened at the checker's worst frequency, and
+    accepted only when :func:`synth.discrete.discrete_check` passes."""
+    from .discrete import discrete_check
+
+    fs, delay = prob.discrete
+    w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
+    a = _discrete_re(prob, design.with_gains(K_imp=0.0), w)
+    b = _discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
+    k = design.gains.K_imp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lim = -a / b
+    if np.any(b < 0):
+        k = min(k, float(np.min(lim[b < 0])) * (1 - 1e-9))
+    for _ in range(40):
+        if k < k_lo:
+            return None
+        d = design.with_gains(K_imp=k)
+        chk = discrete_check(d, fs, delay, prob.margin, warn=False)[prob.port]
+        if chk.passive:
+            return d, chk
+        if not chk.stable:
+            return None
+        wo = np.array([chk.worst_omega])
+        a0 = _discrete_re(prob, design.with_gains(K_imp=0.0), wo)[0]
+        b0 = _discrete_re(prob, design.with_gains(K_imp=1.0), wo)[0] - a0
+        k_new = -a0 / b0 * (1 - 1e-9) if b0 < 0 else k * (1 - 1e-6)
+        k = min(k * (1 - 1e-9), k_new)
+    return None
 
 
 def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):

@@ -99,3 +99,25 @@ def test_scaling_round_trip():
     vals = [3.3, 0.047, 61.0, 2.2e5]
     np.testing.assert_allclose(sc.to_physical(sc.to_scaled(vals)), vals, rtol=1e-13)
     assert sc.kinds == ("log", "log", "log", "lin")
+
+
+def test_enforce_discrete_gives_sampled_data_passive_designs():
+    """export.enforce_discrete: the NLP carries the sampled-data constraints and the result
+    passes the independent sampled-data check (and still the exact continuous one)."""
+    from synth.discrete import discrete_check
+    from synth.spec import parse_yaml_text
+    data = parse_yaml_text(PAPER.read_text())
+    data["controller"]["architecture"] = ["none", "dobm"]
+    data["controller"]["feedforward"] = ["zero"]
+    data["export"] = {"enforce_discrete": True, "sample_rate_hz": 1000.0, "delay_samples": 1}
+    res = synthesize(spec_from_dict(data))
+    cont = synthesize(spec_from_dict({**data, "export": {"enforce_discrete": False}}))
+    for r, rc in zip(res.results, cont.results):
+        assert r.status == "certified", r.message
+        assert certify(r.design, "load").passive
+        chk = discrete_check(r.design, 1000.0, 1, 0.0, warn=False)["load"]
+        assert chk.passive and chk.margin >= 0
+        assert "sampled-data" in r.certificate.method
+        # the continuous optimum itself is not sampled-data passive (that is why it exists)
+        assert not discrete_check(rc.design, 1000.0, 1, 0.0, warn=False)["load"].passive
+        assert r.rendered_stiffness <= rc.rendered_stiffness * (1 + 1e-9)
