@@ -175,6 +175,9 @@ def _write_atomic(path: Path, text: str, force: bool) -> None:
         raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a gain file is an ordinary file
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
             fh.flush()

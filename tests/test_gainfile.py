@@ -291,3 +291,22 @@ def test_plain_tustin_file_round_trips(tmp_path, spec, results):
     assert list(Controller.from_gain_file(p)._coef) == list(Controller.from_design(
         r.design, 1000.0, prewarp=False, derivative_rolloff_hz=2000.0)._coef)
     assert verify_gain_file(spec, p).load == r.load
+
+
+def test_written_gain_file_has_ordinary_permissions(tmp_path):
+    """Atomic writing goes through mkstemp (mode 0600); the result must follow the umask."""
+    import os
+    import stat
+    from synth.spec import load_spec
+    from synth.check import check_design
+    spec = load_spec(FIXED)
+    from synth.check import fixed_gains
+    from synth.model import Design, Structure
+    d = Design(spec.plant_model, Structure("none", "zero"), fixed_gains(spec))
+    r = check_design(d)
+    umask = os.umask(0o022)
+    try:
+        p = write_gain_file(tmp_path / "g.yaml", spec, d, {"spring": r.spring, "load": r.load})
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o644
