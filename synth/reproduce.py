@@ -81,7 +81,7 @@ class Resolution:
 
     @classmethod
     def make(cls, quick: bool) -> "Resolution":
-        return cls(6, 3, 2, 2, 200) if quick else cls(31, 9, 4, 4, 800)
+        return cls(6, 3, 2, 2, 200) if quick else cls(31, 4, 2, 2, 800)
 
 
 # --------------------------------------------------------------------------- primitives
@@ -93,6 +93,7 @@ class MaxStiffness:
     rendered: float         # [N/m]
     ratio: float            # rendered per unit K_imp
     binding_omega: float    # [rad/s] where the upper end binds (inf: as w -> inf)
+    k_imp_lo: float = 0.0   # lower end of the passive K_imp interval [N/m]
 
     @property
     def feasible(self) -> bool:
@@ -104,7 +105,7 @@ def max_stiffness(plant: Plant, structure: Structure, gains: Gains, port: str) -
     iv = kimp_interval(Design(plant, structure, gains), port)
     if not iv.feasible or not math.isfinite(iv.hi):
         return MaxStiffness(math.nan, math.nan, iv.ratio, math.nan)
-    return MaxStiffness(iv.hi, iv.hi * abs(iv.ratio), iv.ratio, iv.binding_omega_hi)
+    return MaxStiffness(iv.hi, iv.hi * abs(iv.ratio), iv.ratio, iv.binding_omega_hi, iv.lo)
 
 
 def box_axes(spec: ProblemSpec, res: Resolution):
@@ -128,22 +129,27 @@ def box_search(spec: ProblemSpec, structure: Structure, port: str, res: Resoluti
     if structure.architecture == "none":
         fs = fs[:1]  # Q absent: f_dob has no effect
     B_imp = spec.controller.B_imp.lo
+    k_lo, k_hi = spec.controller.K_imp.lo, spec.controller.K_imp.hi
     best_k = {"value": math.nan, "gains": None}   # nan: no passive K_imp >= 0 anywhere
     best_r = {"value": math.nan, "gains": None}
     n_feasible = 0
+    unit_ratio = True   # N_ref(0)/Delta(0) == 1 exactly at every grid point
     for kp, kd, fq in itertools.product(kps, kds, fs):
         g = Gains(float(kp), float(kd), float(fq), 0.0, B_imp, spec.controller.q_damping)
         m = max_stiffness(plant, structure, g, port)
         tick()
-        if not m.feasible:
-            continue
+        unit_ratio &= m.ratio == 1.0
+        if not m.feasible or m.k_imp < k_lo or m.k_imp_lo > k_hi:
+            continue  # no passive K_imp inside the spec's K_imp bounds
+        if m.k_imp > k_hi:  # the spec's own bound on K_imp binds
+            m = MaxStiffness(k_hi, k_hi * abs(m.ratio), m.ratio, math.nan, m.k_imp_lo)
         n_feasible += 1
         if not m.k_imp <= best_k["value"]:  # also replaces nan
             best_k = {"value": m.k_imp, "gains": _g(g, m.k_imp), "rendered": m.rendered}
         if not m.rendered <= best_r["value"]:
             best_r = {"value": m.rendered, "gains": _g(g, m.k_imp), "k_imp": m.k_imp}
     return {"k_imp": best_k, "rendered": best_r, "points": len(kps) * len(kds) * len(fs),
-            "feasible_points": n_feasible}
+            "feasible_points": n_feasible, "unit_ratio": unit_ratio}
 
 
 def _g(g: Gains, k_imp: float) -> dict:
@@ -198,6 +204,13 @@ def stiff_table(spec: ProblemSpec, res: Resolution, use_synthesis: bool, tick) -
                    "grid_points": grid["points"], "grid_feasible_points": grid["feasible_points"]}
             if use_synthesis:
                 for obj, key in (("k_imp", "k_imp_ratio"), ("rendered_stiffness", "rendered_ratio")):
+                    if key == "rendered_ratio" and grid["unit_ratio"]:
+                        # rendered = K_imp N_ref(0)/Delta(0) and that ratio is exactly 1 for
+                        # this structure (docs/model.md): both objectives are the same problem
+                        for suffix in ("", "_gains", "_status"):
+                            ent[f"synth_rendered_ratio{suffix}"] = ent[f"synth_k_imp_ratio{suffix}"]
+                        tick()
+                        continue
                     so = synthesized_optimum(spec, s, port, obj)
                     ent[f"synth_{key}"] = so["value"] / K
                     ent[f"synth_{key}_gains"] = so["gains"]
@@ -217,6 +230,48 @@ def stiff_table(spec: ProblemSpec, res: Resolution, use_synthesis: bool, tick) -
             row["paper"] = PAPER_STIFF[row["paper_row"]]
         rows.append(row)
     return rows
+
+
+#: Alternative readings of what the paper leaves open (docs/reproduction.md).  Not a
+#: fit: each is a reading someone could defend, and all are printed.
+READINGS = {
+    "ours (normalised C, zeta = 1)": {},
+    "raw C = K_p + K_d s": {"gain_convention": "raw"},
+    "Q damping zeta = 1/sqrt(2)": {"q_damping": 1.0 / math.sqrt(2.0)},
+}
+
+
+def sensitivity(spec: ProblemSpec, res: Resolution, use_synthesis: bool, tick,
+                table=None) -> list[dict]:
+    """Load-port max K_imp/K of the paper's three rows under each of :data:`READINGS`.
+
+    The first reading is the spec itself (taken from ``table`` when given); the others
+    use ``synthesize`` when ``use_synthesis``, else the exact box grid."""
+    K = spec.plant.K
+    out = []
+    from_table = {(r["architecture"], r["feedforward"]): r for r in (table or [])}
+    for name, upd in READINGS.items():
+        sp = spec.model_copy(update={"controller": spec.controller.model_copy(update=upd)})
+        for (a, f), row in PAPER_ROW.items():
+            s = Structure(a, f, sp.controller.gain_convention)
+            if not upd and (a, f) in from_table:
+                e = from_table[(a, f)]["load"]
+                val = e["k_imp_ratio"] * K
+                gains = e.get("synth_k_imp_ratio_gains") if e["k_imp_ratio_method"] == "synthesize" \
+                    else e["grid_k_imp_gains"]
+                method = e["k_imp_ratio_method"]
+            elif use_synthesis:
+                so = synthesized_optimum(sp, s, "load", "k_imp")
+                val, gains, method = so["value"], so["gains"], "synthesize"
+            else:
+                grid = box_search(sp, s, "load", res)["k_imp"]
+                val, gains, method = grid["value"], grid["gains"], "exact box grid"
+            at_bound = gains is not None and gains["K_imp"] >= sp.controller.K_imp.hi * (1 - 1e-9)
+            out.append({"reading": name, "row": row, "architecture": a, "feedforward": f,
+                        "k_imp_ratio": val / K, "gains": gains, "method": method,
+                        "at_spec_k_imp_bound": at_bound, "paper": PAPER_STIFF[row]["load"]})
+            tick()
+    return out
 
 
 # --------------------------------------------------------------------------- figures
@@ -612,7 +667,8 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
               "fig max_stiff_no_cff": 4 * 2 * res.sweep,
               "fig max_stiff_compare": 5 * res.sweep,
               "fig z-region_cff_comparison": 5 * (res.sweep + 1),
-              "simulation column": 3, "fig PO_results": 3 * len(PO_FACTORS)}
+              "simulation column": 3, "fig PO_results": 3 * len(PO_FACTORS),
+              "sensitivity": 3 * len(READINGS)}
     state = {"stage": "", "done": 0}
 
     def ticker(stage):
@@ -630,6 +686,9 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     t = time.perf_counter()
     table = stiff_table(spec, res, use_synthesis, ticker("table stiff_results"))
     timings["table stiff_results"] = time.perf_counter() - t
+    t = time.perf_counter()
+    sens = sensitivity(spec, res, use_synthesis, ticker("sensitivity"), table)
+    timings["sensitivity"] = time.perf_counter() - t
     t = time.perf_counter()
     no_cff = fig_max_stiff_no_cff(spec, res, ticker("fig max_stiff_no_cff"))
     timings["fig max_stiff_no_cff"] = time.perf_counter() - t
@@ -661,6 +720,11 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                          e.get("synth_k_imp_ratio", math.nan), e.get("synth_rendered_ratio", math.nan),
                          p[port] if p else math.nan,
                          (e["k_imp_ratio"] / p[port]) if p else math.nan])
+    _write_csv(out / "sensitivity.csv", ["reading", "row", "architecture", "feedforward", "load_k_imp_ratio",
+                                         "method", "at_spec_k_imp_bound", "paper_load"],
+               [[r["reading"], r["row"], r["architecture"], r["feedforward"], r["k_imp_ratio"], r["method"],
+                 r["at_spec_k_imp_bound"], r["paper"]] for r in sens])
+    files.append("sensitivity.csv")
     _write_csv(out / "stiff_results.csv",
                ["architecture", "feedforward", "port", "k_imp_ratio", "rendered_ratio", "method",
                 "grid_k_imp_ratio", "grid_rendered_ratio", "synth_k_imp_ratio", "synth_rendered_ratio",
@@ -729,6 +793,7 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
         "seconds": seconds, "timings": timings, "python": platform.python_version(),
         "fixed_gains_fig_no_cff_and_z_region": FIXED, "fixed_gains_fig_compare": COMPARE,
         "stiff_results": table,
+        "sensitivity": sens,
         "z_region_fixed_gains": {k: {"k_imp": _nan(v["k_imp_fixed"]), "z_region": v["z_region_fixed"],
                                      "bandwidth_hz": v["bandwidth_fixed_hz"]}
                                  for k, v in zr["series"].items()},
@@ -778,6 +843,23 @@ def _coupled_markdown(c) -> str:
             + (f"; {agree} of {len(conf)} sampled cases confirmed by time-domain simulation." if conf else
                "; no time-domain confirmation in the quick run.")
             + ("\n\n" + "\n".join(f"- note: {n}" for n in c["notes"]) if c["notes"] else ""))
+
+
+def _sens_markdown(sens) -> str:
+    rows = {}
+    for r in sens:
+        rows.setdefault(r["reading"], {})[r["row"]] = r
+    lines = ["| reading | no DOB | DOBm | DOBt (P_t^-1 Q) |", "|---|---|---|---|"]
+    lines.append("| paper | " + " | ".join(f"{PAPER_STIFF[a]['load']:g}" for a in ("none", "dobm", "dobt")) + " |")
+    for name, per in rows.items():
+        cells = []
+        for a in ("none", "dobm", "dobt"):
+            r = per.get(a)
+            cells.append("n/a" if r is None else
+                         (f">= {r['k_imp_ratio']:.4g} (spec K_imp bound)" if r["at_spec_k_imp_bound"]
+                          else f"{r['k_imp_ratio']:.4g}"))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def report_markdown(results: dict, table, zr, K, po=None) -> str:
@@ -841,6 +923,12 @@ rows have no paper value.  The paper's column most plausibly means K_imp/K (see
 `docs/reproduction.md`).
 
 {table_markdown(table)}
+### Alternative readings of the paper (load port, K_imp/K)
+
+Each row is a reading of a point the paper leaves open; none is fitted to the paper's numbers.
+
+{_sens_markdown(results["sensitivity"])}
+
 ### Simulation column
 
 {simtxt}

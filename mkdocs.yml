@@ -1,0 +1,24 @@
+site_name: synth
+site_description: Synthesise and certify passive, high-stiffness controllers for series-elastic actuators
+docs_dir: docs
+strict: true
+theme:
+  name: mkdocs
+nav:
+  - Getting started: index.md
+  - Problem spec: spec.md
+  - Model and conventions: model.md
+  - Certification: certification.md
+  - Synthesis: synthesis.md
+  - Gain files: gain-file.md
+  - Simulation: simulation.md
+  - Reproduction of the paper: reproduction.md
+  - Developing synth: develop.md
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    unrecognized_links: warn

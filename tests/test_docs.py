@@ -1,0 +1,62 @@
+"""The documentation site builds with warnings as errors, and its reference pages match the code."""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_mkdocs_build_strict(tmp_path):
+    # mkdocs is in the test extra (pyproject.toml), so CI has it: no skip
+    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q",
+                        "-f", str(ROOT / "mkdocs.yml"), "-d", str(tmp_path / "site")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "site" / "reproduction" / "index.html").exists()
+
+
+def _fields(model, prefix=""):
+    """Every key of a pydantic spec model, dotted, recursing into nested spec models."""
+    from pydantic import BaseModel
+
+    out = []
+    for name, f in model.model_fields.items():
+        ann = f.annotation
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            out += _fields(ann, prefix + name + ".")
+        else:
+            out.append(prefix + name)
+    return out
+
+
+def test_spec_reference_lists_every_key():
+    """docs/spec.md names every key of ProblemSpec (``simulation`` is its own page)."""
+    from synth.spec import ProblemSpec
+
+    text = (ROOT / "docs" / "spec.md").read_text()
+    missing = []
+    for key in _fields(ProblemSpec):
+        if key == "source_hash":
+            continue
+        leaf = key.split(".")[-1]
+        # a key is documented as `leaf` in its section, or with its dotted sub-path
+        if f"`{leaf}`" not in text and f"`{key.split('.', 1)[-1]}`" not in text:
+            missing.append(key)
+    assert not missing, f"docs/spec.md does not document: {missing}"
+
+
+def test_reproduction_page_quotes_the_benchmark():
+    """The numbers of docs/reproduction.md's main table are those of the last full run."""
+    bench = json.loads((ROOT / "benchmarks" / "results" / "reproduce_paper.json").read_text())
+    text = (ROOT / "docs" / "reproduction.md").read_text()
+    for row in bench["stiff_results"]:
+        if not row.get("paper"):
+            continue
+        for port in ("spring", "load"):
+            v = row[f"{port}_k_imp_ratio"]
+            assert f"{v:.4g}" in text, (row["structure"], port, v)
+    for fig in ("max_stiff_no_cff", "max_stiff_compare", "z-region_cff_comparison"):
+        assert f"img/reproduction/{fig}.png" in text
+        assert (ROOT / "docs" / "img" / "reproduction" / f"{fig}.png").exists()
