@@ -250,8 +250,9 @@ class SimulationSpec(_Strict):
     scenario: Literal["collision", "hammer", "fixed_load"] = "collision"
     duration_s: float = 2.0
     sample_rate_hz: Optional[float] = Field(
-        None, description="controller rate [Hz]; default: the gain file's / export.sample_rate_hz")
-    delay_samples: Optional[int] = Field(None, description="default: the gain file's / export")
+        None, description="controller rate [Hz]; default: the gain file's (CLI), else 1000 Hz")
+    delay_samples: Optional[int] = Field(
+        None, description="computation delay [samples]; default: the gain file's (CLI), else 1")
     substeps: int = Field(10, description="plant substeps per control sample (contact/friction switching)")
     controller: Literal["runtime", "continuous"] = Field(
         "runtime", description="runtime: the discrete gain-file controller; continuous: the ideal loop")

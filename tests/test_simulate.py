@@ -72,23 +72,35 @@ def test_energy_bookkeeping_closes_without_controller():
     assert r.energy_min["spring"] >= -1e-12
 
 
-def test_hammer_certified_design_never_negative_load_energy():
-    """A design certified at the load port in continuous time (exact) and in discrete time
-    (synth.discrete.discrete_check, 1 kHz, 1 sample delay) keeps E_load >= 0 under hammer
-    impacts with the runtime controller; the spring-port observer of a design that is not
-    spring-port passive does go negative in the same scenario (the observer can fail)."""
-    from synth.discrete import discrete_check
+def test_hammer_certified_design_never_negative_load_energy(tmp_path):
+    """A design whose gain file certifies the load port in continuous time (exact) and in
+    discrete time (synth.discrete, 1 kHz, 1 sample delay, recorded in the gain file) keeps
+    E_load >= 0 under hammer impacts with the file's runtime controller; the spring-port
+    observer of a design that is not spring-port passive does go negative in the same
+    scenario (the observer can fail)."""
+    from synth.gainfile import read_gain_file, write_gain_file
+    from synth.runtime import Controller
+    from synth.spec import spec_from_dict
 
-    assert certify(GOOD, "load").passive
+    g = GOOD.gains
+    spec = spec_from_dict({
+        "name": "good", "plant": {k: getattr(PLANT, k) for k in ("J_m", "B_m", "J_l", "B_l", "K", "N")},
+        "controller": {"architecture": "dobm", "feedforward": "zero", "K_p": g.K_p, "K_d": g.K_d,
+                       "f_dob_hz": g.f_dob_hz, "K_imp": g.K_imp, "B_imp": g.B_imp}})
+    path = tmp_path / "good.yaml"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        assert discrete_check(GOOD, 1000.0, 1)["load"].passive
+        write_gain_file(path, spec, GOOD, {})
+    cert = read_gain_file(path).data["certificates"]
+    assert cert["continuous"]["load"]["passive"] and cert["discrete"]["load"]["passive"]
+    ctrl = Controller.from_gain_file(path)
     for m, v, k in [(0.5, 0.5, 1e7), (5.0, 0.2, 1e4), (20.0, 0.2, 3e4)]:
         sim = {"hammer": {"mass_kg": m, "velocity_m_per_s": v, "contact_stiffness_N_per_m": k},
                "duration_s": 1.0}
-        r = simulate(GOOD, sim, scenario="hammer")
+        r = simulate(GOOD, sim, scenario="hammer", controller=ctrl, delay_samples=1)
         assert r.controller == "runtime" and r.sample_rate_hz == 1000.0 and r.delay_samples == 1
         assert r.reference_constant
+        assert r.energy["load"][-1] > 1e-4                 # energy did flow in
         assert r.energy_min["load"] >= -r.energy_tolerance
         assert r.verdict.stable
     assert not certify(BAD, "spring").passive

@@ -199,3 +199,15 @@ def test_sampled_loop_poles_match_simulation_and_continuous_limit():
         rho_f = max(abs(sampled_coupled_poles(bad, fast, k_e, 0.0, 0)))
         sigma = math.log(rho_f) * 20000.0
         assert sigma == pytest.approx(coupled_stability(bad, k_e).abscissa, abs=0.1)
+
+
+def test_every_problem_spec_has_a_valid_simulation_mapping():
+    from pathlib import Path
+
+    from synth.spec import load_spec
+
+    root = Path(__file__).resolve().parents[1] / "problems"
+    specs = sorted(root.glob("*.yaml"))
+    assert specs
+    for p in specs:
+        parse_simulation(load_spec(p).simulation, str(p))
