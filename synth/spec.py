@@ -110,8 +110,9 @@ class ControllerSpec(_Strict):
     q_damping: float = Field(1.0, description="damping ratio zeta of the 2nd-order low-pass Q")
     K_p: Any = Field(description="proportional torque gain [-]")
     K_d: Any = Field(description="derivative torque gain [s]")
-    f_dob_hz: Any = Field(50.0, description="Q-filter cutoff [Hz]")
-    B_imp: Any = Field(0.0, description="impedance damping [N s/m]")
+    # validate_default: an omitted key must become a Bound like a given one
+    f_dob_hz: Any = Field(50.0, validate_default=True, description="Q-filter cutoff [Hz]")
+    B_imp: Any = Field(0.0, validate_default=True, description="impedance damping [N s/m]")
     K_imp: Any = Field(description="impedance stiffness [N/m]")
 
     @field_validator("architecture", "feedforward", mode="before")
