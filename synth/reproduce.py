@@ -620,15 +620,6 @@ def table_markdown(rows) -> str:
     return hdr + "\n".join(lines) + "\n"
 
 
-def _simulation_status() -> dict:
-    """Whether the simulator (synth.simulate, passivity observer) has landed."""
-    try:
-        from . import simulate  # noqa: F401
-    except Exception as e:  # not landed (ImportError) or broken
-        return {"available": False, "reason": f"synth.simulate not importable ({type(e).__name__})"}
-    return {"available": True, "reason": ""}
-
-
 @dataclass
 class Reproduction:
     out_dir: Path
