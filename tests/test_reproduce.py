@@ -344,3 +344,30 @@ def test_synthesize_reaches_the_exact_box_values(a, f):
     d = Design(PLANT, Structure(a, f), Gains(**{k: so["gains"][k] for k in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")}))
     from synth.certify import certify
     assert certify(d, "load").passive
+
+
+# Z-region [rad/s] at the max load-port-passive K_imp, and the half-power torque-tracking
+# bandwidth [rad/s], at K_p = 1, K_d = 0.05 s, f_dob = 50 Hz (the Z-region table of
+# docs/reproduction.md).  Computed by this code (synth.metrics) at commit 4eda69b.
+# Tolerances: the quadrature runs at epsrel 1e-10 per piece with a stated head + tail
+# bound of about 1e-9 rad/s, so rtol 1e-8 is 100x that; the bandwidth is a Brent root in
+# log(omega) with xtol 1e-14, so rtol 1e-9.
+PINNED_Z = {
+    ("none", "zero"): (36.118773896024095, 58.33272769063959),
+    ("dobm", "zero"): (25.309875946729264, 26.087163085853682),
+    ("dobm", "proposed"): (33.94058683341327, 28.903643299924997),
+    ("dobt", "zero"): (32.184913671020894, 58.33272769063954),
+    ("dobt", "original"): (49.40181576404065, 238.4947869560912),
+    ("dobt", "proposed"): (409.24667946140573, 239.76883365194783),
+}
+
+
+@pytest.mark.parametrize("key", sorted(PINNED_Z), ids=lambda k: "/".join(k))
+def test_pinned_z_region_and_bandwidth(key):
+    from synth.metrics import torque_bandwidth, z_region_result
+
+    d = Design(PLANT, Structure(*key), GAINS["fixed"])
+    z = z_region_result(d, "load")
+    assert z.error_bound < 1e-8
+    assert_allclose(z.value, PINNED_Z[key][0], rtol=1e-8)
+    assert_allclose(torque_bandwidth(d).omega, PINNED_Z[key][1], rtol=1e-9)
