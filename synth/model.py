@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
-from functools import cached_property
+from functools import cached_property, lru_cache
 import math
 
 import numpy as np
@@ -113,7 +113,24 @@ def c_scale(plant: Plant, structure: Structure, exact: bool = False):
 
 
 def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact=False):
-    """The generated coefficient tuples, for floats, Fractions (``exact``) or CasADi symbols."""
+    """The generated coefficient tuples, for floats, Fractions (``exact``) or CasADi symbols.
+
+    Exact forms are cached (they do not depend on K_imp or B_imp, and the synthesis polish
+    asks for the same ones from the interval and the certificate); treat them as read-only.
+    """
+    if exact:
+        return _exact_forms(plant, structure.key, structure.gain_convention, float(K_p),
+                            float(K_d), float(w_q), float(zeta))
+    return _forms(plant, structure, K_p, K_d, w_q, zeta, False)
+
+
+@lru_cache(maxsize=512)
+def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta):
+    arch, ff = key.split("_")
+    return _forms(plant, Structure(arch, ff, convention), K_p, K_d, w_q, zeta, True)
+
+
+def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
     fn = gen.COEFFS[structure.key]
     if exact:
         args = (Fraction(plant.J_m), Fraction(plant.B_m), Fraction(plant.Jh_m),
