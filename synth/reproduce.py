@@ -193,7 +193,7 @@ def stiff_table(spec: ProblemSpec, res: Resolution, use_synthesis: bool, tick) -
     rows = []
     for a, f in TABLE_STRUCTURES:
         s = Structure(a, f, spec.controller.gain_convention)
-        row = {"architecture": a, "feedforward": f, "label": label(a, f),
+        row = {"architecture": a, "feedforward": f, "label": label(a, f), "K": K,
                "paper_row": PAPER_ROW.get((a, f))}
         for port in ("spring", "load"):
             grid = box_search(spec, s, port, res, tick)
@@ -226,10 +226,26 @@ def stiff_table(spec: ProblemSpec, res: Resolution, use_synthesis: bool, tick) -
                 else:
                     ent[key], ent[f"{key}_method"] = gv, "exact box grid"
             row[port] = ent
+        row["metrics_at_load_optimum"] = _metrics_at(spec, s, row["load"])
         if row["paper_row"]:
             row["paper"] = PAPER_STIFF[row["paper_row"]]
         rows.append(row)
     return rows
+
+
+def _metrics_at(spec: ProblemSpec, structure: Structure, ent: dict) -> Optional[dict]:
+    """Z-region [rad/s] and torque bandwidth [Hz] of the load-port K_imp optimum."""
+    g = (ent.get("synth_k_imp_ratio_gains") if ent["k_imp_ratio_method"] == "synthesize"
+         else ent["grid_k_imp_gains"])
+    if g is None:
+        return None
+    d = Design(spec.plant_model, structure,
+               Gains(g["K_p"], g["K_d"], g["f_dob_hz"], g["K_imp"], g["B_imp"], spec.controller.q_damping))
+    try:
+        z = z_region_value(d).to_dict()
+    except MetricError as e:
+        z = {"value": None, "error": str(e)}
+    return {"gains": g, "z_region": z, "torque_bandwidth_hz": torque_bandwidth(d).f_hz}
 
 
 #: Alternative readings of what the paper leaves open (docs/reproduction.md).  Not a
@@ -604,6 +620,21 @@ def _fmt(v, nd=4):
     return f"{v:.{nd}g}"
 
 
+def metrics_markdown(rows) -> str:
+    lines = ["| structure | K_p | K_d [s] | f_dob [Hz] | K_imp/K | Z-region [rad/s] | torque bandwidth [Hz] |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        m = r.get("metrics_at_load_optimum")
+        if not m:
+            lines.append(f"| {r['label']} | no passive design | | | | | |")
+            continue
+        g, z = m["gains"], m["z_region"]
+        lines.append(f"| {r['label']} | {_fmt(g['K_p'])} | {_fmt(g['K_d'])} | "
+                     f"{_fmt(g['f_dob_hz']) if r['architecture'] != 'none' else '-'} | "
+                     f"{_fmt(g['K_imp'] / r['K'])} | {_fmt(z['value'], 6)} | {_fmt(m['torque_bandwidth_hz'])} |")
+    return "\n".join(lines) + "\n"
+
+
 def table_markdown(rows) -> str:
     hdr = ("| structure | spring K_imp/K | spring rendered/K | paper spring | load K_imp/K | "
            "load rendered/K | paper load | ours/paper (load, K_imp/K) |\n"
@@ -914,6 +945,10 @@ rows have no paper value.  The paper's column most plausibly means K_imp/K (see
 `docs/reproduction.md`).
 
 {table_markdown(table)}
+Z-region (load port, Z_u at the optimum's K_imp) and torque-tracking bandwidth of the
+load-port K_imp optimum of each row:
+
+{metrics_markdown(table)}
 ### Alternative readings of the paper (load port, K_imp/K)
 
 Each row is a reading of a point the paper leaves open; none is fitted to the paper's numbers.
