@@ -54,10 +54,23 @@ class Nominal(_Strict):
 
 
 def _number(v):
-    """Reject strings and booleans before pydantic's lax coercion would accept them."""
-    if isinstance(v, bool) or isinstance(v, str):
-        raise ValueError(f"must be a number, got {type(v).__name__} {v!r}")
+    """Accept only int/float (and None, for optional fields) before pydantic's lax coercion
+    would turn strings, booleans or bytes (YAML ``!!binary``) into numbers."""
+    if v is None:
+        return v
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"must be a number, got {type(v).__name__} {_short(v)}")
+    if isinstance(v, int):
+        try:
+            float(v)
+        except OverflowError:
+            raise ValueError("is too large a number (check the units)") from None
     return v
+
+
+def _short(v) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
 
 
 class PlantSpec(_Strict):
@@ -128,7 +141,7 @@ class ControllerSpec(_Strict):
         out = []
         for item in v:
             if not isinstance(item, str) or item not in allowed:
-                raise ValueError(f"unknown value {item!r}; expected one of {', '.join(allowed)}")
+                raise ValueError(f"unknown value {_short(item)}; expected one of {', '.join(allowed)}")
             if item in out:
                 raise ValueError(f"{item!r} is listed twice")
             out.append(item)
@@ -156,9 +169,9 @@ class ControllerSpec(_Strict):
                 raise ValueError("a range must be [lo, hi] with two numbers")
             lo, hi = (_finite(float(_number(e))) if _isnum(e) else _bad(e) for e in v)
         elif _isnum(v):
-            lo = hi = _finite(float(v))
+            lo = hi = _finite(float(_number(v)))
         else:
-            raise ValueError(f"must be a number or [lo, hi], got {type(v).__name__} {v!r}")
+            raise ValueError(f"must be a number or [lo, hi], got {type(v).__name__} {_short(v)}")
         if lo > hi:
             raise ValueError(f"lo > hi ({lo:g} > {hi:g})")
         positive = name in ("f_dob_hz",)
@@ -193,7 +206,7 @@ def _isnum(v) -> bool:
 
 
 def _bad(e):
-    raise ValueError(f"range entries must be numbers, got {type(e).__name__} {e!r}")
+    raise ValueError(f"range entries must be numbers, got {type(e).__name__} {_short(e)}")
 
 
 class SafetySpec(_Strict):
@@ -215,7 +228,13 @@ class SafetySpec(_Strict):
         return v
 
 
-class GridSpec(_Strict):
+class _StrictTypes(_Strict):
+    """No lax coercion at all: "3" is not an int, 1 is not True (numbers only as numbers)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class GridSpec(_StrictTypes):
     omega_min: float = Field(1e-3, description="lowest NLP grid frequency [rad/s]")
     omega_max: float = Field(1e5, description="highest NLP grid frequency [rad/s]")
     points: int = Field(60, description="initial log-spaced grid points")
@@ -233,7 +252,7 @@ class GridSpec(_Strict):
         return self
 
 
-class SolverSpec(_Strict):
+class SolverSpec(_StrictTypes):
     name: str = Field("ipopt", description="CasADi nlpsol plugin")
     options: dict[str, Any] = Field(default_factory=dict, description="options passed to nlpsol")
     starts: int = Field(6, description="number of deterministic multi-starts")
@@ -248,8 +267,15 @@ class SolverSpec(_Strict):
             raise ValueError("must be between 1 and 1000")
         return v
 
+    @field_validator("seed")
+    @classmethod
+    def _seed(cls, v):
+        if not 0 <= v < 2**63:
+            raise ValueError("must be an integer in [0, 2^63)")
+        return v
 
-class ExportSpec(_Strict):
+
+class ExportSpec(_StrictTypes):
     sample_rate_hz: float = Field(1000.0, description="controller sample rate [Hz]")
     enforce_discrete: bool = False
     delay_samples: int = Field(1, description="computation delay [samples]")
@@ -260,6 +286,13 @@ class ExportSpec(_Strict):
         _finite(v)
         if v <= 0:
             raise ValueError("must be positive")
+        return v
+
+    @field_validator("delay_samples")
+    @classmethod
+    def _delay(cls, v):
+        if not 0 <= v <= 1000:
+            raise ValueError("must be between 0 and 1000 samples")
         return v
 
 
@@ -281,6 +314,8 @@ class ProblemSpec(_Strict):
             raise ValueError("must be a non-empty string")
         if any(c in v for c in "/\\\0"):
             raise ValueError("must not contain path separators")
+        if any(ord(c) < 32 or ord(c) == 127 for c in v):
+            raise ValueError("must not contain control characters (newlines, tabs, ...)")
         return v
 
     @property
@@ -292,12 +327,27 @@ class _UniqueKeyLoader(yaml.SafeLoader):
     """Safe YAML loader that rejects duplicate mapping keys."""
 
 
+class _KeyError(SpecError):
+    """A bad mapping key; ``mark`` locates it so the message can name the enclosing field."""
+
+    def __init__(self, message, mark, key=None):
+        super().__init__(message)
+        self.mark, self.key = mark, key
+
+
 def _construct_mapping(loader, node, deep=False):
     seen = set()
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            raise _KeyError(f"a mapping key must be a plain value, got {type(key).__name__} "
+                            f"at line {key_node.start_mark.line + 1}",
+                            key_node.start_mark) from None
         if key in seen:
-            raise SpecError(f"duplicate key {key!r} at line {key_node.start_mark.line + 1}")
+            raise _KeyError(f"duplicate key {_short(key)} at line {key_node.start_mark.line + 1}",
+                            key_node.start_mark, key)
         seen.add(key)
     return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
 
@@ -316,14 +366,24 @@ _UniqueKeyLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+def _loc_part(p) -> str:
+    """One component of an error location, escaped so the message stays one line."""
+    t = str(p)
+    if t.isprintable() and len(t) <= 60:
+        return t
+    return _short(t)
+
+
 def _format_error(err: ValidationError) -> str:
     e = err.errors()[0]
-    loc = ".".join(str(p) for p in e["loc"] if not isinstance(p, int) or True)
+    loc = ".".join(_loc_part(p) for p in e["loc"])
     msg = e["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
     if e["type"] == "extra_forbidden":
         msg = "unknown key"
+    elif e["type"] in ("model_type", "dict_type"):
+        msg = f"must be a mapping of keys to values, got {type(e.get('input')).__name__}"
     elif e["type"] == "missing":
         msg = "missing required key"
     more = f" (and {len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
@@ -334,15 +394,52 @@ def parse_yaml_text(text: str, source: str = "<string>"):
     """Safe-load YAML text, with one-line errors (duplicate keys and tags rejected)."""
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except _KeyError as e:
+        parent = _field_at(text, e.mark)
+        field = ".".join(p for p in (parent, None if e.key is None else _loc_part(e.key)) if p)
+        raise SpecError(f"{source}: {field + ': ' if field else ''}{e}") from None
     except SpecError as e:
         raise SpecError(f"{source}: {e}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise SpecError(f"{source}: invalid YAML{where}: {problem}") from None
+        context = getattr(e, "context", None)
+        tag = re.search(r"constructor for the tag '([^']*)'", problem or "")
+        if tag:
+            name = tag.group(1).replace("tag:yaml.org,2002:", "!!")
+            field = _field_at(text, mark) if mark else None
+            at = f"{field}: " if field else ""
+            raise SpecError(f"{source}: {at}YAML tag {_short(name)} is not allowed{where} "
+                            "(specs are loaded safely: no tags that construct objects)") from None
+        if context and context not in problem:
+            problem = f"{context}, {problem}"
+        raise SpecError(f"{source}: invalid YAML{where}: {' '.join(problem.split())}") from None
     except RecursionError:
         raise SpecError(f"{source}: invalid YAML: nesting too deep") from None
+
+
+def _field_at(text: str, mark) -> str | None:
+    """Dotted key path of the value at a YAML mark, from the node tree (nothing constructed)."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except (yaml.YAMLError, RecursionError):
+        return None
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if v.start_mark.index <= mark.index <= max(v.end_mark.index, v.start_mark.index):
+                    key = k.value if isinstance(k, yaml.ScalarNode) else "?"
+                    return walk(v, path + [_loc_part(key)])
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                if v.start_mark.index <= mark.index <= v.end_mark.index:
+                    return walk(v, path + [str(i)])
+        return path
+
+    path = walk(root, []) if root is not None else []
+    return ".".join(path) or None
 
 
 def spec_from_dict(data: Any, source: str = "<dict>", source_hash: str = "") -> ProblemSpec:

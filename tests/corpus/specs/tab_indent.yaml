@@ -1,0 +1,3 @@
+name: tabs
+plant:
+	J_m: 1.0
