@@ -201,6 +201,7 @@ class _Problem:
     solver_options: dict
     discrete: tuple | None = None          # (sample_rate_hz, delay_samples) when enforced
     discrete_omega: tuple = ()             # grid of the sampled-data constraints [rad/s]
+    discrete_rebuilds: int = 0
 
     def params(self, z) -> dict:
         vals = dict(self.fixed)
@@ -450,11 +451,14 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             add = np.array(_violations(prob, d, 0.0)) ** 2
             add = add[~np.isin(add, grid)]
             add_d = [w for w in add_d if w not in prob.discrete_omega]
+            if prob.discrete_rebuilds >= MAX_DISCRETE_REBUILDS:
+                add_d = []  # the final affine back-off (_discrete_backoff) takes the rest
             if add.size == 0 and not add_d:
                 break
             grid = np.concatenate([grid, add])
             if add_d:  # the sampled-data constraints are built per frequency: rebuild
                 prob.discrete_omega = tuple(prob.discrete_omega) + tuple(add_d)
+                prob.discrete_rebuilds += 1
                 prob.build(prob._capacity)
             try:
                 f_val, z, status, success = prob.solve(z, grid, zl, zu)
@@ -530,6 +534,9 @@ def _polish(prob: _Problem, spec: ProblemSpec, z, why: list | None = None):
 DISCRETE_METHOD = ("sampled-data condition (export.enforce_discrete) enforced in the NLP on a "
                    "grid below Nyquist and checked by synth.discrete.discrete_check (dense log "
                    "grid to Nyquist, every local minimum refined; numeric, not exact)")
+
+
+MAX_DISCRETE_REBUILDS = 2  # each rebuild of the sampled-data NLP costs about a second
 
 
 def _discrete_grid(fs: float) -> tuple:
