@@ -205,6 +205,20 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
                 row += [str(c.false_positive), str(c.false_negative)]
             ts.add_row(*row)
         out.print(ts)
+    if res.counts_collision:
+        tcol = Table(title=f"same, ground truth = a simulated unilateral collision (runtime controller at "
+                           f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, detector verdict)")
+        tcol.add_column("")
+        for s in arch_cols:
+            tcol.add_column(f"{s}\n# FP", justify="right")
+            tcol.add_column(f"{s}\n# FN", justify="right")
+        for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
+            row = [name]
+            for s in arch_cols:
+                c = res.counts_collision[s][port]
+                row += [str(c.false_positive), str(c.false_negative)]
+            tcol.add_row(*row)
+        out.print(tcol)
     n_set = len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)
     envs = ", ".join(f"{e.stiffness_N_per_m:g} N/m" + (f" + {e.damping_Ns_per_m:g} N s/m" if e.damping_Ns_per_m else "")
                      for e in v.environments)

@@ -140,8 +140,9 @@ class FixedLoadSpec(_Strict):
 class DetectorSpec(_Strict):
     """Stability detector on the spring force tau_s sampled at the control rate.
 
-    The tail (last ``tail_fraction`` of the run, at least ``min_tail_s``) is cut into two
-    halves; in each, the residual of a straight-line fit has RMS A1, A2.  Unstable if any
+    The tail (last ``tail_fraction`` of the run, at least ``min_tail_s`` and at least
+    ``2 periods_per_half`` periods of the dominant oscillation of the run's second half,
+    at most half the run) is cut into two halves; in each, the residual of a straight-line fit has RMS A1, A2.  Unstable if any
     state is non-finite or |tau_s| exceeds ``divergence_factor`` times the force scale
     (divergence); if A2 > ``amplitude_tol`` * force scale and A2 >= ``growth_ratio`` * A1
     (growing) or A2 >= ``sustain_ratio`` * A1 (sustained oscillation).
@@ -149,13 +150,16 @@ class DetectorSpec(_Strict):
 
     tail_fraction: float = 0.25
     min_tail_s: float = 0.2
+    periods_per_half: float = Field(
+        2.0, description="lengthen the tail so each half holds this many periods of the "
+                         "dominant oscillation (at most half the run)")
     amplitude_tol: float = Field(1e-3, description="relative to the force scale")
     growth_ratio: float = 1.2
     sustain_ratio: float = 0.8
     divergence_factor: float = 1e3
     settle_band: float = Field(0.02, description="settling band, relative to the final value")
 
-    _p = field_validator("tail_fraction", "min_tail_s", "amplitude_tol", "growth_ratio",
+    _p = field_validator("tail_fraction", "min_tail_s", "periods_per_half", "amplitude_tol", "growth_ratio",
                          "sustain_ratio", "divergence_factor", "settle_band")(
         classmethod(lambda c, v: _pos(v)))
 
@@ -202,6 +206,9 @@ class ValidationSpec(_Strict):
     sampled: bool = Field(True, description="also decide each case for the sampled-data loop")
     sampled_rate_hz: float = Field(1000.0, description="controller rate of the sampled ground truth [Hz]")
     sampled_delay_samples: int = Field(1, description="computation delay of the sampled ground truth")
+    collision: bool = Field(False, description="also decide each case by a simulated unilateral "
+                                               "collision (slow: one simulation per case)")
+    collision_duration_s: float = Field(4.0, description="duration of those collisions [s]")
 
     @field_validator("sampled_delay_samples")
     @classmethod
@@ -240,7 +247,8 @@ class ValidationSpec(_Strict):
         return v
 
     _n = field_validator("K_imp", "B_imp")(classmethod(lambda c, v: _nonneg(v)))
-    _p = field_validator("confirm_sample_rate_hz", "confirm_duration_s", "sampled_rate_hz")(classmethod(lambda c, v: _pos(v)))
+    _p = field_validator("confirm_sample_rate_hz", "confirm_duration_s", "sampled_rate_hz",
+                         "collision_duration_s")(classmethod(lambda c, v: _pos(v)))
     _c = field_validator("confirm_cases")(classmethod(lambda c, v: _nonneg(v)))
 
 

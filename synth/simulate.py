@@ -34,7 +34,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from pathlib import Path
 
 import numpy as np
 from scipy.linalg import expm
@@ -130,6 +129,8 @@ class Verdict:
     tail_amplitude: float       # A2 [N] (RMS of the detrended tail of tau_s)
     threshold: float            # amplitude_tol * force scale [N]
     oscillation_hz: float       # dominant frequency of the detrended tail [Hz]
+    tail_s: float = math.nan    # length of the tail examined [s]
+    periods_per_half: float = math.nan  # periods of oscillation_hz in each half (< 1: unresolved)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -375,7 +376,8 @@ def detect(t, y, force_scale: float, det: DetectorSpec, diverged: bool = False) 
 
     Divergence: non-finite values, or |y| > ``divergence_factor * force_scale``.  Else the
     tail (last ``tail_fraction`` of the run, at least ``min_tail_s``, at most half the run)
-    is cut in two halves with detrended RMS A1, A2.  ``growing`` if A2 > threshold and
+    (lengthened to ``2 periods_per_half`` periods of the dominant oscillation of the run's
+    second half) is cut in two halves with detrended RMS A1, A2.  ``growing`` if A2 > threshold and
     A2 >= ``growth_ratio`` A1; ``sustained`` if A2 > threshold and A2 >= ``sustain_ratio``
     A1; ``stable`` otherwise (threshold = ``amplitude_tol * force_scale``).
     """
@@ -386,9 +388,14 @@ def detect(t, y, force_scale: float, det: DetectorSpec, diverged: bool = False) 
         tf, yf = t[finite], y[finite]
         sel = tf >= tf[-1] - det.min_tail_s if len(tf) else tf > 0
         f_osc = _dominant_hz(tf[sel], _detrended_rms(tf[sel], yf[sel])[1]) if np.sum(sel) > 8 else math.nan
-        return Verdict(False, "divergent", math.inf, math.inf, thr, f_osc)
+        return Verdict(False, "divergent", math.inf, math.inf, thr, f_osc, math.nan, math.nan)
     dur = t[-1] - t[0]
-    tail = min(max(det.tail_fraction * dur, det.min_tail_s), 0.5 * dur)
+    late = t >= t[0] + 0.5 * dur
+    f_late = _dominant_hz(t[late], _detrended_rms(t[late], y[late])[1])
+    tail = max(det.tail_fraction * dur, det.min_tail_s)
+    if f_late > 0:
+        tail = max(tail, 2.0 * det.periods_per_half / f_late)
+    tail = min(tail, 0.5 * dur)
     sel = t >= t[-1] - tail
     tt, yy = t[sel], y[sel]
     half = len(tt) // 2
@@ -397,13 +404,15 @@ def detect(t, y, force_scale: float, det: DetectorSpec, diverged: bool = False) 
     _, r = _detrended_rms(tt, yy)
     ratio = a2 / a1 if a1 > 0 else (math.inf if a2 > 0 else 1.0)
     f_osc = _dominant_hz(tt, r)
+    periods = 0.5 * tail * f_osc if f_osc == f_osc else math.nan
     if a2 > thr and ratio >= det.growth_ratio:
         kind = "growing"
     elif a2 > thr and ratio >= det.sustain_ratio:
         kind = "sustained"
     else:
         kind = "stable"
-    return Verdict(kind == "stable", kind, float(ratio), float(a2), float(thr), f_osc)
+    return Verdict(kind == "stable", kind, float(ratio), float(a2), float(thr), f_osc,
+                   float(tail), float(periods))
 
 
 def _dominant_hz(t, r):

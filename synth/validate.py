@@ -64,6 +64,7 @@ class Case:
     simulated: dict | None = None
     sampled_stable: bool | None = None      # sampled-data loop (runtime controller, ZOH, delay)
     sampled_rho: float | None = None        # its spectral radius
+    collision_kind: str | None = None       # verdict of a simulated unilateral collision
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -103,6 +104,7 @@ class ValidationResult:
     max_stiffness: list
     seconds: float
     counts_sampled: dict = field(default_factory=dict)   # structure -> port -> Counts
+    counts_collision: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -130,6 +132,12 @@ class ValidationResult:
                          "by_structure": {s: {p: c.to_dict() for p, c in per.items()}
                                           for s, per in self.counts_sampled.items()}}
                         if self.counts_sampled else None),
+            "collision": ({"sample_rate_hz": v.sampled_rate_hz, "delay_samples": v.sampled_delay_samples,
+                           "ground_truth": "detector verdict of a simulated collision with a "
+                                           "unilateral wall (simulation.collision settings)",
+                           "by_structure": {s: {p: c.to_dict() for p, c in per.items()}
+                                            for s, per in self.counts_collision.items()}}
+                          if self.counts_collision else None),
             "confirmations": self.confirmations,
             "max_stiffness": self.max_stiffness,
             "cases": [c.to_dict() for c in self.cases],
@@ -143,15 +151,22 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
     """Run the coupled-stability validation grid of ``sim.validation`` on ``plant``."""
     t0 = time.perf_counter()
     v = sim.validation
-    cases, counts, by_setting, sampled = [], {}, {}, {}
-    if v.sampled:
+    cases, counts, by_setting, sampled, coll = [], {}, {}, {}, {}
+    if v.sampled or v.collision:
         from .closedloop import sampled_coupled_poles
         from .runtime import Controller
+    if v.collision:
+        from .simulate import simulate
+        base = sim.model_dump()
+        base.update(controller="runtime", sample_rate_hz=v.sampled_rate_hz,
+                    delay_samples=v.sampled_delay_samples, duration_s=v.collision_duration_s)
     for label in v.structures:
         st = _structure(label, gain_convention)
         counts[label] = {"spring": Counts(), "load": Counts()}
         if v.sampled:
             sampled[label] = {"spring": Counts(), "load": Counts()}
+        if v.collision:
+            coll[label] = {"spring": Counts(), "load": Counts()}
         by_setting[label] = {"spring": Counts(), "load": Counts()}
         for kp, kd, fq in itertools.product(v.K_p, v.K_d, v.f_dob_hz):
             g = Gains(K_p=kp, K_d=kd, f_dob_hz=fq, K_imp=v.K_imp, B_imp=v.B_imp, q_damping=q_damping)
@@ -160,7 +175,7 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
             all_stable = True
             fx, ff = design_forms(d, exact=True), design_forms(d)
             ctrl = (Controller.from_design(d, v.sampled_rate_hz, v.sampled_delay_samples)
-                    if v.sampled else None)
+                    if v.sampled or v.collision else None)
             for env in v.environments:
                 cst = coupled_stability(d, env.stiffness_N_per_m, env.damping_Ns_per_m,
                                         exact_forms=fx, float_forms=ff, mass=env.mass_kg)
@@ -168,7 +183,15 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
                 case = Case(label, kp, kd, fq, env.stiffness_N_per_m, env.damping_Ns_per_m,
                             env.mass_kg, cst.stable, cst.abscissa, cst.omega_dominant, cs_.passive,
                             cl_.passive, cs_.margin, cl_.margin)
-                if ctrl is not None:
+                if v.collision and not env.mass_kg:
+                    cfg = {**base, "collision": {**base["collision"], "unilateral": True,
+                                                 "wall_stiffness_N_per_m": min(max(env.stiffness_N_per_m, 1e3), 1e8),
+                                                 "wall_damping_Ns_per_m": env.damping_Ns_per_m}}
+                    rc = simulate(d, cfg, scenario="collision", controller=ctrl)
+                    case.collision_kind = rc.verdict.kind
+                    coll[label]["spring"].add(cs_.passive, rc.verdict.stable)
+                    coll[label]["load"].add(cl_.passive, rc.verdict.stable)
+                if v.sampled:
                     ev = sampled_coupled_poles(d, ctrl, env.stiffness_N_per_m, env.damping_Ns_per_m,
                                                v.sampled_delay_samples, mass=env.mass_kg)
                     case.sampled_rho = float(max(abs(ev)))
@@ -190,7 +213,7 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
             ms.append(max_stable_stiffness(d, [(e.stiffness_N_per_m, e.damping_Ns_per_m, e.mass_kg)
                                                for e in v.environments]).to_dict())
     res = ValidationResult(plant, v, cases, counts, by_setting, confirmations, ms,
-                           time.perf_counter() - t0, counts_sampled=sampled)
+                           time.perf_counter() - t0, counts_sampled=sampled, counts_collision=coll)
     load_fp = [c for c in cases if c.load_passive and not c.stable]
     if load_fp:
         res.notes.append(f"{len(load_fp)} load-port false positive(s): a passive environment "

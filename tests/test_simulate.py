@@ -179,6 +179,13 @@ def test_detector_on_synthetic_signals():
     assert v.kind == "growing"
     v = detect(t, np.exp(8 * t), 1.0, det)
     assert v.kind == "divergent"
+    # a slow oscillation (2.2 Hz, like a load bouncing on a wall) in a 3 s run: the tail is
+    # lengthened to whole periods, so the growth is seen (0.75 s halves would hold < 1 period)
+    t3 = np.arange(0, 3.0, 1e-3)
+    v = detect(t3, 5 + np.exp(0.5 * t3) * np.sin(2 * math.pi * 2.2 * t3), 1.0, det)
+    assert v.kind == "growing" and v.periods_per_half >= 1.0
+    v = detect(t3, 5 + np.exp(-0.5 * t3) * np.sin(2 * math.pi * 2.2 * t3), 1.0, det)
+    assert v.kind == "stable"
     # below the amplitude threshold: stable even if not decaying
     v = detect(t, 1 + 1e-5 * np.sin(w * t), 1.0, det)
     assert v.kind == "stable"

@@ -211,3 +211,20 @@ def test_every_problem_spec_has_a_valid_simulation_mapping():
     assert specs
     for p in specs:
         parse_simulation(load_spec(p).simulation, str(p))
+
+
+def test_collision_ground_truth_small_grid():
+    """Optional ground truth: a simulated unilateral collision per case (runtime controller,
+    1 kHz, 1 sample delay).  No load-port false positive; DOBt K_p = 10 against 1e5 N/m
+    (not load-port passive, exact) does not come to rest."""
+    cfg = {"validation": {**SMALL["validation"], "collision": True, "confirm_cases": 0}}
+    r = validate(PLANT, parse_simulation(cfg), confirm=False, max_stiffness=False)
+    d = r.to_dict()["collision"]
+    assert d is not None
+    for s, per in d["by_structure"].items():
+        assert per["load"]["false_positive"] == 0
+        assert per["load"]["n"] == 8
+    bad = [c for c in r.cases if c.structure == "dobt/original" and c.K_p == 10.0
+           and c.f_dob_hz == 10.0 and c.stiffness == 1e5]
+    assert len(bad) == 1 and not bad[0].load_passive
+    assert bad[0].collision_kind in ("growing", "sustained", "divergent")
