@@ -121,14 +121,14 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
     for r in rows:
         t.add_row(*(escape(str(c)) for c in r))
     out.print(t)
-    if res.reference_constant:
+    if res.energy_test_valid:
         for port, bad in res.passivity_violated.items():
             if bad:
                 out.print(f"  {port} port: the passivity observer went below -{res.energy_tolerance:g} J "
                           f"(passivity violated)", markup=False)
     else:
-        out.print("  (reference step: the actuator is a source of energy, so E < 0 is not a "
-                  "passivity violation in this scenario)", markup=False)
+        out.print("  (reference or disturbance step: the actuator is a source of energy, so E < 0 "
+                  "is not a passivity violation in this scenario)", markup=False)
 
 
 def _write_series(res, path: Path) -> None:

@@ -155,6 +155,15 @@ class SimResult:
     work: dict = field(default_factory=dict)   # motor, disturbance, dissipated, balance_residual
 
     @property
+    def energy_test_valid(self) -> bool:
+        """E < 0 is a passivity violation only if nothing but the environment supplies
+        energy: the reference is constant and there is no step disturbance torque
+        (Coulomb and viscous friction only dissipate)."""
+        return self.reference_constant and not self.disturbance_source
+
+    disturbance_source: bool = False
+
+    @property
     def reference_constant(self) -> bool:
         """True if x_ref never changed: only then is E < 0 a passivity violation (a
         reference step makes the actuator a source of energy)."""
@@ -176,7 +185,7 @@ class SimResult:
             "peak_force": self.metrics.get("peak_force"),
             "energy_min": self.energy_min,
             "energy_negative": self.passivity_violated,
-            "energy_test_valid": self.reference_constant,
+            "energy_test_valid": self.energy_test_valid,
             "energy_tolerance_J": self.energy_tolerance,
             "verdict": self.verdict.to_dict(),
             "metrics": self.metrics,
@@ -350,6 +359,7 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     res = SimResult(sc.name, design, mode_name, fs, delay, nsub, t, rec, verdict,
                     {"load": en[0], "spring": en[1]}, sim.energy_tolerance_J,
                     wall_position=sc.wall_position, wall_unilateral=sc.unilateral)
+    res.disturbance_source = dist.step_Nm != 0.0
     res.work = {"motor": en[2], "disturbance": en[3], "dissipated": en[4]}
     stored = 0.5 * (p.J_l * rec["w_l"] ** 2 + p.J_m * rec["w_m"] ** 2 + rec["tau_s"] ** 2 / p.K)
     # energy balance of the SEA: in at the load port + motor + disturbance work

@@ -159,7 +159,15 @@ def test_collision_outputs_and_plot(tmp_path):
     assert set(d["energy_min"]) == {"load", "spring"}
     assert r.metrics["first_contact_s"] is not None
     assert r.metrics["max_penetration_m"] > 0
-    assert not r.reference_constant
+    assert not r.reference_constant and not r.energy_test_valid
+    # a step disturbance torque is also a source of energy
+    # (50 substeps resolve the 1e7 N/m hammer contact: Simpson error ~ (w h)^4 / 180 ~ 4e-7)
+    r = simulate(GOOD, {"duration_s": 0.3, "substeps": 50,
+                        "disturbance": {"step_Nm": 0.01, "step_time_s": 0.1}}, scenario="hammer")
+    assert r.reference_constant and not r.energy_test_valid
+    scale = max(abs(r.work["disturbance"][-1]), abs(r.energy["load"][-1]), abs(r.work["motor"][-1]))
+    assert r.work["disturbance"][-1] != 0.0
+    assert r.metrics["energy_balance_residual_J"] <= 1e-5 * scale
     r.save_npz(tmp_path / "c.npz")
     z = np.load(tmp_path / "c.npz")
     assert {"t", "tau_s", "tau_e", "x_l", "energy_load", "energy_spring"} <= set(z.files)
