@@ -371,3 +371,11 @@ def test_pinned_z_region_and_bandwidth(key):
     assert z.error_bound < 1e-8
     assert_allclose(z.value, PINNED_Z[key][0], rtol=1e-8)
     assert_allclose(torque_bandwidth(d).omega, PINNED_Z[key][1], rtol=1e-9)
+
+
+def test_reproduce_bad_spec_is_one_line_exit_2(tmp_path):
+    r = CliRunner().invoke(app, ["reproduce", "--quick", "--spec", str(tmp_path / "missing.yaml"),
+                                 "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2
+    assert "no such file" in r.output
+    assert "Traceback" not in r.output
