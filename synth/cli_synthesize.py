@@ -22,7 +22,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
                port: Optional[str] = typer.Option(None, "--port", help="load | spring (overrides the spec)"),
                objective: Optional[str] = typer.Option(None, "--objective",
-                                                       help="rendered_stiffness | k_imp (overrides the spec)"),
+                                                       help="rendered_stiffness | k_imp | z_region (overrides the spec)"),
                time_limit: Optional[float] = typer.Option(None, "--time-limit",
                                                           help="seconds of multi-start per structure"),
                force: bool = typer.Option(False, "--force", help="overwrite existing gain files")):
@@ -36,8 +36,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
 
     if port is not None and port not in ("load", "spring"):
         fail(f"--port: must be 'load' or 'spring', got {port!r}")
-    if objective is not None and objective not in ("rendered_stiffness", "k_imp"):
-        fail(f"--objective: must be 'rendered_stiffness' or 'k_imp', got {objective!r}")
+    if objective is not None and objective not in ("rendered_stiffness", "k_imp", "z_region"):
+        fail(f"--objective: must be rendered_stiffness, k_imp or z_region, got {objective!r}")
     if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
         fail("--time-limit: must be a positive number of seconds")
     try:
@@ -134,5 +134,6 @@ def _print_table(result, ps) -> None:
     best = result.ranked()
     if best:
         b = best[0]
+        zr = f", Z-region {b.objective_value:.6g} rad/s" if result.objective == "z_region" else ""
         out.print(f"best structure: {b.structure.label} (rendered {b.rendered_ratio:.4f} K, "
-                  f"K_imp {b.k_imp_ratio:.4f} K)", markup=False)
+                  f"K_imp {b.k_imp_ratio:.4f} K{zr})", markup=False)

@@ -301,7 +301,7 @@ class ProblemSpec(_Strict):
     plant: PlantSpec
     controller: ControllerSpec
     safety: SafetySpec = Field(default_factory=SafetySpec)
-    objective: Literal["rendered_stiffness", "k_imp"] = "rendered_stiffness"
+    objective: Literal["rendered_stiffness", "k_imp", "z_region"] = "rendered_stiffness"
     solver: SolverSpec = Field(default_factory=SolverSpec)
     export: ExportSpec = Field(default_factory=ExportSpec)
     simulation: dict[str, Any] = Field(default_factory=dict)

@@ -124,6 +124,7 @@ class StructureResult:
     message: str = ""
     best_margin: float = math.nan    # for infeasible structures [N s/m]
     best_margin_omega: float = math.nan
+    objective_value: float = math.nan  # the Z-region [rad/s] for objective z_region
 
     @property
     def rendered_ratio(self) -> float:
@@ -160,6 +161,7 @@ class StructureResult:
             "kimp_adjustment": self.kimp_adjustment,
             "message": self.message,
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
+            "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
         }
 
 
@@ -178,8 +180,9 @@ class SynthesisResult:
     def ranked(self) -> list[StructureResult]:
         """Certified structures, best objective first."""
         cert = [r for r in self.results if r.status == "certified"]
-        key = (lambda r: r.rendered_stiffness) if self.objective == "rendered_stiffness" \
-            else (lambda r: r.design.gains.K_imp)
+        key = {"rendered_stiffness": lambda r: r.rendered_stiffness,
+               "k_imp": lambda r: r.design.gains.K_imp,
+               "z_region": lambda r: r.objective_value}[self.objective]
         return sorted(cert, key=key, reverse=True)
 
     def to_dict(self) -> dict:
@@ -402,6 +405,8 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
     if "K_imp" not in free:
         return _fixed_kimp(prob, spec, t0)
+    if objective == "z_region":
+        return _z_region_search(prob, spec, t0)
     k_index = scaling.names.index("K_imp")
     zl, zu = scaling.z_bounds()
     x_grid = _grid(spec)
@@ -626,6 +631,89 @@ def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):
         if cert.margin > best[0]:
             best = (cert.margin, cert.worst_omega)
     return best
+
+
+#: objective z_region: deterministic starts used besides the rendered-stiffness optimum, and
+#: Powell evaluations per start (one evaluation = exact K_imp interval + quadrature, ~15 ms).
+Z_REGION_STARTS = 3
+Z_REGION_MAXFEV = 150
+
+
+def _z_region_search(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:
+    """``objective: z_region``: maximise the Z-region (synth.metrics) of the design at its
+    maximum safe K_imp over the other free gains.  The Z-region is an adaptive quadrature,
+    not a CasADi expression, so this is a derivative-free bounded search (Powell, scipy)
+    from the deterministic starts and from the rendered-stiffness NLP optimum; every
+    evaluation uses the exact K_imp interval, and the winner is certified exactly."""
+    from scipy.optimize import minimize
+
+    from .metrics import MetricError, z_region_value
+
+    if prob.fixed.get("B_imp", 0.0) != 0.0 or "B_imp" in prob.scaling.names:
+        raise SpecError("objective: z_region needs B_imp = 0 (with B_imp > 0 the Z-region "
+                        "diverges at high frequency)")
+    names = prob.scaling.names
+    k_index = names.index("K_imp")
+    others = [i for i in range(len(names)) if i != k_index]
+    zl, zu = prob.scaling.z_bounds()
+    cache = {}
+
+    def evaluate(y):
+        key = tuple(np.round(y, 12))
+        if key in cache:
+            return cache[key]
+        z = np.zeros(len(names))
+        z[others] = np.clip(y, zl[others], zu[others])
+        d = prob.design(prob.params(list(z)))
+        iv = kimp_interval(d, prob.port, prob.margin)
+        val = (-math.inf, None)
+        if iv.feasible and math.isfinite(iv.hi):
+            k = min(iv.hi, spec.controller.K_imp.hi)
+            if k >= max(iv.lo, spec.controller.K_imp.lo) and k > 0:
+                try:
+                    val = (z_region_value(d, k).value, d.with_gains(K_imp=k))
+                except MetricError:
+                    pass
+        cache[key] = val
+        return val
+
+    starts = [s[others] for s in _starts(prob.scaling, spec.solver.starts, spec.solver.seed)]
+    starts = starts[:Z_REGION_STARTS]
+    rs = synthesize_structure(spec.model_copy(update={"objective": "rendered_stiffness"}),
+                              prob.structure, prob.port, "rendered_stiffness")
+    if rs.design is not None:
+        g = rs.design.gains
+        vals = {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp,
+                "K_imp": g.K_imp}
+        starts.insert(0, prob.scaling.to_scaled([vals[n] for n in names])[others])
+    best = (-math.inf, None)
+    finals = []
+    for y0 in starts:
+        if not others:
+            res_x = y0
+        else:
+            res = minimize(lambda y: -evaluate(y)[0] if math.isfinite(evaluate(y)[0]) else 1e6,
+                           y0, method="Powell", bounds=list(zip(zl[others], zu[others])),
+                           options={"xtol": 1e-4, "ftol": 1e-8, "maxfev": Z_REGION_MAXFEV})
+            res_x = res.x
+        v, d = evaluate(res_x)
+        if d is not None:
+            finals.append(v)
+            if v > best[0]:
+                best = (v, d)
+    if best[1] is None:
+        return _finish(prob, spec, None, t0, len(starts), 0, 0, "",
+                       "no start gave a design with a passive K_imp > 0", math.nan, math.nan)
+    design = best[1]
+    cert = certify(design, prob.port, prob.margin)
+    if not cert.passive:  # the interval end is confirmed exactly: this would be a bug
+        return _finish(prob, spec, None, t0, len(starts), 0, 0, "", "certificate failed",
+                       math.nan, math.nan)
+    agreed = sum(1 for v in finals if v >= best[0] * (1 - 1e-3))
+    res = _finish(prob, spec, (design, cert), t0, len(starts), agreed, 0,
+                  "converged", f"Z-region {best[0]:.6g} rad/s (derivative-free search)",
+                  math.nan, math.nan)
+    return replace(res, objective_value=best[0])
 
 
 def _fixed_kimp(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:

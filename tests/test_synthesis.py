@@ -121,3 +121,40 @@ def test_enforce_discrete_gives_sampled_data_passive_designs():
         # the continuous optimum itself is not sampled-data passive (that is why it exists)
         assert not discrete_check(rc.design, 1000.0, 1, 0.0, warn=False)["load"].passive
         assert r.rendered_stiffness <= rc.rendered_stiffness * (1 + 1e-9)
+
+
+def test_z_region_objective_beats_a_dense_scan():
+    """objective z_region (derivative-free search, exact K_imp interval at every point):
+    with only f_dob free, the result must be at least as large as a 41-point scan of
+    f_dob evaluated the same way, certified, and at its exact largest passive K_imp."""
+    from synth.interval import kimp_interval
+    from synth.metrics import z_region_value
+    from synth.spec import parse_yaml_text
+    data = parse_yaml_text(PAPER.read_text())
+    data["controller"].update(architecture=["dobm"], feedforward=["proposed"], K_p=2.0,
+                              K_d=0.02, f_dob_hz=[10, 100])
+    data["objective"] = "z_region"
+    res = synthesize(spec_from_dict(data))
+    r = res.results[0]
+    assert r.status == "certified", r.message
+    assert certify(r.design, "load").passive
+    assert not certify(r.design.with_gains(K_imp=r.design.gains.K_imp * (1 + 1e-4)), "load").passive
+    assert r.objective_value == pytest.approx(z_region_value(r.design).value, rel=1e-9)
+    scan = []
+    for f in np.geomspace(10, 100, 41):
+        d = r.design.with_gains(f_dob_hz=float(f))
+        iv = kimp_interval(d, "load", 0.0)
+        scan.append(z_region_value(d, min(iv.hi, 1e7)).value)
+    assert r.objective_value >= max(scan) * (1 - 1e-6)
+    # and it differs from the rendered-stiffness choice only through the objective
+    assert res.to_dict()["results"][0]["objective_value"] == r.objective_value
+
+
+def test_z_region_objective_refuses_damping():
+    from synth.errors import SpecError
+    from synth.spec import parse_yaml_text
+    data = parse_yaml_text(PAPER.read_text())
+    data["controller"].update(architecture=["none"], feedforward=["zero"], B_imp=[0.0, 10.0])
+    data["objective"] = "z_region"
+    with pytest.raises(SpecError, match="B_imp"):
+        synthesize(spec_from_dict(data))
