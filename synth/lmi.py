@@ -18,7 +18,7 @@ certificate: KYP LMI"):
 2. **Scaling.**  Parameters span eleven orders of magnitude, so frequency is scaled,
    s = w0 sigma, with w0 = |Delta(0)/Delta_d|^(1/d) (the geometric mean of the root
    magnitudes of Delta), Delta is made monic in sigma, and impedance is scaled by z0
-   (the largest scaled numerator coefficient): Z~(sigma) = Z'(w0 sigma) / z0.  All of
+   (the sampled peak of |Z'| on the axis; only a scale): Z~(sigma) = Z'(w0 sigma) / z0.  All of
    this is exact on the rational values of w0 and z0; frequency scaling does not change
    the values Re Z' takes on the axis, so nu = z0 nu~.
 3. **Realisation.**  Controllable canonical form (A, B, C, D) of Z~ (controllable, so
@@ -28,26 +28,39 @@ certificate: KYP LMI"):
    output are not scaled (MATLAB's ``ssbal``): A <- T^-1 A T, B <- T^-1 B, C <- C T.
    If Clarabel fails on it (seen for a closed-loop mode with damping ratio ~ 5e-4), the
    SDP is solved again on the Gramian-balanced realisation (equal diagonal Gramians),
-   when that exists (the realisation is numerically minimal).
+   when that exists (the realisation is numerically minimal); its P is mapped back.
 4. **Index SDP.**  maximise nu~ subject to
    [[A'P + PA, PB - C'], [B'P - C, 2 nu~ - 2 D]] <= 0, P = P'.  By the KYP lemma the
    optimum is nu~ = inf_w Re Z~(j sigma) (w = inf included), the input-feedforward
    passivity index; nu = z0 nu~, and the port margin is nu + shift (shift = B_l at the
    load port: Re{J_l s + B_l + Z_s} = Re Z' + B_l and J_l s is lossless).
-5. **Boundary.**  A margin within the solver tolerance of the required margin is not
-   decided by the index.  When the exact real-part polynomial P(x) of G = Z~ + c
-   (c = (shift - required margin)/z0, x = sigma^2) touches 0 at an end of the axis
+5. **Certified bracket.**  The verdict does not rest on solver tolerances.  From the
+   solver's P a lower bound is certified exactly: P_e = P + e Q (A'Q + QA = -I) for a few
+   e, and in rational arithmetic on the *exact* realisation of Z~ (the float one is its
+   rounding; the balancing similarity is powers of two) nu(P_e) = D - R'(-L)^-1 R / 2,
+   L = A'P_e + P_e A, R = P_e B - C', is computed when -L is exactly positive definite
+   (LDL' pivots).  Then the KYP matrix is <= 0 at nu(P_e) exactly, so Re Z~ >= nu(P_e) at
+   every frequency (KYP sufficiency needs P symmetric only, not P >= 0, and A without
+   imaginary-axis eigenvalues: Delta is Hurwitz by the exact Routh test).  If the SDP's P
+   sits on the boundary of the LMI and certifies less than nu~ - 1e-9 (1 + |nu~|), a
+   back-off SDP (max t s.t. KYP(P, nu~ - delta) <= -t I) supplies a strictly feasible P.
+   The upper bound is an exact value of Re Z~(j sigma) at the (refined, sampled) minimiser,
+   at sigma = 0, or at sigma = inf.  Decision, exact on the float bounds:
+   "passive" iff lower + c > 0, "not passive" iff upper + c < 0, c = (shift - required)/z0.
+6. **Boundary.**  Otherwise (the requirement inside [lower, upper]): when the exact
+   real-part polynomial P(x) of G = Z~ + c
+   (x = sigma^2) touches 0 at an end of the axis
    (P(0) = 0, or deg P < d, as at the spring port, where Z' is strictly proper and
    Re Z' -> 0), the
    ends are divided out exactly: P_w(x) = (1 + x)^a P(x) / x^b (b the order of the zero
    at x = 0, a = d - deg P + b), a positive weight on x > 0, so P >= 0 iff P_w >= 0; the
    proper F = f/Delta~ with Re F(j sigma) = P_w / |Delta~|^2 is found by solving
-   Ev[f(s) Delta~(-s)] = P_w(-s^2) exactly (unique since Delta~ is Hurwitz), and a
-   second SDP decides min Re F against its own tolerance.  An interior tangency stays
+   Ev[f(s) Delta~(-s)] = P_w(-s^2) exactly (unique since Delta~ is Hurwitz), and the
+   certified bracket of min Re F decides against 0.  An interior tangency stays
    "unknown".
 
-Any solver status other than optimal, or an LMI residual at the returned point above
-tolerance, gives the verdict "unknown", never "passive".
+A failed solve gives no lower bound, hence never "passive" (it can still give "not
+passive" from the exact upper bound).
 """
 from __future__ import annotations
 
@@ -67,19 +80,10 @@ METHOD = "kyp-lmi (cvxpy/clarabel)"
 VERDICTS = ("passive", "not passive", "unknown")
 
 #: Clarabel tolerance ladder (gap and feasibility) tried in order when the caller passes
-#: no options; the first "optimal" solve is used.  1e-10 is tight enough that
-#: |nu_lmi - margin_exact| / z0 stayed below 2e-9 on 2100 random designs; Clarabel
-#: sometimes stops at "optimal_inaccurate" there, then the looser rungs are tried.
+#: no options; the first "optimal" solve is used.  The verdict does not rest on these
+#: tolerances: it uses bounds recomputed from the solver's primal and dual output
+#: (:func:`primal_lower_bound`, :func:`dual_upper_bound`).
 CLARABEL_LADDER = (1e-10, 1e-9, 1e-8)
-#: Decision band on the scaled index nu~ (z0 = 1), as a multiple of the solver tolerance
-#: used: a margin closer than DECISION_FACTOR * tol * z0 to the requirement is not decided
-#: by the index.  With the Clarabel defaults (1e-8) the worst observed error was
-#: 2.6e-7 z0, so the band (1e-4 z0) leaves a factor of ~400; at 1e-10 the factor is ~500.
-DECISION_FACTOR = 1e4
-#: Tolerance assumed for a caller-chosen solver or options (no ladder).
-OTHER_SOLVER_TOL = 1e-6
-#: Largest accepted eigenvalue of the LMI at the returned point, relative to its norm.
-RESIDUAL_TOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -241,11 +245,24 @@ def scale_port(n, delta) -> ScaledPort:
     lead = delta[-1] * w0 ** d
     den = [c * w0 ** k / lead for k, c in enumerate(delta)]
     num = [c * w0 ** k / lead for k, c in enumerate(r)]
-    z0f = max([abs(float(c)) for c in num] + [abs(float(d0))])
-    z0 = Fraction(z0f) if z0f > 0 else Fraction(1)
+    z0f = _peak_magnitude(num, den, float(d0))
+    z0 = Fraction(z0f) if z0f > 0 and math.isfinite(z0f) else Fraction(1)
     num = [c / z0 for c in num]
     return ScaledPort(w0=w0, z0=z0, num=_trim(num), den=den, d0=d0 / z0, r0=r0,
                       lossless_s=lossless)
+
+
+def _peak_magnitude(num, den, d0) -> float:
+    """max |num/den + d0| on the axis, sampled (only a scale: the certificate never uses it
+    as a bound), over sigma from 1e-2 x the smallest to 1e2 x the largest root magnitude."""
+    dn = np.array([float(c) for c in den])
+    nn = np.array([float(c) for c in num])
+    mags = np.abs(np.roots(dn[::-1])) if len(dn) > 1 else np.array([1.0])
+    mags = mags[mags > 0]
+    lo, hi = (np.log10(mags.min()) - 2, np.log10(mags.max()) + 2) if len(mags) else (-2, 2)
+    sig = 1j * np.logspace(lo, hi, 200)
+    z = np.polyval(nn[::-1], sig) / np.polyval(dn[::-1], sig) + d0
+    return float(np.max(np.abs(z)))
 
 
 def realisation(num, den, d0):
@@ -274,41 +291,235 @@ def realisation(num, den, d0):
 _PROBLEMS: dict = {}
 
 
-def _problem(d: int):
-    """A DPP-compiled index SDP of state dimension d (cached: the compile is the slow part)."""
+def _kyp(A, B, C, P, nu, D):
     import cvxpy as cp
 
-    if d not in _PROBLEMS:
+    top = cp.hstack([A.T @ P + P @ A, P @ B - C.T])
+    bot = cp.hstack([B.T @ P - C, cp.reshape(2 * nu - 2 * D, (1, 1), order="C")])
+    M = cp.vstack([top, bot])
+    return (M + M.T) / 2  # cvxpy needs an explicitly symmetric argument
+
+
+def _problem(d: int, backoff: bool = False):
+    """A DPP-compiled SDP of state dimension d (cached: the compile is the slow part).
+
+    ``backoff=False``: the index SDP, max nu s.t. KYP(P, nu) <= 0.
+    ``backoff=True``: max t s.t. KYP(P, nu_b) <= -t I, t <= 1, for a fixed nu_b below the
+    index: a P with a strict margin, so that the exact check of :func:`primal_lower_bound`
+    succeeds where the index SDP's P sits on the boundary (-L nearly singular).
+    """
+    import cvxpy as cp
+
+    key = (d, backoff)
+    if key not in _PROBLEMS:
         A = cp.Parameter((d, d), name="A")
         B = cp.Parameter((d, 1), name="B")
         C = cp.Parameter((1, d), name="C")
         D = cp.Parameter(name="D")
         P = cp.Variable((d, d), symmetric=True, name="P")
-        nu = cp.Variable(name="nu")
-        top = cp.hstack([A.T @ P + P @ A, P @ B - C.T])
-        bot = cp.hstack([B.T @ P - C, cp.reshape(2 * nu - 2 * D, (1, 1), order="C")])
-        M = cp.vstack([top, bot])
-        # symmetrised expression; cvxpy needs an explicitly symmetric argument
-        cons = [(M + M.T) / 2 << 0]
-        _PROBLEMS[d] = (cp.Problem(cp.Maximize(nu), cons), (A, B, C, D), P, nu)
-    return _PROBLEMS[d]
+        if backoff:
+            nub = cp.Parameter(name="nu_b")
+            t = cp.Variable(name="t")
+            cons = [_kyp(A, B, C, P, nub, D) + t * np.eye(d + 1) << 0, t <= 1]
+            _PROBLEMS[key] = (cp.Problem(cp.Maximize(t), cons), (A, B, C, D, nub), P, t, cons[0])
+        else:
+            nu = cp.Variable(name="nu")
+            cons = [_kyp(A, B, C, P, nu, D) << 0]
+            _PROBLEMS[key] = (cp.Problem(cp.Maximize(nu), cons), (A, B, C, D), P, nu, cons[0])
+    return _PROBLEMS[key]
 
 
 @dataclass(frozen=True)
 class IndexSolve:
-    """One index SDP: nu~ (nan unless optimal), status, LMI residual, decision band."""
+    """One index SDP (scaled units): the solver's nu~, and a certified bracket of inf Re G.
+
+    ``lower`` <= inf_w Re G(jw) <= ``upper`` for the exact rational G (not its float
+    realisation): ``lower`` from the solver's P by an exact-rational Schur complement
+    (:func:`primal_lower_bound`), ``upper`` an exact value of Re G at one frequency
+    (:func:`point_upper_bound`).  Both are rounded outwards to floats.  nan if unavailable.
+    """
 
     nu: float
     status: str
     residual: float
-    band: float             # decision band on nu~ (scaled units)
+    lower: float
+    upper: float
     options: dict
+    worst_sigma: float = math.nan   # scaled frequency of ``upper`` (inf: sigma -> inf)
+
+
+def _round_down(q: Fraction) -> float:
+    f = float(q)
+    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
+
+
+def _round_up(q: Fraction) -> float:
+    f = float(q)
+    return math.nextafter(f, math.inf) if Fraction(f) < q else f
+
+
+def exact_realisation(num, den, d0, t, scale=Fraction(1)):
+    """The balanced companion form of (num/den + d0)/scale in exact rationals.
+
+    The float :func:`realisation` is this with every entry rounded (the similarity t is a
+    vector of powers of two, so it is exact); this one realises the exact rational function.
+    Returns (A, B, C, D): A a list of rows, B and C lists, D a Fraction.
+    """
+    d = len(den) - 1
+    tq = [Fraction(float(v)) for v in t]
+    A = [[Fraction(0)] * d for _ in range(d)]
+    for i in range(d - 1):
+        A[i][i + 1] = tq[i + 1] / tq[i]
+    for j in range(d):
+        A[d - 1][j] = -Fraction(den[j]) / den[-1] * tq[j] / tq[d - 1]
+    B = [Fraction(0)] * (d - 1) + [1 / tq[d - 1]]
+    C = [(Fraction(num[j]) if j < len(num) else Fraction(0)) * tq[j] / scale for j in range(d)]
+    return A, B, C, Fraction(d0) / scale
+
+
+def exact_schur_index(Aq, Bq, Cq, Dq, P):
+    """nu(P) = D - R' (-L)^-1 R / 2 exactly (L = A'P + PA, R = PB - C'), or None unless
+    -L is positive definite.  Then [[L, R], [R', 2 nu - 2 D]] <= 0 at nu = nu(P) exactly,
+    and by the KYP lemma (sufficiency; P symmetric of any sign, A without imaginary-axis
+    eigenvalues) Re G(jw) >= nu(P) at every w, w = inf included.
+
+    Aq is a companion form (superdiagonal and last row), Bq = b e_d: L is formed in O(d^2).
+    """
+    d = len(Aq)
+    Pq = [[Fraction(float(P[i, j])) for j in range(d)] for i in range(d)]
+    for i in range(d):  # exactly symmetric
+        for j in range(i):
+            Pq[i][j] = Pq[j][i]
+    last = Aq[d - 1]
+    # (PA)[i][j] = P[i][j-1] A[j-1][j] + P[i][d-1] A[d-1][j]
+    PA = [[(Pq[i][j - 1] * Aq[j - 1][j] if j > 0 else Fraction(0)) + Pq[i][d - 1] * last[j]
+           for j in range(d)] for i in range(d)]
+    H = [[-(PA[i][j] + PA[j][i]) for j in range(d)] for i in range(d)]
+    R = [Pq[i][d - 1] * Bq[d - 1] - Cq[i] for i in range(d)]
+    q = Fraction(0)
+    for k in range(d):  # symmetric Gaussian elimination = LDL'
+        piv = H[k][k]
+        if piv <= 0:
+            return None
+        q += R[k] * R[k] / piv
+        for i in range(k + 1, d):
+            f = H[i][k] / piv
+            if f:
+                Hi, Hk = H[i], H[k]
+                for j in range(k + 1, d):
+                    Hi[j] -= f * Hk[j]
+                R[i] -= f * R[k]
+    return Dq - q / 2
+
+
+def _float_schur_index(A, B, C, D, P):
+    L = A.T @ P + P @ A
+    L = (L + L.T) / 2
+    try:
+        F = np.linalg.cholesky(-L)
+    except np.linalg.LinAlgError:
+        return -math.inf
+    w = scipy.linalg.solve_triangular(F, P @ B - C.T, lower=True)
+    return D - (w.T @ w).item() / 2
+
+
+#: e-shifts tried on the solver's P (P + e ||P|| Q / ||Q||, A'Q + QA = -I)
+E_SHIFTS = (0.0, 1e-13, 1e-12, 1e-11, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4)
+
+
+def primal_lower_bound(exact, A, B, C, D, P, tries: int = 3) -> float:
+    """A certified lower bound of inf_w Re G(jw) for the exact G of ``exact``, from a P.
+
+    P is shifted along Q (A'Q + QA = -I, so that L_e = A'P_e + P_e A < 0 for e large
+    enough); the shifts are screened in floating point and the best ``tries`` are checked
+    exactly (:func:`exact_schur_index`, in rationals on the exact realisation: no rounding
+    and no realisation error enter).  The best exact value, rounded down, is returned; nan
+    if no shift gives an exactly negative definite L_e.
+    """
+    d = A.shape[0]
+    try:
+        Q = scipy.linalg.solve_continuous_lyapunov(A.T, -np.eye(d))
+    except (np.linalg.LinAlgError, ValueError, scipy.linalg.LinAlgError):
+        Q = -np.eye(d)
+    Q = (Q + Q.T) / 2
+    k = max(float(np.linalg.norm(P, 2)), 1e-300) / max(float(np.linalg.norm(Q, 2)), 1e-300)
+    cand = []
+    for e in E_SHIFTS:
+        Pe = P + (e * k) * Q
+        v = _float_schur_index(A, B, C, D, Pe)
+        if math.isfinite(v):
+            cand.append((v, e, Pe))
+    cand.sort(key=lambda c: -c[0])
+    best = None
+    for v, e, Pe in cand[:tries]:
+        val = exact_schur_index(*exact, Pe)
+        if val is not None and (best is None or val > best):
+            best = val
+            if v - float(val) <= 1e-12 * (1 + abs(v)):
+                break  # the exact value confirms the float screen
+    return _round_down(best) if best is not None else math.nan
+
+
+def _horner(c, x):
+    v = Fraction(0)
+    for a in reversed(c):
+        v = v * x + a
+    return v
+
+
+def point_upper_bound(num, den, d0, scale=Fraction(1)):
+    """(upper, sigma): the exact value of Re (num/den + d0)(j sigma) / scale at the sampled
+    minimiser (refined), and at sigma = 0 and inf; the smallest, rounded up.  Any value of
+    Re G is an upper bound of inf Re G: nothing is assumed.  (This replaces a weak-duality
+    bound from the dual matrix: at the optimum the dual X has rank <= 2, one worst
+    frequency, so X could not be certified positive definite and that bound was unavailable
+    for most designs.)
+    """
+    import scipy.optimize
+
+    pn = even_part_in_x(num, den)      # Re{num(j s) den(-j s)} in x = s^2
+    dd = even_part_in_x(den, den)      # |den(j s)|^2
+    d0q = Fraction(d0)
+
+    def exact(x: Fraction):
+        return (d0q + _horner(pn, x) / _horner(dd, x)) / scale
+
+    pnf = np.array([float(c) for c in pn][::-1])
+    ddf = np.array([float(c) for c in dd][::-1])
+
+    def re(ls):  # float Re at sigma = 10**ls
+        x = 10.0 ** (2 * ls)
+        return float(np.polyval(pnf, x) / np.polyval(ddf, x))
+
+    mags = np.abs(np.roots([float(c) for c in den][::-1]))
+    mags = mags[mags > 0]
+    lo, hi = (np.log10(mags.min()) - 3, np.log10(mags.max()) + 3) if len(mags) else (-3, 3)
+    ls = np.linspace(lo, hi, 300)
+    vals = np.array([re(v) for v in ls])
+    best = (exact(Fraction(0)), 0.0)
+    inf_val = d0q / scale  # num/den strictly proper: Re -> d0 as sigma -> inf
+    if inf_val < best[0]:
+        best = (inf_val, math.inf)
+    for i in np.argsort(vals)[:4]:
+        a, b = ls[max(i - 1, 0)], ls[min(i + 1, len(ls) - 1)]
+        try:
+            r = scipy.optimize.minimize_scalar(re, bounds=(a, b), method="bounded",
+                                               options={"xatol": 1e-13})
+            cands = (ls[i], float(r.x))
+        except (ValueError, FloatingPointError):
+            cands = (ls[i],)
+        for c in cands:
+            sig = 10.0 ** c
+            v = exact(Fraction(sig) ** 2)
+            if v < best[0]:
+                best = (v, sig)
+    return _round_up(best[0]), best[1]
 
 
 def _solve_once(A, B, C, D, solver, opts):
     import cvxpy as cp
 
-    prob, (pA, pB, pC, pD), P, nu = _problem(A.shape[0])
+    prob, (pA, pB, pC, pD), P, nu, _con = _problem(A.shape[0])
     pA.value, pB.value, pC.value, pD.value = A, B, C, D
     try:
         with warnings.catch_warnings():
@@ -318,39 +529,65 @@ def _solve_once(A, B, C, D, solver, opts):
             # later ones), and the result depends on the previous design.
             prob.solve(solver=solver, warm_start=False, **opts)
     except cp.error.SolverError as e:
-        return math.nan, f"solver error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", math.inf
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        return math.nan, f"solver error: {msg}", math.inf, None
     status = str(prob.status)
     if prob.status != cp.OPTIMAL or nu.value is None or P.value is None:
-        return math.nan, status, math.inf
+        return math.nan, status, math.inf, None
     Pv = (P.value + P.value.T) / 2
     v = float(nu.value)
     M = np.block([[A.T @ Pv + Pv @ A, Pv @ B - C.T], [B.T @ Pv - C, np.array([[2 * v - 2 * D]])]])
     M = (M + M.T) / 2
     lam = float(np.max(np.linalg.eigvalsh(M)))
     residual = max(lam, 0.0) / max(1.0, float(np.linalg.norm(M, 2)))
-    return v, status, residual
+    return v, status, residual, Pv
 
 
-def solve_index(A, B, C, D, solver="CLARABEL", solver_opts=None) -> IndexSolve:
-    """max nu s.t. the KYP LMI of (A, B, C, D - nu) <= 0 (nu~ in scaled units)."""
+def _backoff_P(A, B, C, D, nub, solver, opts):
+    """P with KYP(P, nub) <= -t I, t > 0 maximal (None if the solve fails)."""
+    import cvxpy as cp
+
+    prob, (pA, pB, pC, pD, pn), P, t, _con = _problem(A.shape[0], backoff=True)
+    pA.value, pB.value, pC.value, pD.value, pn.value = A, B, C, D, nub
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prob.solve(solver=solver, warm_start=False, **opts)
+    except cp.error.SolverError:
+        return None
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or P.value is None:
+        return None
+    return (P.value + P.value.T) / 2
+
+
+#: relative back-offs (of 1 + |nu~|) tried when the index SDP's own P certifies less
+BACKOFFS = (1e-9, 1e-7)
+
+
+def solve_index(A, B, C, D, solver="CLARABEL", solver_opts=None):
+    """max nu s.t. the KYP LMI of (A, B, C, D - nu) <= 0 (nu~ in scaled units).
+
+    Returns (nu, status, residual, P, options); nu is nan unless a solve was optimal.
+    """
     if solver_opts is None and solver == "CLARABEL":
-        rungs = [({"tol_gap_abs": t, "tol_gap_rel": t, "tol_feas": t}, t) for t in CLARABEL_LADDER]
+        rungs = [{"tol_gap_abs": t, "tol_gap_rel": t, "tol_feas": t} for t in CLARABEL_LADDER]
     else:
-        rungs = [(dict(solver_opts or {}), OTHER_SOLVER_TOL)]
+        rungs = [dict(solver_opts or {})]
     statuses = []
-    for opts, tol in rungs:
-        v, status, residual = _solve_once(A, B, C, D, solver, opts)
+    for opts in rungs:
+        v, status, residual, P = _solve_once(A, B, C, D, solver, opts)
         statuses.append(status)
         if math.isfinite(v):
-            return IndexSolve(v, status, residual, DECISION_FACTOR * tol, opts)
-    return IndexSolve(math.nan, " / ".join(statuses), math.inf, math.nan, rungs[-1][0])
+            return v, status, residual, P, opts
+    return math.nan, " / ".join(statuses), math.inf, None, rungs[-1]
 
 
 def gramian_balanced(A, B, C):
     """Balanced realisation (equal, diagonal Gramians) of a stable (A, B, C), or None.
 
-    None when the realisation is not numerically minimal (the Cholesky factor of the
-    controllability Gramian fails, or the transformation is ill-conditioned).
+    Returns (Ti A T, Ti B, C T, Ti).  None when the realisation is not numerically
+    minimal (the Cholesky factor of the controllability Gramian fails, or the
+    transformation is ill-conditioned).
     """
     try:
         Wc = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
@@ -365,27 +602,69 @@ def gramian_balanced(A, B, C):
         Ti = np.linalg.inv(T)
     except (np.linalg.LinAlgError, ValueError, scipy.linalg.LinAlgError):
         return None
-    return Ti @ A @ T, Ti @ B, C @ T
+    return Ti @ A @ T, Ti @ B, C @ T, Ti
 
 
-def solve_index_robust(A, B, C, D, solver="CLARABEL", solver_opts=None):
-    """:func:`solve_index` on the ssbal realisation; if that fails, on a Gramian-balanced one.
+def certified_bracket(exact, A, B, C, D, upper, solver="CLARABEL", solver_opts=None):
+    """Solve the index SDP and certify a lower bound of inf Re G.  Returns (IndexSolve, name).
 
-    A lightly damped mode (damping ratio ~ 1e-4) makes the companion-form LMI so badly
-    conditioned that Clarabel stops with InsufficientProgress; in balanced coordinates
-    the same SDP solves.  Returns (IndexSolve, realisation name).
+    ``exact`` is the exact realisation of which (A, B, C, D) is the float rounding, and
+    ``upper`` = (value, sigma) from :func:`point_upper_bound`.  The SDP runs on the ssbal
+    companion realisation; if it fails there (a lightly damped mode, damping ratio ~ 1e-4,
+    makes that LMI so badly conditioned that Clarabel stops short), on a Gramian-balanced
+    one.  A P found in balanced coordinates is mapped back, P = Ti' P_b Ti: any symmetric
+    P is a valid candidate, since the exact check runs on the exact companion form.  If the
+    SDP's own P certifies a bound more than 1e-9 (1 + |nu~|) below nu~ (it sits on the
+    boundary of the LMI), a back-off SDP at nu~ - delta (1 + |nu~|), delta in
+    :data:`BACKOFFS`, supplies a strictly feasible P.
     """
-    sol = solve_index(A, B, C, D, solver, solver_opts)
-    if math.isfinite(sol.nu):
-        return sol, "companion, ssbal"
-    bal = gramian_balanced(A, B, C)
-    if bal is None:
-        return sol, "companion, ssbal (Gramian balancing not applicable)"
-    sol2 = solve_index(*bal, D, solver, solver_opts)
-    if math.isfinite(sol2.nu):
-        return sol2, "Gramian-balanced (companion failed: " + sol.status + ")"
-    return IndexSolve(math.nan, sol.status + " ; balanced: " + sol2.status, math.inf,
-                      math.nan, sol2.options), "companion, ssbal and Gramian-balanced"
+    up, sig = upper
+    nu, status, residual, P, opts = solve_index(A, B, C, D, solver, solver_opts)
+    how, coords = "companion, ssbal", (A, B, C, None)
+    if not math.isfinite(nu):
+        bal = gramian_balanced(A, B, C)
+        if bal is None:
+            how = "companion, ssbal (Gramian balancing not applicable)"
+        else:
+            nu2, status2, residual2, P2, opts2 = solve_index(*bal[:3], D, solver, solver_opts)
+            if math.isfinite(nu2):
+                how = f"Gramian-balanced (companion: {status})"
+                nu, status, residual, opts, coords = nu2, status2, residual2, opts2, bal
+                P = bal[3].T @ P2 @ bal[3]
+                P = (P + P.T) / 2
+            else:
+                status = f"companion: {status}; Gramian-balanced: {status2}"
+    if not math.isfinite(nu):
+        return IndexSolve(math.nan, status, math.inf, math.nan, up, opts, sig), how
+    lower = primal_lower_bound(exact, A, B, C, D, P)
+    for delta in BACKOFFS:
+        if math.isfinite(lower) and nu - lower <= 1e-9 * (1 + abs(nu)):
+            break
+        nub = nu - delta * (1 + abs(nu))
+        Ab, Bb, Cb, Ti = coords
+        Pb = _backoff_P(Ab, Bb, Cb, D, nub, solver, opts)
+        if Pb is None:
+            continue
+        if Ti is not None:
+            Pb = Ti.T @ Pb @ Ti
+            Pb = (Pb + Pb.T) / 2
+        lb = primal_lower_bound(exact, A, B, C, D, Pb)
+        if math.isfinite(lb) and not lower >= lb:
+            lower = lb
+    return IndexSolve(nu, status, residual, lower, up, opts, sig), how
+
+
+def _decide(lower, upper, c):
+    """'passive' if lower + c > 0, 'not passive' if upper + c < 0, else None.
+
+    Compared exactly (Fraction of the float bounds and of c): lower <= inf Re G <= upper.
+    """
+    c = Fraction(c)
+    if math.isfinite(lower) and Fraction(lower) + c > 0:
+        return "passive"
+    if math.isfinite(upper) and Fraction(upper) + c < 0:
+        return "not passive"
+    return None
 
 
 def _end_weights(P, d):
@@ -431,7 +710,8 @@ def lmi_certify_ports(design: Design, ports=PORTS, required_margin: float = 0.0,
         if port not in PORTS:
             raise ValueError(f"port must be one of {PORTS}, got {port!r}")
     n, delta, _nref = port_polynomials(design)
-    tol = {"solver": solver, "decision_factor": DECISION_FACTOR, "rel_residual": RESIDUAL_TOL}
+    tol = {"solver": solver, "bounds": "exact-rational: lower from the solver's P (Schur "
+           "complement on the exact realisation), upper = exact Re Z~ at one frequency"}
     shifts = {"spring": 0.0, "load": float(design.plant.B_l)}
 
     def cert(port, verdict, nu, status, reason, stable, residue_ok, tol):
@@ -453,9 +733,14 @@ def lmi_certify_ports(design: Design, ports=PORTS, required_margin: float = 0.0,
         return {p: cert(p, "not passive", math.nan, "not solved", "Z_s improper",
                         True, residue_ok, tol) for p in ports}
     A, B, C, D, t = realisation(sp.num, sp.den, sp.d0)
-    sol, how = solve_index_robust(A, B, C, D, solver, solver_opts)
+    exact = exact_realisation(sp.num, sp.den, sp.d0, t)
+    upper = point_upper_bound(sp.num, sp.den, sp.d0)
+    sol, how = certified_bracket(exact, A, B, C, D, upper, solver, solver_opts)
     z0 = float(sp.z0)
-    tol = {**tol, "realisation": how, "solver_options": sol.options, "nu_abs": sol.band * z0,
+    # scaled back to N s/m (the products round; the decision uses the scaled bounds)
+    tol = {**tol, "realisation": how, "solver_options": sol.options,
+           "nu_lower": sol.lower * z0, "nu_upper": sol.upper * z0, "nu_solver": sol.nu * z0,
+           "worst_omega_upper_rad_per_s": sol.worst_sigma * float(sp.w0),
            "w0_rad_per_s": float(sp.w0), "z0_N_s_per_m": z0, "lmi_residual": sol.residual}
     nu = sol.nu * z0 if math.isfinite(sol.nu) else math.nan
     out = {}
@@ -469,54 +754,55 @@ def lmi_certify_ports(design: Design, ports=PORTS, required_margin: float = 0.0,
             out[port] = cert(port, "not passive", nu, sol.status, "; ".join(reasons), True,
                              residue_ok, tol)
             continue
-        if not math.isfinite(sol.nu) or sol.residual > RESIDUAL_TOL:
-            why = (f"solver status {sol.status}" if not math.isfinite(sol.nu) else
-                   f"LMI residual {sol.residual:.2g} at the solver's point > {RESIDUAL_TOL:g}")
-            out[port] = cert(port, "unknown", nu, sol.status, why, True, True, tol)
-            continue
-        c = (Fraction(shifts[port]) - Fraction(required_margin)) / sp.z0
-        slack = sol.nu + float(c)
-        if slack > sol.band:
-            out[port] = cert(port, "passive", nu, sol.status, "", True, True, tol)
-        elif slack < -sol.band:
+        cq = (Fraction(shifts[port]) - Fraction(required_margin)) / sp.z0
+        verdict = _decide(sol.lower, sol.upper, cq)
+        if verdict == "not passive":
             out[port] = cert(port, "not passive", nu, sol.status,
-                             f"index below required margin ({nu + shifts[port]:.6g} < "
-                             f"{required_margin:g} N s/m)", True, True, tol)
+                             f"real part below required margin (exact value "
+                             f"{(sol.upper + float(cq)) * z0 + required_margin:.6g} < "
+                             f"{required_margin:g} N s/m at w = "
+                             f"{sol.worst_sigma * float(sp.w0):.6g} rad/s)", True, True, tol)
+        elif not math.isfinite(sol.nu):
+            out[port] = cert(port, "unknown", nu, sol.status, f"solver status {sol.status}",
+                             True, True, tol)
+        elif verdict == "passive":
+            out[port] = cert(port, "passive", nu, sol.status, "", True, True, tol)
         else:
-            verdict, why, wtol = _decide_boundary(sp, c, A, t, solver, solver_opts)
+            verdict, why, wtol = _decide_boundary(sp, cq, A, t, solver, solver_opts)
             out[port] = cert(port, verdict, nu, sol.status, why, True, True, {**tol, **wtol})
     return out
 
 
 def _decide_boundary(sp: ScaledPort, c: Fraction, A, t, solver, solver_opts):
-    """Margin within the band of the requirement: divide out exact tangencies at 0 / inf."""
+    """The requirement is inside the certified bracket: divide out exact end tangencies."""
     w = _weighted(sp, c)
     if w == "lossless":
         return "passive", "real part identically equal to the required margin (lossless)", {}
     if w == "interior":
-        return "unknown", ("margin within solver tolerance of the requirement at a finite "
-                           "frequency (tangency); the exact certificate decides"), {}
+        return "unknown", ("required margin inside the certified bracket [lower, upper] of "
+                           "the index, no exact tangency at w = 0 or inf; the exact "
+                           "certificate decides"), {}
     r, q0, a, b = w
-    d = len(sp.den) - 1
     # F shares den with Z~: reuse the balanced A, B; only C, D change (C <- C T).
-    cf = [float(v) for v in r]
-    scale = max([abs(v) for v in cf] + [abs(float(q0))]) or 1.0
-    C = np.zeros((1, d))
-    C[0, :len(cf)] = cf
-    C = C * t[None, :] / scale
-    B = np.zeros((d, 1))
-    B[-1, 0] = 1.0 / t[-1]
-    sol, how = solve_index_robust(A, B, C, float(q0) / scale, solver, solver_opts)
+    scale = Fraction(_peak_magnitude(r, sp.den, float(q0)) or 1.0)
+    exact = exact_realisation(r, sp.den, q0, t, scale)
+    Af = np.array([[float(v) for v in row] for row in exact[0]])
+    Bf = np.array([[float(v)] for v in exact[1]])
+    Cf = np.array([[float(v) for v in exact[2]]])
+    upper = point_upper_bound(r, sp.den, q0, scale)
+    sol, how = certified_bracket(exact, Af, Bf, Cf, float(exact[3]), upper, solver, solver_opts)
     wtol = {"weighted_end_weights": f"(1 + x)^{a} / x^{b}", "weighted_nu": sol.nu,
-            "weighted_realisation": how,
-            "weighted_status": sol.status, "weighted_residual": sol.residual,
-            "weighted_band": sol.band}
-    if not math.isfinite(sol.nu) or sol.residual > RESIDUAL_TOL:
-        return ("unknown", f"weighted SDP: solver status {sol.status}, residual "
-                f"{sol.residual:.2g}", wtol)
-    if sol.nu > sol.band:
+            "weighted_lower": sol.lower, "weighted_upper": sol.upper,
+            "weighted_realisation": how, "weighted_status": sol.status,
+            "weighted_residual": sol.residual}
+    verdict = _decide(sol.lower, sol.upper, 0)
+    if verdict is None and not math.isfinite(sol.nu):
+        return "unknown", f"weighted SDP: solver status {sol.status}", wtol
+    if verdict == "passive":
         return "passive", (f"margin at the requirement only at an end of the axis; the weighted "
-                           f"real part (1 + x)^{a} Re / x^{b} has index {sol.nu:.3g} > 0"), wtol
-    if sol.nu < -sol.band:
-        return "not passive", f"weighted real part has negative index {sol.nu:.3g}", wtol
-    return "unknown", "weighted real part also within solver tolerance of 0", wtol
+                           f"real part (1 + x)^{a} Re / x^{b} has certified index >= "
+                           f"{sol.lower:.3g} > 0"), wtol
+    if verdict == "not passive":
+        return "not passive", (f"weighted real part has certified index <= {sol.upper:.3g} "
+                               "< 0"), wtol
+    return "unknown", "weighted real part: 0 inside its certified bracket too", wtol

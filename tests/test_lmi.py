@@ -14,8 +14,9 @@ import pytest
 
 from synth.certify import certify
 from synth.derive import STRUCTURE_KEYS
-from synth.lmi import (LmiCertificate, _weighted, even_part_in_x, lmi_certify,
-                       lmi_certify_ports, port_polynomials, realisation, scale_port)
+from synth.lmi import (LmiCertificate, _weighted, certified_bracket, even_part_in_x,
+                       exact_realisation, exact_schur_index, lmi_certify, lmi_certify_ports,
+                       point_upper_bound, port_polynomials, realisation, scale_port)
 from synth.model import Design, Gains, Plant, PortModel, Structure
 
 # The RFSEA of problems/rfsea_fixed.yaml (Haninger et al., ICRA 2020, Table sys_params).
@@ -37,6 +38,21 @@ def random_design(rng, structure: Structure) -> Design:
                   B_imp=0.0 if rng.random() < 0.5 else _lu(rng, 1, 1e4),
                   q_damping=_lu(rng, 0.3, 2))
     return Design(plant, structure, gains)
+
+
+def bracket(c: LmiCertificate, shift: float):
+    """The certified bracket [lower, upper] of the port margin (N s/m) and its scale z0."""
+    t = c.tolerances
+    return t["nu_lower"] + shift, t["nu_upper"] + shift, t["z0_N_s_per_m"]
+
+
+def assert_in_bracket(c: LmiCertificate, ex, shift: float, msg=None):
+    """lower <= exact margin <= upper.  Slack: the rounding of the scale-back to N s/m
+    (4 ulp) and, above, the exact certificate's own margin accuracy (rel. 1e-12 of z0:
+    its margin is Re Z at a refined root of the stationarity polynomial, >= the minimum)."""
+    lo, up, z0 = bracket(c, shift)
+    ulp = 4 * np.finfo(float).eps * (abs(ex.margin) + z0 + abs(shift))
+    assert lo - ulp <= ex.margin <= up + ulp + 1e-12 * z0, (msg, lo, ex.margin, up)
 
 
 def rfsea_design(structure: Structure, **gains) -> Design:
@@ -106,24 +122,67 @@ def test_rfsea_fixed_known_answers():
             assert lm[port].verdict in ("passive", "not passive")
             assert lm[port].passive == ex.passive, (s.key, port)
             if ex.stable:
-                assert abs(lm[port].margin - ex.margin) <= lm[port].tolerances["nu_abs"]
+                assert_in_bracket(lm[port], ex, d.plant.B_l if port == "load" else 0.0,
+                                  (s.key, port))
 
 
 def test_boundary_at_the_index():
-    """Passive at index - band, not passive at index + band (interior minimum, load port)."""
+    """Passive just below the certified bracket, not passive just above it, unknown at the
+    exact margin inside it (interior minimum, load port)."""
     d = rfsea_design(Structure("dobt", "zero"), K_imp=2e4, B_imp=50.0)
     ex = certify(d, "load")
     assert 0 < ex.worst_omega < math.inf  # interior minimum (margin -64.5 N s/m)
     c0 = lmi_certify(d, "load")
-    band = c0.tolerances["nu_abs"]
-    below = lmi_certify(d, "load", required_margin=ex.margin - 2 * band)
-    above = lmi_certify(d, "load", required_margin=ex.margin + 2 * band)
+    lo, up, z0 = bracket(c0, d.plant.B_l)
+    assert_in_bracket(c0, ex, d.plant.B_l)
+    assert up - lo <= 1e-9 * z0
+    step = 1e-9 * z0  # just outside the bracket (the SDP, hence the bracket, is the same)
+    below = lmi_certify(d, "load", required_margin=lo - step)
+    above = lmi_certify(d, "load", required_margin=up + step)
     at = lmi_certify(d, "load", required_margin=ex.margin)
     assert below.verdict == "passive"
     assert above.verdict == "not passive"
     assert at.verdict == "unknown"  # interior tangency: the LMI does not pretend
-    assert certify(d, "load", ex.margin - 2 * band).passive
-    assert not certify(d, "load", ex.margin + 2 * band).passive
+    assert certify(d, "load", lo - step).passive
+    assert not certify(d, "load", up + step).passive
+
+
+def test_bracket_of_a_known_transfer_function():
+    """G = 1 + 1/(s^2 + 0.2 s + 1): Re G = 1 + (1 - w^2)/((1 - w^2)^2 + 0.04 w^2) has its
+    minimum 1 - 1/(0.4 sqrt(0.99) + 0.04) ... found here by a fine search; the certified
+    bracket contains it and is tight."""
+    from scipy.optimize import minimize_scalar
+
+    F = Fraction
+    num, den, d0 = [F(1)], [F(1), F(1, 5), F(1)], F(1)
+    A, B, C, D, t = realisation(num, den, d0)
+    exact = exact_realisation(num, den, d0, t)
+    sol, how = certified_bracket(exact, A, B, C, D, point_upper_bound(num, den, d0))
+
+    def re(w):
+        return 1 + (1 - w * w) / ((1 - w * w) ** 2 + 0.04 * w * w)
+
+    r = minimize_scalar(re, bounds=(1.0, 1.3), method="bounded", options={"xatol": 1e-12})
+    true_min = re(r.x)
+    assert how == "companion, ssbal" and sol.status == "optimal"
+    assert sol.lower <= true_min + 1e-15 and true_min <= sol.upper + 1e-15
+    assert sol.upper - sol.lower < 1e-9
+    assert 1.0 < sol.worst_sigma < 1.3
+
+
+def test_exact_schur_check_refuses_an_indefinite_L():
+    """The lower bound is only taken from a P with -L exactly positive definite: P = 0
+    (L = 0) and -P (L > 0 for a stable A... here L = -(A'P + PA) with P > 0) give None."""
+    F = Fraction
+    num, den, d0 = [F(1)], [F(1), F(1, 5), F(1)], F(1)
+    A, B, C, D, t = realisation(num, den, d0)
+    exact = exact_realisation(num, den, d0, t)
+    assert exact_schur_index(*exact, np.zeros((2, 2))) is None
+    import scipy.linalg
+    Q = scipy.linalg.solve_continuous_lyapunov(A.T, -np.eye(2))  # A'Q + QA = -I, Q > 0
+    assert exact_schur_index(*exact, -Q) is None                # L = +I
+    v = exact_schur_index(*exact, Q)                             # L = -I: a valid bound
+    assert v is not None and v <= 1 - 1 / (0.4 * math.sqrt(0.99) + 0.04) + 1e-12
 
 
 def test_failed_solve_is_unknown_never_passive():
@@ -161,12 +220,16 @@ def test_certificate_object():
 # --- a few hundred random designs: exact vs LMI vs grid ---------------------------------
 
 N_PER_STRUCTURE = 42  # 294 designs, 588 port certificates
+#: bracket width bound, relative to z0: measured over these 294 designs (580 stable port
+#: certificates, seed 20260613) max 5.7e-8, median 2.8e-12 (docs/certification.md); the
+#: last back-off rung is 1e-7 (1 + |nu~|), so a width above ~2e-7 means a failed back-off
+WIDTH_REL = 3e-7
 
 
 def test_random_designs_agree():
     rng = np.random.default_rng(20260613)
     counts = {"agree": 0, "unknown": 0, "passive": 0, "not passive": 0, "unstable": 0}
-    worst_rel = 0.0
+    widths = []
     for s in STRUCTURES:
         for _ in range(N_PER_STRUCTURE):
             d = random_design(rng, s)
@@ -182,11 +245,12 @@ def test_random_designs_agree():
                     assert c.verdict == "not passive"
                     assert np.max(np.roots(pm.delta[::-1]).real) >= 0
                     continue
-                band = c.tolerances["nu_abs"]
-                # the index is accurate to well inside the decision band
-                assert abs(c.margin - ex.margin) <= band / 100, (s.key, port, c, ex)
-                worst_rel = max(worst_rel, abs(c.margin - ex.margin) / c.tolerances["z0_N_s_per_m"])
-                clear = abs(ex.margin - ex.required_margin) > band
+                # soundness: the certified bracket contains the exact margin
+                assert_in_bracket(c, ex, shift, (s.key, port, c, ex))
+                lo, up, z0 = bracket(c, shift)
+                widths.append((up - lo) / z0)
+                assert up - lo <= WIDTH_REL * z0, (s.key, port, c)
+                clear = not (lo <= ex.required_margin <= up)
                 if c.verdict == "unknown":
                     counts["unknown"] += 1
                     assert not clear, (s.key, port, c)
@@ -196,7 +260,6 @@ def test_random_designs_agree():
                 counts[c.verdict] += 1
                 # the dense grid agrees with both
                 gmin = float(np.min(re)) + shift
-                z0 = c.tolerances["z0_N_s_per_m"]
                 if ex.passive:
                     assert gmin >= -1e-9 * z0, (s.key, port, gmin)
                 else:
@@ -209,7 +272,7 @@ def test_random_designs_agree():
     # The sample exercises both verdicts and the boundary; unknowns are rare.
     assert counts["passive"] > 100 and counts["not passive"] > 100, counts
     assert counts["unknown"] <= 0.02 * (counts["agree"] + counts["unknown"]), counts
-    assert worst_rel < 1e-7, worst_rel
+    assert np.median(widths) < 1e-9, np.median(widths)
 
 
 def test_lightly_damped_mode_uses_the_balanced_realisation():
@@ -227,7 +290,7 @@ def test_lightly_damped_mode_uses_the_balanced_realisation():
     c = lmi_certify(d, "spring")
     assert c.tolerances["realisation"].startswith("Gramian-balanced")
     assert c.verdict == "not passive" and not ex.passive
-    assert abs(c.margin - ex.margin) <= c.tolerances["nu_abs"] / 100
+    assert_in_bracket(c, ex, 0.0)
 
 
 # --- synth check reports both certificates ---------------------------------------------
