@@ -121,6 +121,7 @@ def positive_roots(poly, rel: float = 1e-13) -> list[Fraction]:
     to a relative width ``rel``; the midpoint of each isolating interval."""
     out = []
     rel_q = sp.Rational(rel)
+    poly = poly.sqf_part()  # refine_root needs a square-free poly (else RefinementFailed)
     for (a, b), _ in poly.intervals(inf=0):
         if b <= 0:
             continue

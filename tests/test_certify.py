@@ -138,3 +138,17 @@ def test_marginal_mode_at_dc_is_rejected_not_crashing():
     assert not c.passive and not c.stable
     pm = PortModel.from_design(d)
     np.testing.assert_allclose(pm.rendered_stiffness, abs(1e-6 * pm.z_spring(1e-6)), rtol=1e-5)
+
+
+def test_positive_roots_with_a_double_root():
+    """A repeated positive root (possible for the stationary polynomial at a tangency)
+    is found once, to the requested relative width; sympy's refinement alone raises
+    RefinementFailed on a non-square-free polynomial."""
+    import sympy as sp
+    from fractions import Fraction
+    from synth.certify import _X, positive_roots
+    p = sp.Poly((_X - sp.Rational(3, 7)) ** 2 * (_X - 250) * (_X + 1) * (_X**2 + 2), _X, domain="QQ")
+    roots = positive_roots(p)
+    assert len(roots) == 2
+    for got, want in zip(sorted(roots), [Fraction(3, 7), Fraction(250)]):
+        assert abs(got - want) <= want * Fraction(1, 10**13)
