@@ -82,8 +82,8 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
     if lm:
         unknown = sum(x.verdict == "unknown" for x in lm)
         out.print(f"  second certificate ({lm[0].method}): {len(lm) - unknown - len(warnings)} "
-                  f"of {len(lm)} port verdicts agree, {unknown} unknown (margin within solver "
-                  f"tolerance of the requirement), {len(warnings)} disagree", markup=False)
+                  f"of {len(lm)} port verdicts agree, {unknown} unknown (requirement inside the "
+                  f"certified bracket of the index), {len(warnings)} disagree", markup=False)
     for w in warnings:
         out.print(f"WARNING: {w}", style="bold red", markup=False, highlight=False, soft_wrap=True)
 
