@@ -18,6 +18,7 @@ from scipy.optimize import differential_evolution
 
 from .model import Structure
 from .spec import ProblemSpec
+from .certify import certify
 from .synthesis import _numeric_kimp_hi, _polish, _Problem, Scaling, FREE_PARAMS
 
 
@@ -74,7 +75,9 @@ def de_optimum(spec: ProblemSpec, structure: Structure, port: str, objective: st
     pol = _polish(prob, spec, z)
     if pol is None:
         return None
-    obj, design, cert, _ = pol
+    obj, design, _, _ = pol
+    if not certify(design, prob.port, spec.safety.margin).passive:
+        return None
     g = design.gains
     return BaselineResult(obj, -res.fun * plant.K, {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz,
                                                    "K_imp": g.K_imp}, n_eval,

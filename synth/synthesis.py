@@ -472,18 +472,25 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         refined.append((f_val, z, len(grid) - len(x_grid)))
     cands = sorted(refined + [(f, z, 0) for f, z, _ in distinct[2:]], key=lambda t: t[0])
     # exact polish / back-off of K_imp, best candidate first; keep the better of the
-    # first two that certify
-    certified = []
+    # first two that polish (passive K_imp interval in the box); the best is certified
+    polished = []
     why: list[str] = []
     for f_val, z, n_added in cands:
-        if certified and f_val > certified[0][2] + 1e-3 * abs(certified[0][2]):
-            break  # clearly worse than a certified candidate: no need to polish it
+        if polished and f_val > polished[0][2] + 1e-3 * abs(polished[0][2]):
+            break  # clearly worse than a polished candidate: no need to polish it
         res = _polish(prob, spec, z, why)
         if res is not None:
-            certified.append((-res[0], res, f_val, n_added))
-    if certified:
-        certified.sort(key=lambda t: t[0])
-        _, (obj, design, cert, adj), _, n_added = certified[0]
+            polished.append((-res[0], res, f_val, n_added))
+    polished.sort(key=lambda t: t[0])
+    for _, (obj, design, discrete, adj), _, n_added in polished:
+        # the K_imp interval end was confirmed exactly, so this certificate holds unless
+        # there is a bug; it is computed for the winner only (it is the costly part)
+        cert = certify(design, prob.port, spec.safety.margin)
+        if not cert.passive:
+            why.append(f"certificate failed after the exact polish: {cert.reason}")
+            continue
+        if discrete is not None:
+            cert = replace(cert, method=cert.method + "; and " + DISCRETE_METHOD)
         return _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
                        math.nan, math.nan)
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
@@ -493,8 +500,9 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
 
 
 def _polish(prob: _Problem, spec: ProblemSpec, z, why: list | None = None):
-    """Exact K_imp for the NLP's other gains: (objective, design, certificate, adjustment),
-    or None (with the reason appended to ``why``)."""
+    """Exact K_imp for the NLP's other gains: (objective, design, discrete check or None,
+    adjustment), or None (with the reason appended to ``why``).  The design is not yet
+    certified: the caller certifies the one it keeps."""
     why = [] if why is None else why
     port, margin = prob.port, spec.safety.margin
     design = prob.design(prob.params(list(z)))
@@ -523,16 +531,11 @@ def _polish(prob: _Problem, spec: ProblemSpec, z, why: list | None = None):
                        f"the continuous passive interval [{lo:.6g}, {hi:.6g}] N/m")
             return None
         design, discrete = got
-    cert = certify(design, port, margin)
-    if not cert.passive:  # the interval end was confirmed exactly: this would be a bug
-        return None
-    if discrete is not None:
-        cert = replace(cert, method=cert.method + "; and " + DISCRETE_METHOD)
     rel = (design.gains.K_imp - k_nlp) / max(abs(k_nlp), 1e-12)
     adj = "converged" if abs(rel) <= 1e-6 else ("polished" if rel > 0 else "backed off")
     pm = PortModel.from_design(design)
     obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" else design.gains.K_imp
-    return obj, design, cert, adj
+    return obj, design, discrete, adj
 
 
 # ------------------------------------------------------------- sampled-data enforcement
