@@ -294,16 +294,23 @@ def _map(d, where, keys=None, strict=True) -> dict:
     return d
 
 
-def _num(v, where, positive=False, nonneg=False):
+def _num(v, where, positive=False, nonneg=False, ranged=False):
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         _fail(where, f"must be a number, got {type(v).__name__} {v!r}")
-    v = float(v)
+    try:
+        v = float(v)
+    except OverflowError:
+        _fail(where, "is too large a number (check the units)")
     if not math.isfinite(v):
         _fail(where, "must be finite")
     if positive and v <= 0:
         _fail(where, "must be positive")
     if nonneg and v < 0:
         _fail(where, "must be non-negative")
+    # a gain, plant value or rate: the spec's supported range (beyond it the filters overflow)
+    if ranged and (v > 1e15 or (positive and v < 1e-15)):
+        _fail(where, f"is outside the supported range [{'1e-15' if positive else '0'}, 1e15] "
+                     "(check the units)")
     return v
 
 
@@ -356,13 +363,13 @@ def _validate(doc) -> dict:
     g = _map(doc["gains"], "gains", GAIN_NAMES + ("g",))
     for n in GAIN_NAMES + ("g",):
         g[n] = _num(g[n], f"gains.{n}", positive=n in ("f_dob_hz", "q_damping", "g"),
-                    nonneg=True)
+                    nonneg=True, ranged=True)
     p = _map(doc["plant"], "plant", PLANT_NAMES + ("nominal",))
     for n in PLANT_NAMES:
-        p[n] = _num(p[n], f"plant.{n}", positive=True)
+        p[n] = _num(p[n], f"plant.{n}", positive=True, ranged=True)
     nom = _map(p["nominal"], "plant.nominal", ("J_m", "B_m"))
     for n in ("J_m", "B_m"):
-        nom[n] = _num(nom[n], f"plant.nominal.{n}", positive=True)
+        nom[n] = _num(nom[n], f"plant.nominal.{n}", positive=True, ranged=True)
     doc["rendered_stiffness_N_per_m"] = _num(doc["rendered_stiffness_N_per_m"],
                                              "rendered_stiffness_N_per_m", nonneg=True)
     doc["rendered_ratio"] = _num(doc["rendered_ratio"], "rendered_ratio", nonneg=True)
@@ -382,15 +389,18 @@ def _validate(doc) -> dict:
         b["num"], b["den"] = _coeffs(b["num"], f"{w}.num"), _coeffs(b["den"], f"{w}.den")
     di = _map(doc["discrete"], "discrete", ("sample_rate_hz", "delay_samples", "method",
                                             "prewarp_hz", "derivative_rolloff_hz", "sections"))
-    di["sample_rate_hz"] = _num(di["sample_rate_hz"], "discrete.sample_rate_hz", positive=True)
+    di["sample_rate_hz"] = _num(di["sample_rate_hz"], "discrete.sample_rate_hz", positive=True,
+                                ranged=True)
     ds = di["delay_samples"]
     if isinstance(ds, bool) or not isinstance(ds, int) or ds < 0:
         _fail("discrete.delay_samples", f"must be a non-negative integer, got {ds!r}")
     _str(di["method"], "discrete.method")
     if di["prewarp_hz"] is not None:
-        di["prewarp_hz"] = _num(di["prewarp_hz"], "discrete.prewarp_hz", positive=True)
+        di["prewarp_hz"] = _num(di["prewarp_hz"], "discrete.prewarp_hz", positive=True,
+                                ranged=True)
     di["derivative_rolloff_hz"] = _num(di["derivative_rolloff_hz"],
-                                       "discrete.derivative_rolloff_hz", positive=True)
+                                       "discrete.derivative_rolloff_hz", positive=True,
+                                       ranged=True)
     secs = _map(di["sections"], "discrete.sections", DISC_SECTIONS)
     for k in DISC_SECTIONS:
         w = f"discrete.sections.{k}"

@@ -1,0 +1,4 @@
+- format_version: 1
+  kind: synth-gain-file
+  generator: synth 0.1.0
+  

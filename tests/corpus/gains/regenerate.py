@@ -1,0 +1,70 @@
+"""Rewrite the malformed gain files of this directory from base.yaml (run from the repo root).
+
+base.yaml itself: ``synth synthesize problems/rfsea_icra2020.yaml -o DIR`` and copy
+``DIR/rfsea-icra2020.dobm-proposed.gains.yaml``.  Each case is one small text edit of it,
+so only the intended defect triggers; the fragments in expected.yaml name line numbers
+and values of this base, so review them after regenerating.
+"""
+from pathlib import Path
+import sys
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
+from synth.spec import load_spec  # noqa: E402
+
+D = Path(__file__).resolve().parent
+BASE = (D / "base.yaml").read_text()
+OWN = load_spec("problems/rfsea_icra2020.yaml")
+SPEC = f"  name: {OWN.name}\n  sha256: {OWN.source_hash}\n"
+K_P = "  K_p: 1.8758469321782418\n"
+K_IMP = "  K_imp: 146545.87891216058\n"
+
+
+def sub(old, new):
+    assert old in BASE, old
+    return BASE.replace(old, new, 1)
+
+
+def spec_of(path):
+    s = load_spec(path)
+    return sub(SPEC, f"  name: {s.name}\n  sha256: {s.source_hash}\n")
+
+
+def cut_after(marker):
+    return BASE[:BASE.index(marker) + len(marker)]
+
+
+CASES = {
+    "truncated.yaml": cut_after("      num: [0.00023883969700470555, 1.27"),
+    "truncated_mapping.yaml": cut_after(K_IMP + "  B_imp: 0.0\n"),
+    "empty.yaml": "",
+    "non_mapping.yaml": "- " + "".join(BASE.splitlines(keepends=True)[1:4]).replace("\n", "\n  "),
+    "format_version.yaml": sub("format_version: 1\n", "format_version: 2\n"),
+    "missing_key.yaml": sub(K_P, ""),
+    "string_number.yaml": sub(K_P, "  K_p: '1.8758469321782418'\n"),
+    "nan.yaml": sub(K_P, "  K_p: .nan\n"),
+    "inf.yaml": sub(K_IMP, "  K_imp: .inf\n"),
+    "negative_k_imp.yaml": sub(K_IMP, "  K_imp: -146545.87891216058\n"),
+    "negative_q_damping.yaml": sub("  q_damping: 1.0\n", "  q_damping: -1.0\n"),
+    # regressions: a huge integer raised OverflowError, a subnormal Q cutoff ZeroDivisionError
+    # (both exit 3, internal error), and a huge sample rate re-discretised to NaN, which
+    # passed the coefficient comparison (the file was accepted)
+    "huge_integer.yaml": sub(K_IMP, "  K_imp: 1" + "0" * 400 + "\n"),
+    "subnormal_cutoff.yaml": sub("  f_dob_hz: 10.000000009671634\n", "  f_dob_hz: 5.0e-324\n"),
+    "huge_sample_rate.yaml": sub("  sample_rate_hz: 1000.0\n", "  sample_rate_hz: 1.0e+308\n"),
+    "python_object_tag.yaml": sub(K_P, "  K_p: !!python/object/apply:os.system ['touch pwned']\n"),
+    "duplicate_key.yaml": sub(K_P, K_P + "  K_p: 10.0\n"),
+    "unknown_architecture.yaml": sub("  architecture: dobm\n", "  architecture: pid\n"),
+    "edited_section.yaml": sub("      b1: -0.02445506588289222\n", "      b1: -0.02545506588289222\n"),
+    "other_spec.yaml": spec_of("problems/rfsea_1khz.yaml"),
+    "changed_plant.yaml": sub("  K: 141350.0\n", "  K: 141000.0\n"),
+    "architecture_not_in_spec.yaml": spec_of(D / "spec" / "no_dobm.yaml"),
+    "false_certificate.yaml": sub("      port: spring\n      passive: false\n",
+                                  "      port: spring\n      passive: true\n"),
+}
+
+if __name__ == "__main__":
+    for name, text in CASES.items():
+        assert text != BASE, name
+        (D / name).write_text(text)
+    (D / "binary_garbage.yaml").write_bytes(BASE.encode()[:300] + bytes(range(128, 256))
+                                            + b"\x00\xff\xfe\n")
