@@ -93,9 +93,7 @@ class PlantSpec(_Strict):
         _finite(v)
         if v <= 0:
             raise ValueError("must be positive")
-        if v > 1e15 or v < 1e-15:
-            raise ValueError("is outside the supported range [1e-15, 1e15] (check the units)")
-        return v
+        return _supported(v)
 
     def to_plant(self) -> Plant:
         return Plant(J_m=self.J_m, B_m=self.B_m, J_l=self.J_l, B_l=self.B_l, K=self.K, N=self.N,
@@ -158,7 +156,7 @@ class ControllerSpec(_Strict):
         _finite(v)
         if v <= 0:
             raise ValueError("must be positive (Q must be a stable filter)")
-        return v
+        return _supported(v)
 
     @field_validator("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp", mode="before")
     @classmethod
@@ -177,6 +175,8 @@ class ControllerSpec(_Strict):
         positive = name in ("f_dob_hz",)
         if positive and lo <= 0:
             raise ValueError("must be positive")
+        if positive:
+            _supported(lo)
         if lo < 0:
             raise ValueError("must be non-negative")
         if hi > 1e15:
@@ -199,6 +199,14 @@ class ControllerSpec(_Strict):
 
     def free_parameters(self) -> list[str]:
         return [n for n in FREE_PARAMS if not self.bound(n).fixed]
+
+
+def _supported(v: float) -> float:
+    """A positive physical value or rate: beyond [1e-15, 1e15] the filters and polynomial
+    coefficients over/underflow (gain files enforce the same range)."""
+    if v > 1e15 or v < 1e-15:
+        raise ValueError("is outside the supported range [1e-15, 1e15] (check the units)")
+    return v
 
 
 def _isnum(v) -> bool:
@@ -286,7 +294,7 @@ class ExportSpec(_StrictTypes):
         _finite(v)
         if v <= 0:
             raise ValueError("must be positive")
-        return v
+        return _supported(v)
 
     @field_validator("delay_samples")
     @classmethod
