@@ -79,7 +79,10 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
         gf = read_gain_file(gains)
         design = gf.design
         if design.plant != ps.plant_model:
-            fail(f"--gains: {gains}: plant differs from the plant of {spec}")
+            diff = [k for k in ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
+                    if getattr(design.plant, k) != getattr(ps.plant_model, k)]
+            fail(f"{gains}: plant{'.' + diff[0] if diff else ''} differs from the "
+                 f"plant of {spec}" + (f" ({len(diff)} values differ)" if len(diff) > 1 else ""))
         fs = gf.sample_rate_hz
         if sim.sample_rate_hz is not None and sim.sample_rate_hz != fs:
             fail(f"simulation.sample_rate_hz: {sim.sample_rate_hz:g} Hz, but the gain file's "

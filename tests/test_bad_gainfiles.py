@@ -10,9 +10,9 @@ file, ``synth check SPEC --gains CASE``, ``synth export CASE --format c-header -
 and ``synth simulate SPEC --gains CASE --out OUT --force`` (OUT exists beforehand and must
 be left alone).  A case that reads fine and is only rejected by verification against a
 spec (another spec's hash, another plant, an architecture the spec does not list, a false
-certificate) runs through ``synth check`` only: export takes no spec and simulate
-compares only the plant.  The three commands of a case run concurrently, which keeps
-the module under a minute (35-55 s measured, depending on the machine's load).
+certificate) runs through ``synth check`` only (and ``synth simulate`` where the
+plant differs): export takes no spec and simulate compares only the plant.  The three
+commands of a case run concurrently, which keeps the module under a minute (35-55 s measured, depending on the machine's load).
 ``base.yaml`` itself must pass all three (so the corpus cannot go stale silently: a change
 of the format or of the spec breaks that test first).
 """
@@ -88,7 +88,7 @@ def test_corpus_and_expectations_match():
     assert sorted(EXPECTED) == CASES
     assert len(CASES) >= 15
     for n in SPEC_CASES:
-        assert set(EXPECTED[n]) <= {"check", "spec"}, n
+        assert set(EXPECTED[n]) <= {"check", "simulate", "spec"}, n
 
 
 def test_base_passes_every_command(tmp_path):
@@ -120,6 +120,8 @@ def test_spec_case_through_check(name, tmp_path):
     case = EXPECTED[name]
     d = _prepare(name, tmp_path)
     before = _snapshot(d)
-    cmd = _commands(name, ROOT / case.get("spec", SPEC))["check"]
-    _assert_rejected(name, _run_all({"check": cmd}, d), case["check"])
+    cmds = _commands(name, ROOT / case.get("spec", SPEC))
+    _assert_rejected(name, _run_all({"check": cmds["check"]}, d), case["check"])
+    if "simulate" in case:  # simulate verifies the plant only
+        _assert_rejected(name, _run_all({"simulate": cmds["simulate"]}, d), case["simulate"])
     assert _snapshot(d) == before, name
