@@ -419,7 +419,7 @@ def parse_yaml_text(text: str, source: str = "<string>"):
             field = _field_at(text, mark) if mark else None
             at = f"{field}: " if field else ""
             raise SpecError(f"{source}: {at}YAML tag {_short(name)} is not allowed{where} "
-                            "(specs are loaded safely: no tags that construct objects)") from None
+                            "(YAML is loaded safely: no tags that construct objects)") from None
         if context and context not in problem:
             problem = f"{context}, {problem}"
         raise SpecError(f"{source}: invalid YAML{where}: {' '.join(problem.split())}") from None
