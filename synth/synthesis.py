@@ -49,6 +49,7 @@ import numpy as np
 from .certify import Certificate, certify
 from .errors import SpecError
 from .interval import kimp_interval
+from .infeasibility import InfeasibilityProof, prove_infeasible
 from .model import Design, Gains, Plant, PortModel, Structure, coefficient_forms
 from .spec import FREE_PARAMS, ProblemSpec
 
@@ -125,6 +126,7 @@ class StructureResult:
     best_margin: float = math.nan    # for infeasible structures [N s/m]
     best_margin_omega: float = math.nan
     objective_value: float = math.nan  # the Z-region [rad/s] for objective z_region
+    infeasibility: Optional[InfeasibilityProof] = None  # for infeasible structures
 
     @property
     def rendered_ratio(self) -> float:
@@ -162,6 +164,7 @@ class StructureResult:
             "message": self.message,
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
+            "infeasibility_proof": self.infeasibility.to_dict() if self.infeasibility else None,
         }
 
 
@@ -174,8 +177,10 @@ class SynthesisResult:
 
     @property
     def ok(self) -> bool:
-        """Every structure certified or found infeasible (exit code 0)."""
-        return all(r.status in ("certified", "infeasible") for r in self.results)
+        """Every structure certified or proven infeasible (exit code 0)."""
+        return all(r.status == "certified" or (r.status == "infeasible" and r.infeasibility
+                                               is not None and r.infeasibility.proven)
+                   for r in self.results)
 
     def ranked(self) -> list[StructureResult]:
         """Certified structures, best objective first."""
@@ -727,21 +732,38 @@ def _fixed_kimp(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult
                         "gains are free")
     design = prob.design(prob.params([]))
     cert = certify(design, prob.port, spec.safety.margin)
+    proof = None if cert.passive else InfeasibilityProof(
+        True, 1, 0.0, f"proven by the exact certificate of the fixed design ({cert.reason})")
     return _finish(prob, spec, (design, cert) if cert.passive else None, t0, 0, 0, 0, "",
-                   "" if cert.passive else cert.reason, cert.margin, cert.worst_omega)
+                   "" if cert.passive else cert.reason, cert.margin, cert.worst_omega, proof)
 
 
-def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_margin, best_w):
-    secs = time.perf_counter() - t0
+def _box(prob: _Problem) -> dict:
+    """The spec's box in physical units: name -> (lo, hi), lo == hi for fixed values."""
+    box = {n: (float(v), float(v)) for n, v in prob.fixed.items()}
+    for n, lo, hi in zip(prob.scaling.names, prob.scaling.lo, prob.scaling.hi):
+        box[n] = (float(lo), float(hi))
+    return box
+
+
+def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_margin, best_w,
+            proof: InfeasibilityProof | None = None):
     if best is None:
-        status = "infeasible" if math.isfinite(best_margin) and best_margin < spec.safety.margin \
-            else "failed"
+        status = "infeasible" if (proof is not None and proof.proven) or (
+            math.isfinite(best_margin) and best_margin < spec.safety.margin) else "failed"
         if status == "infeasible":
-            msg = (f"no design in these bounds was found passive at the {prob.port} port; best "
-                   f"margin {best_margin:.4g} N s/m at {best_w:.4g} rad/s")
+            if proof is None:
+                proof = prove_infeasible(prob.plant, prob.structure, _box(prob), prob.port,
+                                         spec.safety.margin)
+            msg = (f"no design in these bounds {'is' if proof.proven else 'was found'} passive "
+                   f"at the {prob.port} port; best margin {best_margin:.4g} N s/m at "
+                   f"{best_w:.4g} rad/s; {proof.reason}")
+        secs = time.perf_counter() - t0
         return StructureResult(prob.structure, status, None, math.nan, None, secs, prob.port,
                                prob.objective, starts, agreed, points_added, adj, msg,
-                               best_margin, best_w)
+                               best_margin, best_w,
+                               infeasibility=proof if status == "infeasible" else None)
+    secs = time.perf_counter() - t0
     design, cert = best
     pm = PortModel.from_design(design)
     return StructureResult(prob.structure, "certified", design, pm.rendered_stiffness, cert, secs,
