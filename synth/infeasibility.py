@@ -67,7 +67,8 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
     t0 = time.perf_counter()
     max_boxes = MAX_BOXES if max_boxes is None else max_boxes
     shift = plant.B_l if port == "load" else 0.0
-    c = shift - margin
+    c = iv.mpf(shift) - iv.mpf(margin)  # exact enclosure (a float difference rounds)
+    c_f = shift - margin  # for the numeric scan only
     fn = gen.COEFFS[structure.key]
     consts = [iv.mpf(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
                                   plant.N, c_scale(plant, structure))]
@@ -130,7 +131,7 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
             worst = np.full_like(x, -np.inf)
             for k in b["K_imp"]:
                 for bi in b["B_imp"]:
-                    worst = np.maximum(worst, (r0 + k * rk + bi * rb + c * d) / np.maximum(d, 1e-300))
+                    worst = np.maximum(worst, (r0 + k * rk + bi * rb + c_f * d) / np.maximum(d, 1e-300))
         worst = np.where(np.isfinite(worst), worst, np.inf)
         order = np.argsort(worst)[:3]
         return [float(x[i]) for i in order if worst[i] < 0]
