@@ -100,6 +100,11 @@ class Scaling:
                 out.append(u * z[i])
         return out
 
+    def scale_one(self, i: int, v: float) -> float:
+        """The scaled value of parameter ``i`` at ``v`` (inverse of to_physical, one entry)."""
+        k, lo, hi, u = self.kinds[i], self.lo[i], self.hi[i], self.unit[i]
+        return math.log(v / lo) / math.log(hi / lo) if k == "log" else v / u
+
     def to_scaled(self, values) -> np.ndarray:
         z = []
         for v, k, lo, hi, u in zip(values, self.kinds, self.lo, self.hi, self.unit):
@@ -426,11 +431,11 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         if time_limit is not None and time.perf_counter() - t0 > time_limit and cands:
             break
         z0 = np.array(z0, dtype=float)
-        z0[k_index] = 0.0
+        z0[k_index] = 0.0   # K_imp = its lower bound (log) or 0 (lin): k0 does not depend on it
         k0 = _numeric_kimp_hi(prob, prob.design(prob.params(list(z0))))
         if not math.isfinite(k0):
             k0 = plant.K if math.isnan(k0) else c.K_imp.hi
-        z0[k_index] = min(max(k0, c.K_imp.lo), c.K_imp.hi) / scaling.unit[k_index]
+        z0[k_index] = scaling.scale_one(k_index, min(max(k0, c.K_imp.lo), c.K_imp.hi))
         try:
             f_val, z, status, success = prob.solve(z0, x_grid, zl, zu)
         except RuntimeError:

@@ -158,3 +158,19 @@ def test_z_region_objective_refuses_damping():
     data["objective"] = "z_region"
     with pytest.raises(SpecError, match="B_imp"):
         synthesize(spec_from_dict(data))
+
+
+def test_log_scaled_kimp_box_gives_the_same_optimum(load_result, capfd):
+    """K_imp: [1e4, 1e7] is log-scaled (lo > 0, a decade or more); the starts used to put
+    the physical K_imp into the scaled variable (CasADi reported NaN derivatives)."""
+    from synth.spec import parse_yaml_text
+    data = parse_yaml_text(PAPER.read_text())
+    data["controller"].update(architecture=["none", "dobm"], feedforward=["zero"],
+                              K_imp=[1e4, 1e7])
+    res = synthesize(spec_from_dict(data))
+    by = {r.structure.label: r for r in load_result.results}
+    for r in res.results:
+        assert r.status == "certified", r.message
+        assert r.rendered_stiffness == pytest.approx(by[r.structure.label].rendered_stiffness,
+                                                     rel=1e-6)
+    assert "NaN detected" not in capfd.readouterr().err
