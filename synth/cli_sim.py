@@ -60,7 +60,7 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
              as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
              force: bool = typer.Option(False, "--force", help="overwrite existing outputs")):
     """Simulate the gain file's discrete controller on the SEA in one scenario."""
-    from .gainfile import read_gain_file
+    from .gainfile import plant_mismatch, read_gain_file
     from .runtime import Controller
     from .sim_spec import SCENARIOS
     from .simulate import plot as plot_result, sim_spec_of, simulate as run
@@ -78,11 +78,9 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
         sim = sim_spec_of(ps)
         gf = read_gain_file(gains)
         design = gf.design
-        if design.plant != ps.plant_model:
-            diff = [k for k in ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
-                    if getattr(design.plant, k) != getattr(ps.plant_model, k)]
-            fail(f"{gains}: plant{'.' + diff[0] if diff else ''} differs from the "
-                 f"plant of {spec}" + (f" ({len(diff)} values differ)" if len(diff) > 1 else ""))
+        mismatch = plant_mismatch(design.plant, ps.plant_model)
+        if mismatch:
+            fail(f"{gains}: {mismatch} {spec}")
         fs = gf.sample_rate_hz
         if sim.sample_rate_hz is not None and sim.sample_rate_hz != fs:
             fail(f"simulation.sample_rate_hz: {sim.sample_rate_hz:g} Hz, but the gain file's "

@@ -29,6 +29,7 @@ from .check import CheckResult, check_design
 from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
                        discrete_check, discretize)
 from .errors import GainFileError, OutputExistsError, SpecError
+from .spec import SUPPORTED_MAX, SUPPORTED_MIN, supported_range_text
 from .model import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
 
@@ -74,6 +75,20 @@ def _plant_dict(p: Plant) -> dict:
     d = {n: float(getattr(p, n)) for n in PLANT_NAMES}
     d["nominal"] = {"J_m": float(p.Jh_m), "B_m": float(p.Bh_m)}
     return d
+
+
+def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
+    """The first plant value in which a gain file's plant differs from a spec's, as
+    "plant.K: <file> in the gain file, <spec> in the spec"; None when they agree."""
+    mine, theirs = _plant_dict(file_plant), _plant_dict(spec_plant)
+    for n in PLANT_NAMES:
+        if mine[n] != theirs[n]:
+            return f"plant.{n}: {mine[n]!r} in the gain file, {theirs[n]!r} in the spec"
+    for n in ("J_m", "B_m"):
+        if mine["nominal"][n] != theirs["nominal"][n]:
+            return (f"plant.nominal.{n}: {mine['nominal'][n]!r} in the gain file, "
+                    f"{theirs['nominal'][n]!r} in the spec")
+    return None
 
 
 def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = True,
@@ -308,9 +323,9 @@ def _num(v, where, positive=False, nonneg=False, ranged=False):
     if nonneg and v < 0:
         _fail(where, "must be non-negative")
     # a gain, plant value or rate: the spec's supported range (beyond it the filters overflow)
-    if ranged and (v > 1e15 or (positive and v < 1e-15)):
-        _fail(where, f"is outside the supported range [{'1e-15' if positive else '0'}, 1e15] "
-                     "(check the units)")
+    if ranged and (v > SUPPORTED_MAX or (positive and v < SUPPORTED_MIN)):
+        _fail(where, f"is outside the supported range "
+                     f"{supported_range_text(SUPPORTED_MIN if positive else 0)} (check the units)")
     return v
 
 
@@ -529,15 +544,9 @@ def verify_gain_file(spec, path) -> CheckResult:
     if st.gain_convention != c.gain_convention:
         raise GainFileError(f"{where}: structure.gain_convention: {st.gain_convention!r} in the "
                             f"gain file, {c.gain_convention!r} in the spec")
-    mine, theirs = _plant_dict(gf.plant), _plant_dict(spec.plant_model)
-    for n in PLANT_NAMES:
-        if mine[n] != theirs[n]:
-            raise GainFileError(f"{where}: plant.{n}: {mine[n]!r} in the gain file, "
-                                f"{theirs[n]!r} in the spec")
-    for n in ("J_m", "B_m"):
-        if mine["nominal"][n] != theirs["nominal"][n]:
-            raise GainFileError(f"{where}: plant.nominal.{n}: {mine['nominal'][n]!r} in the "
-                                f"gain file, {theirs['nominal'][n]!r} in the spec")
+    mismatch = plant_mismatch(gf.plant, spec.plant_model)
+    if mismatch:
+        raise GainFileError(f"{where}: {mismatch}")
     g = gf.gains
     for n in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp"):
         b, v = c.bound(n), getattr(g, n)

@@ -179,7 +179,7 @@ class ControllerSpec(_Strict):
             _supported(lo)
         if lo < 0:
             raise ValueError("must be non-negative")
-        if hi > 1e15:
+        if hi > SUPPORTED_MAX:
             raise ValueError("is outside the supported range (<= 1e15)")
         return Bound(lo=lo, hi=hi)
 
@@ -201,11 +201,24 @@ class ControllerSpec(_Strict):
         return [n for n in FREE_PARAMS if not self.bound(n).fixed]
 
 
+#: supported range of positive physical values and rates (and upper end for gains that may
+#: be 0): beyond it the filters and polynomial coefficients over/underflow.  Gain files
+#: (synth.gainfile) enforce the same range.
+SUPPORTED_MIN, SUPPORTED_MAX = 1e-15, 1e15
+
+
+def supported_range_text(lo: float = SUPPORTED_MIN) -> str:
+    """'[1e-15, 1e15]' (or with another lower end, e.g. 0) for error messages."""
+    def e(v):
+        return "0" if v == 0 else f"{v:.0e}".replace("e+", "e").replace("e0", "e")
+    return f"[{e(lo)}, {e(SUPPORTED_MAX)}]"
+
+
 def _supported(v: float) -> float:
-    """A positive physical value or rate: beyond [1e-15, 1e15] the filters and polynomial
-    coefficients over/underflow (gain files enforce the same range)."""
-    if v > 1e15 or v < 1e-15:
-        raise ValueError("is outside the supported range [1e-15, 1e15] (check the units)")
+    """``v`` if inside [SUPPORTED_MIN, SUPPORTED_MAX], else a ValueError naming the range."""
+    if v > SUPPORTED_MAX or v < SUPPORTED_MIN:
+        raise ValueError(f"is outside the supported range {supported_range_text()} "
+                         "(check the units)")
     return v
 
 

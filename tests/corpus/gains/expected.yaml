@@ -16,7 +16,7 @@ architecture_not_in_spec.yaml:
 binary_garbage.yaml: "not UTF-8 text"
 changed_plant.yaml:
   check: "plant.K: 141000.0 in the gain file, 141350.0 in the spec"
-  simulate: "plant.K differs from the plant of"
+  simulate: "plant.K: 141000.0 in the gain file, 141350.0 in the spec"
 duplicate_key.yaml: "gains.K_p: duplicate key 'K_p' at line 45"
 edited_section.yaml: "discrete.sections.C.b1: -0.02545506588289222 does not match the gains"
 empty.yaml: "<root>: must be a mapping, got NoneType"
