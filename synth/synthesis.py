@@ -106,10 +106,7 @@ class Scaling:
         return math.log(v / lo) / math.log(hi / lo) if k == "log" else v / u
 
     def to_scaled(self, values) -> np.ndarray:
-        z = []
-        for v, k, lo, hi, u in zip(values, self.kinds, self.lo, self.hi, self.unit):
-            z.append(math.log(v / lo) / math.log(hi / lo) if k == "log" else v / u)
-        return np.array(z, dtype=float)
+        return np.array([self.scale_one(i, v) for i, v in enumerate(values)], dtype=float)
 
 
 # --------------------------------------------------------------------------- results
@@ -705,7 +702,7 @@ def _z_region_search(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureR
         if not others:
             res_x = y0
         else:
-            res = minimize(lambda y: -evaluate(y)[0] if math.isfinite(evaluate(y)[0]) else 1e6,
+            res = minimize(lambda y: -v if math.isfinite(v := evaluate(y)[0]) else 1e6,
                            y0, method="Powell", bounds=list(zip(zl[others], zu[others])),
                            options={"xtol": 1e-4, "ftol": 1e-8, "maxfev": Z_REGION_MAXFEV})
             res_x = res.x
