@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from .model import Design, Gains, Plant, Structure, c_scale, polyval_asc
+from .model import Design, Gains, Plant, PortModel, Structure, c_scale, polyval_asc
 from . import _ports_generated as gen
 
 #: frequencies scanned at each box centre for candidate violations [rad/s] (and w = 0)
@@ -122,7 +122,6 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
         mid = {n: (math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)) for n, (lo, hi) in b.items()}
         g = Gains(K_p=mid["K_p"], K_d=mid["K_d"], f_dob_hz=mid["f_dob_hz"], K_imp=0.0, B_imp=0.0,
                   q_damping=mid["q_damping"])
-        from .model import PortModel
         pm = PortModel.from_design(Design(plant, structure, g))
         f = pm.forms
         x = _SCAN_W ** 2

@@ -72,7 +72,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from .certify import PORTS, routh_hurwitz
+from .certify import PORTS, _frac_polyval, routh_hurwitz
 from .errors import CertificationError
 from .model import Design, coefficient_forms
 
@@ -81,8 +81,8 @@ VERDICTS = ("passive", "not passive", "unknown")
 
 #: Clarabel tolerance ladder (gap and feasibility) tried in order when the caller passes
 #: no options; the first "optimal" solve is used.  The verdict does not rest on these
-#: tolerances: it uses bounds recomputed from the solver's primal and dual output
-#: (:func:`primal_lower_bound`, :func:`dual_upper_bound`).
+#: tolerances: it uses the exactly certified bracket of :func:`primal_lower_bound` (from
+#: the solver's P) and :func:`point_upper_bound`.
 CLARABEL_LADDER = (1e-10, 1e-9, 1e-8)
 
 
@@ -460,13 +460,6 @@ def primal_lower_bound(exact, A, B, C, D, P, tries: int = 3) -> float:
     return _round_down(best) if best is not None else math.nan
 
 
-def _horner(c, x):
-    v = Fraction(0)
-    for a in reversed(c):
-        v = v * x + a
-    return v
-
-
 def point_upper_bound(num, den, d0, scale=Fraction(1)):
     """(upper, sigma): the exact value of Re (num/den + d0)(j sigma) / scale at the sampled
     minimiser (refined), and at sigma = 0 and inf; the smallest, rounded up.  Any value of
@@ -482,7 +475,7 @@ def point_upper_bound(num, den, d0, scale=Fraction(1)):
     d0q = Fraction(d0)
 
     def exact(x: Fraction):
-        return (d0q + _horner(pn, x) / _horner(dd, x)) / scale
+        return (d0q + _frac_polyval(pn, x) / _frac_polyval(dd, x)) / scale
 
     pnf = np.array([float(c) for c in pn][::-1])
     ddf = np.array([float(c) for c in dd][::-1])
