@@ -252,14 +252,23 @@ def scale_port(n, delta) -> ScaledPort:
                       lossless_s=lossless)
 
 
+def _log_sigma_span(den, pad: float):
+    """log10 of the scaled-frequency range to sample: ``pad`` decades beyond the smallest
+    and largest root magnitudes of ``den`` (ascending coefficients); [-pad, pad] if none."""
+    dn = [float(c) for c in den]
+    mags = np.abs(np.roots(dn[::-1])) if len(dn) > 1 else np.array([])
+    mags = mags[mags > 0]
+    if not len(mags):
+        return -pad, pad
+    return np.log10(mags.min()) - pad, np.log10(mags.max()) + pad
+
+
 def _peak_magnitude(num, den, d0) -> float:
     """max |num/den + d0| on the axis, sampled (only a scale: the certificate never uses it
     as a bound), over sigma from 1e-2 x the smallest to 1e2 x the largest root magnitude."""
     dn = np.array([float(c) for c in den])
     nn = np.array([float(c) for c in num])
-    mags = np.abs(np.roots(dn[::-1])) if len(dn) > 1 else np.array([1.0])
-    mags = mags[mags > 0]
-    lo, hi = (np.log10(mags.min()) - 2, np.log10(mags.max()) + 2) if len(mags) else (-2, 2)
+    lo, hi = _log_sigma_span(den, 2)
     sig = 1j * np.logspace(lo, hi, 200)
     z = np.polyval(nn[::-1], sig) / np.polyval(dn[::-1], sig) + d0
     return float(np.max(np.abs(z)))
@@ -484,9 +493,7 @@ def point_upper_bound(num, den, d0, scale=Fraction(1)):
         x = 10.0 ** (2 * ls)
         return float(np.polyval(pnf, x) / np.polyval(ddf, x))
 
-    mags = np.abs(np.roots([float(c) for c in den][::-1]))
-    mags = mags[mags > 0]
-    lo, hi = (np.log10(mags.min()) - 3, np.log10(mags.max()) + 3) if len(mags) else (-3, 3)
+    lo, hi = _log_sigma_span(den, 3)
     ls = np.linspace(lo, hi, 300)
     vals = np.array([re(v) for v in ls])
     best = (exact(Fraction(0)), 0.0)
