@@ -273,13 +273,79 @@ class GridSpec(_StrictTypes):
         return self
 
 
+#: IPOPT/CasADi options a spec may set: name -> (type, check, what the check requires).
+#: A spec must be as safe to open as a document, so nothing here can name a file, a
+#: library or a callback (IPOPT's ``output_file``, ``option_file_name``, ``linear_solver``
+#: other than the bundled MUMPS, HSL library names, ... are refused); every other key is
+#: an error naming it.
+_POS = (lambda v: math.isfinite(v) and v > 0, "a positive finite number")
+_NONNEG = (lambda v: math.isfinite(v) and v >= 0, "a non-negative finite number")
+SOLVER_OPTIONS: dict[str, tuple[type, Any, str]] = {
+    "ipopt.print_level": (int, lambda v: 0 <= v <= 12, "an integer in [0, 12]"),
+    "ipopt.max_iter": (int, lambda v: 0 <= v <= 100_000, "an integer in [0, 100000]"),
+    "ipopt.acceptable_iter": (int, lambda v: 0 <= v <= 100_000, "an integer in [0, 100000]"),
+    "ipopt.tol": (float, *_POS),
+    "ipopt.acceptable_tol": (float, *_POS),
+    "ipopt.constr_viol_tol": (float, *_POS),
+    "ipopt.acceptable_constr_viol_tol": (float, *_POS),
+    "ipopt.dual_inf_tol": (float, *_POS),
+    "ipopt.compl_inf_tol": (float, *_POS),
+    "ipopt.mu_init": (float, *_POS),
+    "ipopt.max_cpu_time": (float, *_POS),
+    "ipopt.max_wall_time": (float, *_POS),
+    "ipopt.bound_relax_factor": (float, *_NONNEG),
+    "ipopt.mu_strategy": (str, lambda v: v in ("monotone", "adaptive"), "'monotone' or 'adaptive'"),
+    "ipopt.hessian_approximation": (str, lambda v: v in ("exact", "limited-memory"),
+                                    "'exact' or 'limited-memory'"),
+    "ipopt.nlp_scaling_method": (str, lambda v: v in ("none", "gradient-based"),
+                                 "'none' or 'gradient-based'"),
+    "ipopt.linear_solver": (str, lambda v: v == "mumps", "'mumps' (the bundled solver)"),
+    "ipopt.sb": (str, lambda v: v in ("yes", "no"), "'yes' or 'no'"),
+    "print_time": (bool, lambda v: True, "true or false"),
+}
+#: options synth always sets last, whatever the spec says: IPOPT must not read an
+#: ``ipopt.opt`` file from the working directory (it can name an output file).
+SOLVER_FIXED_OPTIONS = {"ipopt.option_file_name": ""}
+
+
+def _check_solver_option(key, value):
+    if not isinstance(key, str) or key not in SOLVER_OPTIONS:
+        raise ValueError(f"option {_short(key)} is not allowed; allowed: "
+                         + ", ".join(sorted(SOLVER_OPTIONS)))
+    typ, ok, what = SOLVER_OPTIONS[key]
+    good_type = (isinstance(value, bool) if typ is bool else
+                 isinstance(value, str) if typ is str else
+                 isinstance(value, int) and not isinstance(value, bool) if typ is int else
+                 isinstance(value, (int, float)) and not isinstance(value, bool))
+    if not good_type:
+        raise ValueError(f"option {key!r} must be {what}, got {type(value).__name__} {_short(value)}")
+    if typ is float:
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ValueError(f"option {key!r} must be {what}") from None
+    if not ok(value):
+        raise ValueError(f"option {key!r} must be {what}, got {_short(value)}")
+    return value
+
+
 class SolverSpec(_StrictTypes):
-    name: str = Field("ipopt", description="CasADi nlpsol plugin")
-    options: dict[str, Any] = Field(default_factory=dict, description="options passed to nlpsol")
+    # Only IPOPT: CasADi's plugin loader also searches the working directory, so a free
+    # plugin name would let a shared library next to the spec run its code.
+    name: Literal["ipopt"] = Field("ipopt", description="CasADi nlpsol plugin (only 'ipopt')")
+    options: dict[str, Any] = Field(default_factory=dict,
+                                    description="allow-listed IPOPT options (SOLVER_OPTIONS)")
     starts: int = Field(6, description="number of deterministic multi-starts")
     seed: int = 0
     max_rounds: int = Field(8, description="grid refinement rounds before backing off")
     grid: GridSpec = Field(default_factory=GridSpec)
+
+    @field_validator("options", mode="before")
+    @classmethod
+    def _options(cls, v):
+        if not isinstance(v, dict):
+            raise ValueError(f"must be a mapping of option names to values, got {type(v).__name__}")
+        return {k: _check_solver_option(k, x) for k, x in v.items()}
 
     @field_validator("starts", "max_rounds")
     @classmethod

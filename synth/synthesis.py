@@ -51,7 +51,7 @@ from .errors import SpecError
 from .interval import kimp_interval
 from .infeasibility import InfeasibilityProof, prove_infeasible
 from .model import Design, Gains, Plant, PortModel, Structure, coefficient_forms
-from .spec import FREE_PARAMS, ProblemSpec
+from .spec import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
 
 STATUSES = ("certified", "infeasible", "failed")
 
@@ -198,6 +198,15 @@ class SynthesisResult:
 
 
 # --------------------------------------------------------------------------- NLP
+def nlpsol(name: str, plugin: str, nlp: dict, options: dict):
+    """``casadi.nlpsol`` with synth's fixed safety options applied last
+    (:data:`synth.spec.SOLVER_FIXED_OPTIONS`: no ``ipopt.opt`` is read from the working
+    directory).  ``plugin`` must be one the spec schema allows (only ``ipopt``)."""
+    if plugin not in ("ipopt",):
+        raise SpecError(f"solver.name: {plugin!r} is not allowed; allowed: ipopt")
+    return ca.nlpsol(name, plugin, nlp, {**options, **SOLVER_FIXED_OPTIONS})
+
+
 @dataclass
 class _Problem:
     plant: Plant
@@ -265,7 +274,7 @@ class _Problem:
                          "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 300,
                          "ipopt.mu_strategy": "adaptive"})
         opts.update(self.solver_options)
-        self._solver = ca.nlpsol("max_stiffness", self.solver_name, nlp, opts)
+        self._solver = nlpsol("max_stiffness", self.solver_name, nlp, opts)
         self._capacity = capacity
         return self._solver
 
@@ -628,7 +637,7 @@ def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):
     g = ca.vertcat(*[(_horner(R, xk) / _horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
                      for xk in x])
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
-    solver = ca.nlpsol("max_margin", "ipopt", {"x": ca.vertcat(z, tvar), "f": -tvar, "g": g}, opts)
+    solver = nlpsol("max_margin", "ipopt", {"x": ca.vertcat(z, tvar), "f": -tvar, "g": g}, opts)
     best = (-math.inf, math.nan)
     for z0 in starts:
         try:
