@@ -19,6 +19,7 @@ import json
 import math
 import os
 from pathlib import Path
+import re
 import tempfile
 import warnings
 
@@ -29,7 +30,7 @@ from .check import CheckResult, check_design
 from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
                        discrete_check, discretize)
 from .errors import GainFileError, OutputExistsError, SpecError
-from .spec import SUPPORTED_MAX, SUPPORTED_MIN, supported_range_text
+from .spec import SUPPORTED_MAX, SUPPORTED_MIN, check_name, supported_range_text
 from .model import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
 
@@ -96,26 +97,45 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
     """The gain-file document (plain dict) of one design; see :func:`write_gain_file`."""
     if _plant_dict(design.plant) != _plant_dict(spec.plant_model):
         raise GainFileError("plant: the design's plant differs from the spec's plant")
-    margin = spec.safety.margin
+    ex = spec.export
+    if ex.delay_samples < 0:
+        raise SpecError(f"export.delay_samples: must be a non-negative integer, got {ex.delay_samples}")
+    try:
+        return derived_document(design, spec.name, spec.source_hash, spec.safety.margin,
+                                ex.sample_rate_hz, ex.delay_samples, certificates,
+                                prewarp=prewarp, derivative_rolloff_hz=derivative_rolloff_hz,
+                                warn=warn)
+    except ValueError as e:
+        raise SpecError(f"export.sample_rate_hz: {e}") from None
+
+
+def derived_document(design: Design, spec_name: str, spec_sha256: str, required_margin: float,
+                     sample_rate_hz: float, delay_samples: int, certificates: dict | None = None,
+                     *, prewarp: bool = True, derivative_rolloff_hz: float | None = None,
+                     warn: bool = True) -> dict:
+    """Every field of a gain file, derived from its inputs: the design, where it came from
+    (spec name and sha256), the required margin and the export settings.
+
+    Written files are this document; :func:`read_gain_file` recomputes it from a file's
+    inputs and compares every field, so a hand-edited certificate, filter or stiffness is
+    caught.  ``certificates`` (port -> continuous :class:`synth.certify.Certificate`) may
+    supply certificates already computed; missing ports are certified here.  Raises
+    ValueError when the design cannot be discretised at ``sample_rate_hz``.
+    """
+    margin = required_margin
     cont = {}
     for port in PORTS:
-        c = certificates.get(port)
+        c = (certificates or {}).get(port)
         if c is None:
             c = certify(design, port, margin)
         elif not isinstance(c, Certificate) or c.port != port:
             raise GainFileError(f"certificates.{port}: expected the {port}-port Certificate")
         cont[port] = c
-    ex = spec.export
-    if ex.delay_samples < 0:
-        raise SpecError(f"export.delay_samples: must be a non-negative integer, got {ex.delay_samples}")
-    try:
-        blocks = discretize(design, ex.sample_rate_hz, prewarp=prewarp,
-                            derivative_rolloff_hz=derivative_rolloff_hz)
-    except ValueError as e:
-        raise SpecError(f"export.sample_rate_hz: {e}") from None
+    blocks = discretize(design, sample_rate_hz, prewarp=prewarp,
+                        derivative_rolloff_hz=derivative_rolloff_hz)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DiscretePassivityWarning)
-        disc = discrete_check(design, ex.sample_rate_hz, ex.delay_samples, margin,
+        disc = discrete_check(design, sample_rate_hz, delay_samples, margin,
                               continuous=cont, blocks=blocks, warn=True)
     lost = [str(w.message) for w in caught if issubclass(w.category, DiscretePassivityWarning)]
     if warn:
@@ -128,7 +148,7 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
         "format_version": FORMAT_VERSION,
         "kind": KIND,
         "generator": _generator(),
-        "spec": {"name": spec.name, "sha256": spec.source_hash},
+        "spec": {"name": spec_name, "sha256": spec_sha256},
         "structure": {"architecture": st.architecture, "feedforward": st.feedforward,
                       "gain_convention": st.gain_convention, "key": st.key},
         "conventions": {
@@ -152,7 +172,7 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
                                   for k in CONT_BLOCKS}},
         "discrete": {
             "sample_rate_hz": float(blocks.sample_rate_hz),
-            "delay_samples": int(ex.delay_samples),
+            "delay_samples": int(delay_samples),
             "method": "tustin" + (" pre-warped at the Q cutoff" if blocks.prewarp_hz else "")
                       + "; C: plain Tustin of g (K_p + K_d s/(1 + s/w_d))",
             "prewarp_hz": None if blocks.prewarp_hz is None else float(blocks.prewarp_hz),
@@ -290,6 +310,22 @@ class GainFile:
         return {k: (None if v is None else SOS(**v))
                 for k, v in self.data["discrete"]["sections"].items()}
 
+    def uncertified_reason(self) -> str | None:
+        """None when the design is certified where it runs: the load port passive in
+        continuous time and in the sampled-data loop at the file's own rate and delay
+        (sampled loop stable); else why not, in one line.  (A passive spring port implies a
+        passive load port, so the load port is the least any deployment needs.)  Read from
+        the certificates :func:`read_gain_file` recomputed, never from the file's claims."""
+        ce = self.data["certificates"]
+        cont, disc = ce["continuous"]["load"], ce["discrete"]["load"]
+        if not cont["passive"]:
+            return (f"load port not passive in continuous time (margin {cont['margin']:.6g} "
+                    f"N s/m; {cont.get('reason') or 'see the certificate'})")
+        if not disc["passive"]:
+            return (f"load port not passive at {self.sample_rate_hz:g} Hz with "
+                    f"{self.delay_samples} sample(s) delay: {disc.get('reason') or 'see the certificate'}")
+        return None
+
 
 def _fail(where: str, msg: str):
     raise GainFileError(f"{where}: {msg}")
@@ -365,8 +401,12 @@ def _validate(doc) -> dict:
         _fail("kind", f"must be {KIND!r}, got {doc['kind']!r}")
     _str(doc["generator"], "generator")
     sp = _map(doc["spec"], "spec", ("name", "sha256"))
-    _str(sp["name"], "spec.name")
-    _str(sp["sha256"], "spec.sha256")
+    try:
+        check_name(_str(sp["name"], "spec.name"))
+    except ValueError as e:
+        _fail("spec.name", str(e))
+    if not re.fullmatch(r"(?:[0-9a-f]{64})?", _str(sp["sha256"], "spec.sha256")):
+        _fail("spec.sha256", "must be 64 lowercase hex digits (or empty)")
     st = _map(doc["structure"], "structure", ("architecture", "feedforward", "gain_convention", "key"))
     arch = _str(st["architecture"], "structure.architecture", ARCHITECTURES)
     ff = _str(st["feedforward"], "structure.feedforward", FEEDFORWARDS)
@@ -443,8 +483,13 @@ def _validate(doc) -> dict:
                 c["worst_omega"] = _num(c["worst_omega"], f"{w}.worst_omega", nonneg=True)
     if ce["discrete_warning"] is not None:
         _str(ce["discrete_warning"], "certificates.discrete_warning")
+    rm = _map(ce["continuous"]["load"], "certificates.continuous.load", ("required_margin",),
+              strict=False)
+    rm["required_margin"] = _num(rm["required_margin"],
+                                 "certificates.continuous.load.required_margin", nonneg=True,
+                                 ranged=True)
     _consistent(doc)
-    return doc
+    return _as_derived(doc)
 
 
 def _close(a, b, rtol=1e-9):
@@ -486,6 +531,76 @@ def _consistent(doc) -> None:
                 _fail(f"continuous.blocks.{k}.{part}", "does not match the gains")
 
 
+def _as_derived(doc: dict) -> dict:
+    """The document recomputed from the file's inputs, after checking that every field of
+    the file equals it (``generator`` aside): what synth uses from here on is what it
+    computed itself, never what the file claims."""
+    gf = GainFile(Path(), doc)
+    di = doc["discrete"]
+    try:
+        ref = derived_document(gf.design, doc["spec"]["name"], doc["spec"]["sha256"],
+                               doc["certificates"]["continuous"]["load"]["required_margin"],
+                               di["sample_rate_hz"], di["delay_samples"],
+                               prewarp=di["prewarp_hz"] is not None,
+                               derivative_rolloff_hz=di["derivative_rolloff_hz"], warn=False)
+    except ValueError as e:
+        _fail("discrete", str(e))
+    ref["generator"] = doc["generator"]
+    _same(doc, ref, "")
+    return ref
+
+
+def _same(got, ref, where: str) -> None:
+    """``got`` equals ``ref`` (floats to rel. 1e-7 of the larger, or 1e-9 of the largest
+    entry of the same list); else a GainFileError naming the first differing field."""
+    at = where or "<root>"
+    if isinstance(ref, dict):
+        if not isinstance(got, dict):
+            _fail(at, f"must be a mapping, got {type(got).__name__}")
+        for k in ref:
+            if k not in got:
+                _fail(f"{where}.{k}" if where else k, "missing key")
+            _same(got[k], ref[k], f"{where}.{k}" if where else k)
+        for k in got:
+            if k not in ref:
+                _fail(f"{where}.{k}" if where else str(k), "unknown key")
+        return
+    if isinstance(ref, list):
+        if not isinstance(got, list) or len(got) != len(ref):
+            _fail(at, "does not match the gains (recomputed list differs in length)")
+        scale = max((abs(v) for v in ref if _isnum(v)), default=0.0)
+        for i, (a, b) in enumerate(zip(got, ref)):
+            if _isnum(b) and _isnum(a) and abs(a - b) <= 1e-9 * scale:
+                continue
+            _same(a, b, f"{at}[{i}]")
+        return
+    if _isnum(ref) and _isnum(got):
+        if abs(got - ref) <= 1e-7 * max(abs(got), abs(ref)) or got == ref:
+            return
+    elif type(got) is type(ref) and got == ref:
+        return
+    _fail(at, f"{_short(got)} in the file, {_short(ref)} recomputed from its gains, plant and "
+              "settings (the file was edited or is corrupt)")
+
+
+def _isnum(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _short(v) -> str:
+    r = repr(v)
+    return r if len(r) <= 80 else r[:77] + "..."
+
+
+def _unique_pairs(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise GainFileError(f"duplicate key {_short(k)}")
+        out[k] = v
+    return out
+
+
 def read_gain_file(path) -> GainFile:
     """Read and validate a gain file (YAML, or JSON if the name ends in ``.json``)."""
     from .spec import parse_yaml_text
@@ -507,7 +622,9 @@ def read_gain_file(path) -> GainFile:
         raise GainFileError(f"{path}: not UTF-8 text") from None
     if path.suffix.lower() == ".json":
         try:
-            doc = json.loads(text)
+            doc = json.loads(text, object_pairs_hook=_unique_pairs)
+        except GainFileError as e:
+            raise GainFileError(f"{path}: {e}") from None
         except json.JSONDecodeError as e:
             raise GainFileError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
     else:

@@ -397,17 +397,23 @@ class ProblemSpec(_Strict):
     @field_validator("name")
     @classmethod
     def _name(cls, v):
-        if not v or not v.strip():
-            raise ValueError("must be a non-empty string")
-        if any(c in v for c in "/\\\0"):
-            raise ValueError("must not contain path separators")
-        if any(ord(c) < 32 or ord(c) == 127 for c in v):
-            raise ValueError("must not contain control characters (newlines, tabs, ...)")
-        return v
+        return check_name(v)
 
     @property
     def plant_model(self) -> Plant:
         return self.plant.to_plant()
+
+
+def check_name(v: str) -> str:
+    """``v`` if it is a valid spec name (it becomes part of file names and is embedded in
+    exported C and YAML text), else a ValueError saying why."""
+    if not isinstance(v, str) or not v or not v.strip():
+        raise ValueError("must be a non-empty string")
+    if any(c in v for c in "/\\\0"):
+        raise ValueError("must not contain path separators")
+    if any(ord(c) < 32 or ord(c) == 127 for c in v):
+        raise ValueError("must not contain control characters (newlines, tabs, ...)")
+    return v
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

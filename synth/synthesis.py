@@ -129,6 +129,9 @@ class StructureResult:
     best_margin_omega: float = math.nan
     objective_value: float = math.nan  # the Z-region [rad/s] for objective z_region
     infeasibility: Optional[InfeasibilityProof] = None  # for infeasible structures
+    #: how the sampled-data condition entered the synthesis ("" when it was not enforced);
+    #: the certificate itself stays the plain continuous one, as the gain file records it
+    sampled_data: str = ""
 
     @property
     def rendered_ratio(self) -> float:
@@ -163,6 +166,7 @@ class StructureResult:
             "starts_agreed": self.starts_agreed,
             "points_added": self.points_added,
             "kimp_adjustment": self.kimp_adjustment,
+            "sampled_data": self.sampled_data or None,
             "message": self.message,
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
@@ -414,8 +418,11 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         fixed["f_dob_hz"] = c.f_dob_hz.lo
     bounds = {n: (c.bound(n).lo, c.bound(n).hi) for n in free}
     scaling = Scaling.build(free, bounds, plant)
+    options = dict(spec.solver.options)
+    if time_limit is not None:  # no single IPOPT solve may outlast the time limit
+        options["ipopt.max_wall_time"] = min(time_limit, options.get("ipopt.max_wall_time", math.inf))
     prob = _Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
-                    spec.solver.name, dict(spec.solver.options))
+                    spec.solver.name, options)
     if spec.export.enforce_discrete:
         prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
         prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
@@ -505,10 +512,9 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         if not cert.passive:
             why.append(f"certificate failed after the exact polish: {cert.reason}")
             continue
-        if discrete is not None:
-            cert = replace(cert, method=cert.method + "; and " + DISCRETE_METHOD)
-        return _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
-                       math.nan, math.nan)
+        result = _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
+                         math.nan, math.nan)
+        return replace(result, sampled_data=DISCRETE_METHOD) if discrete is not None else result
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
     msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
         else "every start failed in the solver"
@@ -637,6 +643,8 @@ def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):
     g = ca.vertcat(*[(_horner(R, xk) / _horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
                      for xk in x])
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
+    if "ipopt.max_wall_time" in prob.solver_options:
+        opts["ipopt.max_wall_time"] = prob.solver_options["ipopt.max_wall_time"]
     solver = nlpsol("max_margin", "ipopt", {"x": ca.vertcat(z, tvar), "f": -tvar, "g": g}, opts)
     best = (-math.inf, math.nan)
     for z0 in starts:

@@ -9,9 +9,9 @@ Commands: a case the reader rejects runs through all three commands that take a 
 file, ``synth check SPEC --gains CASE``, ``synth export CASE --format c-header -o OUT``
 and ``synth simulate SPEC --gains CASE --out OUT --force`` (OUT exists beforehand and must
 be left alone).  A case that reads fine and is only rejected by verification against a
-spec (another spec's hash, another plant, an architecture the spec does not list, a false
-certificate) runs through ``synth check`` only (and ``synth simulate`` where the
-plant differs): export takes no spec and simulate compares only the plant.  The three
+spec (another spec's hash, an architecture the spec does not list) runs through
+``synth check`` only: export takes no spec and simulate compares only the plant.  (An
+edited plant or certificate is a reader case: the reader recomputes every derived field.)  The three
 commands of a case run concurrently, which keeps the module under a minute (35-55 s measured, depending on the machine's load).
 ``base.yaml`` itself must pass all three (so the corpus cannot go stale silently: a change
 of the format or of the spec breaks that test first).
@@ -43,7 +43,10 @@ OLD_SERIES = b"an earlier simulation's time series\n"
 def _commands(name: str, spec: Path = SPEC) -> dict:
     py = [sys.executable, "-m", "synth"]
     return {"check": py + ["check", str(spec), "--gains", name],
-            "export": py + ["export", name, "--format", "c-header", "-o", "out.h"],
+            # the override, so that a rejection can only come from the reader (base.yaml,
+            # dobm/proposed at 1 kHz, is not certified at its rate: export alone exits 1)
+            "export": py + ["export", name, "--format", "c-header", "-o", "out.h",
+                            "--allow-uncertified"],
             "simulate": py + ["simulate", str(spec), "--gains", name, "--out", "series.npz",
                               "--force"]}
 

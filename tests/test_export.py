@@ -56,8 +56,10 @@ int main(void) {
 @pytest.mark.parametrize("label", LABELS)
 def test_c_header_compiles_and_matches_runtime(files, tmp_path, label):
     hdr = tmp_path / "gains.h"
+    # the fixed designs of rfsea_fixed.yaml are not all certified at 1 kHz: this test is
+    # about the header equalling the runtime, so it exports them with the override
     res = CliRunner().invoke(app, ["export", str(files[label]), "--format", "c-header",
-                                   "-o", str(hdr)])
+                                   "-o", str(hdr), "--allow-uncertified"])
     assert res.exit_code == 0, res.output
     (tmp_path / "main.c").write_text(C_MAIN)
     exe = tmp_path / "a.out"
@@ -88,7 +90,7 @@ def test_c_header_refuses_overwrite_and_bad_prefix(files, tmp_path):
 
 def test_ros2_parameters(files):
     res = CliRunner().invoke(app, ["export", str(files["dobm/proposed"]), "--format", "ros2",
-                                   "--node", "knee"])
+                                   "--node", "knee", "--allow-uncertified"])
     assert res.exit_code == 0, res.output
     doc = yaml.safe_load(res.stdout)
     p = doc["knee"]["ros__parameters"]
@@ -97,7 +99,8 @@ def test_ros2_parameters(files):
     assert p["sections"]["Q"] == [gf.data["discrete"]["sections"]["Q"][k]
                                   for k in ("b0", "b1", "b2", "a1", "a2")]
     assert set(p["sections"]) == {"C", "C_ff", "Q", "F"}
-    res = CliRunner().invoke(app, ["export", str(files["none/proposed"]), "--format", "ros2"])
+    res = CliRunner().invoke(app, ["export", str(files["none/proposed"]), "--format", "ros2",
+                                   "--allow-uncertified"])
     assert set(yaml.safe_load(res.stdout)["sea_torque_controller"]["ros__parameters"]["sections"]) \
         == {"C", "C_ff"}   # ROS 2 parameters have no null: unused sections are left out
 
@@ -107,3 +110,59 @@ def test_export_rejects_a_bad_gain_file(tmp_path):
     bad.write_text("format_version: 7\n")
     res = CliRunner().invoke(app, ["export", str(bad), "--format", "ros2"])
     assert res.exit_code == 2 and "format_version: unsupported version 7" in res.output
+
+
+def _file_of(tmp_path, name, **gains):
+    """A gain file of the fixed spec's none/zero structure with other gains (through the
+    library writer, so it is a consistent, verifiable file)."""
+    from conftest import make_design
+
+    spec = load_spec(FIXED)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        return write_gain_file(tmp_path / name, spec, make_design("none", "zero", **gains), {})
+
+
+def test_export_refuses_a_design_not_certified_at_its_rate(files, tmp_path):
+    """Deployable-certificate issue: nothing unsafe leaves with exit 0.  none/proposed of
+    rfsea_fixed.yaml is passive in continuous time and not at 1 kHz with one sample of delay
+    (its recomputed sampled-data certificate); export exits 1 and writes nothing."""
+    gf = read_gain_file(files["none/proposed"])
+    assert gf.data["certificates"]["continuous"]["load"]["passive"]
+    assert not gf.data["certificates"]["discrete"]["load"]["passive"]
+    for fmt in ("c-header", "ros2"):
+        out = tmp_path / f"x.{fmt}"
+        res = CliRunner().invoke(app, ["export", str(files["none/proposed"]), "--format", fmt,
+                                       "-o", str(out)])
+        assert res.exit_code == 1, res.output
+        assert "not certified at its own rate" in res.output and "1000 Hz" in res.output
+        assert not out.exists()
+    res = CliRunner().invoke(app, ["export", str(files["none/proposed"]), "--format", "c-header",
+                                   "--allow-uncertified"])
+    assert res.exit_code == 0
+    assert "UNCERTIFIED: exported with --allow-uncertified" in res.stdout
+    assert "#define SYNTH_CERTIFIED 0" in res.stdout
+    res = CliRunner().invoke(app, ["export", str(files["none/proposed"]), "--format", "ros2",
+                                   "--allow-uncertified"])
+    p = yaml.safe_load(res.stdout)["sea_torque_controller"]["ros__parameters"]
+    assert p["certified"] is False and p["override"].startswith("UNCERTIFIED")
+
+
+def test_export_writes_a_certified_design(tmp_path):
+    # K_imp = 0.3 K, K_p = 0.5, K_d = 0.02 s without DOB: load port passive in continuous
+    # time (exact certificate) and at 1 kHz / 1 sample (margin about 99.75 N s/m)
+    p = _file_of(tmp_path, "ok.yaml", K_imp=0.3 * 141350.0, K_p=0.5, K_d=0.02)
+    res = CliRunner().invoke(app, ["export", str(p), "--format", "c-header"])
+    assert res.exit_code == 0, res.output
+    assert "#define SYNTH_CERTIFIED 1" in res.stdout and "UNCERTIFIED" not in res.stdout
+    res = CliRunner().invoke(app, ["export", str(p), "--format", "ros2", "--node", "bad-name"])
+    assert res.exit_code == 2 and "--node" in res.output
+
+
+def test_c_comment_text_cannot_close_the_comment():
+    from synth.cli_export import c_comment_text
+
+    for text in ("a */ int x; /* b", "**/", "*/*/", "x\n#define y", "\u00e9\u4e2d*\u0000/"):
+        out = c_comment_text(text)
+        assert "*/" not in out and "/*" not in out
+        assert out.isascii() and out.isprintable()

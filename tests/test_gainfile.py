@@ -1,5 +1,6 @@
 """synth.gainfile: write / read / verify, atomicity, rejection of malformed files."""
 import json
+import re
 import os
 import shutil
 import warnings
@@ -221,12 +222,72 @@ def test_verify_rejects_mismatches(tmp_path, written, spec):
         verify_gain_file(plant_spec, q)
 
 
-def test_verify_rejects_a_false_certificate(tmp_path, written, spec):
+def test_reader_rejects_a_false_certificate(tmp_path, written, spec):
+    """The reader recomputes every certificate (trust issue, class 4), so a flipped verdict
+    is caught on read, by every command, not only by verification against a spec."""
     p = written["dobt/zero"]          # not passive in continuous time
     q = _rewrite(p, tmp_path / "lie.yaml",
                  lambda d: d["certificates"]["continuous"]["load"].update(passive=True))
-    with pytest.raises(GainFileError, match=r"certificates\.continuous\.load: records passive=True"):
+    pattern = r"certificates\.continuous\.load\.passive: True in the file, False recomputed"
+    with pytest.raises(GainFileError, match=pattern):
+        read_gain_file(q)
+    with pytest.raises(GainFileError, match=pattern):
         verify_gain_file(spec, q)
+
+
+@pytest.mark.parametrize("field,edit", [
+    ("certificates.discrete.load.passive",
+     lambda d: d["certificates"]["discrete"]["load"].update(passive=True)),
+    ("certificates.discrete.load.margin",
+     lambda d: d["certificates"]["discrete"]["load"].update(margin=5.0)),
+    ("certificates.continuous.spring.method",
+     lambda d: d["certificates"]["continuous"]["spring"].update(method="exact (trust me)")),
+    ("rendered_stiffness_N_per_m",
+     lambda d: d.update(rendered_stiffness_N_per_m=2 * d["rendered_stiffness_N_per_m"])),
+    ("certificates.discrete_warning", lambda d: d["certificates"].update(discrete_warning="fine")),
+    ("conventions.torque_law", lambda d: d["conventions"].update(torque_law="u = 0")),
+    ("certificates.discrete.load.max_pole_modulus",
+     lambda d: d["certificates"]["discrete"]["load"].update(max_pole_modulus=0.5)),
+    ("certificates.continuous.load.extra", lambda d: d["certificates"]["continuous"]["load"]
+     .update(extra="x")),
+])
+def test_reader_recomputes_every_derived_field(tmp_path, written, field, edit):
+    q = _rewrite(written["dobt/zero"], tmp_path / "edit.yaml", edit)
+    with pytest.raises(GainFileError, match=re.escape(field) + ": "):
+        read_gain_file(q)
+
+
+def test_doubled_gains_with_a_stale_certificate_are_caught(tmp_path, written):
+    def double(d):
+        d["gains"]["K_p"] *= 2
+        d["gains"]["K_imp"] *= 2
+    q = _rewrite(written["none/proposed"], tmp_path / "double.yaml", double)
+    with pytest.raises(GainFileError, match="does not match the gains"):
+        read_gain_file(q)
+
+
+def test_reader_uses_what_it_computed(written):
+    """What the reader hands on is the recomputed document (equal to the file's)."""
+    gf = read_gain_file(written["dobt/zero"])
+    assert gf.data["certificates"]["continuous"]["load"]["passive"] is False
+    assert gf.uncertified_reason().startswith("load port not passive in continuous time")
+
+
+@pytest.mark.parametrize("name", ["a */ int x; /* b", "evil\n#include <x>", ""])
+def test_reader_refuses_a_spec_name_a_spec_could_not_have(tmp_path, written, name):
+    q = _rewrite(written["none/proposed"], tmp_path / "name.yaml",
+                 lambda d: d["spec"].update(name=name))
+    with pytest.raises(GainFileError, match="spec.name: "):
+        read_gain_file(q)
+
+
+def test_json_gain_file_with_duplicate_keys_is_refused(tmp_path, written):
+    text = json.dumps(yaml.safe_load(written["none/proposed"].read_text()), indent=1)
+    dup = text.replace('"K_p":', '"K_p": 10.0, "K_p":', 1)
+    assert dup != text
+    (tmp_path / "dup.json").write_text(dup)
+    with pytest.raises(GainFileError, match="duplicate key 'K_p'"):
+        read_gain_file(tmp_path / "dup.json")
 
 
 def test_cli_check_gains(written):

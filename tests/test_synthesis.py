@@ -117,7 +117,8 @@ def test_enforce_discrete_gives_sampled_data_passive_designs():
         assert certify(r.design, "load").passive
         chk = discrete_check(r.design, 1000.0, 1, 0.0, warn=False)["load"]
         assert chk.passive and chk.margin >= 0
-        assert "sampled-data" in r.certificate.method
+        assert "sampled-data" in r.sampled_data and r.certificate.method == certify(
+            r.design, "load").method  # the certificate is the plain continuous one
         # the continuous optimum itself is not sampled-data passive (that is why it exists)
         assert not discrete_check(rc.design, 1000.0, 1, 0.0, warn=False)["load"].passive
         assert r.rendered_stiffness <= rc.rendered_stiffness * (1 + 1e-9)

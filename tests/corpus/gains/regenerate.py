@@ -60,6 +60,27 @@ CASES = {
     "architecture_not_in_spec.yaml": spec_of(D / "spec" / "no_dobm.yaml"),
     "false_certificate.yaml": sub("      port: spring\n      passive: false\n",
                                   "      port: spring\n      passive: true\n"),
+    # tampering (trust issue, class 4): every derived field is recomputed on read
+    "flipped_sampled_verdict.yaml": sub("      margin: -38.030735009973796\n", "      margin: 0.5\n")
+    .replace("      passive: false\n      margin: 0.5\n", "      passive: true\n      margin: 0.5\n"),
+    "scaled_rendered_stiffness.yaml": sub("rendered_stiffness_N_per_m: 146545.87891216058\n",
+                                          "rendered_stiffness_N_per_m: 293091.75782432116\n"),
+    "changed_method.yaml": sub("      method: 'exact-rational: Routh(Delta)",
+                               "      method: 'exact-interval: Routh(Delta)"),
+    "raised_margin.yaml": sub("      margin: 2.7983893896605915e-11\n", "      margin: 50.0\n"),
+    "stable_claim.yaml": sub("      max_pole_modulus: 0.9859489960335169\n",
+                             "      max_pole_modulus: 0.5\n"),
+    "c_comment_name.yaml": sub("  name: rfsea-icra2020\n",
+                               "  name: 'x */ int pwn(void); /* y'\n"),
+    "newline_name.yaml": sub("  name: rfsea-icra2020\n",
+                             "  name: \"x\\n#include <stdio.h>\"\n"),
+    "bad_sha256.yaml": sub("  sha256: c60d56afb56020b15fd8eb1c1de9534777a6945a7fc55a7acb8ffdde1aedbb05\n",
+                           "  sha256: '*/ evil'\n"),
+    "doubled_gains.yaml": sub(K_P, "  K_p: 3.7516938643564836\n").replace(
+        K_IMP, "  K_imp: 293091.75782432116\n", 1),
+    "extra_certificate_key.yaml": sub("      required_margin: 0.0\n",
+                                      "      required_margin: 0.0\n      trusted: true\n"),
+    "removed_warning.yaml": BASE[:BASE.index("  discrete_warning:")] + "  discrete_warning: null\n",
 }
 
 if __name__ == "__main__":
