@@ -30,7 +30,8 @@ from .check import CheckResult, check_design
 from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
                        discrete_check, discretize)
 from .errors import GainFileError, OutputExistsError, SpecError
-from .spec import SUPPORTED_MAX, SUPPORTED_MIN, check_name, supported_range_text
+from .spec import (SUPPORTED_MAX, SUPPORTED_MIN, check_name, read_input_file,
+                   supported_range_text)
 from .model import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
 
@@ -606,16 +607,7 @@ def read_gain_file(path) -> GainFile:
     from .spec import parse_yaml_text
 
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise GainFileError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise GainFileError(f"{path}: is a directory, not a gain file") from None
-    except OSError as e:
-        raise GainFileError(f"{path}: cannot read ({e.strerror})") from None
-    if len(raw) > 2_000_000:
-        raise GainFileError(f"{path}: too large for a gain file (> 2 MB)")
+    raw = read_input_file(path, 2_000_000, "gain file", GainFileError)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

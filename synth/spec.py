@@ -7,8 +7,10 @@ Invalid input raises :class:`synth.errors.SpecError` with one line naming the fi
 from __future__ import annotations
 
 import hashlib
-import re
 import math
+import os
+import re
+import stat
 from pathlib import Path
 from typing import Any, Literal, Union
 
@@ -416,8 +418,32 @@ def check_name(v: str) -> str:
     return v
 
 
+#: input limits (docs/spec.md, "Input limits"): a YAML document may use at most this many
+#: aliases and nest at most this deep; larger documents are refused before parsing.
+MAX_ALIASES, MAX_DEPTH = 64, 64
+
+
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """Safe YAML loader that rejects duplicate mapping keys."""
+    """Safe YAML loader that rejects duplicate mapping keys and limits aliases and nesting
+    (an alias "billion laughs" document expands exponentially when it is walked)."""
+
+    _aliases = 0
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_ALIASES:
+                mark = self.peek_event().start_mark
+                raise SpecError(f"more than {MAX_ALIASES} YAML aliases (at line {mark.line + 1}); "
+                                "refused: alias expansion can exhaust memory")
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise SpecError(f"invalid YAML: nesting too deep (more than {MAX_DEPTH} levels)")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 class _KeyError(SpecError):
@@ -546,19 +572,49 @@ def spec_from_dict(data: Any, source: str = "<dict>", source_hash: str = "") -> 
         raise SpecError(f"{source}: {_format_error(e)}") from None
 
 
+def read_input_file(path: Path, limit: int, what: str, error=SpecError) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, or ``error`` with one line.
+
+    Only regular files are read: a FIFO, a device (``/dev/zero``) or a socket is refused
+    without blocking (opened non-blocking, checked with fstat), and at most ``limit + 1``
+    bytes are ever read."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a directory, not a {what}") from None
+    except OSError as e:
+        raise error(f"{path}: cannot read ({e.strerror})") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise error(f"{path}: is a directory, not a {what}")
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"{path}: is not a regular file (FIFOs, devices and sockets are not read)")
+        if st.st_size > limit:
+            raise error(f"{path}: file too large for a {what} (> {limit // 1_000_000} MB)")
+        chunks, n = [], 0
+        while n <= limit:
+            b = os.read(fd, min(1 << 20, limit + 1 - n))
+            if not b:
+                break
+            chunks.append(b)
+            n += len(b)
+    except OSError as e:
+        raise error(f"{path}: cannot read ({e.strerror})") from None
+    finally:
+        os.close(fd)
+    raw = b"".join(chunks)
+    if len(raw) > limit:
+        raise error(f"{path}: file too large for a {what} (> {limit // 1_000_000} MB)")
+    return raw
+
+
 def load_spec(path: str | Path) -> ProblemSpec:
     """Read and validate a YAML problem spec; raise :class:`SpecError` on any problem."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise SpecError(f"{path}: is a directory, not a spec file") from None
-    except OSError as e:
-        raise SpecError(f"{path}: cannot read ({e.strerror})") from None
-    if len(raw) > 1_000_000:
-        raise SpecError(f"{path}: file too large for a problem spec (> 1 MB)")
+    raw = read_input_file(path, 1_000_000, "spec file")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

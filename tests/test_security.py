@@ -92,3 +92,31 @@ def test_ipopt_opt_in_the_working_directory_is_not_read(tmp_path):
     r = synth("synthesize", spec, "-o", tmp_path / "out", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert not (tmp_path / "victim.txt").exists()
+
+
+# --- class 1: inputs that hang or exhaust memory ---------------------------------------
+def _special_inputs(tmp_path: Path) -> list[Path]:
+    fifo = tmp_path / "spec.fifo"
+    os.mkfifo(fifo)
+    return [fifo, Path("/dev/zero"), Path("/dev/urandom")]
+
+
+@pytest.mark.parametrize("command", ["check", "synthesize", "export", "simulate"])
+def test_fifos_and_devices_are_refused_without_blocking(command, tmp_path):
+    """A FIFO blocked forever and /dev/zero ended in MemoryError; only regular files are
+    read, and the check does not block (the subprocess timeout would fail the test)."""
+    for bad in _special_inputs(tmp_path):
+        args = {"check": ["check", bad], "synthesize": ["synthesize", bad],
+                "export": ["export", bad, "--format", "ros2"],
+                "simulate": ["simulate", FIXED, "--gains", bad]}[command]
+        r = synth(*args, cwd=tmp_path, timeout=60)
+        assert r.returncode == 2, (bad, r.stderr)
+        assert "is not a regular file" in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
+
+
+def test_alias_bomb_is_refused_quickly(tmp_path):
+    """A 'billion laughs' spec ran past 60 s; aliases beyond a small count are refused."""
+    bomb = ROOT / "tests" / "corpus" / "specs" / "alias_bomb.yaml"
+    for cmd in ("check", "synthesize"):
+        r = synth(cmd, bomb, cwd=tmp_path, timeout=30)
+        assert r.returncode == 2 and "YAML aliases" in r.stderr, r.stderr
