@@ -30,7 +30,7 @@ from .check import CheckResult, check_design
 from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
                        discrete_check, discretize)
 from .errors import GainFileError, OutputExistsError, SpecError
-from .spec import (SUPPORTED_MAX, SUPPORTED_MIN, check_name, read_input_file,
+from .spec import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, SUPPORTED_MAX, SUPPORTED_MIN, check_name, read_input_file,
                    supported_range_text)
 from .model import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
@@ -448,8 +448,9 @@ def _validate(doc) -> dict:
     di["sample_rate_hz"] = _num(di["sample_rate_hz"], "discrete.sample_rate_hz", positive=True,
                                 ranged=True)
     ds = di["delay_samples"]
-    if isinstance(ds, bool) or not isinstance(ds, int) or ds < 0:
-        _fail("discrete.delay_samples", f"must be a non-negative integer, got {ds!r}")
+    if isinstance(ds, bool) or not isinstance(ds, int) or not 0 <= ds <= MAX_DELAY_SAMPLES:
+        _fail("discrete.delay_samples", f"must be an integer in [0, {MAX_DELAY_SAMPLES}] "
+                                        f"(as the spec's export.delay_samples), got {_short(ds)}")
     _str(di["method"], "discrete.method")
     if di["prewarp_hz"] is not None:
         di["prewarp_hz"] = _num(di["prewarp_hz"], "discrete.prewarp_hz", positive=True,
@@ -602,6 +603,12 @@ def _unique_pairs(pairs):
     return out
 
 
+def _json_int(text: str) -> int:
+    if len(text) > MAX_INT_DIGITS:
+        raise GainFileError(f"an integer of {len(text)} digits is too large a number")
+    return int(text)
+
+
 def read_gain_file(path) -> GainFile:
     """Read and validate a gain file (YAML, or JSON if the name ends in ``.json``)."""
     from .spec import parse_yaml_text
@@ -614,9 +621,11 @@ def read_gain_file(path) -> GainFile:
         raise GainFileError(f"{path}: not UTF-8 text") from None
     if path.suffix.lower() == ".json":
         try:
-            doc = json.loads(text, object_pairs_hook=_unique_pairs)
+            doc = json.loads(text, object_pairs_hook=_unique_pairs, parse_int=_json_int)
         except GainFileError as e:
             raise GainFileError(f"{path}: {e}") from None
+        except RecursionError:
+            raise GainFileError(f"{path}: invalid JSON: nesting too deep") from None
         except json.JSONDecodeError as e:
             raise GainFileError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
     else:

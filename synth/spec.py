@@ -380,8 +380,8 @@ class ExportSpec(_StrictTypes):
     @field_validator("delay_samples")
     @classmethod
     def _delay(cls, v):
-        if not 0 <= v <= 1000:
-            raise ValueError("must be between 0 and 1000 samples")
+        if not 0 <= v <= MAX_DELAY_SAMPLES:
+            raise ValueError(f"must be between 0 and {MAX_DELAY_SAMPLES} samples")
         return v
 
 
@@ -415,6 +415,9 @@ def check_name(v: str) -> str:
         raise ValueError("must not contain path separators")
     if any(ord(c) < 32 or ord(c) == 127 for c in v):
         raise ValueError("must not contain control characters (newlines, tabs, ...)")
+    if len(v) > MAX_NAME_LENGTH:
+        raise ValueError(f"is {len(v)} characters long; at most {MAX_NAME_LENGTH} (it becomes "
+                         "part of file names)")
     return v
 
 
@@ -471,7 +474,25 @@ def _construct_mapping(loader, node, deep=False):
     return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
 
 
+#: longest integer literal read (Python refuses to convert more than 4300 digits; no
+#: physical value needs more than a few dozen)
+MAX_INT_DIGITS = 400
+#: largest computation delay [samples] in a spec or a gain file
+MAX_DELAY_SAMPLES = 1000
+#: longest spec name: it becomes part of file names (255 bytes on most file systems)
+MAX_NAME_LENGTH = 100
+
+
+def _construct_int(loader, node):
+    digits = sum(c.isdigit() for c in str(node.value))
+    if digits > MAX_INT_DIGITS:
+        raise _KeyError(f"is too large a number ({digits} digits; check the units)",
+                        node.start_mark)
+    return yaml.SafeLoader.construct_yaml_int(loader, node)
+
+
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_UniqueKeyLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 # PyYAML follows YAML 1.1, where ``1.0e7`` and ``1e7`` are strings; accept YAML 1.2 floats.
 _UniqueKeyLoader.yaml_implicit_resolvers = {
     k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}

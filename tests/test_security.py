@@ -120,3 +120,26 @@ def test_alias_bomb_is_refused_quickly(tmp_path):
     for cmd in ("check", "synthesize"):
         r = synth(cmd, bomb, cwd=tmp_path, timeout=30)
         assert r.returncode == 2 and "YAML aliases" in r.stderr, r.stderr
+
+
+# --- class 2: internal errors instead of field errors ------------------------------------
+def _json_gain_file(tmp_path: Path, edit) -> Path:
+    base = yaml.safe_load((ROOT / "tests" / "corpus" / "gains" / "base.yaml").read_text())
+    import json
+    p = tmp_path / "g.json"
+    p.write_text(edit(json.dumps(base, indent=1)))
+    return p
+
+
+@pytest.mark.parametrize("edit,fragment", [
+    (lambda t: t.replace('"delay_samples": 1', '"delay_samples": ' + "9" * 5000, 1),
+     "an integer of 5000 digits is too large a number"),
+    (lambda t: "[" * 100_000 + "]" * 100_000, "invalid JSON: nesting too deep"),
+    (lambda t: t.replace('"K_p":', '"K_p": 10.0, "K_p":', 1), "duplicate key 'K_p'"),
+])
+def test_json_gain_file_limits_through_the_cli(edit, fragment, tmp_path):
+    p = _json_gain_file(tmp_path, edit)
+    for args in (["export", p, "--format", "ros2"], ["check", PAPER, "--gains", p]):
+        r = synth(*args, cwd=tmp_path, timeout=60)
+        assert r.returncode == 2, r.stderr
+        assert fragment in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr

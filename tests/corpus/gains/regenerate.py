@@ -81,6 +81,10 @@ CASES = {
     "extra_certificate_key.yaml": sub("      required_margin: 0.0\n",
                                       "      required_margin: 0.0\n      trusted: true\n"),
     "removed_warning.yaml": BASE[:BASE.index("  discrete_warning:")] + "  discrete_warning: null\n",
+    # limits (trust issue, classes 1 and 2): a huge delay ended in MemoryError, an integer
+    # over 4300 digits in Python's conversion limit (internal error)
+    "huge_delay.yaml": sub("  delay_samples: 1\n", "  delay_samples: 100000000000\n"),
+    "integer_5000_digits.yaml": sub(K_IMP, "  K_imp: " + "1" * 5000 + "\n"),
 }
 
 if __name__ == "__main__":

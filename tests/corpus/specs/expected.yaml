@@ -53,3 +53,5 @@ solver_hsl_library.yaml: "solver.options: option 'ipopt.linear_solver' must be '
 solver_options_list.yaml: "solver.options: must be a mapping of option names to values"
 alias_bomb.yaml: "more than 64 YAML aliases (at line 9)"
 many_aliases.yaml: "more than 64 YAML aliases"
+long_name.yaml: "name: is 300 characters long; at most 100"
+integer_5000_digits.yaml: "plant.K: is too large a number (5000 digits"
