@@ -1,4 +1,4 @@
-"""Benchmark: proofs of infeasibility (synth.infeasibility.prove_infeasible).
+"""Benchmark: proofs of infeasibility (synth.certification.infeasibility.prove_infeasible).
 
     python benchmarks/bench_infeasibility.py [--out benchmarks/results/infeasibility.json]
 
@@ -19,8 +19,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from synth.infeasibility import MAX_BOXES, prove_infeasible
-from synth.model import Plant, Structure
+from synth.certification.infeasibility import MAX_BOXES, prove_infeasible
+from synth.model.core import Plant, Structure
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANT = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)

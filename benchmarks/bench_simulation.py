@@ -27,10 +27,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from synth.model import Design, Gains, Plant, Structure
-from synth.sim_spec import parse_simulation
-from synth.simulate import simulate
-from synth.validate import validate
+from synth.model.core import Design, Gains, Plant, Structure
+from synth.spec.simulation import parse_simulation
+from synth.sim.simulate import simulate
+from synth.sim.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 # The RFSEA (problems/rfsea_icra2020.yaml), a load-port certified DOBm design.

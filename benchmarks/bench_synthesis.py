@@ -2,7 +2,7 @@
 
 Runs ``synth.synthesize`` on problems/rfsea_icra2020.yaml for both ports and both
 objectives, and in the same run scipy's differential evolution over the same box
-(``synth.baseline.de_optimum``).  Prints a table and writes
+(``synth.synthesis.baseline.de_optimum``).  Prints a table and writes
 benchmarks/results/synthesis.json.
 
 Targets (issue 3): certified optimum within 0.1 % of (or better than) DE; median time
@@ -23,9 +23,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from synth.baseline import de_optimum  # noqa: E402
-from synth.spec import load_spec  # noqa: E402
-from synth.synthesis import synthesize  # noqa: E402
+from synth.synthesis.baseline import de_optimum  # noqa: E402
+from synth.spec.problem import load_spec  # noqa: E402
+from synth.synthesis.synthesize import synthesize  # noqa: E402
 
 # Table stiff_results ("maximum normalized stiffness"), per architecture, by port.
 PAPER = {"spring": {"none": 1.0, "dobm": 1.0, "dobt": 1.0},

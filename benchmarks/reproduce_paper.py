@@ -21,7 +21,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from synth.reproduce import PAPER_STIFF, _jsonable, reproduce
+from synth.paper.reproduce import PAPER_STIFF, _jsonable, reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,9 +1,9 @@
 """synth: safe, high-stiffness controller synthesis for series-elastic actuators."""
 from .errors import SynthError, SpecError, GainFileError, CertificationError
-from .model import Plant, Gains, Structure, Design, PortModel
-from .spec import ProblemSpec, load_spec
-from .certify import Certificate, certify
-from .check import check, check_design
+from .model.core import Plant, Gains, Structure, Design, PortModel
+from .spec.problem import ProblemSpec, load_spec
+from .certification.certify import Certificate, certify
+from .certification.check import check, check_design
 
 __version__ = "0.1.0"
 

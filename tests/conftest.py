@@ -6,7 +6,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from synth.model import Design, Gains, Plant, Structure  # noqa: E402
+from synth.model.core import Design, Gains, Plant, Structure  # noqa: E402
 
 # The RFSEA of the paper's Table sys_params, in spring coordinates (docs/model.md).
 RFSEA = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)

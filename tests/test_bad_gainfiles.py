@@ -28,7 +28,7 @@ import sys
 import pytest
 import yaml
 
-from synth.gainfile import read_gain_file
+from synth.deploy.gainfile import read_gain_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT / "tests" / "corpus" / "gains"

@@ -23,7 +23,7 @@ import pytest
 import yaml
 
 from synth.errors import SpecError
-from synth.spec import ProblemSpec, load_spec, parse_yaml_text, spec_from_dict
+from synth.spec.problem import ProblemSpec, load_spec, parse_yaml_text, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT / "tests" / "corpus" / "specs"

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from conftest import RFSEA, RFSEA_MISMATCH, STRUCTURES, make_design
-from synth.certify import certify, nonnegative_on_halfline, routh_hurwitz
-from synth.interval import kimp_interval
-from synth.model import PortModel
+from synth.certification.certify import certify, nonnegative_on_halfline, routh_hurwitz
+from synth.certification.interval import kimp_interval
+from synth.model.core import PortModel
 
 DENSE = np.concatenate([[0.0], np.geomspace(1e-6, 1e8, 200001)])
 
@@ -146,7 +146,7 @@ def test_positive_roots_with_a_double_root():
     RefinementFailed on a non-square-free polynomial."""
     import sympy as sp
     from fractions import Fraction
-    from synth.certify import _X, positive_roots
+    from synth.certification.certify import _X, positive_roots
     p = sp.Poly((_X - sp.Rational(3, 7)) ** 2 * (_X - 250) * (_X + 1) * (_X**2 + 2), _X, domain="QQ")
     roots = positive_roots(p)
     assert len(roots) == 2

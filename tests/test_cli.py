@@ -16,7 +16,7 @@ def synth(*args, cwd=None):
 
 
 def _all_fixed(path):
-    from synth.spec import load_spec
+    from synth.spec.problem import load_spec
     return not load_spec(path).controller.free_parameters()
 
 
@@ -68,9 +68,9 @@ def test_synthesize_refuses_to_overwrite(tmp_path):
     spec = ROOT / "problems" / "rfsea_icra2020.yaml"
     out = tmp_path / "o"
     out.mkdir()
-    from synth.gainfile import gain_file_name
-    from synth.model import Structure
-    from synth.spec import load_spec
+    from synth.deploy.gainfile import gain_file_name
+    from synth.model.core import Structure
+    from synth.spec.problem import load_spec
     victim = out / gain_file_name(load_spec(spec), Structure("none", "zero"))
     victim.write_text("precious\n")
     r = synth("synthesize", spec, "-o", out)

@@ -1,4 +1,4 @@
-"""synth.discrete: block transfer functions, Tustin sections, sampled-data re-check."""
+"""synth.deploy.discrete: block transfer functions, Tustin sections, sampled-data re-check."""
 import math
 import warnings
 
@@ -7,13 +7,13 @@ import pytest
 import sympy as sp
 from numpy.testing import assert_allclose
 
-from synth import derive
-from synth.certify import certify
-from synth.discrete import (SOS, TF, DiscretePassivityWarning, continuous_blocks,
+from synth.model import derive
+from synth.certification.certify import certify
+from synth.deploy.discrete import (SOS, TF, DiscretePassivityWarning, continuous_blocks,
                             continuous_z_spring_from_blocks, discrete_check, discretize,
                             sampled_loop_poles, sampled_re_z_spring, sampled_re_z_spring_expr,
                             sampled_z_spring, tustin)
-from synth.model import Design, Gains, Plant, PortModel, Structure
+from synth.model.core import Design, Gains, Plant, PortModel, Structure
 
 # The RFSEA of problems/rfsea_icra2020.yaml (the paper's Table sys_params, spring coordinates).
 PLANT = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
@@ -32,7 +32,7 @@ def design(arch, ff, gains=GAINS, plant=PLANT_OFF, conv="normalized"):
 
 @pytest.mark.parametrize("arch,ff", STRUCTS)
 def test_feedforward_matches_derive(arch, ff):
-    """C_ff coefficients equal synth.derive.feedforward_polys with the numbers substituted."""
+    """C_ff coefficients equal synth.model.derive.feedforward_polys with the numbers substituted."""
     d = design(arch, ff)
     p, g = d.plant, d.gains
     subs = {derive.P["K"]: p.K, derive.P["N"]: p.N, derive.P["Jh_m"]: p.Jh_m,
@@ -126,7 +126,7 @@ def test_q_cutoff_above_nyquist_rejected():
 @pytest.mark.parametrize("arch,ff", [("none", "zero"), ("dobm", "proposed"), ("dobt", "proposed")])
 def test_sampled_data_converges_to_continuous(arch, ff):  # noqa: D103
     """As fs -> inf with no delay, the sampled-data Z_s tends to the continuous Z_s, and the
-    sampled-data load margin tends to the exact continuous margin (synth.certify)."""
+    sampled-data load margin tends to the exact continuous margin (synth.certification.certify)."""
     d = design(arch, ff, plant=PLANT)
     w = np.logspace(-1, 3, 40)
     zc = PortModel.from_design(d).z_spring(w)
@@ -174,7 +174,7 @@ def test_loop_poles_match_a_time_domain_simulation():
     and compare the decay rate with the dominant eigenvalue modulus."""
     from scipy.linalg import expm
 
-    from synth.runtime import Controller
+    from synth.deploy.runtime import Controller
 
     d = design("dobm", "zero", plant=PLANT, gains=Gains(1.0, 0.05, 50.0, 1e4))
     b = discretize(d, 1000.0)
@@ -211,7 +211,7 @@ def _simulated_z_spring(d, fs, delay, periods, samples, sub=20, settle=2000):
     steady state is periodic with that window) on `sub` points per sample."""
     from scipy.linalg import expm
 
-    from synth.runtime import Controller
+    from synth.deploy.runtime import Controller
 
     T = 1.0 / fs
     w = 2 * math.pi * periods / (samples * T)

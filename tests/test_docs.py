@@ -33,7 +33,7 @@ def _fields(model, prefix=""):
 
 def test_spec_reference_lists_every_key():
     """docs/spec.md names every key of ProblemSpec (``simulation`` is its own page)."""
-    from synth.spec import ProblemSpec
+    from synth.spec.problem import ProblemSpec
 
     text = (ROOT / "docs" / "spec.md").read_text()
     missing = []

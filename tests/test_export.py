@@ -10,12 +10,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from synth.check import check
-from synth.cli import app
-from synth.discrete import DiscretePassivityWarning
-from synth.gainfile import read_gain_file, write_gain_file
-from synth.runtime import Controller
-from synth.spec import load_spec
+from synth.certification.check import check
+from synth.cli.app import app
+from synth.deploy.discrete import DiscretePassivityWarning
+from synth.deploy.gainfile import read_gain_file, write_gain_file
+from synth.deploy.runtime import Controller
+from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXED = ROOT / "problems" / "rfsea_fixed.yaml"

@@ -1,4 +1,4 @@
-"""synth.gainfile: write / read / verify, atomicity, rejection of malformed files."""
+"""synth.deploy.gainfile: write / read / verify, atomicity, rejection of malformed files."""
 import json
 import os
 import shutil
@@ -9,13 +9,13 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from synth import gainfile as gfm
-from synth.check import check
-from synth.discrete import DiscretePassivityWarning
+from synth.deploy import gainfile as gfm
+from synth.certification.check import check
+from synth.deploy.discrete import DiscretePassivityWarning
 from synth.errors import GainFileError, OutputExistsError
-from synth.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
-from synth.runtime import Controller
-from synth.spec import load_spec
+from synth.deploy.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
+from synth.deploy.runtime import Controller
+from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXED = ROOT / "problems" / "rfsea_fixed.yaml"
@@ -69,7 +69,7 @@ def test_round_trip_identical_numbers(written, results, spec):
         assert back["certificates"]["continuous"]["load"] == r.load.to_dict()
 
 
-@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+@pytest.mark.filterwarnings("ignore::synth.deploy.discrete.DiscretePassivityWarning")
 def test_json_twin_round_trips(tmp_path, spec, results):
     r = results["dobt/proposed"]
     py = write_gain_file(tmp_path / "a.yaml", spec, r.design, {"load": r.load})
@@ -232,7 +232,7 @@ def test_verify_rejects_a_false_certificate(tmp_path, written, spec):
 def test_cli_check_gains(written):
     from typer.testing import CliRunner
 
-    from synth.cli import app
+    from synth.cli.app import app
 
     res = CliRunner().invoke(app, ["check", str(FIXED), "--gains", str(written["dobt/proposed"]),
                                    "--json"])
@@ -255,14 +255,14 @@ def test_q_cutoff_above_nyquist_is_a_spec_error(tmp_path, spec, results):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+@pytest.mark.filterwarnings("ignore::synth.deploy.discrete.DiscretePassivityWarning")
 def test_synthesize_outdir_files_verify_and_load(tmp_path):
     """Issue 4 'done when': synth synthesize -o writes one gain file per certified structure,
     each with continuous and discrete certificates; synth check --gains re-verifies each;
     the runtime controller loads each."""
     from typer.testing import CliRunner
 
-    from synth.cli import app
+    from synth.cli.app import app
 
     spec_path = ROOT / "problems" / "rfsea_icra2020.yaml"
     res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json"])
@@ -280,7 +280,7 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
         assert ctrl.architecture == gf.structure.architecture
 
 
-@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+@pytest.mark.filterwarnings("ignore::synth.deploy.discrete.DiscretePassivityWarning")
 def test_plain_tustin_file_round_trips(tmp_path, spec, results):
     r = results["dobt/proposed"]
     p = write_gain_file(tmp_path / "plain.yaml", spec, r.design, {"load": r.load}, prewarp=False,
@@ -297,11 +297,11 @@ def test_written_gain_file_has_ordinary_permissions(tmp_path):
     """Atomic writing goes through mkstemp (mode 0600); the result must follow the umask."""
     import os
     import stat
-    from synth.spec import load_spec
-    from synth.check import check_design
+    from synth.spec.problem import load_spec
+    from synth.certification.check import check_design
     spec = load_spec(FIXED)
-    from synth.check import fixed_gains
-    from synth.model import Design, Structure
+    from synth.certification.check import fixed_gains
+    from synth.model.core import Design, Structure
     d = Design(spec.plant_model, Structure("none", "zero"), fixed_gains(spec))
     r = check_design(d)
     umask = os.umask(0o022)

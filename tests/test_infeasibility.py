@@ -1,4 +1,4 @@
-"""Proofs of infeasibility (synth.infeasibility): sound on boxes that hold passive
+"""Proofs of infeasibility (synth.certification.infeasibility): sound on boxes that hold passive
 designs, confirmed pointwise by the exact certificate, and wired into synthesize's
 status and exit code."""
 import math
@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from synth import infeasibility
-from synth.certify import certify
-from synth.infeasibility import prove_infeasible
-from synth.model import Design, Gains, Structure
-from synth.spec import load_spec, parse_yaml_text, spec_from_dict
-from synth.synthesis import synthesize
+from synth.certification import infeasibility
+from synth.certification.certify import certify
+from synth.certification.infeasibility import prove_infeasible
+from synth.model.core import Design, Gains, Structure
+from synth.spec.problem import load_spec, parse_yaml_text, spec_from_dict
+from synth.synthesis.synthesize import synthesize
 
 PAPER = ROOT / "problems" / "rfsea_icra2020.yaml"
 K = 141350.0

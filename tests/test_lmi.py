@@ -1,4 +1,4 @@
-"""The KYP-LMI certificate (synth.lmi) against the exact one (synth.certify) and a grid.
+"""The KYP-LMI certificate (synth.certification.lmi) against the exact one (synth.certification.certify) and a grid.
 
 Two methods for one answer: the exact Sturm certificate and the SDP share only the block
 equations, so agreement on a few hundred random designs is evidence for both.
@@ -12,12 +12,12 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from synth.certify import certify
-from synth.derive import STRUCTURE_KEYS
-from synth.lmi import (LmiCertificate, _weighted, certified_bracket, even_part_in_x,
+from synth.certification.certify import certify
+from synth.model.derive import STRUCTURE_KEYS
+from synth.certification.lmi import (LmiCertificate, _weighted, certified_bracket, even_part_in_x,
                        exact_realisation, exact_schur_index, lmi_certify, lmi_certify_ports,
                        point_upper_bound, port_polynomials, realisation, scale_port)
-from synth.model import Design, Gains, Plant, PortModel, Structure
+from synth.model.core import Design, Gains, Plant, PortModel, Structure
 
 # The RFSEA of problems/rfsea_fixed.yaml (Haninger et al., ICRA 2020, Table sys_params).
 RFSEA = dict(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
@@ -324,8 +324,8 @@ def test_disagreement_is_flagged_loudly(monkeypatch):
 
     import importlib
 
-    check_mod = importlib.import_module("synth.check")  # synth.check is also a function
-    from synth.cli import app
+    check_mod = importlib.import_module("synth.certification.check")  # synth.certification.check is also a function
+    from synth.cli.app import app
 
     real = check_mod.check
 

@@ -1,4 +1,4 @@
-"""Z-region and torque-tracking bandwidth (synth.metrics).
+"""Z-region and torque-tracking bandwidth (synth.certification.metrics).
 
 Cross-checks: the adaptive quadrature against a dense trapezoid rule (independent
 method), the stated tail bound against the numerically integrated tail, and the
@@ -11,11 +11,11 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import integrate
 
-from synth.interval import kimp_interval
-from synth.metrics import (MetricError, _Ratio, torque_bandwidth, z_region, z_region_result,
+from synth.certification.interval import kimp_interval
+from synth.certification.metrics import (MetricError, _Ratio, torque_bandwidth, z_region, z_region_result,
                            z_region_value)
-from synth.model import Design, Gains, PortModel, Structure
-from synth.spec import load_spec
+from synth.model.core import Design, Gains, PortModel, Structure
+from synth.spec.problem import load_spec
 
 SPEC = load_spec("problems/rfsea_icra2020.yaml")
 PLANT = SPEC.plant_model

@@ -10,7 +10,7 @@ import sympy as sp
 from numpy.testing import assert_allclose
 
 from conftest import RFSEA, RFSEA_MISMATCH, ROOT, STRUCTURES, make_design
-from synth.model import PortModel
+from synth.model.core import PortModel
 
 OMEGA = np.geomspace(1e-3, 1e5, 400)
 
@@ -18,7 +18,7 @@ OMEGA = np.geomspace(1e-3, 1e5, 400)
 def block_solve_tau_s(design, omega):
     """tau_s / omega_l by a complex linear solve of the block equations at each frequency.
 
-    Written out here independently of synth/derive.py, straight from the block diagram
+    Written out here independently of synth/model/derive.py, straight from the block diagram
     (docs/model.md): unknowns [w_m, tau_s, u, dhat, tau_ref, f], input w_l = 1.
     """
     p, g, st = design.plant, design.gains, design.structure
@@ -125,14 +125,14 @@ def test_generated_module_matches_fresh_derivation():
 # --------------------------------------------------------------------------- paper
 def _ours(arch, ff):
     """Our symbolic Z_s with I = K_imp/s + B_imp, as a sympy expression in s."""
-    from synth import derive as dv
+    from synth.model import derive as dv
     Delta, N_w, N_ref, _ = dv.port_polynomials(arch, ff)
     I = dv.K_imp / dv.s + dv.B_imp
     return (N_w + N_ref * I) / Delta
 
 
 def _paper_symbols():
-    from synth import derive as dv
+    from synth.model import derive as dv
     P, s = dv.P, dv.s
     M = 1 / (P["J_m"] * s + P["B_m"])
     Mh = 1 / (P["Jh_m"] * s + P["Bh_m"])
@@ -210,7 +210,7 @@ def test_paper_no_dob_load_passivity_coefficients():
     Ours: Re{Z_l} = Re Z_s + B_l = (c4 x^2 + c2 x + c0) / |Delta(jw)|^2, x = w^2.
     c0 agrees; c4 = B_l J_m^2 (paper: B_l J_m); c2 has B_l B_m^2 (paper: B_l B_m) and
     -2 B_l J_m K N (K_p + N) (paper: (K_p + 1), the normalised C).  docs/model.md D4."""
-    from synth import derive as dv
+    from synth.model import derive as dv
     P, x = dv.P, dv.x
     B_l = sp.Symbol("B_l", positive=True)
     f = dv.derive("none", "zero")

@@ -16,9 +16,9 @@ import os
 import numpy as np
 from hypothesis import HealthCheck, event, given, settings, strategies as st
 
-from synth.certify import certify
-from synth.derive import STRUCTURE_KEYS
-from synth.model import Design, Gains, Plant, PortModel, Structure
+from synth.certification.certify import certify
+from synth.model.derive import STRUCTURE_KEYS
+from synth.model.core import Design, Gains, Plant, PortModel, Structure
 
 EXAMPLES = int(os.environ.get("SYNTH_PROPERTY_EXAMPLES", "120"))
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None,

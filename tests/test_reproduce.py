@@ -21,12 +21,12 @@ import pytest
 from numpy.testing import assert_allclose
 from typer.testing import CliRunner
 
-from synth.cli import app
-from synth.interval import kimp_interval
-from synth.metrics import z_region_value
-from synth.model import Design, Gains, PortModel, Structure
-from synth.reproduce import PAPER_STIFF, Resolution, box_search, max_stiffness
-from synth.spec import load_spec
+from synth.cli.app import app
+from synth.certification.interval import kimp_interval
+from synth.certification.metrics import z_region_value
+from synth.model.core import Design, Gains, PortModel, Structure
+from synth.paper.reproduce import PAPER_STIFF, Resolution, box_search, max_stiffness
+from synth.spec.problem import load_spec
 
 SPEC = load_spec("problems/rfsea_icra2020.yaml")
 PLANT = SPEC.plant_model
@@ -332,7 +332,7 @@ def test_synthesize_reaches_the_exact_box_values(a, f):
     """Two methods for one answer: synthesize's certified optimum over the box is at
     least the best exact value at the box corners (synthesize found these corners in the
     full run; benchmarks/results/reproduce_paper.json)."""
-    from synth.reproduce import synthesized_optimum
+    from synth.paper.reproduce import synthesized_optimum
 
     so = synthesized_optimum(SPEC, Structure(a, f), "load", "k_imp")
     assert so["status"] == "certified"
@@ -342,13 +342,13 @@ def test_synthesize_reaches_the_exact_box_values(a, f):
     assert so["value"] >= best * (1 - 1e-6)
     # and it is certified: the design it returns is passive at the load port
     d = Design(PLANT, Structure(a, f), Gains(**{k: so["gains"][k] for k in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")}))
-    from synth.certify import certify
+    from synth.certification.certify import certify
     assert certify(d, "load").passive
 
 
 # Z-region [rad/s] at the max load-port-passive K_imp, and the half-power torque-tracking
 # bandwidth [rad/s], at K_p = 1, K_d = 0.05 s, f_dob = 50 Hz (the Z-region table of
-# docs/reproduction.md).  Computed by this code (synth.metrics) at commit 4eda69b.
+# docs/reproduction.md).  Computed by this code (synth.certification.metrics) at commit 4eda69b.
 # Tolerances: the quadrature runs at epsrel 1e-10 per piece with a stated head + tail
 # bound of about 1e-9 rad/s, so rtol 1e-8 is 100x that; the bandwidth is a Brent root in
 # log(omega) with xtol 1e-14, so rtol 1e-9.
@@ -364,7 +364,7 @@ PINNED_Z = {
 
 @pytest.mark.parametrize("key", sorted(PINNED_Z), ids=lambda k: "/".join(k))
 def test_pinned_z_region_and_bandwidth(key):
-    from synth.metrics import torque_bandwidth, z_region_result
+    from synth.certification.metrics import torque_bandwidth, z_region_result
 
     d = Design(PLANT, Structure(*key), GAINS["fixed"])
     z = z_region_result(d, "load")

@@ -1,14 +1,14 @@
-"""synth.runtime.Controller: its difference equations against the designed controller."""
+"""synth.deploy.runtime.Controller: its difference equations against the designed controller."""
 import math
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from synth.discrete import (CHANNELS, continuous_controller_response, discrete_controller_response,
+from synth.deploy.discrete import (CHANNELS, continuous_controller_response, discrete_controller_response,
                             discretize)
-from synth.model import Design, Gains, Plant, Structure
-from synth.runtime import Controller
+from synth.model.core import Design, Gains, Plant, Structure
+from synth.deploy.runtime import Controller
 
 PLANT = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4,
               Jh_m=7.04e-6, Bh_m=7.2e-5)
@@ -37,7 +37,7 @@ def response_from_difference_equations(ctrl, omega):
 @pytest.mark.parametrize("arch,ff", STRUCTS)
 @pytest.mark.parametrize("prewarp", [True, False])
 def test_difference_equations_are_the_discretised_blocks(arch, ff, prewarp):
-    """Runtime step() realises exactly the Tustin blocks composed per synth/derive.py
+    """Runtime step() realises exactly the Tustin blocks composed per synth/model/derive.py
     (DOB algebraic loop solved exactly), from 0.1 Hz to just below Nyquist."""
     d = Design(PLANT, Structure(arch, ff), DESIGNS[0])
     ctrl = Controller.from_design(d, FS, prewarp=prewarp)
@@ -71,7 +71,7 @@ PHASE_TOL = 1.0     # 1 degree
 @pytest.mark.parametrize("gains", DESIGNS)
 def test_matches_continuous_controller_below_fs_over_20(arch, ff, gains):
     """Plain Tustin (prewarp=False): every input channel within 1 % and 1 deg of the
-    continuous controller of synth/derive.py up to fs/20 (measured worst: 0.93 %, 0.27 deg)."""
+    continuous controller of synth/model/derive.py up to fs/20 (measured worst: 0.93 %, 0.27 deg)."""
     d = Design(PLANT, Structure(arch, ff), gains)
     mag, ph = _deviation(d, FS / 20, prewarp=False)
     assert mag < MAG_TOL and ph < PHASE_TOL, (mag, ph)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from synth.certify import certify
-from synth.closedloop import closed_loop_matrix, coupled_stability, poles
+from synth.certification.certify import certify
+from synth.sim.closedloop import closed_loop_matrix, coupled_stability, poles
 from synth.errors import SpecError
-from synth.model import Design, Gains, Plant, Structure
-from synth.sim_spec import DetectorSpec, parse_simulation
-from synth.simulate import SimulationError, detect, plot, simulate
+from synth.model.core import Design, Gains, Plant, Structure
+from synth.spec.simulation import DetectorSpec, parse_simulation
+from synth.sim.simulate import SimulationError, detect, plot, simulate
 
 # The RFSEA of the paper's Table sys_params (problems/rfsea_icra2020.yaml).
 PLANT = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
@@ -29,7 +29,7 @@ def design(label, **g):
 
 
 # A load-port certified design (continuous exact certificate and the sampled-data check
-# of synth.discrete at 1 kHz, 1 sample delay both pass; asserted in the test).
+# of synth.deploy.discrete at 1 kHz, 1 sample delay both pass; asserted in the test).
 GOOD = design("dobm/zero", K_imp=0.5 * PLANT.K, B_imp=0.0)
 # Not load-port passive: exact margin -572 N s/m at worst_omega = 39.35 rad/s.
 BAD = design("dobt/original", K_p=10.0, K_d=0.01, f_dob_hz=10.0, K_imp=1000.0, B_imp=0.1)
@@ -74,13 +74,13 @@ def test_energy_bookkeeping_closes_without_controller():
 
 def test_hammer_certified_design_never_negative_load_energy(tmp_path):
     """A design whose gain file certifies the load port in continuous time (exact) and in
-    discrete time (synth.discrete, 1 kHz, 1 sample delay, recorded in the gain file) keeps
+    discrete time (synth.deploy.discrete, 1 kHz, 1 sample delay, recorded in the gain file) keeps
     E_load >= 0 under hammer impacts with the file's runtime controller; the spring-port
     observer of a design that is not spring-port passive does go negative in the same
     scenario (the observer can fail)."""
-    from synth.gainfile import read_gain_file, write_gain_file
-    from synth.runtime import Controller
-    from synth.spec import spec_from_dict
+    from synth.deploy.gainfile import read_gain_file, write_gain_file
+    from synth.deploy.runtime import Controller
+    from synth.spec.problem import spec_from_dict
 
     g = GOOD.gains
     spec = spec_from_dict({
@@ -143,7 +143,7 @@ def test_continuous_and_fast_runtime_controllers_agree():
 
 def test_fixed_load_step_bandwidth_matches_continuous():
     """Bandwidth measured from the simulated step (FFT of the step increments) against the
-    continuous -3 dB bandwidth of synth.metrics, with the ideal continuous controller."""
+    continuous -3 dB bandwidth of synth.certification.metrics, with the ideal continuous controller."""
     r = simulate(GOOD, {"duration_s": 2.0, "substeps": 1, "controller": "continuous",
                         "sample_rate_hz": 5000.0}, scenario="fixed_load")
     m = r.metrics

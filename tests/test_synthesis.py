@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from synth.baseline import de_optimum
-from synth.certify import certify
-from synth.model import PortModel, Structure
-from synth.spec import load_spec, spec_from_dict
-from synth.synthesis import Scaling, synthesize, synthesize_structure
+from synth.synthesis.baseline import de_optimum
+from synth.certification.certify import certify
+from synth.model.core import PortModel, Structure
+from synth.spec.problem import load_spec, spec_from_dict
+from synth.synthesis.synthesize import Scaling, synthesize, synthesize_structure
 
 PAPER = ROOT / "problems" / "rfsea_icra2020.yaml"
 DENSE = np.concatenate([[0.0], np.geomspace(1e-6, 1e8, 100001)])
@@ -104,8 +104,8 @@ def test_scaling_round_trip():
 def test_enforce_discrete_gives_sampled_data_passive_designs():
     """export.enforce_discrete: the NLP carries the sampled-data constraints and the result
     passes the independent sampled-data check (and still the exact continuous one)."""
-    from synth.discrete import discrete_check
-    from synth.spec import parse_yaml_text
+    from synth.deploy.discrete import discrete_check
+    from synth.spec.problem import parse_yaml_text
     data = parse_yaml_text(PAPER.read_text())
     data["controller"]["architecture"] = ["none", "dobm"]
     data["controller"]["feedforward"] = ["zero"]
@@ -127,9 +127,9 @@ def test_z_region_objective_beats_a_dense_scan():
     """objective z_region (derivative-free search, exact K_imp interval at every point):
     with only f_dob free, the result must be at least as large as a 41-point scan of
     f_dob evaluated the same way, certified, and at its exact largest passive K_imp."""
-    from synth.interval import kimp_interval
-    from synth.metrics import z_region_value
-    from synth.spec import parse_yaml_text
+    from synth.certification.interval import kimp_interval
+    from synth.certification.metrics import z_region_value
+    from synth.spec.problem import parse_yaml_text
     data = parse_yaml_text(PAPER.read_text())
     data["controller"].update(architecture=["dobm"], feedforward=["proposed"], K_p=2.0,
                               K_d=0.02, f_dob_hz=[10, 100])
@@ -152,7 +152,7 @@ def test_z_region_objective_beats_a_dense_scan():
 
 def test_z_region_objective_refuses_damping():
     from synth.errors import SpecError
-    from synth.spec import parse_yaml_text
+    from synth.spec.problem import parse_yaml_text
     data = parse_yaml_text(PAPER.read_text())
     data["controller"].update(architecture=["none"], feedforward=["zero"], B_imp=[0.0, 10.0])
     data["objective"] = "z_region"
@@ -163,7 +163,7 @@ def test_z_region_objective_refuses_damping():
 def test_log_scaled_kimp_box_gives_the_same_optimum(load_result, capfd):
     """K_imp: [1e4, 1e7] is log-scaled (lo > 0, a decade or more); the starts used to put
     the physical K_imp into the scaled variable (CasADi reported NaN derivatives)."""
-    from synth.spec import parse_yaml_text
+    from synth.spec.problem import parse_yaml_text
     data = parse_yaml_text(PAPER.read_text())
     data["controller"].update(architecture=["none", "dobm"], feedforward=["zero"],
                               K_imp=[1e4, 1e7])

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from synth.certify import routh_hurwitz
-from synth.cli import app
-from synth.closedloop import coupled_polynomial, coupled_stability
-from synth.model import Design, Gains, Plant, PortModel, Structure
-from synth.sim_spec import parse_simulation
-from synth.validate import Counts, max_stable_stiffness, validate
+from synth.certification.certify import routh_hurwitz
+from synth.cli.app import app
+from synth.sim.closedloop import coupled_polynomial, coupled_stability
+from synth.model.core import Design, Gains, Plant, PortModel, Structure
+from synth.spec.simulation import parse_simulation
+from synth.sim.validate import Counts, max_stable_stiffness, validate
 
 PLANT = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
 SMALL = {"validation": {"K_p": [1.0, 10.0], "K_d": [0.01], "f_dob_hz": [10.0, 100.0],
@@ -105,8 +105,8 @@ def test_destabilizing_environment_at_the_load_port_bound(label):
     """Boundary test of the load-port condition against passive environments: 0.1 % below
     the exact bound no lossless environment destabilises the loop; 0.1 % above, the
     constructed one (a mass or a spring, so passive) does, by the exact Routh test."""
-    from synth.interval import kimp_interval
-    from synth.validate import destabilizing_environment
+    from synth.certification.interval import kimp_interval
+    from synth.sim.validate import destabilizing_environment
 
     a, f = label.split("/")
     d = Design(PLANT, Structure(a, f), Gains(K_p=1.0, K_d=0.01, f_dob_hz=25.0, K_imp=0.0))
@@ -140,9 +140,9 @@ def test_cli_validate_json_and_bad_input(tmp_path):
 
 
 def test_cli_simulate(tmp_path):
-    from synth.check import fixed_gains
-    from synth.gainfile import write_gain_file
-    from synth.spec import load_spec
+    from synth.certification.check import fixed_gains
+    from synth.deploy.gainfile import write_gain_file
+    from synth.spec.problem import load_spec
 
     spec = tmp_path / "s.yaml"
     spec.write_text(SPEC)
@@ -178,9 +178,9 @@ def test_sampled_loop_poles_match_simulation_and_continuous_limit():
     controller (identified exactly from its step map) and the delay.  At 1 kHz / 1 sample
     they predict the 1 kHz simulation (verdict and frequency); at 20 kHz / no delay their
     growth rate approaches the continuous abscissa."""
-    from synth.closedloop import sampled_coupled_poles
-    from synth.runtime import Controller
-    from synth.simulate import simulate
+    from synth.sim.closedloop import sampled_coupled_poles
+    from synth.deploy.runtime import Controller
+    from synth.sim.simulate import simulate
 
     bad = Design(PLANT, Structure("dobt", "original"),
                  Gains(K_p=10.0, K_d=0.01, f_dob_hz=10.0, K_imp=1000.0, B_imp=0.1))
@@ -204,7 +204,7 @@ def test_sampled_loop_poles_match_simulation_and_continuous_limit():
 def test_every_problem_spec_has_a_valid_simulation_mapping():
     from pathlib import Path
 
-    from synth.spec import load_spec
+    from synth.spec.problem import load_spec
 
     root = Path(__file__).resolve().parents[1] / "problems"
     specs = sorted(root.glob("*.yaml"))

@@ -1,0 +1,233 @@
+"""Exact, grid-free passivity certificates of a fixed design.
+
+Method (``docs/certification.md``): all arithmetic of the verdict is exact rational
+arithmetic on the binary values of the parameters (every float is a rational).
+
+1. Internal stability: the unreduced characteristic polynomial Delta(s) (load velocity
+   imposed; every controller mode, cancelled feedforward modes included) is tested by
+   an exact Routh array: Hurwitz iff every first-column entry is non-zero and of one sign.
+2. The pole of Z_s at s = 0 (from the impedance integrator) must have a non-negative
+   residue K_imp N_ref(0)/Delta(0); Z_s must not be improper by more than one degree.
+3. Re Z_s(j w) + shift - margin >= 0 for all w >= 0, with shift = 0 (spring port) or
+   B_l (load port: Re{J_l s + B_l + Z_s} = Re Z_s + B_l and Y = 1/(J_l s + B_l + Z_s)
+   is positive real iff its inverse is).  Written over D(x) = |Delta(j w)|^2 > 0 this is
+   a polynomial P(x) = R(x) + (shift - margin) D(x) >= 0 on x = w^2 in [0, inf), decided
+   by an exact square-free decomposition and Sturm root counting (sympy over QQ).
+
+The reported ``margin`` (min_w Re Z_s + shift, N s/m) and its ``worst_omega`` come from
+the exactly isolated stationary points of Re Z_s(x), evaluated in rational arithmetic.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+from fractions import Fraction
+import math
+
+import sympy as sp
+
+from ..model.core import Design, coefficient_forms
+
+_X = sp.Symbol("x")
+PORTS = ("spring", "load")
+METHOD = "exact-rational: Routh(Delta) + residue at 0 + Sturm nonnegativity of Re numerator in w^2"
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Passivity certificate of one port of one design (never a bare bool)."""
+
+    port: str
+    passive: bool
+    margin: float          # min_w Re Z_s(jw) + shift  [N s/m] (shift = B_l at the load port)
+    worst_omega: float     # where the minimum is attained [rad/s]; inf if as w -> inf
+    required_margin: float
+    stable: bool           # Delta(s) Hurwitz (exact)
+    residue_ok: bool       # residue of Z_s at s = 0 is >= 0
+    properness_ok: bool
+    real_part_ok: bool     # Re Z_s + shift - required_margin >= 0 for all w (exact)
+    method: str = METHOD
+    tolerances: str = "verdict exact on the rational values of the inputs; margin to rel. 1e-12"
+    reason: str = ""
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        if math.isinf(d["worst_omega"]):
+            d["worst_omega"] = None  # JSON has no inf: null means "as omega -> infinity"
+        return d
+
+
+def _trim(c):
+    c = list(c)
+    while len(c) > 1 and c[-1] == 0:
+        c.pop()
+    return c
+
+
+def routh_hurwitz(coeffs_ascending) -> bool:
+    """Exact Hurwitz test (all roots in Re s < 0) of a polynomial with rational coefficients."""
+    a = [Fraction(v) for v in _trim(coeffs_ascending)][::-1]  # descending
+    n = len(a) - 1
+    if n == 0:
+        return a[0] != 0
+    if any(v == 0 for v in a):
+        return False  # a Hurwitz polynomial has all coefficients non-zero and of one sign
+    if any((v > 0) != (a[0] > 0) for v in a):
+        return False
+    row0 = a[0::2]
+    row1 = a[1::2]
+    first = [row0[0], row1[0]]
+    while len(first) < n + 1:
+        if row1[0] == 0:
+            return False
+        nxt = []
+        for i in range(len(row0) - 1):
+            b = row1[i + 1] if i + 1 < len(row1) else Fraction(0)
+            nxt.append((row1[0] * row0[i + 1] - row0[0] * b) / row1[0])
+        if not nxt:
+            break
+        row0, row1 = row1, nxt
+        first.append(row1[0])
+    return all(v != 0 for v in first) and all((v > 0) == (first[0] > 0) for v in first)
+
+
+def _poly(coeffs_ascending) -> sp.Poly:
+    return sp.Poly([sp.Rational(c.numerator, c.denominator) for c in reversed(coeffs_ascending)],
+                   _X, domain="QQ")
+
+
+def nonnegative_on_halfline(coeffs_ascending) -> bool:
+    """Exact test of P(x) >= 0 for all x >= 0 (rational coefficients, ascending)."""
+    c = _trim([Fraction(v) for v in coeffs_ascending])
+    if all(v == 0 for v in c):
+        return True
+    p = _poly(c)
+    if p.LC() < 0:
+        return False
+    # P changes sign on (0, inf) only at a root of odd multiplicity there.
+    _, factors = sp.sqf_list(p)
+    for f, mult in factors:
+        if mult % 2 == 0 or f.degree() == 0:
+            continue
+        f = sp.Poly(f, _X, domain="QQ")
+        n_closed = f.count_roots(0, None)
+        at_zero = 1 if f.eval(0) == 0 else 0
+        if n_closed - at_zero > 0:
+            return False
+    return True  # constant sign on (0, inf) equal to sign(LC) > 0, and P(0) >= 0 by continuity
+
+
+def positive_roots(poly, rel: float = 1e-13) -> list[Fraction]:
+    """Roots of ``poly`` (sympy Poly over QQ) in (0, inf): exactly isolated, each refined
+    to a relative width ``rel``; the midpoint of each isolating interval."""
+    out = []
+    rel_q = sp.Rational(rel)
+    poly = poly.sqf_part()  # refine_root needs a square-free poly (else RefinementFailed)
+    for (a, b), _ in poly.intervals(inf=0):
+        if b <= 0:
+            continue
+        if a != b:
+            a, b = poly.refine_root(a, b, eps=max(abs(b) * rel_q, sp.Rational(1, 10**300)))
+        xm = (Fraction(int(a.p), int(a.q)) + Fraction(int(b.p), int(b.q))) / 2
+        if xm > 0:
+            out.append(xm)
+    return out
+
+
+def _frac_polyval(c, x):
+    out = Fraction(0)
+    for a in reversed(c):
+        out = out * x + a
+    return out
+
+
+def min_real_part(R, D):
+    """min over x >= 0 of R(x)/D(x) (D > 0), with its argmin x (inf for the limit)."""
+    R = _trim(R)
+    D = _trim(D)
+    # a common root at x = 0 (e.g. Delta(0) = 0 when K_p = 0: a marginal mode that the
+    # stability test already rejects) is divided out; a remaining D(0) = 0 is a pole
+    while len(R) > 1 and len(D) > 1 and R[0] == 0 and D[0] == 0:
+        R, D = R[1:], D[1:]
+    if D[0] == 0:
+        if R[0] < 0 or (R[0] == 0 and all(r == 0 for r in R)):
+            return Fraction(-10**300) if R[0] < 0 else Fraction(0), Fraction(0)
+        cands = []
+    else:
+        cands = [(Fraction(R[0]) / D[0], Fraction(0))]
+    # limit x -> inf
+    if len(R) < len(D):
+        lim = Fraction(0)
+    elif len(R) == len(D):
+        lim = Fraction(R[-1]) / D[-1]
+    else:
+        lim = None if R[-1] > 0 else Fraction(-10**300)
+    pR, pD = _poly(R), _poly(D)
+    stat = sp.Poly(pR.diff(_X) * pD - pR * pD.diff(_X), _X, domain="QQ")
+    if not stat.is_zero and stat.degree() > 0:
+        for xm in positive_roots(stat):
+            cands.append((_frac_polyval(R, xm) / _frac_polyval(D, xm), xm))
+    if not cands:
+        return (lim, math.inf) if lim is not None else (Fraction(10**300), math.inf)
+    best = min(cands, key=lambda t: t[0])
+    if lim is not None and lim < best[0]:
+        return lim, math.inf
+    return best
+
+
+def certify(design: Design, port: str = "load", required_margin: float = 0.0) -> Certificate:
+    """Exact passivity certificate of ``design`` at ``port`` (``spring`` or ``load``)."""
+    if port not in PORTS:
+        raise ValueError(f"port must be one of {PORTS}, got {port!r}")
+    g = design.gains
+    p = design.plant
+    f = coefficient_forms(p, design.structure, g.K_p, g.K_d, g.w_q, g.q_damping, exact=True)
+    K_imp, B_imp = Fraction(g.K_imp), Fraction(g.B_imp)
+    delta = _trim(f["Delta"])
+    stable = routh_hurwitz(delta)
+    # residue at s = 0 and properness: Z_s = n / (s Delta), n = s N_w + (K_imp + B_imp s) N_ref
+    nref = list(f["N_ref"])
+    nw = list(f["N_w"])
+    n = [Fraction(0)] * (max(len(nw), len(nref)) + 1)
+    for i, c in enumerate(nw):
+        n[i + 1] += c
+    for i, c in enumerate(nref):
+        n[i] += K_imp * c
+        n[i + 1] += B_imp * c
+    n = _trim(n)
+    residue_ok = bool(delta[0] != 0 and K_imp * nref[0] / delta[0] >= 0)
+    deg_n, deg_d = len(n) - 1, len(delta)  # deg(s Delta) = len(delta)
+    if deg_n <= deg_d:
+        properness_ok = True
+    elif deg_n == deg_d + 1:
+        properness_ok = n[-1] / delta[-1] > 0
+    else:
+        properness_ok = False
+    shift = Fraction(p.B_l) if port == "load" else Fraction(0)
+    m = Fraction(required_margin)
+    R = [a + B_imp * b + K_imp * c for a, b, c in _zip_pad(f["R_0"], f["R_B"], f["R_K"])]
+    D = list(f["D"])
+    Pcoef = [r + (shift - m) * d for r, d in _zip_pad(R, D)]
+    real_part_ok = nonnegative_on_halfline(Pcoef)
+    mn, xw = min_real_part(R, D)
+    margin = max(float(mn + shift), -math.inf)
+    worst = math.inf if xw == math.inf else math.sqrt(float(xw))
+    passive = stable and residue_ok and properness_ok and real_part_ok
+    reasons = []
+    if not stable:
+        reasons.append("closed loop unstable (Delta not Hurwitz)")
+    if not residue_ok:
+        reasons.append("negative or undefined residue of Z_s at s = 0")
+    if not properness_ok:
+        reasons.append("Z_s improper")
+    if not real_part_ok:
+        reasons.append(f"real part below required margin ({margin:.6g} < {required_margin:g} N s/m)")
+    return Certificate(port=port, passive=passive, margin=margin, worst_omega=worst,
+                       required_margin=float(required_margin), stable=stable,
+                       residue_ok=residue_ok, properness_ok=properness_ok,
+                       real_part_ok=real_part_ok, reason="; ".join(reasons))
+
+
+def _zip_pad(*lists):
+    n = max(len(v) for v in lists)
+    padded = [list(v) + [Fraction(0)] * (n - len(v)) for v in lists]
+    return zip(*padded)

@@ -1,0 +1,9 @@
+"""Command-line interface: the typer app (:mod:`.app`) and one module per command.
+
+Importing this package registers every command on :data:`synth.cli.app.app.app`; the command
+modules import :mod:`.app` and never this package, so the arrows point one way.
+"""
+from .app import app, main
+from . import export, reproduce, sim, synthesize  # noqa: F401  (register the commands)
+
+__all__ = ["app", "main"]

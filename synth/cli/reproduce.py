@@ -1,0 +1,52 @@
+"""``synth reproduce``: regenerate the paper's tables and figures (synth.paper.reproduce)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from .app import app, err, fail, out
+from ..errors import SynthError
+
+DEFAULT_SPEC = Path("problems/rfsea_icra2020.yaml")
+
+
+@app.command()
+def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help="output directory"),
+              spec: Path = typer.Option(DEFAULT_SPEC, "--spec", help="problem spec of the paper"),
+              quick: bool = typer.Option(False, "--quick", help="reduced resolution (CI)"),
+              no_synthesis: bool = typer.Option(False, "--no-synthesis",
+                                                help="table from the exact box grid only")):
+    """Regenerate Table stiff_results and the paper's figures into DIR, with REPORT.md."""
+    from ..paper.reproduce import PAPER_STIFF, reproduce as run
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=err, transient=False) as prog:
+        tasks = {}
+
+        def progress(stage, done, total):
+            if stage not in tasks:
+                tasks[stage] = prog.add_task(stage, total=total)
+            prog.update(tasks[stage], completed=done, total=total)
+
+        try:
+            r = run(spec, out_dir, quick=quick, progress=progress,
+                    use_synthesis=False if no_synthesis else None)
+        except SynthError as e:
+            fail(str(e))
+    t = Table(title=f"Table stiff_results (max normalised stiffness), {'quick' if quick else 'full'} run")
+    for col in ("structure", "port", "K_imp/K", "rendered/K", "paper", "ours/paper (K_imp)", "method"):
+        t.add_column(col, justify="right")
+    for row in r.table:
+        p = PAPER_STIFF.get(row["paper_row"]) if row["paper_row"] else None
+        for port in ("spring", "load"):
+            e = row[port]
+            t.add_row(f"{row['architecture']}/{row['feedforward']}", port, f"{e['k_imp_ratio']:.4g}", f"{e['rendered_ratio']:.4g}",
+                      f"{p[port]:g}" if p else "-",
+                      f"{e['k_imp_ratio'] / p[port]:.3g}" if p else "-",
+                      "synthesize" if e["k_imp_ratio_method"] == "synthesize" else "grid")
+    out.print(t)
+    out.print(f"wrote {len(r.files)} files to {r.out_dir} ({r.seconds:.1f} s): "
+              + ", ".join(r.files), markup=False)

@@ -1,0 +1,281 @@
+"""``synth simulate`` and ``synth validate`` (see ``docs/simulation.md``)."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from .app import app, fail, out
+from ..errors import SynthError
+
+
+def _clean(v):
+    """JSON-safe copy: non-finite floats become null, numpy scalars plain numbers."""
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):
+        try:
+            v = v.item()
+        except (ValueError, AttributeError):
+            pass
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _check_outputs(paths, force: bool) -> None:
+    for p in paths:
+        if p is None:
+            continue
+        if p.exists() and not force:
+            fail(f"{p}: exists (use --force to overwrite)")
+        if not p.parent.is_dir():
+            fail(f"{p.parent}: no such directory")
+
+
+def _fmt(v, spec=".4g"):
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return format(v, spec)
+    return str(v)
+
+
+@app.command()
+def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simulation: mapping)"),
+             gains: Path = typer.Option(..., "--gains", help="gain file to simulate"),
+             scenario: Optional[str] = typer.Option(None, "--scenario",
+                                                    help="collision | hammer | fixed_load (default: simulation.scenario)"),
+             plot: Optional[Path] = typer.Option(None, "--plot", help="write a PNG figure"),
+             series: Optional[Path] = typer.Option(None, "--out", help="write the time series (.npz or .csv)"),
+             as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
+             force: bool = typer.Option(False, "--force", help="overwrite existing outputs")):
+    """Simulate the gain file's discrete controller on the SEA in one scenario."""
+    from ..deploy.gainfile import plant_mismatch, read_gain_file
+    from ..deploy.runtime import Controller
+    from ..spec.simulation import SCENARIOS
+    from ..sim.simulate import plot as plot_result, sim_spec_of, simulate as run
+    from ..spec.problem import load_spec
+
+    if scenario is not None and scenario not in SCENARIOS:
+        fail(f"--scenario: unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
+    if series is not None and series.suffix.lower() not in (".npz", ".csv"):
+        fail(f"--out: {series.name}: the time series is written as .npz or .csv")
+    if plot is not None and plot.suffix.lower() != ".png":
+        fail(f"--plot: {plot.name}: the figure is written as .png")
+    _check_outputs([plot, series], force)
+    try:
+        ps = load_spec(spec)
+        sim = sim_spec_of(ps)
+        gf = read_gain_file(gains)
+        design = gf.design
+        mismatch = plant_mismatch(design.plant, ps.plant_model)
+        if mismatch:
+            fail(f"{gains}: {mismatch} {spec}")
+        fs = gf.sample_rate_hz
+        if sim.sample_rate_hz is not None and sim.sample_rate_hz != fs:
+            fail(f"simulation.sample_rate_hz: {sim.sample_rate_hz:g} Hz, but the gain file's "
+                 f"sections are discretised at {fs:g} Hz")
+        ctrl = None
+        if sim.controller == "runtime":
+            ctrl = Controller.from_gain_file(gains)
+        delay = sim.delay_samples if sim.delay_samples is not None else gf.delay_samples
+        res = run(design, sim, scenario=scenario, controller=ctrl, sample_rate_hz=fs,
+                  delay_samples=delay)
+        if plot is not None:
+            plot_result(res, plot)
+        if series is not None:
+            _write_series(res, series)
+    except SynthError as e:
+        fail(str(e))
+    d = _clean(res.to_dict())
+    d["gain_file"] = str(gains)
+    if as_json:
+        print(json.dumps(d, indent=2))
+        return
+    v = res.verdict
+    t = Table(title=f"synth simulate: {res.scenario}, {design.structure.label}, {gains.name}")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    rows = [("controller", f"{res.controller} at {res.sample_rate_hz:g} Hz, delay {res.delay_samples}"),
+            ("verdict", f"{v.kind} (tail amplitude {v.tail_amplitude:.3g} N, ratio {v.amplitude_ratio:.3g})"),
+            ("oscillation [Hz]", _fmt(v.oscillation_hz)),
+            ("peak force [N]", _fmt(res.metrics.get("peak_force"))),
+            ("peak spring force [N]", _fmt(res.metrics.get("peak_spring_force"))),
+            ("settling time [s]", _fmt(res.metrics.get("settling_time_s"))),
+            ("min E load port [J]", f"{res.energy_min['load']:.4g}"),
+            ("min E spring port [J]", f"{res.energy_min['spring']:.4g}"),
+            ("energy balance residual [J]", f"{res.metrics['energy_balance_residual_J']:.3g}")]
+    for k in ("rise_time_s", "overshoot_pct", "bandwidth_hz_measured", "bandwidth_hz_continuous",
+              "first_contact_s", "max_penetration_m", "impacts"):
+        if k in res.metrics:
+            rows.append((k, _fmt(res.metrics[k])))
+    for r in rows:
+        t.add_row(*(escape(str(c)) for c in r))
+    out.print(t)
+    if res.energy_test_valid:
+        for port, bad in res.passivity_violated.items():
+            if bad:
+                out.print(f"  {port} port: the passivity observer went below -{res.energy_tolerance:g} J "
+                          f"(passivity violated)", markup=False)
+    else:
+        out.print("  (reference or disturbance step: the actuator is a source of energy, so E < 0 "
+                  "is not a passivity violation in this scenario)", markup=False)
+
+
+def _write_series(res, path: Path) -> None:
+    import numpy as np
+
+    if path.suffix.lower() == ".npz":
+        res.save_npz(path)
+        return
+    cols = {"t": res.t, **res.series, "energy_load": res.energy["load"],
+            "energy_spring": res.energy["spring"]}
+    names = list(cols)
+    data = np.column_stack([cols[n] for n in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="")
+
+
+@app.command()
+def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant and simulation.validation)"),
+             as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
+             confirm: bool = typer.Option(True, "--confirm/--no-confirm",
+                                          help="confirm a sample of cases by simulation"),
+             output: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here"),
+             force: bool = typer.Option(False, "--force", help="overwrite --out")):
+    """Coupled-stability validation of the spring- and load-port conditions (paper's Table)."""
+    from ..spec.simulation import parse_simulation
+    from ..spec.problem import load_spec
+    from ..sim.validate import PAPER_COUNTS, PAPER_MAX_STIFFNESS, validate as run
+
+    _check_outputs([output], force)
+    try:
+        ps = load_spec(spec)
+        sim = parse_simulation(ps.simulation, str(spec))
+        res = run(ps.plant_model, sim, ps.controller.gain_convention, ps.controller.q_damping,
+                  confirm=confirm)
+    except SynthError as e:
+        fail(str(e))
+    d = _clean(res.to_dict())
+    if output is not None:
+        output.write_text(json.dumps(d, indent=2) + "\n")
+    if as_json:
+        print(json.dumps(d, indent=2))
+        return
+    v = res.spec
+    by = res.counts
+    arch_cols = [s for s in v.structures]
+    t = Table(title=f"synth validate: {ps.name}: coupled stability vs port passivity "
+                    f"(ours, paper in brackets; per case = setting x environment)")
+    t.add_column("")
+    for s in arch_cols:
+        a = s.split("/")[0]
+        paper = "(paper)" if a in PAPER_COUNTS else ""
+        t.add_column(f"{s}\n# FP {paper}", justify="right")
+        t.add_column(f"{s}\n# FN {paper}", justify="right")
+    for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
+        row = [name]
+        for s in arch_cols:
+            a = s.split("/")[0]
+            c = by[s][port]
+            pc = PAPER_COUNTS.get(a, {}).get(port)
+            row.append(f"{c.false_positive} ({pc['false_positive']})" if pc else f"{c.false_positive}")
+            row.append(f"{c.false_negative} ({pc['false_negative']})" if pc else f"{c.false_negative}")
+        t.add_row(*row)
+    out.print(t)
+    if res.counts_sampled:
+        ts = Table(title=f"same, ground truth = the sampled-data loop (runtime controller at "
+                         f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, ZOH)")
+        ts.add_column("")
+        for s in arch_cols:
+            ts.add_column(f"{s}\n# FP", justify="right")
+            ts.add_column(f"{s}\n# FN", justify="right")
+        for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
+            row = [name]
+            for s in arch_cols:
+                c = res.counts_sampled[s][port]
+                row += [str(c.false_positive), str(c.false_negative)]
+            ts.add_row(*row)
+        out.print(ts)
+    if res.counts_collision:
+        tcol = Table(title=f"same, ground truth = a simulated unilateral collision (runtime controller at "
+                           f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, detector verdict)")
+        tcol.add_column("")
+        for s in arch_cols:
+            tcol.add_column(f"{s}\n# FP", justify="right")
+            tcol.add_column(f"{s}\n# FN", justify="right")
+        for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
+            row = [name]
+            for s in arch_cols:
+                c = res.counts_collision[s][port]
+                row += [str(c.false_positive), str(c.false_negative)]
+            tcol.add_row(*row)
+        out.print(tcol)
+    n_set = len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)
+    envs = ", ".join(f"{e.stiffness_N_per_m:g} N/m" + (f" + {e.damping_Ns_per_m:g} N s/m" if e.damping_Ns_per_m else "")
+                     for e in v.environments)
+    out.print(f"  {n_set} settings per structure (K_p {list(v.K_p)}, K_d {list(v.K_d)}, f_dob "
+              f"{list(v.f_dob_hz)} Hz; K_imp = {v.K_imp:g} N/m, B_imp = {v.B_imp:g} N s/m) x "
+              f"environments [{envs}]; n = {by[arch_cols[0]]['spring'].n} cases per structure. "
+              f"Ground truth: exact Routh test of the continuous coupled polynomial.", markup=False)
+    t2 = Table(title="per environment: unstable cases / spring-passive / load-passive")
+    t2.add_column("structure")
+    t2.add_column(escape("K_e [N/m]"), justify="right")
+    for c in ("unstable", "unstable (sampled)", "spring passive", "load passive", "spring FP/FN",
+              "load FP/FN"):
+        t2.add_column(c, justify="right")
+    for s in arch_cols:
+        for e in v.environments:
+            cs = [c for c in res.cases if c.structure == s and c.stiffness == e.stiffness_N_per_m
+                  and c.damping == e.damping_Ns_per_m]
+            uns = sum(not c.stable for c in cs)
+            sp = sum(c.spring_passive for c in cs)
+            lp = sum(c.load_passive for c in cs)
+            sfp = sum(c.spring_passive and not c.stable for c in cs)
+            sfn = sum((not c.spring_passive) and c.stable for c in cs)
+            lfp = sum(c.load_passive and not c.stable for c in cs)
+            lfn = sum((not c.load_passive) and c.stable for c in cs)
+            uns_s = sum(c.sampled_stable is False for c in cs)
+            t2.add_row(s, f"{e.stiffness_N_per_m:g}", f"{uns}/{len(cs)}",
+                       f"{uns_s}/{len(cs)}" if res.counts_sampled else "-", str(sp), str(lp),
+                       f"{sfp}/{sfn}", f"{lfp}/{lfn}")
+    out.print(t2)
+    if res.confirmations:
+        agree = sum(c["agree"] for c in res.confirmations)
+        out.print(f"  simulation confirms {agree}/{len(res.confirmations)} sampled cases "
+                  f"(runtime controller at {v.confirm_sample_rate_hz:g} Hz, no delay, bilateral wall)",
+                  markup=False)
+        ss = [c for c in res.confirmations if "agree_sampled" in c]
+        if ss:
+            out.print(f"  and {sum(c['agree_sampled'] for c in ss)}/{len(ss)} sampled-data verdicts "
+                      f"(simulated at {v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay)",
+                      markup=False)
+    if res.max_stiffness:
+        t3 = Table(title="maximum K_imp / K (K_p = 1, K_d = 0.01 s, f_dob = 25 Hz, B_imp = 0); paper in brackets")
+        for c in ("structure", "spring pass.", "load pass.", "eigenvalues (configured envs)",
+                  "eigenvalues (+ worst lossless env)"):
+            t3.add_column(c, justify="right")
+        for m in res.max_stiffness:
+            a = m["structure"].split("/")[0]
+            pp = PAPER_MAX_STIFFNESS.get(a, {})
+
+            def r(x):
+                return "infeasible" if x is None or (isinstance(x, float) and math.isnan(x)) else (
+                    ">20" if math.isinf(x) else f"{x:.4g}")
+            t3.add_row(m["structure"], f"{r(m['spring_max_ratio'])} ({pp.get('spring', '-')})",
+                       f"{r(m['load_max_ratio'])} ({pp.get('load', '-')})",
+                       f"{r(m['eigen_max_ratio'])}",
+                       f"{r(m['worst_env_max_ratio'])} ({pp.get('simulation', '-')})")
+        out.print(t3)
+    for n in res.notes:
+        out.print(f"  NOTE: {n}", markup=False)
+    out.print(f"  {res.seconds:.1f} s", markup=False)

@@ -1,0 +1,139 @@
+"""``synth synthesize``: the main job (thin wrapper over :func:`synth.synthesis.synthesize.synthesize`)."""
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from .app import app, err, fail, out, _fmt_omega
+from ..errors import SynthError
+
+
+@app.command()
+def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
+               outdir: Optional[Path] = typer.Option(None, "-o", "--outdir",
+                                                     help="write one gain file per certified structure here"),
+               as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
+               port: Optional[str] = typer.Option(None, "--port", help="load | spring (overrides the spec)"),
+               objective: Optional[str] = typer.Option(None, "--objective",
+                                                       help="rendered_stiffness | k_imp | z_region (overrides the spec)"),
+               time_limit: Optional[float] = typer.Option(None, "--time-limit",
+                                                          help="seconds of multi-start per structure"),
+               force: bool = typer.Option(False, "--force", help="overwrite existing gain files")):
+    """Find the gains of maximum safe stiffness for every structure of SPEC, and certify them.
+
+    Exit code 0 when every structure was certified or found infeasible, 1 when any
+    failed, 2 on bad input, 130 when interrupted.
+    """
+    from ..spec.problem import load_spec
+    from ..synthesis.synthesize import StructureResult, synthesize as run
+
+    if port is not None and port not in ("load", "spring"):
+        fail(f"--port: must be 'load' or 'spring', got {port!r}")
+    if objective is not None and objective not in ("rendered_stiffness", "k_imp", "z_region"):
+        fail(f"--objective: must be rendered_stiffness, k_imp or z_region, got {objective!r}")
+    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
+        fail("--time-limit: must be a positive number of seconds")
+    try:
+        ps = load_spec(spec)
+    except SynthError as e:
+        fail(str(e))
+    port = port or ps.safety.port
+    objective = objective or ps.objective
+    structures = ps.controller.structures()
+    targets = {}
+    if outdir is not None:
+        from ..deploy.gainfile import gain_file_name
+
+        if outdir.exists() and not outdir.is_dir():
+            fail(f"--outdir: {outdir} exists and is not a directory")
+        for s in structures:
+            target = outdir / gain_file_name(ps, s)
+            if target.exists() and not force:
+                fail(f"--outdir: {target} exists (use --force to overwrite)")
+            targets[s.label] = target
+
+    done: list[StructureResult] = []
+    written: list[Path] = []
+    notes: list[str] = []  # warnings raised while writing gain files (discrete re-check)
+    progress = Progress(TextColumn("[bold]synthesize[/] {task.description}"), BarColumn(),
+                        TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                        console=err, transient=True, disable=as_json and not err.is_terminal)
+    try:
+        with progress:
+            task = progress.add_task(ps.name, total=len(structures))
+
+            def on_progress(label, i, n):
+                progress.update(task, completed=i, description=f"{ps.name}: {label}")
+
+            result = run(ps, port=port, objective=objective, progress=on_progress,
+                         time_limit=time_limit, on_result=done.append)
+            progress.update(task, completed=len(structures))
+        if outdir is not None:
+            from ..deploy.gainfile import write_gain_file
+
+            outdir.mkdir(parents=True, exist_ok=True)
+            for r in result.results:
+                if r.status != "certified":
+                    continue
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    written.append(write_gain_file(targets[r.structure.label], ps, r.design,
+                                                   {port: r.certificate}, force=force))
+                notes.extend(str(w.message) for w in caught)
+    except KeyboardInterrupt:
+        err.print(f"synth: interrupted after {len(done)} of {len(structures)} structures; "
+                  f"gain files written: {len(written)}", markup=False)
+        for r in done:
+            err.print(f"  {r.structure.label}: {r.status}", markup=False)
+        raise typer.Exit(130)
+    except SynthError as e:
+        fail(str(e))
+    if as_json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        _print_table(result, ps)
+        for p in written:
+            out.print(f"wrote {p}", markup=False, highlight=False)
+    for note in notes:
+        err.print(f"synth: warning: {note}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(0 if result.ok else 1)
+
+
+def _print_table(result, ps) -> None:
+    t = Table(title=f"synth synthesize: {ps.name}  port={result.port}  objective={result.objective}"
+                    f"  (K = {ps.plant.K:g} N/m)")
+    for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", "K_imp [N/m]", "K_imp/K",
+                "rendered [N/m]", "rendered/K", "margin [N s/m]", "worst w [rad/s]", "starts",
+                "time [s]"):
+        t.add_column(col, justify="right")
+    for r in result.results:
+        if r.design is not None:
+            g = r.design.gains
+            f_dob = "-" if r.structure.architecture == "none" else f"{g.f_dob_hz:.4g}"
+            row = [r.structure.label, r.status, f"{g.K_p:.4g}", f"{g.K_d:.4g}", f_dob,
+                   f"{g.K_imp:.6g}", f"{r.k_imp_ratio:.4f}", f"{r.rendered_stiffness:.6g}",
+                   f"{r.rendered_ratio:.4f}", f"{r.certificate.margin:.4g}",
+                   _fmt_omega(r.certificate.worst_omega)]
+        else:
+            row = [r.structure.label, r.status] + ["-"] * 7 + [
+                "-" if math.isnan(r.best_margin) else f"{r.best_margin:.4g}",
+                "-" if math.isnan(r.best_margin_omega) else _fmt_omega(r.best_margin_omega)]
+        row += [f"{r.starts_agreed}/{r.starts}", f"{r.seconds:.2f}"]
+        t.add_row(*row)
+    out.print(t)
+    for r in result.results:
+        if r.message:
+            out.print(f"  {r.structure.label}: {r.message}", markup=False, highlight=False)
+    best = result.ranked()
+    if best:
+        b = best[0]
+        zr = f", Z-region {b.objective_value:.6g} rad/s" if result.objective == "z_region" else ""
+        out.print(f"best structure: {b.structure.label} (rendered {b.rendered_ratio:.4f} K, "
+                  f"K_imp {b.k_imp_ratio:.4f} K{zr})", markup=False)

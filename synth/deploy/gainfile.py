@@ -1,0 +1,569 @@
+"""Gain files: the versioned, self-describing output of synth (``docs/gain-file.md``).
+
+A gain file holds one certified design in physical units: where it came from (spec name
+and sha256), the structure, every gain, the plant used, the continuous controller blocks
+as transfer functions, their discretisation as second-order sections at the spec's
+sample rate, the rendered stiffness, and the certificates of both ports (continuous:
+exact, :mod:`synth.certify`; discrete: sampled-data re-check, :mod:`synth.discrete`).
+
+* :func:`write_gain_file` writes atomically (temporary file in the target directory, then
+  rename) and refuses to overwrite unless ``force``.
+* :func:`read_gain_file` validates every field; any problem raises
+  :class:`synth.errors.GainFileError` with one line naming the field.
+* :func:`verify_gain_file` re-certifies a gain file against a spec.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import json
+import math
+import os
+from pathlib import Path
+import tempfile
+import warnings
+
+import yaml
+
+from ..certification.certify import Certificate, certify
+from ..certification.check import CheckResult, check_design
+from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
+                       discrete_check, discretize)
+from ..errors import GainFileError, OutputExistsError, SpecError
+from ..spec.problem import SUPPORTED_MAX, SUPPORTED_MIN, supported_range_text
+from ..model.core import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
+                    PortModel, Structure, c_scale)
+
+FORMAT_VERSION = 1
+KIND = "synth-gain-file"
+GAIN_NAMES = ("K_imp", "B_imp", "K_p", "K_d", "f_dob_hz", "q_damping")
+PLANT_NAMES = ("J_m", "B_m", "J_l", "B_l", "K", "N")
+CONT_BLOCKS = ("I", "C", "C_ff", "Q", "P_inv", "F")
+DISC_SECTIONS = ("C", "C_ff", "Q", "F")
+SOS_KEYS = ("b0", "b1", "b2", "a1", "a2")
+PORTS = ("spring", "load")
+TOP_KEYS = ("format_version", "kind", "generator", "spec", "structure", "conventions", "gains",
+            "plant", "rendered_stiffness_N_per_m", "rendered_ratio", "continuous", "discrete",
+            "certificates")
+UNITS = {"K_imp": "N/m", "B_imp": "N s/m", "K_p": "1", "K_d": "s", "f_dob_hz": "Hz",
+         "q_damping": "1", "J_m": "kg m^2", "B_m": "N m s/rad", "J_l": "kg", "B_l": "N s/m",
+         "K": "N/m", "N": "m/rad", "tau_s": "N", "omega_m": "rad/s", "theta_l": "m",
+         "omega_l": "m/s", "u": "N m", "margin": "N s/m", "worst_omega": "rad/s"}
+
+
+def _generator() -> str:
+    try:
+        from importlib.metadata import version
+
+        return f"synth {version('synth')}"
+    except Exception:  # pragma: no cover - not installed
+        return "synth"
+
+
+# --- writing -----------------------------------------------------------------------
+def gain_file_name(spec, structure: Structure, fmt: str = "yaml") -> str:
+    """Default file name: ``<spec>.<architecture>-<feedforward>.gains.<yaml|json>``."""
+    return f"{spec.name}.{structure.architecture}-{structure.feedforward}.gains.{_ext(fmt)}"
+
+
+def _ext(fmt):
+    if fmt not in ("yaml", "json"):
+        raise ValueError(f"fmt must be 'yaml' or 'json', got {fmt!r}")
+    return fmt
+
+
+def _plant_dict(p: Plant) -> dict:
+    d = {n: float(getattr(p, n)) for n in PLANT_NAMES}
+    d["nominal"] = {"J_m": float(p.Jh_m), "B_m": float(p.Bh_m)}
+    return d
+
+
+def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
+    """The first plant value in which a gain file's plant differs from a spec's, as
+    "plant.K: <file> in the gain file, <spec> in the spec"; None when they agree."""
+    mine, theirs = _plant_dict(file_plant), _plant_dict(spec_plant)
+    for n in PLANT_NAMES:
+        if mine[n] != theirs[n]:
+            return f"plant.{n}: {mine[n]!r} in the gain file, {theirs[n]!r} in the spec"
+    for n in ("J_m", "B_m"):
+        if mine["nominal"][n] != theirs["nominal"][n]:
+            return (f"plant.nominal.{n}: {mine['nominal'][n]!r} in the gain file, "
+                    f"{theirs['nominal'][n]!r} in the spec")
+    return None
+
+
+def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = True,
+                  derivative_rolloff_hz: float | None = None, warn: bool = True) -> dict:
+    """The gain-file document (plain dict) of one design; see :func:`write_gain_file`."""
+    if _plant_dict(design.plant) != _plant_dict(spec.plant_model):
+        raise GainFileError("plant: the design's plant differs from the spec's plant")
+    margin = spec.safety.margin
+    cont = {}
+    for port in PORTS:
+        c = certificates.get(port)
+        if c is None:
+            c = certify(design, port, margin)
+        elif not isinstance(c, Certificate) or c.port != port:
+            raise GainFileError(f"certificates.{port}: expected the {port}-port Certificate")
+        cont[port] = c
+    ex = spec.export
+    if ex.delay_samples < 0:
+        raise SpecError(f"export.delay_samples: must be a non-negative integer, got {ex.delay_samples}")
+    try:
+        blocks = discretize(design, ex.sample_rate_hz, prewarp=prewarp,
+                            derivative_rolloff_hz=derivative_rolloff_hz)
+    except ValueError as e:
+        raise SpecError(f"export.sample_rate_hz: {e}") from None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DiscretePassivityWarning)
+        disc = discrete_check(design, ex.sample_rate_hz, ex.delay_samples, margin,
+                              continuous=cont, blocks=blocks, warn=True)
+    lost = [str(w.message) for w in caught if issubclass(w.category, DiscretePassivityWarning)]
+    if warn:
+        for msg in lost:
+            warnings.warn(msg, DiscretePassivityWarning, stacklevel=3)
+    pm = PortModel.from_design(design)
+    g, st = design.gains, design.structure
+    cb = continuous_blocks(design)
+    return {
+        "format_version": FORMAT_VERSION,
+        "kind": KIND,
+        "generator": _generator(),
+        "spec": {"name": spec.name, "sha256": spec.source_hash},
+        "structure": {"architecture": st.architecture, "feedforward": st.feedforward,
+                      "gain_convention": st.gain_convention, "key": st.key},
+        "conventions": {
+            "coordinates": "spring coordinates; theta_l, omega_l positive into the actuator; "
+                           "Z_s = tau_s / omega_l; load port Y = 1/(J_l s + B_l + Z_s)",
+            "impedance_law": "tau_ref = I omega_l, I = K_imp/s + B_imp "
+                             "(runtime: tau_ref = K_imp theta_l + B_imp omega_l)",
+            "torque_law": "u = C (tau_ref - tau_s) + C_ff tau_ref - dhat, C = g (K_p + K_d s)",
+            "dob": {"none": "dhat = 0", "dobm": "dhat = Q Pm^-1 omega_m - Q u = F omega_m - Q u",
+                    "dobt": "dhat = Q Pt^-1 tau_s - Q u = F tau_s - Q u"}[st.architecture],
+            "polynomial_order": "ascending powers of s (index k multiplies s^k)",
+            "sos": SOS_CONVENTION,
+            "units": dict(UNITS),
+        },
+        "gains": {**{n: float(getattr(g, n)) for n in GAIN_NAMES},
+                  "g": float(c_scale(design.plant, st))},
+        "plant": _plant_dict(design.plant),
+        "rendered_stiffness_N_per_m": float(pm.rendered_stiffness),
+        "rendered_ratio": float(pm.rendered_stiffness / design.plant.K),
+        "continuous": {"blocks": {k: (None if cb[k] is None else cb[k].to_dict())
+                                  for k in CONT_BLOCKS}},
+        "discrete": {
+            "sample_rate_hz": float(blocks.sample_rate_hz),
+            "delay_samples": int(ex.delay_samples),
+            "method": "tustin" + (" pre-warped at the Q cutoff" if blocks.prewarp_hz else "")
+                      + "; C: plain Tustin of g (K_p + K_d s/(1 + s/w_d))",
+            "prewarp_hz": None if blocks.prewarp_hz is None else float(blocks.prewarp_hz),
+            "derivative_rolloff_hz": float(blocks.derivative_rolloff_hz),
+            "sections": {k: (None if blocks.sections[k] is None else blocks.sections[k].to_dict())
+                         for k in DISC_SECTIONS},
+        },
+        "certificates": {
+            "continuous": {p: cont[p].to_dict() for p in PORTS},
+            "discrete": {p: disc[p].to_dict() for p in PORTS},
+            "discrete_warning": "; ".join(lost) if lost else None,
+        },
+    }
+
+
+def _serialise(doc: dict, fmt: str) -> str:
+    if fmt == "json":
+        return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    head = (f"# synth gain file (format_version {FORMAT_VERSION}); every field is documented in "
+            f"docs/gain-file.md\n")
+    return head + yaml.dump(doc, Dumper=_Dumper, sort_keys=False, default_flow_style=False,
+                            width=100, allow_unicode=False)
+
+
+class _Dumper(yaml.SafeDumper):
+    """Block-style mappings, coefficient lists on one line."""
+
+
+_Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v,
+                                                                 flow_style=True))
+
+
+def _write_atomic(path: Path, text: str, force: bool) -> None:
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a gain file is an ordinary file
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        if force:
+            os.replace(tmp, path)
+        else:
+            try:
+                os.link(tmp, path)          # atomic and never clobbers
+            except FileExistsError:
+                raise OutputExistsError(f"{path}: exists (use --force to overwrite)") from None
+            except OSError:                 # no hard links on this file system
+                if path.exists():
+                    raise OutputExistsError(f"{path}: exists (use --force to overwrite)") from None
+                os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
+                    fmt: str = "yaml", prewarp: bool = True,
+                    derivative_rolloff_hz: float | None = None) -> Path:
+    """Write the gain file of ``design`` (made from ``spec``) to ``path``; return the path.
+
+    ``certificates``: port -> continuous :class:`synth.certify.Certificate`; a missing port is
+    certified here (at ``spec.safety.margin``).  The discrete certificates are computed at
+    ``spec.export`` (sample rate, delay); :class:`synth.discrete.DiscretePassivityWarning` is
+    emitted when the sampled-data loop loses a passivity the continuous design had.
+    ``prewarp`` and ``derivative_rolloff_hz`` go to :func:`synth.discrete.discretize`.
+    Atomic: a failure leaves no partial file and never touches an existing one.  Raises
+    :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``.
+    """
+    path = Path(path)
+    _ext(fmt)
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
+    if not path.parent.is_dir():
+        raise GainFileError(f"{path.parent}: no such directory")
+    text = _serialise(gain_document(spec, design, certificates, prewarp=prewarp,
+                                    derivative_rolloff_hz=derivative_rolloff_hz), fmt)
+    _write_atomic(path, text, force)
+    return path
+
+
+# --- reading and validation --------------------------------------------------------
+@dataclass(frozen=True)
+class GainFile:
+    """A validated gain file (``data`` is the document as read)."""
+
+    path: Path
+    data: dict
+
+    @property
+    def format_version(self) -> int:
+        return self.data["format_version"]
+
+    @property
+    def spec_name(self) -> str:
+        return self.data["spec"]["name"]
+
+    @property
+    def spec_sha256(self) -> str:
+        return self.data["spec"]["sha256"]
+
+    @property
+    def structure(self) -> Structure:
+        s = self.data["structure"]
+        return Structure(s["architecture"], s["feedforward"], s["gain_convention"])
+
+    @property
+    def plant(self) -> Plant:
+        p = self.data["plant"]
+        return Plant(**{n: p[n] for n in PLANT_NAMES}, Jh_m=p["nominal"]["J_m"],
+                     Bh_m=p["nominal"]["B_m"])
+
+    @property
+    def gains(self) -> Gains:
+        return Gains(**{n: self.data["gains"][n] for n in GAIN_NAMES})
+
+    @property
+    def design(self) -> Design:
+        return Design(self.plant, self.structure, self.gains)
+
+    @property
+    def sample_rate_hz(self) -> float:
+        return self.data["discrete"]["sample_rate_hz"]
+
+    @property
+    def delay_samples(self) -> int:
+        return self.data["discrete"]["delay_samples"]
+
+    @property
+    def sections(self) -> dict:
+        return {k: (None if v is None else SOS(**v))
+                for k, v in self.data["discrete"]["sections"].items()}
+
+
+def _fail(where: str, msg: str):
+    raise GainFileError(f"{where}: {msg}")
+
+
+def _map(d, where, keys=None, strict=True) -> dict:
+    if not isinstance(d, dict):
+        _fail(where or "<root>", f"must be a mapping, got {type(d).__name__}")
+    if keys is not None:
+        for k in keys:
+            if k not in d:
+                _fail(f"{where}.{k}" if where else k, "missing key")
+        if strict:
+            for k in d:
+                if k not in keys:
+                    _fail(f"{where}.{k}" if where else str(k), "unknown key")
+    return d
+
+
+def _num(v, where, positive=False, nonneg=False, ranged=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        _fail(where, f"must be a number, got {type(v).__name__} {v!r}")
+    try:
+        v = float(v)
+    except OverflowError:
+        _fail(where, "is too large a number (check the units)")
+    if not math.isfinite(v):
+        _fail(where, "must be finite")
+    if positive and v <= 0:
+        _fail(where, "must be positive")
+    if nonneg and v < 0:
+        _fail(where, "must be non-negative")
+    # a gain, plant value or rate: the spec's supported range (beyond it the filters overflow)
+    if ranged and (v > SUPPORTED_MAX or (positive and v < SUPPORTED_MIN)):
+        _fail(where, f"is outside the supported range "
+                     f"{supported_range_text(SUPPORTED_MIN if positive else 0)} (check the units)")
+    return v
+
+
+def _str(v, where, allowed=None):
+    if not isinstance(v, str):
+        _fail(where, f"must be a string, got {type(v).__name__}")
+    if allowed is not None and v not in allowed:
+        _fail(where, f"unknown value {v!r}; expected one of {', '.join(allowed)}")
+    return v
+
+
+def _coeffs(v, where):
+    if not isinstance(v, list) or not v:
+        _fail(where, "must be a non-empty list of numbers")
+    return [_num(c, f"{where}[{i}]") for i, c in enumerate(v)]
+
+
+def validate_document(doc, source: str = "<gain file>") -> dict:
+    """Validate a parsed gain-file document in place; return it (numbers as floats)."""
+    try:
+        return _validate(doc)
+    except GainFileError as e:
+        raise GainFileError(f"{source}: {e}") from None
+
+
+def _validate(doc) -> dict:
+    _map(doc, "")
+    if "format_version" not in doc:
+        _fail("format_version", "missing key (not a synth gain file?)")
+    fv = doc["format_version"]
+    if isinstance(fv, bool) or not isinstance(fv, int):
+        _fail("format_version", f"must be an integer, got {fv!r}")
+    if fv != FORMAT_VERSION:
+        _fail("format_version", f"unsupported version {fv} (this synth reads {FORMAT_VERSION})")
+    _map(doc, "", TOP_KEYS)
+    if doc["kind"] != KIND:
+        _fail("kind", f"must be {KIND!r}, got {doc['kind']!r}")
+    _str(doc["generator"], "generator")
+    sp = _map(doc["spec"], "spec", ("name", "sha256"))
+    _str(sp["name"], "spec.name")
+    _str(sp["sha256"], "spec.sha256")
+    st = _map(doc["structure"], "structure", ("architecture", "feedforward", "gain_convention", "key"))
+    arch = _str(st["architecture"], "structure.architecture", ARCHITECTURES)
+    ff = _str(st["feedforward"], "structure.feedforward", FEEDFORWARDS)
+    _str(st["gain_convention"], "structure.gain_convention", GAIN_CONVENTIONS)
+    key = Structure(arch, ff).key
+    if st["key"] != key:
+        _fail("structure.key", f"{st['key']!r} does not match {arch}/{ff} (expected {key!r})")
+    _map(doc["conventions"], "conventions", strict=False)
+    g = _map(doc["gains"], "gains", GAIN_NAMES + ("g",))
+    for n in GAIN_NAMES + ("g",):
+        g[n] = _num(g[n], f"gains.{n}", positive=n in ("f_dob_hz", "q_damping", "g"),
+                    nonneg=True, ranged=True)
+    p = _map(doc["plant"], "plant", PLANT_NAMES + ("nominal",))
+    for n in PLANT_NAMES:
+        p[n] = _num(p[n], f"plant.{n}", positive=True, ranged=True)
+    nom = _map(p["nominal"], "plant.nominal", ("J_m", "B_m"))
+    for n in ("J_m", "B_m"):
+        nom[n] = _num(nom[n], f"plant.nominal.{n}", positive=True, ranged=True)
+    doc["rendered_stiffness_N_per_m"] = _num(doc["rendered_stiffness_N_per_m"],
+                                             "rendered_stiffness_N_per_m", nonneg=True)
+    doc["rendered_ratio"] = _num(doc["rendered_ratio"], "rendered_ratio", nonneg=True)
+    dob = arch != "none"
+    cont = _map(doc["continuous"], "continuous", ("blocks",))
+    cbl = _map(cont["blocks"], "continuous.blocks", CONT_BLOCKS)
+    for k in CONT_BLOCKS:
+        w = f"continuous.blocks.{k}"
+        optional = k in ("Q", "P_inv", "F")
+        if cbl[k] is None:
+            if optional and not dob:
+                continue
+            _fail(w, f"required for architecture {arch}")
+        if optional and not dob:
+            _fail(w, "must be null for architecture none")
+        b = _map(cbl[k], w, ("num", "den"))
+        b["num"], b["den"] = _coeffs(b["num"], f"{w}.num"), _coeffs(b["den"], f"{w}.den")
+    di = _map(doc["discrete"], "discrete", ("sample_rate_hz", "delay_samples", "method",
+                                            "prewarp_hz", "derivative_rolloff_hz", "sections"))
+    di["sample_rate_hz"] = _num(di["sample_rate_hz"], "discrete.sample_rate_hz", positive=True,
+                                ranged=True)
+    ds = di["delay_samples"]
+    if isinstance(ds, bool) or not isinstance(ds, int) or ds < 0:
+        _fail("discrete.delay_samples", f"must be a non-negative integer, got {ds!r}")
+    _str(di["method"], "discrete.method")
+    if di["prewarp_hz"] is not None:
+        di["prewarp_hz"] = _num(di["prewarp_hz"], "discrete.prewarp_hz", positive=True,
+                                ranged=True)
+    di["derivative_rolloff_hz"] = _num(di["derivative_rolloff_hz"],
+                                       "discrete.derivative_rolloff_hz", positive=True,
+                                       ranged=True)
+    secs = _map(di["sections"], "discrete.sections", DISC_SECTIONS)
+    for k in DISC_SECTIONS:
+        w = f"discrete.sections.{k}"
+        if secs[k] is None:
+            if k in ("Q", "F") and not dob:
+                continue
+            _fail(w, f"required for architecture {arch}")
+        if k in ("Q", "F") and not dob:
+            _fail(w, "must be null for architecture none")
+        s = _map(secs[k], w, SOS_KEYS)
+        for c in SOS_KEYS:
+            s[c] = _num(s[c], f"{w}.{c}")
+    ce = _map(doc["certificates"], "certificates", ("continuous", "discrete", "discrete_warning"))
+    for kind in ("continuous", "discrete"):
+        m = _map(ce[kind], f"certificates.{kind}", PORTS)
+        for port in PORTS:
+            w = f"certificates.{kind}.{port}"
+            c = _map(m[port], w, ("port", "passive", "margin", "worst_omega", "method"), strict=False)
+            if c["port"] != port:
+                _fail(f"{w}.port", f"must be {port!r}, got {c['port']!r}")
+            if not isinstance(c["passive"], bool):
+                _fail(f"{w}.passive", "must be true or false")
+            c["margin"] = _num(c["margin"], f"{w}.margin")
+            if c["worst_omega"] is not None:
+                c["worst_omega"] = _num(c["worst_omega"], f"{w}.worst_omega", nonneg=True)
+    if ce["discrete_warning"] is not None:
+        _str(ce["discrete_warning"], "certificates.discrete_warning")
+    _consistent(doc)
+    return doc
+
+
+def _close(a, b, rtol=1e-9):
+    return abs(a - b) <= rtol * max(abs(a), abs(b), 1e-300)
+
+
+def _consistent(doc) -> None:
+    """The filters in the file are those of its gains (hand edits are caught here)."""
+    gf = GainFile(Path(), doc)
+    try:
+        design = gf.design
+        blocks = discretize(design, gf.sample_rate_hz, prewarp=doc["discrete"]["prewarp_hz"] is not None,
+                            derivative_rolloff_hz=doc["discrete"]["derivative_rolloff_hz"])
+    except ValueError as e:
+        _fail("discrete", str(e))
+    if doc["discrete"]["prewarp_hz"] is not None and not _close(doc["discrete"]["prewarp_hz"],
+                                                                design.gains.f_dob_hz):
+        _fail("discrete.prewarp_hz", "must equal gains.f_dob_hz (the Q cutoff) or be null")
+    if not _close(doc["gains"]["g"], c_scale(design.plant, design.structure)):
+        _fail("gains.g", "does not match the gain convention and plant.N")
+    for k, sec in blocks.sections.items():
+        if sec is None:
+            continue
+        got = doc["discrete"]["sections"][k]
+        ref = sec.to_dict()
+        scale = max(abs(v) for v in ref.values())
+        for c, v in ref.items():
+            if abs(got[c] - v) > 1e-9 * scale:
+                _fail(f"discrete.sections.{k}.{c}", f"{got[c]!r} does not match the gains "
+                      f"(re-discretised: {v!r})")
+    for k, tf in continuous_blocks(design).items():
+        if tf is None:
+            continue
+        got = doc["continuous"]["blocks"][k]
+        ref = tf.to_dict()
+        for part in ("num", "den"):
+            if len(got[part]) != len(ref[part]) or not all(
+                    _close(a, b) or abs(a - b) <= 1e-300 for a, b in zip(got[part], ref[part])):
+                _fail(f"continuous.blocks.{k}.{part}", "does not match the gains")
+
+
+def read_gain_file(path) -> GainFile:
+    """Read and validate a gain file (YAML, or JSON if the name ends in ``.json``)."""
+    from ..spec.problem import parse_yaml_text
+
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise GainFileError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise GainFileError(f"{path}: is a directory, not a gain file") from None
+    except OSError as e:
+        raise GainFileError(f"{path}: cannot read ({e.strerror})") from None
+    if len(raw) > 2_000_000:
+        raise GainFileError(f"{path}: too large for a gain file (> 2 MB)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise GainFileError(f"{path}: not UTF-8 text") from None
+    if path.suffix.lower() == ".json":
+        try:
+            doc = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise GainFileError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+    else:
+        try:
+            doc = parse_yaml_text(text, str(path))
+        except SpecError as e:
+            raise GainFileError(str(e)) from None
+    return GainFile(path, validate_document(doc, str(path)))
+
+
+# --- verification against a spec ---------------------------------------------------
+def verify_gain_file(spec, path) -> CheckResult:
+    """Re-certify the design of a gain file against ``spec`` (exact test, both ports).
+
+    Raises :class:`GainFileError` when the file was made from another spec (sha256), its
+    structure is not one of the spec's, its plant or gain convention differ, a gain lies
+    outside the spec's bounds, or its recorded continuous certificates disagree with the
+    re-certification.
+    """
+    gf = read_gain_file(path)
+    where = str(gf.path)
+    if gf.spec_sha256 != spec.source_hash:
+        raise GainFileError(f"{where}: spec.sha256: made from spec {gf.spec_name!r} "
+                            f"sha256 {gf.spec_sha256[:12] or '<none>'}..., the given spec "
+                            f"{spec.name!r} has sha256 {spec.source_hash[:12] or '<none>'}...")
+    st = gf.structure
+    c = spec.controller
+    if st.architecture not in c.architecture:
+        raise GainFileError(f"{where}: structure.architecture: {st.architecture!r} is not among "
+                            f"the spec's architectures ({', '.join(c.architecture)})")
+    if st.feedforward not in c.feedforward:
+        raise GainFileError(f"{where}: structure.feedforward: {st.feedforward!r} is not among "
+                            f"the spec's feedforwards ({', '.join(c.feedforward)})")
+    if st.gain_convention != c.gain_convention:
+        raise GainFileError(f"{where}: structure.gain_convention: {st.gain_convention!r} in the "
+                            f"gain file, {c.gain_convention!r} in the spec")
+    mismatch = plant_mismatch(gf.plant, spec.plant_model)
+    if mismatch:
+        raise GainFileError(f"{where}: {mismatch}")
+    g = gf.gains
+    for n in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp"):
+        b, v = c.bound(n), getattr(g, n)
+        tol = 1e-12 * max(abs(b.lo), abs(b.hi), 1.0)
+        if not b.lo - tol <= v <= b.hi + tol:
+            raise GainFileError(f"{where}: gains.{n}: {v!r} outside the spec's [{b.lo:g}, {b.hi:g}]")
+    if g.q_damping != c.q_damping:
+        raise GainFileError(f"{where}: gains.q_damping: {g.q_damping!r} in the gain file, "
+                            f"{c.q_damping!r} in the spec")
+    result = check_design(gf.design, spec.safety.margin)
+    for port, cert in (("spring", result.spring), ("load", result.load)):
+        rec = gf.data["certificates"]["continuous"][port]
+        same_req = rec.get("required_margin") == spec.safety.margin
+        if (same_req and rec["passive"] != cert.passive) or (
+                not _close(rec["margin"], cert.margin) and abs(rec["margin"] - cert.margin) > 1e-9):
+            raise GainFileError(
+                f"{where}: certificates.continuous.{port}: records passive={rec['passive']}, "
+                f"margin {rec['margin']:.9g}; re-certification gives passive={cert.passive}, "
+                f"margin {cert.margin:.9g}")
+    return result

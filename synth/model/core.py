@@ -1,0 +1,269 @@
+"""Port dynamics of an SEA under a torque-control architecture (numeric forms).
+
+The closed forms come from the sympy derivation in :mod:`synth.model.derive`, shipped as the
+generated module :mod:`synth.model.generated`.  Conventions (``docs/model.md``):
+``Z_s = tau_s / omega_l`` is the spring-port impedance, the load-port admittance is
+``Y = L / (1 + L Z_s) = 1 / (J_l s + B_l + Z_s)``, ``omega`` is always rad/s.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
+from functools import cached_property, lru_cache
+import math
+
+import numpy as np
+
+from . import generated as gen
+from .derive import structure_key
+
+ARCHITECTURES = ("none", "dobm", "dobt")
+FEEDFORWARDS = ("zero", "original", "proposed")
+GAIN_CONVENTIONS = ("normalized", "raw")
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Two-mass SEA in spring coordinates (SI units).
+
+    J_m [kg m^2], B_m [N m s/rad] motor; K [N/m] spring; N [m/rad] motor angle to
+    spring deflection (the inverse gear ratio); J_l [kg], B_l [N s/m] load.
+    ``Jh_m``, ``Bh_m`` are the nominal motor parameters the DOB inverts.
+    """
+
+    J_m: float
+    B_m: float
+    J_l: float
+    B_l: float
+    K: float
+    N: float
+    Jh_m: float | None = None
+    Bh_m: float | None = None
+
+    def __post_init__(self):
+        if self.Jh_m is None:
+            object.__setattr__(self, "Jh_m", self.J_m)
+        if self.Bh_m is None:
+            object.__setattr__(self, "Bh_m", self.B_m)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains in physical units.
+
+    K_p [-] and K_d [s] of C = g (K_p + K_d s); f_dob_hz [Hz] the Q cutoff;
+    q_damping the Q damping ratio; K_imp [N/m] and B_imp [N s/m] of I = K_imp/s + B_imp.
+    """
+
+    K_p: float
+    K_d: float
+    f_dob_hz: float
+    K_imp: float
+    B_imp: float = 0.0
+    q_damping: float = 1.0
+
+    @property
+    def w_q(self) -> float:
+        """Q cutoff in rad/s."""
+        return 2.0 * math.pi * self.f_dob_hz
+
+
+@dataclass(frozen=True)
+class Structure:
+    architecture: str
+    feedforward: str
+    gain_convention: str = "normalized"
+
+    def __post_init__(self):
+        if self.architecture not in ARCHITECTURES:
+            raise ValueError(f"unknown architecture {self.architecture!r}")
+        if self.feedforward not in FEEDFORWARDS:
+            raise ValueError(f"unknown feedforward {self.feedforward!r}")
+        if self.gain_convention not in GAIN_CONVENTIONS:
+            raise ValueError(f"unknown gain convention {self.gain_convention!r}")
+
+    @property
+    def key(self) -> str:
+        """Canonical structure key (``none/original`` is ``none/zero``, etc.)."""
+        return structure_key(self.architecture, self.feedforward)
+
+    @property
+    def label(self) -> str:
+        return f"{self.architecture}/{self.feedforward}"
+
+
+@dataclass(frozen=True)
+class Design:
+    """A fully fixed design: plant, controller structure and gains."""
+
+    plant: Plant
+    structure: Structure
+    gains: Gains
+
+    def with_gains(self, **kw) -> "Design":
+        return replace(self, gains=replace(self.gains, **kw))
+
+
+def c_scale(plant: Plant, structure: Structure, exact: bool = False):
+    """g in C = g (K_p + K_d s): N for the normalised convention, 1 for raw."""
+    one = Fraction(1) if exact else 1.0
+    if structure.gain_convention == "normalized":
+        return Fraction(plant.N) if exact else plant.N
+    return one
+
+
+def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact=False):
+    """The generated coefficient tuples, for floats, Fractions (``exact``) or CasADi symbols.
+
+    Exact forms are cached (they do not depend on K_imp or B_imp, and the synthesis polish
+    asks for the same ones from the interval and the certificate); treat them as read-only.
+    """
+    if exact:
+        return _exact_forms(plant, structure.key, structure.gain_convention, float(K_p),
+                            float(K_d), float(w_q), float(zeta))
+    return _forms(plant, structure, K_p, K_d, w_q, zeta, False)
+
+
+@lru_cache(maxsize=512)
+def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta):
+    arch, ff = key.split("_")
+    return _forms(plant, Structure(arch, ff, convention), K_p, K_d, w_q, zeta, True)
+
+
+def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
+    fn = gen.COEFFS[structure.key]
+    if exact:
+        args = (Fraction(plant.J_m), Fraction(plant.B_m), Fraction(plant.Jh_m),
+                Fraction(plant.Bh_m), Fraction(plant.K), Fraction(plant.N),
+                c_scale(plant, structure, True), Fraction(K_p), Fraction(K_d),
+                Fraction(w_q), Fraction(zeta))
+    else:
+        args = (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K, plant.N,
+                c_scale(plant, structure), K_p, K_d, w_q, zeta)
+    return fn(*args)
+
+
+def _trim(c):
+    """Drop trailing (highest-power) exact zeros of an ascending coefficient list."""
+    c = list(c)
+    while len(c) > 1 and c[-1] == 0:
+        c.pop()
+    return c
+
+
+def dc_ratio(num, den) -> float:
+    """lim_{s->0} num(s)/den(s) for ascending coefficient lists (inf for a pole at 0)."""
+    for a, b in zip(list(num) + [0.0] * len(den), den):
+        if b != 0:
+            return a / b
+        if a != 0:
+            return math.inf
+    return math.nan
+
+
+def polyval_asc(c, z):
+    """Horner evaluation of an ascending coefficient list at z (array-friendly)."""
+    out = 0 * z + c[-1] if hasattr(z, "shape") else c[-1]
+    for a in reversed(c[:-1]):
+        out = out * z + a
+    return out
+
+
+@dataclass(frozen=True)
+class PortModel:
+    """Numeric port dynamics of one design, vectorised over frequency."""
+
+    design: Design
+    forms: dict = field(repr=False, compare=False)
+
+    @classmethod
+    def from_design(cls, design: Design) -> "PortModel":
+        g = design.gains
+        return cls(design, coefficient_forms(design.plant, design.structure, g.K_p, g.K_d,
+                                             g.w_q, g.q_damping))
+
+    # --- polynomials ---------------------------------------------------------
+    @cached_property
+    def delta(self) -> np.ndarray:
+        """Unreduced characteristic polynomial (ascending powers of s), load velocity imposed."""
+        return np.array(_trim(self.forms["Delta"]), dtype=float)
+
+    @cached_property
+    def numerator(self) -> np.ndarray:
+        """n(s) of Z_s = n / (s Delta): n = s N_w + (K_imp + B_imp s) N_ref (ascending)."""
+        g = self.design.gains
+        nw = np.array(self.forms["N_w"], dtype=float)
+        nr = np.array(self.forms["N_ref"], dtype=float)
+        size = max(len(nw), len(nr)) + 1
+        n = np.zeros(size)
+        n[1:1 + len(nw)] += nw
+        n[:len(nr)] += g.K_imp * nr
+        n[1:1 + len(nr)] += g.B_imp * nr
+        return np.array(_trim(n))
+
+    @cached_property
+    def denominator(self) -> np.ndarray:
+        """s Delta(s) (ascending)."""
+        return np.concatenate([[0.0], self.delta])
+
+    # --- frequency response --------------------------------------------------
+    def z_spring(self, omega) -> np.ndarray:
+        """Z_s(j omega) [N s/m], omega in rad/s."""
+        sj = 1j * np.asarray(omega, dtype=float)
+        g = self.design.gains
+        nw = polyval_asc(list(self.forms["N_w"]), sj)
+        nr = polyval_asc(list(self.forms["N_ref"]), sj)
+        de = polyval_asc(list(self.forms["Delta"]), sj)
+        return (nw + nr * (g.K_imp / sj + g.B_imp)) / de
+
+    def re_z_spring(self, omega) -> np.ndarray:
+        """Re Z_s(j omega) from the real-part polynomials (pole at 0 deflated exactly)."""
+        x = np.asarray(omega, dtype=float) ** 2
+        g = self.design.gains
+        f = self.forms
+        num = (polyval_asc(list(f["R_0"]), x) + g.B_imp * polyval_asc(list(f["R_B"]), x)
+               + g.K_imp * polyval_asc(list(f["R_K"]), x))
+        return num / polyval_asc(list(f["D"]), x)
+
+    def y_load(self, omega) -> np.ndarray:
+        """Load-port admittance Y = L / (1 + L Z_s) = 1 / (J_l s + B_l + Z_s) [m/(N s)]."""
+        p = self.design.plant
+        w = np.asarray(omega, dtype=float)
+        return 1.0 / (1j * w * p.J_l + p.B_l + self.z_spring(w))
+
+    def torque_tracking(self, omega) -> np.ndarray:
+        """tau_s / tau_ref with the load fixed (omega_l = 0)."""
+        sj = 1j * np.asarray(omega, dtype=float)
+        return polyval_asc(list(self.forms["N_ref"]), sj) / polyval_asc(list(self.forms["Delta"]), sj)
+
+    # --- scalar metrics ------------------------------------------------------
+    @property
+    def dc_residue(self) -> float:
+        """lim_{s->0} s Z_s(s) = K_imp N_ref(0) / Delta(0) [N/m] (common roots at s = 0
+        divided out; inf for a higher-order pole)."""
+        return dc_ratio(self.numerator, self.delta)
+
+    @property
+    def rendered_stiffness(self) -> float:
+        """Rendered DC stiffness lim_{omega->0} |omega Z_s(j omega)| [N/m] (the paper's eq. 3)."""
+        return abs(self.dc_residue)
+
+    @property
+    def rendered_ratio_per_kimp(self) -> float:
+        """Rendered stiffness per unit K_imp: N_ref(0) / Delta(0) (independent of K_imp)."""
+        return dc_ratio(self.forms["N_ref"], self.forms["Delta"])
+
+    # --- LTI objects ----------------------------------------------------------
+    def transfer_function(self, port: str = "spring"):
+        """``control.TransferFunction`` of Z_s (``spring``) or of Y (``load``)."""
+        import control
+
+        num = self.numerator[::-1]
+        den = self.denominator[::-1]
+        if port == "spring":
+            return control.tf(num, den)
+        p = self.design.plant
+        # Y = s Delta / ((J_l s + B_l) s Delta + n)
+        ld = np.polymul([p.J_l, p.B_l], den)
+        ld = np.polyadd(ld, num)
+        return control.tf(den, ld)

@@ -1,0 +1,189 @@
+"""Symbolic derivation of the SEA port dynamics from the block equations (sympy).
+
+This module is the single source of truth for the closed forms used by synth.  It is
+slow (seconds to a minute per structure) and is *not* imported at run time: the
+script ``scripts/generate_model.py`` runs it once and writes the generated module
+``synth/model/generated.py``; a test checks that regeneration reproduces it.
+
+Conventions (see ``docs/model.md`` for the full derivation):
+
+* Laplace variable ``s``; ``omega`` in rad/s.
+* Spring coordinates: the load velocity ``w_l`` is positive *into* the actuator, so the
+  spring force is ``tau_s = K/s (w_l + N w_m)`` and the port impedance is
+  ``Z_s = tau_s / w_l``.  ``N`` [m/rad] maps motor angle to spring deflection.
+* Motor: ``(J_m s + B_m) w_m = u - N tau_s + d``.
+* Torque law: ``u = C (tau_ref - tau_s) + C_ff tau_ref - dhat`` with
+  ``C = g (K_p + K_d s)`` (``g = N`` for the normalised convention, ``g = 1`` raw).
+* Impedance law: ``tau_ref = I w_l`` with ``I = K_imp/s + B_imp``.
+* Q filter: ``Q = w_q^2 / (s^2 + 2 zeta w_q s + w_q^2)``.
+* DOBm: ``dhat = Q (Pm^-1 w_m - u)`` with ``Pm^-1 = Jh_m s + Bh_m`` (nominal motor).
+* DOBt: ``dhat = Q (Pt^-1 tau_s - u)`` with
+  ``Pt^-1 = (s (Jh_m s + Bh_m) + K N^2) / (K N)`` (nominal motor against a fixed load).
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+s = sp.Symbol("s")
+w = sp.Symbol("w", real=True)  # omega [rad/s]
+x = sp.Symbol("x", nonnegative=True)  # omega^2
+
+PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "K", "N", "g", "K_p", "K_d", "w_q", "zeta")
+P = {n: sp.Symbol(n, positive=True) for n in PARAM_NAMES}
+K_imp, B_imp = sp.symbols("K_imp B_imp", positive=True)
+
+ARCHITECTURES = ("none", "dobm", "dobt")
+FEEDFORWARDS = ("zero", "original", "proposed")
+
+
+def structure_key(architecture: str, feedforward: str) -> str:
+    """Canonical key of a structure; ``none/original`` is the same loop as ``none/zero``."""
+    if architecture == "none" and feedforward == "original":
+        feedforward = "zero"
+    if architecture == "dobm" and feedforward == "original":
+        feedforward = "zero"
+    return f"{architecture}_{feedforward}"
+
+
+STRUCTURE_KEYS = ("none_zero", "none_proposed", "dobm_zero", "dobm_proposed",
+                  "dobt_zero", "dobt_original", "dobt_proposed")
+
+
+def _filters():
+    w_q, zeta = P["w_q"], P["zeta"]
+    q_n = w_q**2
+    q_d = s**2 + 2 * zeta * w_q * s + w_q**2
+    return q_n, q_d
+
+
+def pt_inv_num():
+    """Numerator of the nominal torque-plant inverse, Pt^-1 = pt_inv_num / (K N)."""
+    return s * (P["Jh_m"] * s + P["Bh_m"]) + P["K"] * P["N"] ** 2
+
+
+def feedforward_polys(architecture: str, feedforward: str):
+    """C_ff = c_n / c_d as polynomials in s (exact, no cancellation)."""
+    key = structure_key(architecture, feedforward)
+    K, N = P["K"], P["N"]
+    q_n, q_d = _filters()
+    if key.endswith("_zero"):
+        return sp.Integer(0), sp.Integer(1)
+    if key == "none_proposed":  # N (1 - Q) in the limit Q -> 0
+        return N, sp.Integer(1)
+    if key == "dobm_proposed":  # N (1 - Q)
+        return N * (q_d - q_n), q_d
+    if key == "dobt_original":  # Pt^-1 Q
+        return pt_inv_num() * q_n, K * N * q_d
+    if key == "dobt_proposed":  # Pt^-1 Q + N (1 - Q)
+        return pt_inv_num() * q_n + K * N**2 * (q_d - q_n), K * N * q_d
+    raise ValueError(key)
+
+
+def block_equations(architecture: str, feedforward: str):
+    """Polynomial block equations ``A(s) X = b_w w_l + b_r tau_ref + b_d d``.
+
+    Unknowns ``X = [w_m, tau_s, u, dhat, f]`` where ``f = C_ff tau_ref``.  Every row is
+    polynomial in ``s`` (each block is written as numerator/denominator, never reduced),
+    so ``det A`` is the unreduced characteristic polynomial of the loop with the load
+    velocity imposed.
+    """
+    J_m, B_m, Jh, Bh = P["J_m"], P["B_m"], P["Jh_m"], P["Bh_m"]
+    K, N, g, K_p, K_d = P["K"], P["N"], P["g"], P["K_p"], P["K_d"]
+    q_n, q_d = _filters()
+    C = g * (K_p + K_d * s)
+    c_n, c_d = feedforward_polys(architecture, feedforward)
+    zero = sp.Integer(0)
+    one = sp.Integer(1)
+    rows = []
+    rhs = []
+    # motor:      (J_m s + B_m) w_m + N tau_s - u = d
+    rows.append([J_m * s + B_m, N, -one, zero, zero]); rhs.append((zero, zero, one))
+    # spring:     s tau_s - K N w_m = K w_l
+    rows.append([-K * N, s, zero, zero, zero]); rhs.append((K, zero, zero))
+    # torque law: u + C tau_s + dhat - f = C tau_ref
+    rows.append([zero, C, one, one, -one]); rhs.append((zero, C, zero))
+    # disturbance observer
+    if architecture == "none":
+        rows.append([zero, zero, zero, one, zero])
+    elif architecture == "dobm":
+        # q_d dhat = q_n ((Jh s + Bh) w_m - u)
+        rows.append([-q_n * (Jh * s + Bh), zero, q_n, q_d, zero])
+    elif architecture == "dobt":
+        # K N q_d dhat = q_n (pt_inv_num tau_s - K N u)
+        rows.append([zero, -q_n * pt_inv_num(), K * N * q_n, K * N * q_d, zero])
+    else:
+        raise ValueError(architecture)
+    rhs.append((zero, zero, zero))
+    # feedforward: c_d f = c_n tau_ref
+    rows.append([zero, zero, zero, zero, c_d]); rhs.append((zero, c_n, zero))
+    A = sp.Matrix(rows)
+    b_w = sp.Matrix([r[0] for r in rhs])
+    b_r = sp.Matrix([r[1] for r in rhs])
+    b_d = sp.Matrix([r[2] for r in rhs])
+    return A, b_w, b_r, b_d
+
+
+def port_polynomials(architecture: str, feedforward: str):
+    """Delta, N_w, N_ref, N_d with tau_s = (N_w w_l + N_ref tau_ref + N_d d) / Delta."""
+    A, b_w, b_r, b_d = block_equations(architecture, feedforward)
+    col = 1  # tau_s
+    Delta = sp.expand(A.det(method="berkowitz"))
+
+    def cramer(b):
+        Ab = A.copy()
+        Ab[:, col] = b
+        return sp.expand(Ab.det(method="berkowitz"))
+
+    return Delta, cramer(b_w), cramer(b_r), cramer(b_d)
+
+
+def _re_im_on_axis(poly):
+    """Real and imaginary parts of poly(j w) as polynomials in w."""
+    pw = sp.expand(poly.subs(s, sp.I * w))
+    return sp.expand(sp.re(pw)), sp.expand(sp.im(pw))
+
+
+def _in_x(expr_w):
+    """An even polynomial in w, rewritten in x = w^2 (exact)."""
+    p = sp.Poly(expr_w, w)
+    out = sp.Integer(0)
+    for (k,), c in p.terms():
+        if k % 2:
+            raise ValueError("odd power in an even polynomial")
+        out += c * x ** (k // 2)
+    return sp.expand(out)
+
+
+def real_part_polynomials(Delta, N_w, N_ref):
+    """Numerator polynomials (in x = w^2) of Re Z_s(jw) = (R_0 + B_imp R_B + K_imp R_K) / D.
+
+    Z_s = N_w/Delta + N_ref/Delta * (K_imp + B_imp s)/s.  The pole at s = 0 is deflated
+    exactly: Re[K_imp N_ref/(j w Delta)] = K_imp Im[N_ref conj(Delta)] / (w |Delta|^2), and
+    Im[N_ref conj(Delta)] is odd in w, so the division by w is exact.
+    """
+    dr, di = _re_im_on_axis(Delta)
+    nwr, nwi = _re_im_on_axis(N_w)
+    nrr, nri = _re_im_on_axis(N_ref)
+    R_0 = _in_x(sp.expand(nwr * dr + nwi * di))
+    R_B = _in_x(sp.expand(nrr * dr + nri * di))
+    im_r = sp.expand(nri * dr - nrr * di)
+    R_K = _in_x(sp.expand(sp.cancel(im_r / w)))
+    D = _in_x(sp.expand(dr**2 + di**2))
+    return R_0, R_B, R_K, D
+
+
+def derive(architecture: str, feedforward: str) -> dict:
+    """All closed forms of one structure, as sympy polynomials (ascending coefficient lists)."""
+    Delta, N_w, N_ref, N_d = port_polynomials(architecture, feedforward)
+    R_0, R_B, R_K, D = real_part_polynomials(Delta, N_w, N_ref)
+
+    def coeffs(expr, var):
+        p = sp.Poly(expr, var)
+        deg = p.degree()
+        return [sp.expand(p.coeff_monomial(var**k)) for k in range(deg + 1)]
+
+    return {
+        "Delta": coeffs(Delta, s), "N_w": coeffs(N_w, s), "N_ref": coeffs(N_ref, s),
+        "N_d": coeffs(N_d, s),
+        "R_0": coeffs(R_0, x), "R_B": coeffs(R_B, x), "R_K": coeffs(R_K, x), "D": coeffs(D, x),
+    }

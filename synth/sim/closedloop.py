@@ -1,0 +1,463 @@
+"""Linear SEA + controller + environment models for simulation and coupled-stability analysis.
+
+Two independent routes to the coupled dynamics (checked against each other in the tests):
+
+* :func:`coupled_polynomial`: the characteristic polynomial of the SEA coupled to the
+  environment ``Z_e = K_e/s + B_e`` on the load, from the generated port polynomials
+  (``Z_s = n / (s Delta)``, :class:`synth.model.core.PortModel`).  The load equation
+  ``J_l s w_l = -B_l w_l - tau_s - Z_e w_l`` gives ``(J_l s + B_l + Z_e + n/(s Delta)) w_l = 0``;
+  multiplied by ``s Delta`` this is
+
+      p(s) = (J_l s^2 + (B_l + B_e) s + K_e) Delta(s) + n(s).
+
+  The impedance integrator ``K_imp/s`` and the environment spring ``K_e/s`` act on the
+  same state (the load position), so one factor ``s`` is common and is *not* a pole:
+  ``deg p = deg Delta + 2`` = the number of states of the loop (every controller mode,
+  cancelled feedforward modes included, as in ``Delta``).
+* :func:`closed_loop_matrix`: a state-space realisation written directly from the block
+  equations of :mod:`synth.model.derive` (motor, spring, PD torque law on measured spring
+  force rate and load acceleration, impedance law, DOB and C_ff filters in observable
+  canonical form), with the environment as a linear mode of the plant.
+
+Plant state ``z = [theta_m, omega_m, x_l, omega_l]`` (+ ``[x_h, v_h]`` for a hammer):
+``tau_s = K (x_l + N theta_m)``; motor ``J_m w_m' = u - B_m w_m - N tau_s + d``; load
+``J_l w_l' = tau_e - B_l w_l - tau_s``, ``tau_e`` the environment force on the load,
+``x_l`` (load position) positive *into* the actuator, like ``omega_l``.
+
+Exogenous inputs of the plant: ``w = [u, d, 1]`` (motor torque [N m], disturbance torque
+[N m], and a constant 1 that carries the wall position).  Of the closed loop with the
+continuous controller: ``[d, 1, x_ref]`` (``x_ref`` the impedance reference position, m).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from fractions import Fraction
+from functools import lru_cache
+
+import numpy as np
+
+from ..certification.certify import routh_hurwitz
+from ..model.core import Design, Plant, PortModel, c_scale, coefficient_forms
+
+# --- environments --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Environment:
+    """The environment seen by the load, in one contact mode.
+
+    ``kind``: ``free`` (tau_e = 0), ``wall`` (tau_e = K_e (x_w - x_l) - B_e w_l: a wall on
+    the far side of the load, at position ``x_w``), ``clamp`` (load held at rest), or
+    ``hammer`` (a free mass ``m_h`` [kg]; in contact tau_e = K_e (x_h - x_l) + B_e (v_h - w_l),
+    and ``-tau_e`` acts on the hammer).  Stiffness [N/m], damping [N s/m].
+    """
+
+    kind: str = "free"
+    stiffness: float = 0.0
+    damping: float = 0.0
+    position: float = 0.0
+    mass: float = 0.0
+
+    @property
+    def n_states(self) -> int:
+        return 2 if self.kind == "hammer" else 0
+
+
+FREE = Environment("free")
+CLAMP = Environment("clamp")
+
+# signal indices of the measurement vector y used by the continuous controller
+Y_TAU_S, Y_DTAU_S, Y_W_M, Y_X_L, Y_W_L, Y_A_L = range(6)
+
+
+def plant_matrices(plant: Plant, env: Environment, extra_viscous: float = 0.0):
+    """``z' = A z + B w`` with ``w = [u, d, 1]``; plus output rows.
+
+    Returns ``A, B, out`` where ``out`` maps names to ``(row_z, row_w)`` with
+    signal = row_z @ z + row_w @ w for ``tau_s``, ``tau_e``, ``dtau_s`` and ``a_l``.
+    ``extra_viscous`` [N m s/rad] is unmodelled motor viscous friction (a disturbance).
+    """
+    p = plant
+    n = 4 + env.n_states
+    A = np.zeros((n, n))
+    B = np.zeros((n, 3))
+    tau_s = np.zeros(n); tau_s[2] = p.K; tau_s[0] = p.K * p.N
+    dtau_s = np.zeros(n); dtau_s[3] = p.K; dtau_s[1] = p.K * p.N
+    te_z, te_w = np.zeros(n), np.zeros(3)
+    if env.kind == "wall":
+        te_z[2] = -env.stiffness; te_z[3] = -env.damping; te_w[2] = env.stiffness * env.position
+    elif env.kind == "hammer":
+        te_z[4] = env.stiffness; te_z[2] = -env.stiffness
+        te_z[5] = env.damping; te_z[3] = -env.damping
+    elif env.kind not in ("free", "clamp"):
+        raise ValueError(f"unknown environment kind {env.kind!r}")
+    # motor
+    A[0, 1] = 1.0
+    A[1, :] += -p.N * tau_s / p.J_m
+    A[1, 1] += -(p.B_m + extra_viscous) / p.J_m
+    B[1, 0] = 1.0 / p.J_m
+    B[1, 1] = 1.0 / p.J_m
+    a_l_z = np.zeros(n); a_l_w = np.zeros(3)
+    if env.kind == "clamp":
+        te_z = tau_s.copy(); te_z[3] += p.B_l  # the reaction that holds the load
+    else:
+        A[2, 3] = 1.0
+        a_l_z = (te_z - tau_s) / p.J_l
+        a_l_z[3] -= p.B_l / p.J_l
+        a_l_w = te_w / p.J_l
+        A[3, :] = a_l_z
+        B[3, :] = a_l_w
+    if env.kind == "hammer":
+        A[4, 5] = 1.0
+        A[5, :] = -te_z / env.mass
+        B[5, :] = -te_w / env.mass
+    out = {"tau_s": (tau_s, np.zeros(3)), "tau_e": (te_z, te_w),
+           "dtau_s": (dtau_s, np.zeros(3)), "a_l": (a_l_z, a_l_w)}
+    return A, B, out
+
+
+# --- continuous controller ----------------------------------------------------------
+
+
+def _obs_canonical(num_asc, den_asc):
+    """Observable canonical (A, b, c, d) of a proper SISO num/den (ascending coefficients)."""
+    den = np.asarray(den_asc, dtype=float)
+    num = np.zeros(len(den))
+    num[:len(num_asc)] = num_asc
+    lead = den[-1]
+    den, num = den / lead, num / lead
+    n = len(den) - 1
+    d = num[n]
+    r = num[:n] - d * den[:n]
+    A = np.zeros((n, n))
+    for i in range(n):
+        A[i, 0] = -den[n - 1 - i]
+        if i + 1 < n:
+            A[i, i + 1] = 1.0
+    b = np.array([r[n - 1 - i] for i in range(n)])
+    c = np.zeros(n); c[0] = 1.0
+    return A, b, c, d
+
+
+@dataclass(frozen=True)
+class LinearController:
+    """Continuous controller ``xc' = Ac xc + By y + Bu u``, ``u = Cu xc + Dy y``.
+
+    ``y = [tau_s, dtau_s/dt, omega_m, x_l - x_ref, omega_l, domega_l/dt]``.
+    The PD law differentiates the torque error exactly (``s tau_s = K (w_l + N w_m)``
+    and ``s tau_ref = K_imp w_l + B_imp a_l``), which the continuous block diagram does.
+    """
+
+    Ac: np.ndarray
+    By: np.ndarray
+    Bu: np.ndarray
+    Cu: np.ndarray
+    Dy: np.ndarray
+
+    @property
+    def n_states(self) -> int:
+        return self.Ac.shape[0]
+
+
+def linear_controller(design: Design) -> LinearController:
+    """State-space realisation of the controller of ``design`` (from the block equations)."""
+    p, g, st = design.plant, design.gains, design.structure
+    gs = c_scale(p, st)
+    w, z = g.w_q, g.q_damping
+    K, N, Jh, Bh = p.K, p.N, p.Jh_m, p.Bh_m
+    qd = [w * w, 2 * z * w, 1.0]
+    pt_num = [K * N * N, Bh, Jh]  # Pt^-1 = pt_num / (K N)
+    ny = 6
+    # tau_ref and its rate as rows over y
+    tref = np.zeros(ny); tref[Y_X_L] = g.K_imp; tref[Y_W_L] = g.B_imp
+    dtref = np.zeros(ny); dtref[Y_W_L] = g.K_imp; dtref[Y_A_L] = g.B_imp
+    e = tref.copy(); e[Y_TAU_S] -= 1.0
+    de = dtref.copy(); de[Y_DTAU_S] -= 1.0
+    Dy = gs * (g.K_p * e + g.K_d * de)   # C (tau_ref - tau_s)
+    blocks = []  # (A, By, Bu, Cu) contributions to u
+    key = st.key
+    # feedforward f = C_ff tau_ref (added to u)
+    if key == "none_proposed":
+        Dy = Dy + N * tref
+    elif key == "dobm_proposed":        # N (1 - Q)
+        A, b, c, d = _obs_canonical([0.0, 2 * z * w * N, N], qd)
+        blocks.append((A, np.outer(b, tref), np.zeros(2), c)); Dy = Dy + d * tref
+    elif key in ("dobt_original", "dobt_proposed"):
+        num = np.polymul(pt_num[::-1], [w * w])[::-1] / (K * N)   # Pt^-1 Q numerator
+        if key == "dobt_proposed":      # + N (1 - Q) = N q_d - N w^2, over q_d
+            num = num + N * np.array(qd) - np.array([N * w * w, 0.0, 0.0])
+        A, b, c, d = _obs_canonical(num, qd)
+        blocks.append((A, np.outer(b, tref), np.zeros(2), c)); Dy = Dy + d * tref
+    elif not key.endswith("_zero"):
+        raise ValueError(key)
+    # disturbance observer dhat (subtracted from u): one filter over q_d with two inputs
+    if st.architecture == "dobm":       # Q (Jh s + Bh) w_m - Q u
+        A, b1, c, d1 = _obs_canonical([w * w * Bh, w * w * Jh], qd)
+        _, b2, _, _ = _obs_canonical([w * w], qd)
+        yin = np.zeros(ny); yin[Y_W_M] = 1.0
+        blocks.append((A, np.outer(b1, yin), -b2, -c))  # x' = A x + b1 w_m - b2 u; u -= c x + d1 w_m
+        Dy = Dy - d1 * yin
+    elif st.architecture == "dobt":     # Q Pt^-1 tau_s - Q u
+        num = np.array(pt_num) * w * w / (K * N)
+        A, b1, c, d1 = _obs_canonical(num, qd)
+        _, b2, _, _ = _obs_canonical([w * w], qd)
+        yin = np.zeros(ny); yin[Y_TAU_S] = 1.0
+        blocks.append((A, np.outer(b1, yin), -b2, -c))  # x' = A x + b1 tau_s - b2 u
+        Dy = Dy - d1 * yin
+    nc = sum(bl[0].shape[0] for bl in blocks)
+    Ac = np.zeros((nc, nc)); By = np.zeros((nc, ny)); Bu = np.zeros(nc); Cu = np.zeros(nc)
+    i = 0
+    for (A, by, bu, cu) in blocks:
+        k = A.shape[0]
+        Ac[i:i + k, i:i + k] = A
+        By[i:i + k] = by
+        Bu[i:i + k] = bu
+        Cu[i:i + k] = cu
+        i += k
+    return LinearController(Ac, By, Bu, Cu, Dy)
+
+
+def closed_loop(design: Design, env: Environment, extra_viscous: float = 0.0):
+    """Continuous closed loop ``x' = A x + B v`` with ``x = [z, xc]``, ``v = [d, 1, x_ref]``.
+
+    Returns ``A, B, out`` (output rows over ``x`` and ``v``, as in :func:`plant_matrices`,
+    plus ``u``).
+    """
+    Ap, Bp, pout = plant_matrices(design.plant, env, extra_viscous)
+    ctrl = linear_controller(design)
+    n, nc = Ap.shape[0], ctrl.n_states
+    # y = Yz z + Yw w  (w = [u, d, 1]); the rows of y do not depend on u (no feedthrough)
+    Yz = np.zeros((6, n)); Yw = np.zeros((6, 3))
+    Yz[Y_TAU_S] = pout["tau_s"][0]
+    Yz[Y_DTAU_S] = pout["dtau_s"][0]
+    Yz[Y_W_M, 1] = 1.0
+    Yz[Y_X_L, 2] = 1.0
+    Yz[Y_W_L, 3] = 1.0
+    Yz[Y_A_L], Yw[Y_A_L] = pout["a_l"]
+    if env.kind == "clamp":
+        Yz[Y_W_L] = 0.0
+    if abs(Yw[Y_A_L, 0]) > 0 or abs(Yw[Y_A_L, 1]) > 0:
+        raise AssertionError("load acceleration must not depend on u or d")  # internal invariant
+    # u = Cu xc + Dy (Yz z + Yw[:,2] * 1 - e_xl x_ref)
+    e_ref = np.zeros(6); e_ref[Y_X_L] = -1.0
+    u_z = ctrl.Dy @ Yz
+    u_c = ctrl.Cu
+    u_v = np.array([0.0, ctrl.Dy @ Yw[:, 2], ctrl.Dy @ e_ref])
+    A = np.zeros((n + nc, n + nc)); B = np.zeros((n + nc, 3))
+    # plant: z' = Ap z + Bp[:,0] u + Bp[:,1] d + Bp[:,2] 1
+    A[:n, :n] = Ap + np.outer(Bp[:, 0], u_z)
+    A[:n, n:] = np.outer(Bp[:, 0], u_c)
+    B[:n, 0] = Bp[:, 1]
+    B[:n, 1] = Bp[:, 2] + Bp[:, 0] * u_v[1]
+    B[:n, 2] = Bp[:, 0] * u_v[2]
+    # controller: xc' = Ac xc + By y + Bu u
+    A[n:, :n] = ctrl.By @ Yz + np.outer(ctrl.Bu, u_z)
+    A[n:, n:] = ctrl.Ac + np.outer(ctrl.Bu, u_c)
+    B[n:, 1] = ctrl.By @ Yw[:, 2] + ctrl.Bu * u_v[1]
+    B[n:, 2] = ctrl.By @ e_ref + ctrl.Bu * u_v[2]
+    out = {}
+    for name, (rz, rw) in pout.items():
+        # rw over [u, d, 1] -> over [d, 1, x_ref]; u is a state combination here
+        row_x = np.concatenate([rz + rw[0] * u_z, rw[0] * u_c])
+        row_v = np.array([rw[1], rw[2] + rw[0] * u_v[1], rw[0] * u_v[2]])
+        out[name] = (row_x, row_v)
+    out["u"] = (np.concatenate([u_z, u_c]), u_v)
+    # state jump per unit impulse of u (the PD derivative of a reference step is an impulse)
+    out["u_impulse"] = np.concatenate([Bp[:, 0], ctrl.Bu])
+    # impulse of u per unit step of x_ref: -(g K_d) * d tau_ref / d x_l
+    out["ref_impulse"] = -c_scale(design.plant, design.structure) * design.gains.K_d * design.gains.K_imp
+    return A, B, out
+
+
+def closed_loop_matrix(design: Design, stiffness: float, damping: float = 0.0,
+                       mass: float = 0.0) -> np.ndarray:
+    """State matrix of the SEA + continuous controller + bilateral wall (K_e, B_e) at x = 0,
+    with ``mass`` [kg] rigidly attached to the load."""
+    env = Environment("wall", stiffness, damping, 0.0) if stiffness > 0 or damping > 0 else FREE
+    if mass:
+        design = replace(design, plant=replace(design.plant, J_l=design.plant.J_l + mass))
+    return closed_loop(design, env)[0]
+
+
+# --- characteristic polynomial and exact verdict --------------------------------------
+
+
+def design_forms(design: Design, exact: bool = False) -> dict:
+    """The generated coefficient forms of ``design`` (independent of K_imp and B_imp)."""
+    g = design.gains
+    return coefficient_forms(design.plant, design.structure, g.K_p, g.K_d, g.w_q, g.q_damping,
+                             exact=exact)
+
+
+def coupled_polynomial(design: Design, stiffness: float, damping: float = 0.0,
+                       exact: bool = False, forms: dict | None = None, mass: float = 0.0):
+    """Ascending coefficients of p(s) = ((J_l+m_e) s^2 + (B_l+B_e) s + K_e) Delta + n.
+
+    The environment ``Z_e = m_e s + B_e + K_e/s`` (``mass`` m_e [kg] rigidly attached to
+    the load, default 0: a spring-damper wall).
+    ``forms``: precomputed :func:`design_forms` of the same design and exactness (they do
+    not depend on K_imp, B_imp or the environment, so loops over those reuse them).
+    """
+    g, p = design.gains, design.plant
+    f = forms if forms is not None else design_forms(design, exact)
+    cv = (lambda v: Fraction(v)) if exact else float
+    zero = cv(0)
+    delta = list(f["Delta"])
+    nw, nr = list(f["N_w"]), list(f["N_ref"])
+    K_imp, B_imp = cv(g.K_imp), cv(g.B_imp)
+    n = [zero] * (max(len(nw), len(nr)) + 1)
+    for i, c in enumerate(nw):
+        n[i + 1] += c
+    for i, c in enumerate(nr):
+        n[i] += K_imp * c
+        n[i + 1] += B_imp * c
+    load = [cv(stiffness), cv(p.B_l) + cv(damping), cv(p.J_l) + cv(mass)]
+    out = [zero] * (len(delta) + 2)
+    for i, a in enumerate(load):
+        for j, b in enumerate(delta):
+            out[i + j] += a * b
+    for i, c in enumerate(n):
+        out[i] += c
+    while len(out) > 1 and out[-1] == 0:
+        out.pop()
+    return out
+
+
+@dataclass(frozen=True)
+class CoupledStability:
+    """Coupled stability of a design against one linear environment (continuous time)."""
+
+    stable: bool                 # exact Routh verdict on p(s) (rational arithmetic)
+    abscissa: float              # max Re of the roots of p [1/s] (numerical)
+    omega_dominant: float        # |Im| of the rightmost root [rad/s]
+    stiffness: float
+    damping: float
+
+    def to_dict(self) -> dict:
+        return {"stable": self.stable, "abscissa": self.abscissa,
+                "omega_dominant": self.omega_dominant, "stiffness": self.stiffness,
+                "damping": self.damping}
+
+
+def poles(design: Design, stiffness: float, damping: float = 0.0, forms: dict | None = None,
+          mass: float = 0.0) -> np.ndarray:
+    """Roots of the coupled polynomial (numerical; s scaled to its natural size first)."""
+    c = np.array(coupled_polynomial(design, stiffness, damping, forms=forms, mass=mass), dtype=float)
+    # scale s = sigma t so that the coefficients are balanced (the companion matrix of the
+    # raw coefficients spans > 100 decades); sigma from the geometric mean of the roots.
+    deg = len(c) - 1
+    sigma = (abs(c[0]) / abs(c[-1])) ** (1.0 / deg) if c[0] != 0 else 1.0
+    cs = c * sigma ** np.arange(deg + 1)
+    r = np.roots(cs[::-1] / np.max(np.abs(cs)))
+    return r * sigma
+
+
+def coupled_stability(design: Design, stiffness: float, damping: float = 0.0, *,
+                      exact_forms: dict | None = None, float_forms: dict | None = None,
+                      mass: float = 0.0) -> CoupledStability:
+    """Exact (Routh on the rational coefficients) coupled stability with
+    Z_e = m_e s + B_e + K_e/s.
+
+    ``exact_forms`` / ``float_forms``: precomputed :func:`design_forms` (exact / float).
+    """
+    exact = coupled_polynomial(design, stiffness, damping, exact=True, forms=exact_forms, mass=mass)
+    stable = routh_hurwitz(exact)
+    r = poles(design, stiffness, damping, forms=float_forms, mass=mass)
+    i = int(np.argmax(r.real))
+    return CoupledStability(stable=stable, abscissa=float(r[i].real),
+                            omega_dominant=float(abs(r[i].imag)), stiffness=float(stiffness),
+                            damping=float(damping))
+
+
+def port_model(design: Design) -> PortModel:
+    return PortModel.from_design(design)
+
+
+__all__ = ["Environment", "FREE", "CLAMP", "plant_matrices", "LinearController",
+           "linear_controller", "closed_loop", "closed_loop_matrix", "coupled_polynomial",
+           "coupled_stability", "CoupledStability", "poles", "design_forms"]
+
+
+# --- sampled-data loop (discrete runtime controller, ZOH, delay) ----------------------
+
+
+def controller_state_space(ctrl):
+    """Exact ``(Ac, Bc, Cc, Dc)`` of a linear runtime controller, by probing its step map.
+
+    ``ctrl`` is a :class:`synth.deploy.runtime.Controller` (state: the plain array ``_z`` of its
+    sections).  Its update is linear in ``[state, measurements]``, so one call per basis
+    vector gives the matrices exactly (up to rounding): ``x+ = Ac x + Bc y``,
+    ``u = Cc x + Dc y`` with ``y = [tau_s, omega_m, theta_l, omega_l]``.  The controller
+    is reset afterwards.
+    """
+    z = getattr(ctrl, "_z", None)
+    if z is None:
+        raise TypeError("controller_state_space needs a synth.deploy.runtime.Controller (state array _z)")
+    n = len(z)
+    Ac, Bc = np.zeros((n, n)), np.zeros((n, 4))
+    Cc, Dc = np.zeros(n), np.zeros(4)
+    for j in range(n + 4):
+        ctrl.reset()
+        y = [0.0] * 4
+        if j < n:
+            ctrl._z[j] = 1.0
+        else:
+            y[j - n] = 1.0
+        u = ctrl.step(*y)
+        col = np.array(ctrl._z, dtype=float)
+        if j < n:
+            Ac[:, j], Cc[j] = col, u
+        else:
+            Bc[:, j - n], Dc[j - n] = col, u
+    ctrl.reset()
+    return Ac, Bc, Cc, Dc
+
+
+@lru_cache(maxsize=64)
+def _sampled_plant(plant: Plant, stiffness: float, damping: float, T: float):
+    """ZOH sampling of SEA + bilateral wall (cached: a validation grid reuses few walls)."""
+    from scipy.linalg import expm
+
+    env = Environment("wall", stiffness, damping, 0.0) if stiffness > 0 or damping > 0 else FREE
+    Ap, Bp, out = plant_matrices(plant, env)
+    n = Ap.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ap
+    M[:n, n] = Bp[:, 0]
+    E = expm(M * T)
+    Cy = np.zeros((4, n))
+    Cy[0] = out["tau_s"][0]
+    Cy[1, 1] = Cy[2, 2] = Cy[3, 3] = 1.0
+    return E[:n, :n], E[:n, n], Cy
+
+
+def sampled_coupled_poles(design: Design, ctrl, stiffness: float, damping: float = 0.0,
+                          delay_samples: int = 1, mass: float = 0.0) -> np.ndarray:
+    """Eigenvalues (z-plane) of SEA + bilateral wall (ZOH-sampled exactly) + the discrete
+    runtime controller ``ctrl`` + ``delay_samples`` samples of computation delay.
+
+    The sampling instants see ``y = [tau_s, omega_m, x_l, omega_l]``; ``u[k]`` reaches the
+    motor at sample ``k + delay_samples`` and is held for one period.  Stable iff every
+    |eigenvalue| < 1.
+    """
+    plant = replace(design.plant, J_l=design.plant.J_l + mass) if mass else design.plant
+    Phi, Gam, Cy = _sampled_plant(plant, float(stiffness), float(damping),
+                                  1.0 / float(ctrl.sample_rate_hz))
+    n = Phi.shape[0]
+    Ac, Bc, Cc, Dc = controller_state_space(ctrl)
+    nc, d = Ac.shape[0], int(delay_samples)
+    N = n + nc + d
+    A = np.zeros((N, N))
+    # controller output u[k] = Cc xc + Dc Cy zp
+    u_row = np.concatenate([Dc @ Cy, Cc, np.zeros(d)])
+    A[:n, :n] = Phi
+    A[n:n + nc, :n] = Bc @ Cy
+    A[n:n + nc, n:n + nc] = Ac
+    if d == 0:
+        A[:n] += np.outer(Gam, u_row)
+    else:
+        A[:n, n + nc + d - 1] = Gam          # the oldest queued command is applied now
+        A[n + nc] = u_row                    # queue: q0[k+1] = u[k], q_i[k+1] = q_{i-1}[k]
+        for i in range(1, d):
+            A[n + nc + i, n + nc + i - 1] = 1.0
+    return np.linalg.eigvals(A)

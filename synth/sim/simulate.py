@@ -1,0 +1,580 @@
+"""Time-domain simulation of the SEA with the discrete runtime controller (``docs/simulation.md``).
+
+Plant (signs of :mod:`synth.model.derive`): motor ``J_m w_m' = u - B_m w_m - N tau_s + d``,
+spring ``tau_s = K (x_l + N theta_m)``, load ``J_l w_l' = tau_e - B_l w_l - tau_s`` with the
+load position ``x_l`` and velocity ``w_l`` positive into the actuator and ``tau_e`` the
+environment force on the load (:mod:`synth.sim.closedloop` has the matrices).
+
+Integration.  Between two control samples the motor torque is held (zero-order hold).
+Each sample period is cut into ``substeps`` equal substeps; in each, the contact mode
+(wall or hammer in contact or not) and the Coulomb friction torque are fixed from the
+state at the substep's start, and the then-linear plant is advanced *exactly* by its
+matrix exponential (zero-order-hold discretisation of ``[A B; 0 0]``, cached per mode).
+So the only integration error is the timing of contact/friction switches (at most one
+substep, 0.1 ms at 1 kHz and the default 10 substeps); no stiffness limit applies.
+
+Controller.  ``runtime``: :class:`synth.deploy.runtime.Controller` (the deployed difference
+equations) called once per sample with ``(tau_s, omega_m, theta_l - x_ref, omega_l)``
+measured at the sample instant; its output reaches the motor ``delay_samples`` samples
+later and is held for one sample.  ``continuous``: the ideal continuous controller
+(:func:`synth.sim.closedloop.linear_controller`) integrated exactly with the plant.
+
+The impedance reference is a position ``x_ref`` (``tau_ref = K_imp (x_l - x_ref) + B_imp w_l``):
+a reference step is a step of ``x_ref``, fed to the runtime controller as a shifted
+``theta_l``.
+
+Passivity observer (Hannaford & Ryu 2002): ``E_load(t) = int tau_e w_l dt`` (energy
+into the SEA at the load port) and ``E_spring(t) = int tau_s w_l dt`` (at the spring
+port), by the trapezoidal rule on the substep grid.  Starting from rest, a port that is
+passive has ``E(t) >= 0`` for all t.
+
+Stability detector: see :class:`synth.spec.simulation.DetectorSpec` and :func:`detect`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from .closedloop import Environment, FREE, CLAMP, closed_loop, plant_matrices
+from ..errors import SynthError
+from ..model.core import Design
+from ..spec.simulation import DetectorSpec, SimulationSpec, parse_simulation
+
+
+class SimulationError(SynthError):
+    """A simulation cannot be set up (bad scenario for this design, ...)."""
+
+
+# --- exact discretisation per mode --------------------------------------------------
+
+def _zoh(A, B, h):
+    n, m = A.shape[0], B.shape[1]
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm(M * h)
+    return E[:n, :n].copy(), E[:n, n:].copy()
+
+
+@dataclass
+class _Mode:
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Ah: np.ndarray     # half-substep transition (Simpson midpoint of the energy integrals)
+    Bh: np.ndarray
+    O: np.ndarray      # outputs [tau_s, tau_e, u] over the state
+    Ow: np.ndarray     # ... over the inputs
+
+
+# --- scenario setup -----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Scenario:
+    """Environment modes and reference of one scenario (built by :func:`build_scenario`)."""
+
+    name: str
+    contact: Environment | None     # environment in contact (None: never)
+    free: Environment               # environment out of contact
+    unilateral: bool
+    x0: tuple                       # initial plant state [theta_m, w_m, x_l, w_l (, x_h, v_h)]
+    x_ref_before: float
+    x_ref_after: float
+    step_time: float
+    wall_position: float | None
+    force_scale: float              # [N] a priori size of the forces (detector thresholds)
+
+
+def build_scenario(design: Design, sim: SimulationSpec, name: str | None = None) -> Scenario:
+    name = name or sim.scenario
+    g, p = design.gains, design.plant
+    if name == "collision":
+        c = sim.collision
+        xw = -c.gap_m
+        wall = Environment("wall", c.wall_stiffness_N_per_m, c.wall_damping_Ns_per_m, xw)
+        scale = max(g.K_imp * (c.gap_m + c.depth_m), 1e-3)
+        return Scenario(name, wall, FREE, c.unilateral, (0.0, 0.0, 0.0, 0.0), 0.0,
+                        -(c.gap_m + c.depth_m), c.step_time_s, xw, scale)
+    if name == "hammer":
+        h = sim.hammer
+        env = Environment("hammer", h.contact_stiffness_N_per_m, h.contact_damping_Ns_per_m,
+                          0.0, h.mass_kg)
+        free = Environment("hammer", 0.0, 0.0, 0.0, h.mass_kg)
+        m_red = h.mass_kg * p.J_l / (h.mass_kg + p.J_l)
+        scale = h.velocity_m_per_s * math.sqrt(h.contact_stiffness_N_per_m * m_red)
+        x_h0 = -h.velocity_m_per_s * h.impact_time_s
+        return Scenario(name, env, free, True, (0.0, 0.0, 0.0, 0.0, x_h0, h.velocity_m_per_s),
+                        0.0, 0.0, 0.0, None, scale)
+    if name == "fixed_load":
+        f = sim.fixed_load
+        if g.K_imp <= 0:
+            raise SimulationError("fixed_load: needs K_imp > 0 (the torque step is a step of "
+                                  "the impedance reference position)")
+        return Scenario(name, None, CLAMP, False, (0.0, 0.0, 0.0, 0.0), 0.0,
+                        -f.torque_step_N / g.K_imp, f.step_time_s, None, abs(f.torque_step_N))
+    raise SimulationError(f"unknown scenario {name!r}")
+
+
+# --- result ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Verdict:
+    """Outcome of the stability detector (``docs/simulation.md``, "Detector")."""
+
+    stable: bool
+    kind: str                   # stable | growing | sustained | divergent
+    amplitude_ratio: float      # A2 / A1 over the two tail halves
+    tail_amplitude: float       # A2 [N] (RMS of the detrended tail of tau_s)
+    threshold: float            # amplitude_tol * force scale [N]
+    oscillation_hz: float       # dominant frequency of the detrended tail [Hz]
+    tail_s: float = math.nan    # length of the tail examined [s]
+    periods_per_half: float = math.nan  # periods of oscillation_hz in each half (< 1: unresolved)
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class SimResult:
+    scenario: str
+    design: Design
+    controller: str
+    sample_rate_hz: float
+    delay_samples: int
+    substeps: int
+    t: np.ndarray               # substep grid [s]
+    series: dict                # name -> array on t
+    verdict: Verdict
+    energy: dict                # {"load": array, "spring": array} [J] on t
+    energy_tolerance: float
+    metrics: dict = field(default_factory=dict)
+    wall_position: float | None = None
+    wall_unilateral: bool = True
+    work: dict = field(default_factory=dict)   # motor, disturbance, dissipated, balance_residual
+
+    @property
+    def energy_test_valid(self) -> bool:
+        """E < 0 is a passivity violation only if nothing but the environment supplies
+        energy: the reference is constant and there is no step disturbance torque
+        (Coulomb and viscous friction only dissipate)."""
+        return self.reference_constant and not self.disturbance_source
+
+    disturbance_source: bool = False
+
+    @property
+    def reference_constant(self) -> bool:
+        """True if x_ref never changed: only then is E < 0 a passivity violation (a
+        reference step makes the actuator a source of energy)."""
+        return bool(np.all(self.series["x_ref"] == self.series["x_ref"][0]))
+
+    @property
+    def energy_min(self) -> dict:
+        return {k: float(np.min(v)) for k, v in self.energy.items()}
+
+    @property
+    def passivity_violated(self) -> dict:
+        return {k: bool(np.min(v) < -self.energy_tolerance) for k, v in self.energy.items()}
+
+    def to_dict(self) -> dict:
+        g = self.design.gains
+        return {
+            "scenario": self.scenario,
+            "stable": self.verdict.stable,
+            "peak_force": self.metrics.get("peak_force"),
+            "energy_min": self.energy_min,
+            "energy_negative": self.passivity_violated,
+            "energy_test_valid": self.energy_test_valid,
+            "energy_tolerance_J": self.energy_tolerance,
+            "verdict": self.verdict.to_dict(),
+            "metrics": self.metrics,
+            "controller": self.controller,
+            "sample_rate_hz": self.sample_rate_hz,
+            "delay_samples": self.delay_samples,
+            "substeps": self.substeps,
+            "structure": self.design.structure.label,
+            "gains": {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "K_imp": g.K_imp,
+                      "B_imp": g.B_imp, "q_damping": g.q_damping},
+        }
+
+    def save_npz(self, path) -> None:
+        arrays = {"t": self.t, **self.series, "energy_load": self.energy["load"],
+                  "energy_spring": self.energy["spring"]}
+        np.savez_compressed(path, **arrays)
+
+
+# --- the simulation loop ----------------------------------------------------------
+
+def simulate(design: Design, sim=None, *, scenario: str | None = None, controller=None,
+             sample_rate_hz: float | None = None, delay_samples: int | None = None) -> SimResult:
+    """Simulate ``design`` in one scenario of the ``simulation:`` spec ``sim``.
+
+    ``controller``: an object with ``step(tau_s, omega_m, theta_l, omega_l) -> u`` and
+    ``reset()`` (e.g. :class:`synth.deploy.runtime.Controller`); default: built from ``design``
+    at ``sample_rate_hz`` (``sim.sample_rate_hz``, else 1 kHz) unless ``sim.controller`` is
+    ``continuous``.  ``controller=False`` simulates the bare mechanics (u = 0).
+    """
+    sim = parse_simulation(sim)
+    sc = build_scenario(design, sim, scenario)
+    fs = sample_rate_hz or sim.sample_rate_hz or getattr(controller, "sample_rate_hz", None) or 1000.0
+    delay = delay_samples if delay_samples is not None else (
+        sim.delay_samples if sim.delay_samples is not None else 1)
+    mode_name = "continuous" if (controller is None and sim.controller == "continuous") else (
+        "none" if controller is False else "runtime")
+    if mode_name == "runtime" and controller is None:
+        from ..deploy.runtime import Controller
+        controller = Controller.from_design(design, sample_rate_hz=fs, delay_samples=delay)
+    if mode_name == "runtime":
+        fs = float(getattr(controller, "sample_rate_hz", fs))
+    T = 1.0 / fs
+    nsub = sim.substeps
+    h = T / nsub
+    n_samples = int(round(sim.duration_s * fs))
+    dist = sim.disturbance
+    p = design.plant
+
+    envs = {False: sc.free, True: sc.contact}
+    modes = {}
+    jump = None
+    for contact, env in envs.items():
+        if env is None:
+            continue
+        if mode_name == "continuous":
+            A, B, out = closed_loop(design, env, dist.viscous_Nms_per_rad)
+            # inputs [d, 1, x_ref]
+            O = np.vstack([out["tau_s"][0], out["tau_e"][0], out["u"][0]])
+            Ow = np.vstack([out["tau_s"][1], out["tau_e"][1], out["u"][1]])
+            jump = out["u_impulse"] * out["ref_impulse"]
+        else:
+            A, B, out = plant_matrices(p, env, dist.viscous_Nms_per_rad)
+            # inputs [u, d, 1]
+            O = np.vstack([out["tau_s"][0], out["tau_e"][0], np.zeros(A.shape[0])])
+            Ow = np.vstack([out["tau_s"][1], out["tau_e"][1], [1.0, 0.0, 0.0]])
+        Ad, Bd = _zoh(A, B, h)
+        Ah, Bh = _zoh(A, B, 0.5 * h)
+        modes[contact] = _Mode(Ad, Bd, Ah, Bh, O, Ow)
+    nz = modes[False].Ad.shape[0]
+    z = np.zeros(nz)
+    z[:len(sc.x0)] = sc.x0
+    if controller not in (None, False):
+        controller.reset()
+
+    n_t = n_samples * nsub + 1
+    t = np.arange(n_t) * h
+    hammer = sc.contact is not None and sc.contact.kind == "hammer"
+    # one row per grid point: theta_m w_m x_l w_l tau_s tau_e u d x_ref contact (x_h)
+    cols = ["theta_m", "w_m", "x_l", "w_l", "tau_s", "tau_e", "u", "d", "x_ref", "contact"]
+    if hammer:
+        cols.append("x_h")
+    R = np.zeros((n_t, len(cols)))
+    # energy integrals (Simpson per substep on the exact midpoint state): load port,
+    # spring port, motor work int u w_m, disturbance work int d w_m, viscous dissipation
+    en = np.zeros((n_t, 5))
+    b_m_tot = p.B_m + dist.viscous_Nms_per_rad
+    B_l = p.B_l
+    for mo in modes.values():
+        # one matrix-vector product per substep gives z1, zm and the outputs at z0, zm, z1
+        O, Ow = mo.O, mo.Ow
+        mo.G = np.vstack([np.hstack([mo.Ad, mo.Bd]), np.hstack([mo.Ah, mo.Bh]),
+                          np.hstack([O, Ow]), np.hstack([O @ mo.Ah, O @ mo.Bh + Ow]),
+                          np.hstack([O @ mo.Ad, O @ mo.Bd + Ow])])
+    u_queue = [0.0] * delay
+    diverged = False
+    lim = sim.detector.divergence_factor * sc.force_scale
+    Ks, KN = p.K, p.K * p.N
+    env = sc.contact
+    kind = env.kind if env is not None else None
+    unilateral = sc.unilateral
+    xv = np.zeros(nz + 3)
+    xv[:nz] = z
+    i = 0
+    xr_prev = sc.x_ref_before
+    u_apply = 0.0
+    cstep, ctime, coul, band = dist.step_Nm, dist.step_time_s, dist.coulomb_Nm, dist.coulomb_band_rad_per_s
+    h6 = h / 6.0
+    o1 = None
+    for k in range(n_samples):
+        tk = k * T
+        xr = sc.x_ref_after if tk >= sc.step_time else sc.x_ref_before
+        if jump is not None and k > 0 and xr != xr_prev:
+            xv[:nz] += jump * (xr - xr_prev)   # the impulse of K_d s tau_ref at a reference step
+        xr_prev = xr
+        if mode_name == "runtime":
+            tau_s_meas = Ks * xv[2] + KN * xv[0]
+            u_queue.append(controller.step(tau_s_meas, xv[1], xv[2] - xr, xv[3]))
+            u_apply = u_queue.pop(0)
+        for j in range(nsub):
+            if kind is None:
+                contact = False
+            elif kind == "wall":
+                pen = env.position - xv[2]
+                contact = (not unilateral) or (pen > 0.0 and env.stiffness * pen - env.damping * xv[3] > 0.0)
+            else:
+                pen = xv[4] - xv[2]
+                contact = pen > 0.0 and env.stiffness * pen + env.damping * (xv[5] - xv[3]) > 0.0
+            m = modes[contact]
+            dval = cstep if tk + j * h >= ctime else 0.0
+            if coul > 0.0:
+                dval -= coul * max(-1.0, min(1.0, xv[1] / band))
+            if mode_name == "continuous":
+                xv[nz], xv[nz + 1], xv[nz + 2] = dval, 1.0, xr
+            else:
+                xv[nz], xv[nz + 1], xv[nz + 2] = u_apply, dval, 1.0
+            v = m.G @ xv
+            z1, zm = v[:nz], v[nz:2 * nz]
+            o0, om, o1 = v[2 * nz:2 * nz + 3], v[2 * nz + 3:2 * nz + 6], v[2 * nz + 6:]
+            wl0, wm0, wlm, wmm, wl1, wm1 = xv[3], xv[1], zm[3], zm[1], z1[3], z1[1]
+            row = R[i]
+            row[:4] = xv[:4]
+            row[4], row[5], row[6], row[7], row[8], row[9] = o0[0], o0[1], o0[2], dval, xr, contact
+            if hammer:
+                row[10] = xv[4]
+            e0, e1 = en[i], en[i + 1]
+            e1[0] = e0[0] + h6 * (o0[1] * wl0 + 4.0 * om[1] * wlm + o1[1] * wl1)
+            e1[1] = e0[1] + h6 * (o0[0] * wl0 + 4.0 * om[0] * wlm + o1[0] * wl1)
+            e1[2] = e0[2] + h6 * (o0[2] * wm0 + 4.0 * om[2] * wmm + o1[2] * wm1)
+            e1[3] = e0[3] + h6 * dval * (wm0 + 4.0 * wmm + wm1)
+            e1[4] = e0[4] + h6 * (B_l * (wl0 * wl0 + 4.0 * wlm * wlm + wl1 * wl1)
+                                  + b_m_tot * (wm0 * wm0 + 4.0 * wmm * wmm + wm1 * wm1))
+            xv[:nz] = z1
+            i += 1
+        tau_now = Ks * xv[2] + KN * xv[0]
+        if not np.all(np.isfinite(xv)) or abs(tau_now) > lim:
+            diverged = True
+            break
+    # the last grid point: the state after the last substep, outputs of that substep's mode
+    row = R[i]
+    row[:4] = xv[:4]
+    if o1 is not None:
+        row[4], row[5], row[6] = o1[0], o1[1], o1[2]
+    row[7], row[8], row[9] = R[i - 1, 7] if i else 0.0, R[i - 1, 8] if i else 0.0, R[i - 1, 9] if i else 0.0
+    if hammer:
+        row[10] = xv[4]
+    n_used = i + 1
+    t = t[:n_used]
+    rec = {c: R[:n_used, q].copy() for q, c in enumerate(cols)}
+    en = en[:n_used].T
+    verdict = detect(t[::nsub], rec["tau_s"][::nsub], sc.force_scale, sim.detector, diverged)
+    res = SimResult(sc.name, design, mode_name, fs, delay, nsub, t, rec, verdict,
+                    {"load": en[0], "spring": en[1]}, sim.energy_tolerance_J,
+                    wall_position=sc.wall_position, wall_unilateral=sc.unilateral)
+    res.disturbance_source = dist.step_Nm != 0.0
+    res.work = {"motor": en[2], "disturbance": en[3], "dissipated": en[4]}
+    stored = 0.5 * (p.J_l * rec["w_l"] ** 2 + p.J_m * rec["w_m"] ** 2 + rec["tau_s"] ** 2 / p.K)
+    # energy balance of the SEA: in at the load port + motor + disturbance work
+    #   = stored (kinetic + spring) + viscous dissipation
+    res.work["balance_residual"] = en[0] + en[2] + en[3] - stored - en[4]
+    res.metrics.update(_metrics(res, sc, sim))
+    res.metrics["energy_balance_residual_J"] = float(np.max(np.abs(res.work["balance_residual"])))
+    return res
+
+
+# --- detector and metrics -------------------------------------------------------
+
+def _detrended_rms(t, y):
+    if len(y) < 3:
+        return 0.0, y - np.mean(y)
+    A = np.vstack([t - t.mean(), np.ones_like(t)]).T
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    r = y - A @ coef
+    return float(np.sqrt(np.mean(r * r))), r
+
+
+def detect(t, y, force_scale: float, det: DetectorSpec, diverged: bool = False) -> Verdict:
+    """Stability verdict from a force signal ``y`` sampled at times ``t`` (module docs).
+
+    Divergence: non-finite values, or |y| > ``divergence_factor * force_scale``.  Else the
+    tail (last ``tail_fraction`` of the run, at least ``min_tail_s``, at most half the run)
+    (lengthened to ``2 periods_per_half`` periods of the dominant oscillation of the run's
+    second half) is cut in two halves with detrended RMS A1, A2.  ``growing`` if A2 > threshold and
+    A2 >= ``growth_ratio`` A1; ``sustained`` if A2 > threshold and A2 >= ``sustain_ratio``
+    A1; ``stable`` otherwise (threshold = ``amplitude_tol * force_scale``).
+    """
+    thr = det.amplitude_tol * force_scale
+    finite = np.isfinite(y)
+    if diverged or not np.all(finite) or np.max(np.abs(y)) > det.divergence_factor * force_scale:
+        # the frequency of what diverged: the last min_tail_s of the finite samples
+        tf, yf = t[finite], y[finite]
+        sel = tf >= tf[-1] - det.min_tail_s if len(tf) else tf > 0
+        f_osc = _dominant_hz(tf[sel], _detrended_rms(tf[sel], yf[sel])[1]) if np.sum(sel) > 8 else math.nan
+        return Verdict(False, "divergent", math.inf, math.inf, thr, f_osc, math.nan, math.nan)
+    dur = t[-1] - t[0]
+    late = t >= t[0] + 0.5 * dur
+    f_late = _dominant_hz(t[late], _detrended_rms(t[late], y[late])[1])
+    tail = max(det.tail_fraction * dur, det.min_tail_s)
+    if f_late > 0:
+        tail = max(tail, 2.0 * det.periods_per_half / f_late)
+    tail = min(tail, 0.5 * dur)
+    sel = t >= t[-1] - tail
+    tt, yy = t[sel], y[sel]
+    half = len(tt) // 2
+    a1, _ = _detrended_rms(tt[:half], yy[:half])
+    a2, r2 = _detrended_rms(tt[half:], yy[half:])
+    _, r = _detrended_rms(tt, yy)
+    ratio = a2 / a1 if a1 > 0 else (math.inf if a2 > 0 else 1.0)
+    f_osc = _dominant_hz(tt, r)
+    periods = 0.5 * tail * f_osc if f_osc == f_osc else math.nan
+    if a2 > thr and ratio >= det.growth_ratio:
+        kind = "growing"
+    elif a2 > thr and ratio >= det.sustain_ratio:
+        kind = "sustained"
+    else:
+        kind = "stable"
+    return Verdict(kind == "stable", kind, float(ratio), float(a2), float(thr), f_osc,
+                   float(tail), float(periods))
+
+
+def _dominant_hz(t, r):
+    if len(r) < 8:
+        return math.nan
+    dt = t[1] - t[0]
+    nfft = 1 << int(math.ceil(math.log2(len(r) * 8)))
+    spec = np.abs(np.fft.rfft(r * np.hanning(len(r)), nfft))
+    spec[0] = 0.0
+    k = int(np.argmax(spec))
+    return float(k / (nfft * dt))
+
+
+def _settling_time(t, y, t0, band):
+    """First time after t0 from which y stays within band*|final| of its final value."""
+    sel = t >= t0
+    tt, yy = t[sel], y[sel]
+    if len(yy) < 10:
+        return None
+    final = float(np.mean(yy[-max(len(yy) // 20, 1):]))
+    tol = band * max(abs(final), 1e-12)
+    out = np.nonzero(np.abs(yy - final) > tol)[0]
+    if len(out) == 0:
+        return 0.0
+    if out[-1] == len(yy) - 1:
+        return None
+    return float(tt[out[-1] + 1] - t0)
+
+
+def _metrics(res: SimResult, sc: Scenario, sim: SimulationSpec) -> dict:
+    s = res.series
+    t = res.t
+    m = {"force_scale": sc.force_scale,
+         "peak_spring_force": float(np.max(np.abs(s["tau_s"]))),
+         "peak_force": float(np.max(np.abs(s["tau_e"]))),
+         "final_spring_force": float(s["tau_s"][-1])}
+    band = sim.detector.settle_band
+    stable = res.verdict.stable
+    if sc.name == "collision":
+        idx = np.nonzero(s["contact"] > 0)[0]
+        m["first_contact_s"] = float(t[idx[0]]) if len(idx) else None
+        m["max_penetration_m"] = float(max(0.0, np.max(sc.wall_position - s["x_l"])))
+        m["contact_losses"] = int(np.sum(np.diff(s["contact"]) < 0)) if len(idx) else 0
+        m["settling_time_s"] = (_settling_time(t, s["tau_e"], m["first_contact_s"], band)
+                                if stable and len(idx) else None)
+    elif sc.name == "hammer":
+        m["impacts"] = int(np.sum(np.diff(s["contact"]) > 0))
+        m["settling_time_s"] = None
+    elif sc.name == "fixed_load":
+        step = sim.fixed_load
+        m["peak_force"] = m["peak_spring_force"]
+        m["settling_time_s"] = _settling_time(t, s["tau_s"], step.step_time_s, band) if stable else None
+        m.update(_step_metrics(res, step.step_time_s, step.torque_step_N))
+    return m
+
+
+def _step_metrics(res: SimResult, t0: float, amp: float) -> dict:
+    """Rise time, overshoot and the tracking bandwidth measured from the step response."""
+    from ..certification.metrics import torque_bandwidth
+
+    nsub = res.substeps
+    t = res.t[::nsub]
+    y = res.series["tau_s"][::nsub] / amp
+    sel = t >= t0
+    tt, yy = t[sel] - t0, y[sel]
+    out = {}
+    final = float(np.mean(yy[-max(len(yy) // 20, 1):]))
+    out["dc_gain"] = final
+    try:
+        t10 = tt[np.nonzero(yy >= 0.1 * final)[0][0]]
+        t90 = tt[np.nonzero(yy >= 0.9 * final)[0][0]]
+        out["rise_time_s"] = float(t90 - t10)
+    except IndexError:
+        out["rise_time_s"] = None
+    out["overshoot_pct"] = float(max(0.0, (np.max(yy) - final) / abs(final) * 100)) if final else None
+    # measured frequency response: the step response's increments are the impulse response
+    if res.verdict.stable and len(yy) > 16:
+        imp = np.diff(np.concatenate([[0.0], yy]))
+        nfft = 16 * (1 << int(math.ceil(math.log2(len(imp)))))  # zero padding: the step has settled
+        H = np.fft.rfft(imp, nfft)
+        f = np.fft.rfftfreq(nfft, t[1] - t[0])
+        mag = np.abs(H)
+        below = np.nonzero(mag < abs(mag[0]) / math.sqrt(2.0))[0]
+        out["bandwidth_hz_measured"] = float(f[below[0]]) if len(below) else None
+    else:
+        out["bandwidth_hz_measured"] = None
+    try:
+        bw = torque_bandwidth(res.design)
+        out["bandwidth_hz_continuous"] = float(bw.f_hz)
+    except Exception:  # noqa: BLE001 - an undefined continuous bandwidth is reported as None
+        out["bandwidth_hz_continuous"] = None
+    return out
+
+
+# --- plot -----------------------------------------------------------------------------
+
+def plot(res: SimResult, path) -> None:
+    """A four-panel figure: positions, forces, motor torque, passivity-observer energies."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s, t = res.series, res.t
+    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    ax[0].plot(t, s["x_l"] * 1e3, label="load position $x_l$")
+    ax[0].plot(t, s["x_ref"] * 1e3, "--", label="impedance reference $x_{ref}$")
+    if res.wall_position is not None:
+        ax[0].axhline(res.wall_position * 1e3, color="k", lw=2,
+                      label="wall surface" if res.wall_unilateral else "wall rest position (bilateral)")
+    if "x_h" in s:
+        ax[0].plot(t, s["x_h"] * 1e3, ":", label="hammer position")
+        lo, hi = np.min(s["x_l"]), np.max(s["x_l"])
+        pad = max(hi - lo, 1e-6)
+        ax[0].set_ylim((lo - pad) * 1e3, (hi + pad) * 1e3)
+    ax[0].set_ylabel("position [mm]\n(+ into actuator)")
+    ax[0].legend(loc="best", fontsize=8)
+    ax[1].plot(t, s["tau_s"], label=r"spring force $\tau_s$")
+    ax[1].plot(t, s["tau_e"], label=r"environment force $\tau_e$", alpha=0.8)
+    ax[1].set_ylabel("force [N]")
+    ax[1].legend(loc="best", fontsize=8)
+    ax[2].plot(t, s["u"] * 1e3, label="motor torque $u$ (applied)")
+    if np.any(s["d"] != 0):
+        ax[2].plot(t, s["d"] * 1e3, label="disturbance $d$")
+    ax[2].set_ylabel("torque [mN m]")
+    ax[2].legend(loc="best", fontsize=8)
+    ax[3].plot(t, res.energy["load"], label=r"load port $\int \tau_e \omega_l\,dt$")
+    ax[3].plot(t, res.energy["spring"], label=r"spring port $\int \tau_s \omega_l\,dt$")
+    ax[3].axhline(0.0, color="k", lw=0.8)
+    ax[3].axhline(-res.energy_tolerance, color="r", lw=0.8, ls=":", label="tolerance")
+    ax[3].set_ylabel("PO energy [J]")
+    ax[3].set_xlabel("time [s]")
+    ax[3].legend(loc="best", fontsize=8)
+    v = res.verdict
+    g = res.design.gains
+    em = res.energy_min
+    fig.suptitle(
+        f"{res.scenario}: {res.design.structure.label}, K_p={g.K_p:g}, K_d={g.K_d:g} s, "
+        f"f_dob={g.f_dob_hz:g} Hz, K_imp={g.K_imp:.4g} N/m, B_imp={g.B_imp:g} N s/m\n"
+        f"{res.controller} controller at {res.sample_rate_hz:g} Hz, delay {res.delay_samples}  |  "
+        f"verdict: {v.kind.upper()}  |  peak force {res.metrics.get('peak_force', 0):.4g} N  |  "
+        f"min E: load {em['load']:.3g} J, spring {em['spring']:.3g} J", fontsize=9)
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def sim_spec_of(spec) -> SimulationSpec:
+    """The validated ``simulation:`` mapping of a :class:`synth.spec.problem.ProblemSpec`."""
+    return parse_simulation(spec.simulation, getattr(spec, "name", ""))
+
+
+__all__ = ["simulate", "detect", "plot", "SimResult", "Verdict", "Scenario", "build_scenario",
+           "SimulationError", "sim_spec_of"]

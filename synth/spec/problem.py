@@ -1,0 +1,561 @@
+"""Problem spec: YAML -> validated, frozen :class:`ProblemSpec` (pydantic).
+
+Keys use the paper's symbols; see ``docs/spec.md`` for every key, unit and default.
+A number fixes a controller parameter, a two-element list ``[lo, hi]`` leaves it free.
+Invalid input raises :class:`synth.errors.SpecError` with one line naming the field.
+"""
+from __future__ import annotations
+
+import hashlib
+import re
+import math
+from pathlib import Path
+from typing import Any, Literal, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ..errors import SpecError
+from ..model.core import ARCHITECTURES, FEEDFORWARDS, Plant, Structure
+
+FREE_PARAMS = ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+def _finite(v: float, what: str = "value") -> float:
+    if isinstance(v, bool):
+        raise ValueError("must be a number, not a boolean")
+    if not math.isfinite(v):
+        raise ValueError("must be finite (got NaN or inf)")
+    return v
+
+
+class Nominal(_Strict):
+    J_m: float | None = Field(None, description="nominal motor inertia [kg m^2]")
+    B_m: float | None = Field(None, description="nominal motor damping [N m s/rad]")
+
+    @field_validator("J_m", "B_m", mode="before")
+    @classmethod
+    def _num(cls, v):
+        return _number(v)
+
+    @field_validator("J_m", "B_m")
+    @classmethod
+    def _pos(cls, v):
+        if v is None:
+            return v
+        _finite(v)
+        if v <= 0:
+            raise ValueError("must be positive")
+        return v
+
+
+def _number(v):
+    """Accept only int/float (and None, for optional fields) before pydantic's lax coercion
+    would turn strings, booleans or bytes (YAML ``!!binary``) into numbers."""
+    if v is None:
+        return v
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"must be a number, got {type(v).__name__} {_short(v)}")
+    if isinstance(v, int):
+        try:
+            float(v)
+        except OverflowError:
+            raise ValueError("is too large a number (check the units)") from None
+    return v
+
+
+def _short(v) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+class PlantSpec(_Strict):
+    J_m: float = Field(description="motor inertia [kg m^2]")
+    B_m: float = Field(description="motor damping [N m s/rad]")
+    J_l: float = Field(description="load inertia in spring coordinates [kg]")
+    B_l: float = Field(description="load damping in spring coordinates [N s/m]")
+    K: float = Field(description="spring stiffness [N/m]")
+    N: float = Field(description="inverse gear ratio: spring deflection per motor angle [m/rad]")
+    nominal: Nominal = Field(default_factory=Nominal)
+
+    @field_validator("J_m", "B_m", "J_l", "B_l", "K", "N", mode="before")
+    @classmethod
+    def _num(cls, v):
+        return _number(v)
+
+    @field_validator("J_m", "B_m", "J_l", "B_l", "K", "N")
+    @classmethod
+    def _pos(cls, v):
+        _finite(v)
+        if v <= 0:
+            raise ValueError("must be positive")
+        return _supported(v)
+
+    def to_plant(self) -> Plant:
+        return Plant(J_m=self.J_m, B_m=self.B_m, J_l=self.J_l, B_l=self.B_l, K=self.K, N=self.N,
+                     Jh_m=self.nominal.J_m, Bh_m=self.nominal.B_m)
+
+
+Param = Union[float, tuple[float, float]]
+
+
+class Bound(_Strict):
+    """A fixed value (lo == hi) or a closed interval."""
+
+    lo: float
+    hi: float
+
+    @property
+    def fixed(self) -> bool:
+        return self.lo == self.hi
+
+
+class ControllerSpec(_Strict):
+    architecture: tuple[str, ...] = Field(description="none | dobm | dobt, or a list")
+    feedforward: tuple[str, ...] = Field(("zero",), description="zero | original | proposed, or a list")
+    gain_convention: Literal["normalized", "raw"] = "normalized"
+    q_damping: float = Field(1.0, description="damping ratio zeta of the 2nd-order low-pass Q")
+    K_p: Any = Field(description="proportional torque gain [-]")
+    K_d: Any = Field(description="derivative torque gain [s]")
+    # validate_default: an omitted key must become a Bound like a given one
+    f_dob_hz: Any = Field(50.0, validate_default=True, description="Q-filter cutoff [Hz]")
+    B_imp: Any = Field(0.0, validate_default=True, description="impedance damping [N s/m]")
+    K_imp: Any = Field(description="impedance stiffness [N/m]")
+
+    @field_validator("architecture", "feedforward", mode="before")
+    @classmethod
+    def _listify(cls, v, info):
+        allowed = ARCHITECTURES if info.field_name == "architecture" else FEEDFORWARDS
+        if isinstance(v, str):
+            v = [v]
+        if not isinstance(v, (list, tuple)):
+            raise ValueError(f"must be one of {', '.join(allowed)} or a list of them")
+        if len(v) == 0:
+            raise ValueError("must not be empty")
+        out = []
+        for item in v:
+            if not isinstance(item, str) or item not in allowed:
+                raise ValueError(f"unknown value {_short(item)}; expected one of {', '.join(allowed)}")
+            if item in out:
+                raise ValueError(f"{item!r} is listed twice")
+            out.append(item)
+        return tuple(out)
+
+    @field_validator("q_damping", mode="before")
+    @classmethod
+    def _qd_num(cls, v):
+        return _number(v)
+
+    @field_validator("q_damping")
+    @classmethod
+    def _qd(cls, v):
+        _finite(v)
+        if v <= 0:
+            raise ValueError("must be positive (Q must be a stable filter)")
+        return _supported(v)
+
+    @field_validator("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp", mode="before")
+    @classmethod
+    def _bound(cls, v, info):
+        name = info.field_name
+        if isinstance(v, (list, tuple)):
+            if len(v) != 2:
+                raise ValueError("a range must be [lo, hi] with two numbers")
+            lo, hi = (_finite(float(_number(e))) if _isnum(e) else _bad(e) for e in v)
+        elif _isnum(v):
+            lo = hi = _finite(float(_number(v)))
+        else:
+            raise ValueError(f"must be a number or [lo, hi], got {type(v).__name__} {_short(v)}")
+        if lo > hi:
+            raise ValueError(f"lo > hi ({lo:g} > {hi:g})")
+        positive = name in ("f_dob_hz",)
+        if positive and lo <= 0:
+            raise ValueError("must be positive")
+        if positive:
+            _supported(lo)
+        if lo < 0:
+            raise ValueError("must be non-negative")
+        if hi > SUPPORTED_MAX:
+            raise ValueError("is outside the supported range (<= 1e15)")
+        return Bound(lo=lo, hi=hi)
+
+    def structures(self) -> list[Structure]:
+        """Distinct (architecture, feedforward) pairs in spec order."""
+        out, seen = [], set()
+        for a in self.architecture:
+            for f in self.feedforward:
+                s = Structure(a, f, self.gain_convention)
+                if (a, f) not in seen:
+                    seen.add((a, f))
+                    out.append(s)
+        return out
+
+    def bound(self, name: str) -> Bound:
+        return getattr(self, name)
+
+    def free_parameters(self) -> list[str]:
+        return [n for n in FREE_PARAMS if not self.bound(n).fixed]
+
+
+#: supported range of positive physical values and rates (and upper end for gains that may
+#: be 0): beyond it the filters and polynomial coefficients over/underflow.  Gain files
+#: (synth.gainfile) enforce the same range.
+SUPPORTED_MIN, SUPPORTED_MAX = 1e-15, 1e15
+
+
+def supported_range_text(lo: float = SUPPORTED_MIN) -> str:
+    """'[1e-15, 1e15]' (or with another lower end, e.g. 0) for error messages."""
+    def e(v):
+        return "0" if v == 0 else f"{v:.0e}".replace("e+", "e").replace("e0", "e")
+    return f"[{e(lo)}, {e(SUPPORTED_MAX)}]"
+
+
+def _supported(v: float) -> float:
+    """``v`` if inside [SUPPORTED_MIN, SUPPORTED_MAX], else a ValueError naming the range."""
+    if v > SUPPORTED_MAX or v < SUPPORTED_MIN:
+        raise ValueError(f"is outside the supported range {supported_range_text()} "
+                         "(check the units)")
+    return v
+
+
+def _isnum(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _bad(e):
+    raise ValueError(f"range entries must be numbers, got {type(e).__name__} {_short(e)}")
+
+
+class SafetySpec(_Strict):
+    port: Literal["load", "spring"] = "load"
+    margin: float = Field(0.0, description="required excess of passivity [N s/m]")
+
+    @field_validator("margin", mode="before")
+    @classmethod
+    def _m(cls, v):
+        v = _number(v)
+        return v
+
+    @field_validator("margin")
+    @classmethod
+    def _mf(cls, v):
+        _finite(v)
+        if v < 0:
+            raise ValueError("must be non-negative")
+        return v
+
+
+class _StrictTypes(_Strict):
+    """No lax coercion at all: "3" is not an int, 1 is not True (numbers only as numbers)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class GridSpec(_StrictTypes):
+    omega_min: float = Field(1e-3, description="lowest NLP grid frequency [rad/s]")
+    omega_max: float = Field(1e5, description="highest NLP grid frequency [rad/s]")
+    points: int = Field(60, description="initial log-spaced grid points")
+
+    @model_validator(mode="after")
+    def _order(self):
+        for n in ("omega_min", "omega_max"):
+            v = getattr(self, n)
+            if not math.isfinite(v) or v <= 0:
+                raise ValueError(f"{n} must be positive and finite")
+        if self.omega_min >= self.omega_max:
+            raise ValueError("omega_min must be below omega_max")
+        if not 4 <= self.points <= 5000:
+            raise ValueError("points must be in [4, 5000]")
+        return self
+
+
+#: IPOPT/CasADi options a spec may set: name -> (type, check, what the check requires).
+#: A spec must be as safe to open as a document, so nothing here can name a file, a
+#: library or a callback (IPOPT's ``output_file``, ``option_file_name``, ``linear_solver``
+#: other than the bundled MUMPS, HSL library names, ... are refused); every other key is
+#: an error naming it.
+_POS = (lambda v: math.isfinite(v) and v > 0, "a positive finite number")
+_NONNEG = (lambda v: math.isfinite(v) and v >= 0, "a non-negative finite number")
+SOLVER_OPTIONS: dict[str, tuple[type, Any, str]] = {
+    "ipopt.print_level": (int, lambda v: 0 <= v <= 12, "an integer in [0, 12]"),
+    "ipopt.max_iter": (int, lambda v: 0 <= v <= 100_000, "an integer in [0, 100000]"),
+    "ipopt.acceptable_iter": (int, lambda v: 0 <= v <= 100_000, "an integer in [0, 100000]"),
+    "ipopt.tol": (float, *_POS),
+    "ipopt.acceptable_tol": (float, *_POS),
+    "ipopt.constr_viol_tol": (float, *_POS),
+    "ipopt.acceptable_constr_viol_tol": (float, *_POS),
+    "ipopt.dual_inf_tol": (float, *_POS),
+    "ipopt.compl_inf_tol": (float, *_POS),
+    "ipopt.mu_init": (float, *_POS),
+    "ipopt.max_cpu_time": (float, *_POS),
+    "ipopt.max_wall_time": (float, *_POS),
+    "ipopt.bound_relax_factor": (float, *_NONNEG),
+    "ipopt.mu_strategy": (str, lambda v: v in ("monotone", "adaptive"), "'monotone' or 'adaptive'"),
+    "ipopt.hessian_approximation": (str, lambda v: v in ("exact", "limited-memory"),
+                                    "'exact' or 'limited-memory'"),
+    "ipopt.nlp_scaling_method": (str, lambda v: v in ("none", "gradient-based"),
+                                 "'none' or 'gradient-based'"),
+    "ipopt.linear_solver": (str, lambda v: v == "mumps", "'mumps' (the bundled solver)"),
+    "ipopt.sb": (str, lambda v: v in ("yes", "no"), "'yes' or 'no'"),
+    "print_time": (bool, lambda v: True, "true or false"),
+}
+#: options synth always sets last, whatever the spec says: IPOPT must not read an
+#: ``ipopt.opt`` file from the working directory (it can name an output file).
+SOLVER_FIXED_OPTIONS = {"ipopt.option_file_name": ""}
+
+
+def _check_solver_option(key, value):
+    if not isinstance(key, str) or key not in SOLVER_OPTIONS:
+        raise ValueError(f"option {_short(key)} is not allowed; allowed: "
+                         + ", ".join(sorted(SOLVER_OPTIONS)))
+    typ, ok, what = SOLVER_OPTIONS[key]
+    good_type = (isinstance(value, bool) if typ is bool else
+                 isinstance(value, str) if typ is str else
+                 isinstance(value, int) and not isinstance(value, bool) if typ is int else
+                 isinstance(value, (int, float)) and not isinstance(value, bool))
+    if not good_type:
+        raise ValueError(f"option {key!r} must be {what}, got {type(value).__name__} {_short(value)}")
+    if typ is float:
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ValueError(f"option {key!r} must be {what}") from None
+    if not ok(value):
+        raise ValueError(f"option {key!r} must be {what}, got {_short(value)}")
+    return value
+
+
+class SolverSpec(_StrictTypes):
+    # Only IPOPT: CasADi's plugin loader also searches the working directory, so a free
+    # plugin name would let a shared library next to the spec run its code.
+    name: Literal["ipopt"] = Field("ipopt", description="CasADi nlpsol plugin (only 'ipopt')")
+    options: dict[str, Any] = Field(default_factory=dict,
+                                    description="allow-listed IPOPT options (SOLVER_OPTIONS)")
+    starts: int = Field(6, description="number of deterministic multi-starts")
+    seed: int = 0
+    max_rounds: int = Field(8, description="grid refinement rounds before backing off")
+    grid: GridSpec = Field(default_factory=GridSpec)
+
+    @field_validator("options", mode="before")
+    @classmethod
+    def _options(cls, v):
+        if not isinstance(v, dict):
+            raise ValueError(f"must be a mapping of option names to values, got {type(v).__name__}")
+        return {k: _check_solver_option(k, x) for k, x in v.items()}
+
+    @field_validator("starts", "max_rounds")
+    @classmethod
+    def _pos(cls, v, info):
+        if v < 1 or v > 1000:
+            raise ValueError("must be between 1 and 1000")
+        return v
+
+    @field_validator("seed")
+    @classmethod
+    def _seed(cls, v):
+        if not 0 <= v < 2**63:
+            raise ValueError("must be an integer in [0, 2^63)")
+        return v
+
+
+class ExportSpec(_StrictTypes):
+    sample_rate_hz: float = Field(1000.0, description="controller sample rate [Hz]")
+    enforce_discrete: bool = False
+    delay_samples: int = Field(1, description="computation delay [samples]")
+
+    @field_validator("sample_rate_hz")
+    @classmethod
+    def _fs(cls, v):
+        _finite(v)
+        if v <= 0:
+            raise ValueError("must be positive")
+        return _supported(v)
+
+    @field_validator("delay_samples")
+    @classmethod
+    def _delay(cls, v):
+        if not 0 <= v <= 1000:
+            raise ValueError("must be between 0 and 1000 samples")
+        return v
+
+
+class ProblemSpec(_Strict):
+    name: str
+    plant: PlantSpec
+    controller: ControllerSpec
+    safety: SafetySpec = Field(default_factory=SafetySpec)
+    objective: Literal["rendered_stiffness", "k_imp", "z_region"] = "rendered_stiffness"
+    solver: SolverSpec = Field(default_factory=SolverSpec)
+    export: ExportSpec = Field(default_factory=ExportSpec)
+    simulation: dict[str, Any] = Field(default_factory=dict)
+    source_hash: str = Field("", description="sha256 of the spec file (set by load_spec)")
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        if not v or not v.strip():
+            raise ValueError("must be a non-empty string")
+        if any(c in v for c in "/\\\0"):
+            raise ValueError("must not contain path separators")
+        if any(ord(c) < 32 or ord(c) == 127 for c in v):
+            raise ValueError("must not contain control characters (newlines, tabs, ...)")
+        return v
+
+    @property
+    def plant_model(self) -> Plant:
+        return self.plant.to_plant()
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """Safe YAML loader that rejects duplicate mapping keys."""
+
+
+class _KeyError(SpecError):
+    """A bad mapping key; ``mark`` locates it so the message can name the enclosing field."""
+
+    def __init__(self, message, mark, key=None):
+        super().__init__(message)
+        self.mark, self.key = mark, key
+
+
+def _construct_mapping(loader, node, deep=False):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            raise _KeyError(f"a mapping key must be a plain value, got {type(key).__name__} "
+                            f"at line {key_node.start_mark.line + 1}",
+                            key_node.start_mark) from None
+        if key in seen:
+            raise _KeyError(f"duplicate key {_short(key)} at line {key_node.start_mark.line + 1}",
+                            key_node.start_mark, key)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# PyYAML follows YAML 1.1, where ``1.0e7`` and ``1e7`` are strings; accept YAML 1.2 floats.
+_UniqueKeyLoader.yaml_implicit_resolvers = {
+    k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                 |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                 |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                 |[-+]?\.(?:inf|Inf|INF)
+                 |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _loc_part(p) -> str:
+    """One component of an error location, escaped so the message stays one line."""
+    t = str(p)
+    if t.isprintable() and len(t) <= 60:
+        return t
+    return _short(t)
+
+
+def _format_error(err: ValidationError) -> str:
+    e = err.errors()[0]
+    loc = ".".join(_loc_part(p) for p in e["loc"])
+    msg = e["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if e["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif e["type"] in ("model_type", "dict_type"):
+        msg = f"must be a mapping of keys to values, got {type(e.get('input')).__name__}"
+    elif e["type"] == "missing":
+        msg = "missing required key"
+    more = f" (and {len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
+    return f"{loc or '<root>'}: {msg}{more}"
+
+
+def parse_yaml_text(text: str, source: str = "<string>"):
+    """Safe-load YAML text, with one-line errors (duplicate keys and tags rejected)."""
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except _KeyError as e:
+        parent = _field_at(text, e.mark)
+        field = ".".join(p for p in (parent, None if e.key is None else _loc_part(e.key)) if p)
+        raise SpecError(f"{source}: {field + ': ' if field else ''}{e}") from None
+    except SpecError as e:
+        raise SpecError(f"{source}: {e}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        context = getattr(e, "context", None)
+        tag = re.search(r"constructor for the tag '([^']*)'", problem or "")
+        if tag:
+            name = tag.group(1).replace("tag:yaml.org,2002:", "!!")
+            field = _field_at(text, mark) if mark else None
+            at = f"{field}: " if field else ""
+            raise SpecError(f"{source}: {at}YAML tag {_short(name)} is not allowed{where} "
+                            "(YAML is loaded safely: no tags that construct objects)") from None
+        if context and context not in problem:
+            problem = f"{context}, {problem}"
+        raise SpecError(f"{source}: invalid YAML{where}: {' '.join(problem.split())}") from None
+    except RecursionError:
+        raise SpecError(f"{source}: invalid YAML: nesting too deep") from None
+
+
+def _field_at(text: str, mark) -> str | None:
+    """Dotted key path of the value at a YAML mark, from the node tree (nothing constructed)."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except (yaml.YAMLError, RecursionError):
+        return None
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if v.start_mark.index <= mark.index <= max(v.end_mark.index, v.start_mark.index):
+                    key = k.value if isinstance(k, yaml.ScalarNode) else "?"
+                    return walk(v, path + [_loc_part(key)])
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                if v.start_mark.index <= mark.index <= v.end_mark.index:
+                    return walk(v, path + [str(i)])
+        return path
+
+    path = walk(root, []) if root is not None else []
+    return ".".join(path) or None
+
+
+def spec_from_dict(data: Any, source: str = "<dict>", source_hash: str = "") -> ProblemSpec:
+    if not isinstance(data, dict):
+        raise SpecError(f"{source}: the spec must be a YAML mapping, got {type(data).__name__}")
+    if "source_hash" in data:
+        raise SpecError(f"{source}: source_hash: unknown key")
+    try:
+        return ProblemSpec.model_validate({**data, "source_hash": source_hash})
+    except ValidationError as e:
+        raise SpecError(f"{source}: {_format_error(e)}") from None
+
+
+def load_spec(path: str | Path) -> ProblemSpec:
+    """Read and validate a YAML problem spec; raise :class:`SpecError` on any problem."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise SpecError(f"{path}: is a directory, not a spec file") from None
+    except OSError as e:
+        raise SpecError(f"{path}: cannot read ({e.strerror})") from None
+    if len(raw) > 1_000_000:
+        raise SpecError(f"{path}: file too large for a problem spec (> 1 MB)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError(f"{path}: not UTF-8 text") from None
+    data = parse_yaml_text(text, str(path))
+    return spec_from_dict(data, str(path), hashlib.sha256(raw).hexdigest())

@@ -1,0 +1,829 @@
+"""Max-stiffness synthesis: frequency-gridded CasADi NLP, refined until the exact
+certificate holds, with deterministic multi-start.
+
+Problem (the paper's eqs. 3-6), for each structure of the spec::
+
+    max   J(theta)                       J = K_imp r(theta)   (rendered_stiffness)
+                                         J = K_imp            (k_imp)
+    s.t.  Re Z_s(j w_k) + shift >= margin    for every grid frequency w_k (and w = 0)
+          theta in the box of the spec
+
+with r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp and shift = B_l at the
+load port (Re{J_l s + B_l + Z_s} = Re Z_s + B_l), 0 at the spring port.  Re Z_s is the
+exact real-part polynomial ratio of :mod:`synth.model.generated` (pole at s = 0
+deflated), so the grid includes w = 0 exactly.
+
+Decision variables are scaled to O(1): a parameter whose box spans a decade or more
+with lo > 0 is log-scaled, value = lo (hi/lo)^z, z in [0, 1]; K_imp = K z and
+B_imp = B_l z (linear, in units of the plant's own stiffness and damping); the map
+is inverted exactly for warm starts (:class:`Scaling`).
+
+Search and refinement: every start of a small deterministic set (box centre plus a
+seeded Latin hypercube over the gains other than K_imp; K_imp of each start is the
+grid estimate of its feasible maximum) is solved on the initial grid.  The two best
+distinct solutions are then refined: the port condition is evaluated on a dense
+log grid (3000 points, 1e-5..1e7 rad/s, plus w = 0); the violating frequencies and
+their neighbourhood are appended to the NLP grid and the NLP is re-solved with an
+restart from the previous solution, up to ``solver.max_rounds`` rounds or until the
+K_imp back-off still needed is below 1e-4 (relative).  Finally K_imp is set to the
+exact upper end of the feasible K_imp interval for the solution's other gains
+(:func:`synth.certification.interval.kimp_interval`, exact rational arithmetic); the exact
+certificate (:func:`synth.certification.certify.certify`) is run on that design, and whether K_imp
+moved up ("polished"), down ("backed off") or stayed ("converged") is reported.
+Nothing uncertified is ever returned as certified.
+
+Closed-loop stability (Delta Hurwitz) is not a constraint of the NLP: it does not
+depend on K_imp or B_imp, and the exact interval and certificate reject unstable
+designs, so an unstable NLP solution is simply not certified.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+import time
+from typing import Callable, Optional
+
+import casadi as ca
+import numpy as np
+
+from ..certification.certify import Certificate, certify
+from ..errors import SpecError
+from ..certification.interval import kimp_interval
+from ..certification.infeasibility import InfeasibilityProof, prove_infeasible
+from ..model.core import Design, Gains, Plant, PortModel, Structure, coefficient_forms
+from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
+
+STATUSES = ("certified", "infeasible", "failed")
+
+
+# --------------------------------------------------------------------------- scaling
+@dataclass(frozen=True)
+class Scaling:
+    """Invertible map between scaled NLP variables z and physical parameters."""
+
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]     # 'log' | 'lin'
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    unit: tuple[float, ...]    # for 'lin': value = unit * z
+
+    @classmethod
+    def build(cls, names, bounds: dict, plant: Plant) -> "Scaling":
+        kinds, lo, hi, unit = [], [], [], []
+        for n in names:
+            b_lo, b_hi = bounds[n]
+            if b_lo > 0 and b_hi / b_lo >= 10.0:
+                kinds.append("log"); unit.append(1.0)
+            else:
+                kinds.append("lin")
+                unit.append({"K_imp": plant.K, "B_imp": plant.B_l}.get(n, max(abs(b_hi), 1e-300)))
+            lo.append(b_lo); hi.append(b_hi)
+        return cls(tuple(names), tuple(kinds), tuple(lo), tuple(hi), tuple(unit))
+
+    def z_bounds(self):
+        zl, zu = [], []
+        for k, lo, hi, u in zip(self.kinds, self.lo, self.hi, self.unit):
+            if k == "log":
+                zl.append(0.0); zu.append(1.0)
+            else:
+                zl.append(lo / u); zu.append(hi / u)
+        return np.array(zl), np.array(zu)
+
+    def to_physical(self, z):
+        """z -> parameter values (works on floats and CasADi symbols)."""
+        out = []
+        for i, (k, lo, hi, u) in enumerate(zip(self.kinds, self.lo, self.hi, self.unit)):
+            if k == "log":
+                out.append(lo * (hi / lo) ** z[i] if not isinstance(z[i], (float, np.floating))
+                           else lo * (hi / lo) ** float(z[i]))
+            else:
+                out.append(u * z[i])
+        return out
+
+    def scale_one(self, i: int, v: float) -> float:
+        """The scaled value of parameter ``i`` at ``v`` (inverse of to_physical, one entry)."""
+        k, lo, hi, u = self.kinds[i], self.lo[i], self.hi[i], self.unit[i]
+        return math.log(v / lo) / math.log(hi / lo) if k == "log" else v / u
+
+    def to_scaled(self, values) -> np.ndarray:
+        return np.array([self.scale_one(i, v) for i, v in enumerate(values)], dtype=float)
+
+
+# --------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class StructureResult:
+    structure: Structure
+    status: str                      # certified | infeasible | failed
+    design: Optional[Design]
+    rendered_stiffness: float        # [N/m]
+    certificate: Optional[Certificate]
+    seconds: float
+    port: str
+    objective: str
+    starts: int = 0
+    starts_agreed: int = 0
+    points_added: int = 0           # grid points added by refinement
+    kimp_adjustment: str = ""        # converged | polished | backed off
+    message: str = ""
+    best_margin: float = math.nan    # for infeasible structures [N s/m]
+    best_margin_omega: float = math.nan
+    objective_value: float = math.nan  # the Z-region [rad/s] for objective z_region
+    infeasibility: Optional[InfeasibilityProof] = None  # for infeasible structures
+
+    @property
+    def rendered_ratio(self) -> float:
+        return self.rendered_stiffness / self.design.plant.K if self.design else math.nan
+
+    @property
+    def k_imp_ratio(self) -> float:
+        return self.design.gains.K_imp / self.design.plant.K if self.design else math.nan
+
+    def to_dict(self) -> dict:
+        g = self.design.gains if self.design else None
+        gains = None
+        if g is not None:
+            gains = {"K_p": g.K_p, "K_d": g.K_d,
+                     "f_dob_hz": g.f_dob_hz if self.structure.architecture != "none" else None,
+                     "B_imp": g.B_imp, "K_imp": g.K_imp}
+        cert = None
+        if self.certificate is not None:
+            c = self.certificate.to_dict()
+            cert = {k: c[k] for k in ("passive", "margin", "worst_omega", "method")}
+        return {
+            "architecture": self.structure.architecture,
+            "feedforward": self.structure.feedforward,
+            "status": self.status,
+            "gains": gains,
+            "rendered_stiffness": self.rendered_stiffness if self.design else None,
+            "rendered_ratio": self.rendered_ratio if self.design else None,
+            "k_imp_ratio": self.k_imp_ratio if self.design else None,
+            "certificate": cert,
+            "seconds": self.seconds,
+            "starts": self.starts,
+            "starts_agreed": self.starts_agreed,
+            "points_added": self.points_added,
+            "kimp_adjustment": self.kimp_adjustment,
+            "message": self.message,
+            "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
+            "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
+            "infeasibility_proof": self.infeasibility.to_dict() if self.infeasibility else None,
+        }
+
+
+@dataclass(frozen=True)
+class SynthesisResult:
+    spec_name: str
+    port: str
+    objective: str
+    results: tuple[StructureResult, ...]
+
+    @property
+    def ok(self) -> bool:
+        """Every structure certified or proven infeasible (exit code 0)."""
+        return all(r.status == "certified" or (r.status == "infeasible" and r.infeasibility
+                                               is not None and r.infeasibility.proven)
+                   for r in self.results)
+
+    def ranked(self) -> list[StructureResult]:
+        """Certified structures, best objective first."""
+        cert = [r for r in self.results if r.status == "certified"]
+        key = {"rendered_stiffness": lambda r: r.rendered_stiffness,
+               "k_imp": lambda r: r.design.gains.K_imp,
+               "z_region": lambda r: r.objective_value}[self.objective]
+        return sorted(cert, key=key, reverse=True)
+
+    def to_dict(self) -> dict:
+        return {"spec": self.spec_name, "port": self.port, "objective": self.objective,
+                "results": [r.to_dict() for r in self.results]}
+
+
+# --------------------------------------------------------------------------- NLP
+def nlpsol(name: str, plugin: str, nlp: dict, options: dict):
+    """``casadi.nlpsol`` with synth's fixed safety options applied last
+    (:data:`synth.spec.problem.SOLVER_FIXED_OPTIONS`: no ``ipopt.opt`` is read from the working
+    directory).  ``plugin`` must be one the spec schema allows (only ``ipopt``)."""
+    if plugin not in ("ipopt",):
+        raise SpecError(f"solver.name: {plugin!r} is not allowed; allowed: ipopt")
+    return ca.nlpsol(name, plugin, nlp, {**options, **SOLVER_FIXED_OPTIONS})
+
+
+@dataclass
+class _Problem:
+    plant: Plant
+    structure: Structure
+    fixed: dict
+    scaling: Scaling
+    port: str
+    objective: str
+    margin: float
+    solver_name: str
+    solver_options: dict
+    discrete: tuple | None = None          # (sample_rate_hz, delay_samples) when enforced
+    discrete_omega: tuple = ()             # grid of the sampled-data constraints [rad/s]
+    discrete_rebuilds: int = 0
+
+    def params(self, z) -> dict:
+        vals = dict(self.fixed)
+        vals.update(zip(self.scaling.names, self.scaling.to_physical(z)))
+        return vals
+
+    def design(self, vals: dict) -> Design:
+        return Design(self.plant, self.structure,
+                      Gains(K_p=float(vals["K_p"]), K_d=float(vals["K_d"]),
+                            f_dob_hz=float(vals["f_dob_hz"]), K_imp=float(vals["K_imp"]),
+                            B_imp=float(vals["B_imp"]), q_damping=float(vals["q_damping"])))
+
+    @property
+    def shift(self) -> float:
+        return self.plant.B_l if self.port == "load" else 0.0
+
+    @property
+    def b_ref(self) -> float:
+        return self.plant.B_l
+
+    def build(self, capacity: int):
+        """One nlpsol per structure: the grid x_k = w_k^2 is a parameter vector of length
+        ``capacity``; unused slots get lbg = -inf (inactive)."""
+        nz = len(self.scaling.names)
+        z = ca.SX.sym("z", nz)
+        xp = ca.SX.sym("x", capacity)
+        v = self.params([z[i] for i in range(nz)])
+        forms = coefficient_forms(self.plant, self.structure, v["K_p"], v["K_d"],
+                                  2 * math.pi * v["f_dob_hz"], v["q_damping"])
+        R = [a + v["B_imp"] * b + v["K_imp"] * c
+             for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
+        D = list(forms["D"])
+        g = (_horner(R, xp) / _horner(D, xp) + self.shift - self.margin) / self.b_ref
+        if self.discrete is not None and self.discrete_omega:
+            from ..deploy.discrete import sampled_re_z_spring_expr
+
+            fs, delay = self.discrete
+            re_d = sampled_re_z_spring_expr(self.plant, self.structure, v["K_p"], v["K_d"],
+                                            v["f_dob_hz"], v["K_imp"], v["B_imp"], v["q_damping"],
+                                            np.array(self.discrete_omega), fs, delay)
+            g = ca.vertcat(g, *[(r + self.shift - self.margin) / self.b_ref for r in re_d])
+        ratio = forms["N_ref"][0] / forms["Delta"][0]
+        if self.objective == "rendered_stiffness":
+            J = -v["K_imp"] * ratio / self.plant.K
+        else:
+            J = -v["K_imp"] / self.plant.K
+        nlp = {"x": z, "p": xp, "f": J, "g": g}
+        opts = {"print_time": False}
+        if self.solver_name == "ipopt":
+            opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
+                         "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 300,
+                         "ipopt.mu_strategy": "adaptive"})
+        opts.update(self.solver_options)
+        self._solver = nlpsol("max_stiffness", self.solver_name, nlp, opts)
+        self._capacity = capacity
+        return self._solver
+
+    def solve(self, z0, x_grid, zl, zu):
+        """Solve on the grid ``x_grid`` from ``z0`` (a re-solve starts from the previous
+        solution; a second, warm-start-configured nlpsol cost more to build than the few
+        extra interior-point iterations it saves)."""
+        if len(x_grid) > self._capacity:
+            self.build(2 * len(x_grid))
+        cap = self._capacity
+        x = np.zeros(cap)
+        lbg = np.full(cap, -np.inf)
+        n = len(x_grid)
+        x[:n] = x_grid
+        lbg[:n] = 0.0
+        if self.discrete is not None:
+            lbg = np.concatenate([lbg, np.zeros(len(self.discrete_omega))])
+        args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
+        solver = self._solver
+        sol = solver(**args)
+        _raise_if_interrupted()  # CasADi turns SIGINT inside IPOPT into a solver status
+        st = solver.stats()
+        zs = np.clip(np.array(sol["x"]).ravel(), zl, zu)
+        return float(sol["f"]), zs, st.get("return_status", ""), bool(st.get("success", False))
+
+
+class _Interrupts:
+    """SIGINT bookkeeping: CasADi/IPOPT catch a Ctrl-C raised inside a solve and report it as
+    a solver failure ("NonIpopt_Exception_Thrown"), so a Ctrl-C is recorded here and
+    re-raised as KeyboardInterrupt when the solve returns."""
+
+    seen = False
+
+    @classmethod
+    def handler(cls, signum, frame):
+        cls.seen = True
+        raise KeyboardInterrupt
+
+
+def _raise_if_interrupted() -> None:
+    if _Interrupts.seen:
+        _Interrupts.seen = False
+        raise KeyboardInterrupt
+
+
+def _zip_pad(*lists):
+    n = max(len(v) for v in lists)
+    return zip(*[list(v) + [0] * (n - len(v)) for v in lists])
+
+
+def _horner(c, x):
+    out = c[-1]
+    for a in reversed(c[:-1]):
+        out = out * x + a
+    return out
+
+
+def _starts(scaling: Scaling, n: int, seed: int) -> list[np.ndarray]:
+    """Deterministic starts over the non-K_imp variables: box centre, then a seeded
+    Latin hypercube.  (K_imp of each start is set feasible from the exact interval.)"""
+    zl, zu = scaling.z_bounds()
+    rng = np.random.default_rng(seed)
+    d = len(zl)
+    pts = [0.5 * (zl + zu)]
+    m = max(n - 1, 0)
+    if m:
+        u = (rng.permuted(np.tile(np.arange(m), (d, 1)), axis=1).T + rng.random((m, d))) / m
+        pts += list(zl + u * (zu - zl))
+    return pts[:n]
+
+
+def _grid(spec: ProblemSpec) -> np.ndarray:
+    """Initial NLP grid in x = w^2: w = 0 exactly, then log-spaced w."""
+    g = spec.solver.grid
+    w = np.geomspace(g.omega_min, g.omega_max, g.points)
+    return np.concatenate([[0.0], w]) ** 2
+
+
+# dense grid for the numeric checks between NLP rounds (the exact test comes last)
+_DENSE_W = np.concatenate([[0.0], np.geomspace(1e-5, 1e7, 3000)])
+
+
+def _re_dense(prob: _Problem, design: Design):
+    """(A, R_K) on the dense grid: Re Z_s + shift - margin = A + K_imp R_K (per unit D)."""
+    f = coefficient_forms(prob.plant, prob.structure, design.gains.K_p, design.gains.K_d,
+                          design.gains.w_q, design.gains.q_damping)
+    x = _DENSE_W ** 2
+    D = _horner(list(f["D"]), x)
+    A = (_horner(list(f["R_0"]), x) + design.gains.B_imp * _horner(list(f["R_B"]), x)) / D
+    A = A + prob.shift - prob.margin
+    RK = _horner(list(f["R_K"]), x) / D
+    return A, RK
+
+
+def _numeric_kimp_hi(prob: _Problem, design: Design) -> float:
+    """Grid estimate of the largest feasible K_imp for the design's other gains (or nan)."""
+    A, RK = _re_dense(prob, design)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = -A / RK
+    neg, pos = RK < 0, RK > 0
+    hi = np.min(h[neg]) if neg.any() else math.inf
+    lo = max(np.max(h[pos]) if pos.any() else -math.inf, 0.0)
+    if np.any((RK == 0) & (A < 0)) or lo > hi:
+        return math.nan
+    return float(hi)
+
+
+def _violations(prob: _Problem, design: Design, tol: float) -> list[float]:
+    """Grid frequencies (with neighbours) where the NLP solution violates the port
+    condition by more than ``tol`` [N s/m] on the dense grid; empty if none."""
+    A, RK = _re_dense(prob, design)
+    re = A + design.gains.K_imp * RK
+    if re.min() >= -tol:
+        return []
+    idx = np.where(re < -tol)[0]
+    # local minima inside the violating set, plus its two ends
+    mins = [i for i in idx if (i == 0 or re[i] <= re[i - 1]) and (i == len(re) - 1 or re[i] <= re[i + 1])]
+    out = []
+    for i in sorted(set(mins) | {idx[0], idx[-1]}):
+        w0 = _DENSE_W[i]
+        out += [0.0] if w0 == 0 else [w0 * f for f in (0.9, 0.97, 1.0, 1.03, 1.1)]
+    return out
+
+
+def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
+                         time_limit: float | None = None) -> StructureResult:
+    """Solve, refine and certify one structure (see the module docstring)."""
+    t0 = time.perf_counter()
+    plant = spec.plant_model
+    c = spec.controller
+    free = [n for n in FREE_PARAMS if not c.bound(n).fixed]
+    if structure.architecture == "none" and "f_dob_hz" in free:
+        free.remove("f_dob_hz")  # Q does not exist without a DOB
+    fixed = {n: c.bound(n).lo for n in FREE_PARAMS if n not in free}
+    fixed["q_damping"] = c.q_damping
+    if structure.architecture == "none":
+        fixed["f_dob_hz"] = c.f_dob_hz.lo
+    bounds = {n: (c.bound(n).lo, c.bound(n).hi) for n in free}
+    scaling = Scaling.build(free, bounds, plant)
+    prob = _Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
+                    spec.solver.name, dict(spec.solver.options))
+    if spec.export.enforce_discrete:
+        prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
+        prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
+    if "K_imp" not in free:
+        return _fixed_kimp(prob, spec, t0)
+    if objective == "z_region":
+        return _z_region_search(prob, spec, t0)
+    k_index = scaling.names.index("K_imp")
+    zl, zu = scaling.z_bounds()
+    x_grid = _grid(spec)
+    try:
+        prob.build(len(x_grid) + 64)
+    except RuntimeError as e:
+        return _finish(prob, spec, None, t0, 0, 0, 0, "", f"solver setup failed: {e}",
+                       math.nan, math.nan)
+    cands = []  # (nlp objective, z, points added by refinement)
+    starts = _starts(scaling, spec.solver.starts, spec.solver.seed)
+    for z0 in starts:
+        if time_limit is not None and time.perf_counter() - t0 > time_limit and cands:
+            break
+        z0 = np.array(z0, dtype=float)
+        z0[k_index] = 0.0   # K_imp = its lower bound (log) or 0 (lin): k0 does not depend on it
+        k0 = _numeric_kimp_hi(prob, prob.design(prob.params(list(z0))))
+        if not math.isfinite(k0):
+            k0 = plant.K if math.isnan(k0) else c.K_imp.hi
+        z0[k_index] = scaling.scale_one(k_index, min(max(k0, c.K_imp.lo), c.K_imp.hi))
+        try:
+            f_val, z, status, success = prob.solve(z0, x_grid, zl, zu)
+        except RuntimeError:
+            continue
+        cands.append((f_val, z, None))
+    cands.sort(key=lambda t: t[0])
+    n_done = len(cands)
+    agreed = 0
+    if cands:
+        best_f = cands[0][0]
+        agreed = sum(1 for f, _, _ in cands if abs(f - best_f) <= 1e-3 * max(abs(best_f), 1e-12))
+    # distinct solutions (starts that converged to the same point count once here)
+    distinct = []
+    for cnd in cands:
+        if all(np.max(np.abs(cnd[1] - o[1])) > 1e-4 for o in distinct):
+            distinct.append(cnd)
+    # refine the two best distinct solutions on the dense numeric check, restarted,
+    # until the K_imp back-off that the exact polish would need is below 1e-4 (relative)
+    refined = []
+    for f_val, z, _ in distinct[:2]:
+        grid = x_grid
+        for _ in range(spec.solver.max_rounds):
+            d = prob.design(prob.params(list(z)))
+            k_hi = _numeric_kimp_hi(prob, d)
+            add_d = _discrete_violations(prob, d) if prob.discrete is not None else []
+            if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4) and not add_d:
+                break
+            add = np.array(_violations(prob, d, 0.0)) ** 2
+            add = add[~np.isin(add, grid)]
+            add_d = [w for w in add_d if w not in prob.discrete_omega]
+            if prob.discrete_rebuilds >= MAX_DISCRETE_REBUILDS:
+                add_d = []  # the final affine back-off (_discrete_backoff) takes the rest
+            if add.size == 0 and not add_d:
+                break
+            grid = np.concatenate([grid, add])
+            if add_d:  # the sampled-data constraints are built per frequency: rebuild
+                prob.discrete_omega = tuple(prob.discrete_omega) + tuple(add_d)
+                prob.discrete_rebuilds += 1
+                prob.build(prob._capacity)
+            try:
+                f_val, z, status, success = prob.solve(z, grid, zl, zu)
+            except RuntimeError:
+                break
+        refined.append((f_val, z, len(grid) - len(x_grid)))
+    cands = sorted(refined + [(f, z, 0) for f, z, _ in distinct[2:]], key=lambda t: t[0])
+    # exact polish / back-off of K_imp, best candidate first; keep the better of the
+    # first two that polish (passive K_imp interval in the box); the best is certified
+    polished = []
+    why: list[str] = []
+    for f_val, z, n_added in cands:
+        if polished and f_val > polished[0][2] + 1e-3 * abs(polished[0][2]):
+            break  # clearly worse than a polished candidate: no need to polish it
+        res = _polish(prob, spec, z, why)
+        if res is not None:
+            polished.append((-res[0], res, f_val, n_added))
+    polished.sort(key=lambda t: t[0])
+    for _, (obj, design, discrete, adj), _, n_added in polished:
+        # the K_imp interval end was confirmed exactly, so this certificate holds unless
+        # there is a bug; it is computed for the winner only (it is the costly part)
+        cert = certify(design, prob.port, spec.safety.margin)
+        if not cert.passive:
+            why.append(f"certificate failed after the exact polish: {cert.reason}")
+            continue
+        if discrete is not None:
+            cert = replace(cert, method=cert.method + "; and " + DISCRETE_METHOD)
+        return _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
+                       math.nan, math.nan)
+    best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
+    msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
+        else "every start failed in the solver"
+    return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
+
+
+def _polish(prob: _Problem, spec: ProblemSpec, z, why: list | None = None):
+    """Exact K_imp for the NLP's other gains: (objective, design, discrete check or None,
+    adjustment), or None (with the reason appended to ``why``).  The design is not yet
+    certified: the caller certifies the one it keeps."""
+    why = [] if why is None else why
+    port, margin = prob.port, spec.safety.margin
+    design = prob.design(prob.params(list(z)))
+    k_nlp = design.gains.K_imp
+    iv = kimp_interval(design, port, margin)
+    c = spec.controller
+    if not iv.feasible:
+        why.append("no K_imp is passive for the NLP's other gains" if iv.stable
+                   else "the NLP's gains give an unstable loop")
+        return None
+    hi = min(iv.hi, c.K_imp.hi)
+    lo = max(iv.lo, c.K_imp.lo)
+    if lo > hi:
+        why.append(f"the passive K_imp interval [{iv.lo:.6g}, {iv.hi:.6g}] misses the box")
+        return None
+    k_best = lo if (prob.objective == "rendered_stiffness" and iv.ratio < 0) else hi
+    if not math.isfinite(k_best):
+        why.append("unbounded K_imp")
+        return None
+    design = design.with_gains(K_imp=k_best)
+    discrete = None
+    if prob.discrete is not None:
+        got = _discrete_backoff(prob, design, lo)
+        if got is None:
+            why.append(f"the sampled-data condition at {prob.discrete[0]:g} Hz needs K_imp below "
+                       f"the continuous passive interval [{lo:.6g}, {hi:.6g}] N/m")
+            return None
+        design, discrete = got
+    rel = (design.gains.K_imp - k_nlp) / max(abs(k_nlp), 1e-12)
+    adj = "converged" if abs(rel) <= 1e-6 else ("polished" if rel > 0 else "backed off")
+    pm = PortModel.from_design(design)
+    obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" else design.gains.K_imp
+    return obj, design, discrete, adj
+
+
+# ------------------------------------------------------------- sampled-data enforcement
+DISCRETE_METHOD = ("sampled-data condition (export.enforce_discrete) enforced in the NLP on a "
+                   "grid below Nyquist and checked by synth.deploy.discrete.discrete_check (dense log "
+                   "grid to Nyquist, every local minimum refined; numeric, not exact)")
+
+
+MAX_DISCRETE_REBUILDS = 2  # each rebuild of the sampled-data NLP costs about a second
+
+
+def _discrete_grid(fs: float) -> tuple:
+    return tuple(np.geomspace(1e-2, 0.98 * math.pi * fs, 40))
+
+
+def _discrete_re(prob: _Problem, design: Design, omega) -> np.ndarray:
+    from ..deploy.discrete import sampled_re_z_spring
+
+    fs, delay = prob.discrete
+    return sampled_re_z_spring(design, omega, fs, delay) + prob.shift - prob.margin
+
+
+def _discrete_violations(prob: _Problem, design: Design) -> list[float]:
+    """Frequencies (below Nyquist) where the sampled-data condition fails on a dense grid."""
+    fs, _ = prob.discrete
+    w = np.geomspace(1e-3, 0.999 * math.pi * fs, 2000)
+    re = _discrete_re(prob, design, w)
+    if re.min() >= -1e-7 * prob.b_ref:
+        return []
+    out = []
+    for i in np.where(re < 0)[0]:
+        if (i == 0 or re[i] <= re[i - 1]) and (i == len(re) - 1 or re[i] <= re[i + 1]):
+            out += [float(w[i] * f) for f in (0.97, 1.0, 1.03) if w[i] * f < 0.999 * math.pi * fs]
+    return out
+
+
+def _discrete_backoff(prob: _Problem, design: Design, k_lo: float):
+    """Largest K_imp <= the design's whose sampled-data check passes.  The sampled-data
+    Z_s is affine in K_imp too, so the limit is min over w of -a(w)/b(w) where b < 0;
+    it is taken on a dense grid, tightened at the checker's worst frequency, and
+    accepted only when :func:`synth.deploy.discrete.discrete_check` passes."""
+    from ..deploy.discrete import discrete_check
+
+    fs, delay = prob.discrete
+    w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
+    a = _discrete_re(prob, design.with_gains(K_imp=0.0), w)
+    b = _discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
+    k = design.gains.K_imp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lim = -a / b
+    if np.any(b < 0):
+        k = min(k, float(np.min(lim[b < 0])) * (1 - 1e-9))
+    for _ in range(40):
+        if k < k_lo:
+            return None
+        d = design.with_gains(K_imp=k)
+        chk = discrete_check(d, fs, delay, prob.margin, warn=False)[prob.port]
+        if chk.passive:
+            return d, chk
+        if not chk.stable:
+            return None
+        wo = np.array([chk.worst_omega])
+        a0 = _discrete_re(prob, design.with_gains(K_imp=0.0), wo)[0]
+        b0 = _discrete_re(prob, design.with_gains(K_imp=1.0), wo)[0] - a0
+        k_new = -a0 / b0 * (1 - 1e-9) if b0 < 0 else k * (1 - 1e-6)
+        k = min(k * (1 - 1e-9), k_new)
+    return None
+
+
+def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):
+    """Best margin found over the box (a feasibility NLP: max t s.t. Re_k >= t), and where
+    it binds; used to report infeasible structures."""
+    nz = len(prob.scaling.names)
+    z = ca.SX.sym("z", nz)
+    tvar = ca.SX.sym("t")
+    v = prob.params([z[i] for i in range(nz)])
+    forms = coefficient_forms(prob.plant, prob.structure, v["K_p"], v["K_d"],
+                              2 * math.pi * v["f_dob_hz"], v["q_damping"])
+    R = [a + v["B_imp"] * b + v["K_imp"] * c
+         for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
+    D = list(forms["D"])
+    x = _grid(spec)
+    g = ca.vertcat(*[(_horner(R, xk) / _horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
+                     for xk in x])
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
+    solver = nlpsol("max_margin", "ipopt", {"x": ca.vertcat(z, tvar), "f": -tvar, "g": g}, opts)
+    best = (-math.inf, math.nan)
+    for z0 in starts:
+        try:
+            sol = solver(x0=np.concatenate([z0, [0.0]]), lbx=np.concatenate([zl, [-1e6]]),
+                         ubx=np.concatenate([zu, [1e6]]), lbg=0.0, ubg=np.inf)
+        except RuntimeError:
+            continue
+        zz = np.clip(np.array(sol["x"]).ravel()[:nz], zl, zu)
+        cert = certify(prob.design(prob.params(list(zz))), prob.port, prob.margin)
+        if cert.margin > best[0]:
+            best = (cert.margin, cert.worst_omega)
+    return best
+
+
+#: objective z_region: deterministic starts used besides the rendered-stiffness optimum, and
+#: Powell evaluations per start (one evaluation = exact K_imp interval + quadrature, ~15 ms).
+Z_REGION_STARTS = 3
+Z_REGION_MAXFEV = 150
+
+
+def _z_region_search(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:
+    """``objective: z_region``: maximise the Z-region (synth.certification.metrics) of the design at its
+    maximum safe K_imp over the other free gains.  The Z-region is an adaptive quadrature,
+    not a CasADi expression, so this is a derivative-free bounded search (Powell, scipy)
+    from the deterministic starts and from the rendered-stiffness NLP optimum; every
+    evaluation uses the exact K_imp interval, and the winner is certified exactly."""
+    from scipy.optimize import minimize
+
+    from ..certification.metrics import MetricError, z_region_value
+
+    if prob.fixed.get("B_imp", 0.0) != 0.0 or "B_imp" in prob.scaling.names:
+        raise SpecError("objective: z_region needs B_imp = 0 (with B_imp > 0 the Z-region "
+                        "diverges at high frequency)")
+    names = prob.scaling.names
+    k_index = names.index("K_imp")
+    others = [i for i in range(len(names)) if i != k_index]
+    zl, zu = prob.scaling.z_bounds()
+    cache = {}
+
+    def evaluate(y):
+        key = tuple(np.round(y, 12))
+        if key in cache:
+            return cache[key]
+        z = np.zeros(len(names))
+        z[others] = np.clip(y, zl[others], zu[others])
+        d = prob.design(prob.params(list(z)))
+        iv = kimp_interval(d, prob.port, prob.margin)
+        val = (-math.inf, None)
+        if iv.feasible and math.isfinite(iv.hi):
+            k = min(iv.hi, spec.controller.K_imp.hi)
+            if k >= max(iv.lo, spec.controller.K_imp.lo) and k > 0:
+                try:
+                    val = (z_region_value(d, k).value, d.with_gains(K_imp=k))
+                except MetricError:
+                    pass
+        cache[key] = val
+        return val
+
+    starts = [s[others] for s in _starts(prob.scaling, spec.solver.starts, spec.solver.seed)]
+    starts = starts[:Z_REGION_STARTS]
+    rs = synthesize_structure(spec.model_copy(update={"objective": "rendered_stiffness"}),
+                              prob.structure, prob.port, "rendered_stiffness")
+    if rs.design is not None:
+        g = rs.design.gains
+        vals = {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp,
+                "K_imp": g.K_imp}
+        starts.insert(0, prob.scaling.to_scaled([vals[n] for n in names])[others])
+    best = (-math.inf, None)
+    finals = []
+    for y0 in starts:
+        if not others:
+            res_x = y0
+        else:
+            res = minimize(lambda y: -v if math.isfinite(v := evaluate(y)[0]) else 1e6,
+                           y0, method="Powell", bounds=list(zip(zl[others], zu[others])),
+                           options={"xtol": 1e-4, "ftol": 1e-8, "maxfev": Z_REGION_MAXFEV})
+            res_x = res.x
+        v, d = evaluate(res_x)
+        if d is not None:
+            finals.append(v)
+            if v > best[0]:
+                best = (v, d)
+    if best[1] is None:
+        return _finish(prob, spec, None, t0, len(starts), 0, 0, "",
+                       "no start gave a design with a passive K_imp > 0", math.nan, math.nan)
+    design = best[1]
+    cert = certify(design, prob.port, prob.margin)
+    if not cert.passive:  # the interval end is confirmed exactly: this would be a bug
+        return _finish(prob, spec, None, t0, len(starts), 0, 0, "", "certificate failed",
+                       math.nan, math.nan)
+    agreed = sum(1 for v in finals if v >= best[0] * (1 - 1e-3))
+    res = _finish(prob, spec, (design, cert), t0, len(starts), agreed, 0,
+                  "converged", f"Z-region {best[0]:.6g} rad/s (derivative-free search)",
+                  math.nan, math.nan)
+    return replace(res, objective_value=best[0])
+
+
+def _fixed_kimp(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:
+    """K_imp fixed by the spec: nothing to maximise over K_imp; certify the other gains
+    on a coarse exact search (all other parameters must then be fixed too)."""
+    if prob.scaling.names:
+        raise SpecError("controller.K_imp: synthesize needs K_imp free ([lo, hi]) when other "
+                        "gains are free")
+    design = prob.design(prob.params([]))
+    cert = certify(design, prob.port, spec.safety.margin)
+    proof = None if cert.passive else InfeasibilityProof(
+        True, 1, 0.0, f"proven by the exact certificate of the fixed design ({cert.reason})")
+    return _finish(prob, spec, (design, cert) if cert.passive else None, t0, 0, 0, 0, "",
+                   "" if cert.passive else cert.reason, cert.margin, cert.worst_omega, proof)
+
+
+def _box(prob: _Problem) -> dict:
+    """The spec's box in physical units: name -> (lo, hi), lo == hi for fixed values."""
+    box = {n: (float(v), float(v)) for n, v in prob.fixed.items()}
+    for n, lo, hi in zip(prob.scaling.names, prob.scaling.lo, prob.scaling.hi):
+        box[n] = (float(lo), float(hi))
+    return box
+
+
+def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_margin, best_w,
+            proof: InfeasibilityProof | None = None):
+    if best is None:
+        status = "infeasible" if (proof is not None and proof.proven) or (
+            math.isfinite(best_margin) and best_margin < spec.safety.margin) else "failed"
+        if status == "infeasible":
+            if proof is None:
+                proof = prove_infeasible(prob.plant, prob.structure, _box(prob), prob.port,
+                                         spec.safety.margin)
+            msg = (f"no design in these bounds {'is' if proof.proven else 'was found'} passive "
+                   f"at the {prob.port} port; best margin {best_margin:.4g} N s/m at "
+                   f"{best_w:.4g} rad/s; {proof.reason}")
+        secs = time.perf_counter() - t0
+        return StructureResult(prob.structure, status, None, math.nan, None, secs, prob.port,
+                               prob.objective, starts, agreed, points_added, adj, msg,
+                               best_margin, best_w,
+                               infeasibility=proof if status == "infeasible" else None)
+    secs = time.perf_counter() - t0
+    design, cert = best
+    pm = PortModel.from_design(design)
+    return StructureResult(prob.structure, "certified", design, pm.rendered_stiffness, cert, secs,
+                           prob.port, prob.objective, starts, agreed, points_added, adj, msg)
+
+
+def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None = None,
+               progress: Callable[[str, int, int], None] | None = None,
+               time_limit: float | None = None,
+               on_result: Callable[[StructureResult], None] | None = None) -> SynthesisResult:
+    """Synthesise and certify every structure of ``spec`` (see the module docstring).
+
+    ``port``/``objective`` override the spec; ``progress(label, i, n)`` is called before
+    each structure; ``time_limit`` [s] bounds the multi-start of each structure;
+    ``on_result(result)`` is called after each structure.
+    """
+    import signal
+    import threading
+
+    port = port or spec.safety.port
+    objective = objective or spec.objective
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, _Interrupts.handler)
+        try:
+            return _synthesize(spec, port, objective, progress, time_limit, on_result)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+            _Interrupts.seen = False
+    return _synthesize(spec, port, objective, progress, time_limit, on_result)
+
+
+def _synthesize(spec, port, objective, progress, time_limit, on_result) -> SynthesisResult:
+    structures = spec.controller.structures()
+    cache: dict[str, StructureResult] = {}
+    out = []
+    for i, s in enumerate(structures):
+        if progress:
+            progress(s.label, i, len(structures))
+        if s.key in cache:  # e.g. none/original is the same loop as none/zero
+            r = cache[s.key]
+            out.append(replace(r, structure=s, design=replace(r.design, structure=s) if r.design else None,
+                               seconds=0.0, message=(r.message + " " if r.message else "")
+                               + f"(same loop as {r.structure.label})"))
+            if on_result:
+                on_result(out[-1])
+            continue
+        r = synthesize_structure(spec, s, port, objective, time_limit)
+        cache[s.key] = r
+        out.append(r)
+        if on_result:
+            on_result(r)
+    return SynthesisResult(spec.name, port, objective, tuple(out))
