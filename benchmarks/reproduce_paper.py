@@ -21,7 +21,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from synth.paper.reproduce import PAPER_STIFF, _jsonable, reproduce
+from synth.paper.reproduce import PAPER_STIFF, jsonable, reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -96,7 +96,7 @@ def main() -> None:
         "simulation": r.results["simulation"],
     }
     name = "reproduce_paper_quick.json" if args.quick else "reproduce_paper.json"
-    (ROOT / "benchmarks" / "results" / name).write_text(json.dumps(_jsonable(bench), indent=2, allow_nan=False))
+    (ROOT / "benchmarks" / "results" / name).write_text(json.dumps(jsonable(bench), indent=2, allow_nan=False))
     con.print(f"wrote benchmarks/results/{name}")
 
 

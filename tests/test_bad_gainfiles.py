@@ -100,10 +100,12 @@ def test_base_passes_every_command(tmp_path):
     assert (d / "series.npz").read_bytes() != OLD_SERIES
 
 
-def test_spec_cases_read_fine():
-    """Only verification against the spec may reject these: the reader accepts them."""
-    for n in SPEC_CASES:
-        read_gain_file(CORPUS / n)
+@pytest.mark.parametrize("name", SPEC_CASES)
+def test_spec_cases_read_fine(name):
+    """Only verification against the spec may reject these: the reader accepts them and
+    returns the document as written (nothing dropped, added or coerced)."""
+    gf = read_gain_file(CORPUS / name)
+    assert gf.data == yaml.safe_load((CORPUS / name).read_text()), name
 
 
 @pytest.mark.parametrize("name", READER_CASES)

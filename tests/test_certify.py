@@ -5,7 +5,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from conftest import RFSEA, RFSEA_MISMATCH, STRUCTURES, make_design
+from tests.fixtures import RFSEA, RFSEA_MISMATCH, STRUCTURES, make_design
 from synth.certification.certify import certify, nonnegative_on_halfline, routh_hurwitz
 from synth.certification.interval import kimp_interval
 from synth.model.core import PortModel
@@ -146,8 +146,9 @@ def test_positive_roots_with_a_double_root():
     RefinementFailed on a non-square-free polynomial."""
     import sympy as sp
     from fractions import Fraction
-    from synth.certification.certify import _X, positive_roots
-    p = sp.Poly((_X - sp.Rational(3, 7)) ** 2 * (_X - 250) * (_X + 1) * (_X**2 + 2), _X, domain="QQ")
+    from synth.certification.certify import positive_roots
+    from synth.certification.polynomials import X
+    p = sp.Poly((X - sp.Rational(3, 7)) ** 2 * (X - 250) * (X + 1) * (X**2 + 2), X, domain="QQ")
     roots = positive_roots(p)
     assert len(roots) == 2
     for got, want in zip(sorted(roots), [Fraction(3, 7), Fraction(250)]):

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT
+from tests.fixtures import ROOT
 
 PROBLEMS = sorted((ROOT / "problems").glob("*.yaml"))
 

@@ -13,13 +13,13 @@ from synth.deploy.discrete import (SOS, TF, DiscretePassivityWarning, continuous
                             continuous_z_spring_from_blocks, discrete_check, discretize,
                             sampled_loop_poles, sampled_re_z_spring, sampled_re_z_spring_expr,
                             sampled_z_spring, tustin)
-from synth.model.core import Design, Gains, Plant, PortModel, Structure
+from synth.model.core import Design, Gains, PortModel, Structure
+from tests.fixtures import RFSEA, RFSEA_OFF
 
 # The RFSEA of problems/rfsea_icra2020.yaml (the paper's Table sys_params, spring coordinates).
-PLANT = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+PLANT = RFSEA
 # Nominal model deliberately off by 10 %/20 % so Jh_m/Bh_m cannot be confused with J_m/B_m.
-PLANT_OFF = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4,
-                  Jh_m=7.04e-6, Bh_m=7.2e-5)
+PLANT_OFF = RFSEA_OFF
 STRUCTS = [("none", "zero"), ("none", "original"), ("none", "proposed"), ("dobm", "zero"),
            ("dobm", "original"), ("dobm", "proposed"), ("dobt", "zero"), ("dobt", "original"),
            ("dobt", "proposed")]
@@ -174,13 +174,13 @@ def test_loop_poles_match_a_time_domain_simulation():
     and compare the decay rate with the dominant eigenvalue modulus."""
     from scipy.linalg import expm
 
-    from synth.deploy.runtime import Controller
+    from synth.deploy.controllers import controller_from_design
 
     d = design("dobm", "zero", plant=PLANT, gains=Gains(1.0, 0.05, 50.0, 1e4))
     b = discretize(d, 1000.0)
     poles = sampled_loop_poles(d, b, 1)
     rho = np.max(np.abs(poles))
-    ctrl = Controller.from_design(d, 1000.0, 1)
+    ctrl = controller_from_design(d, 1000.0, 1)
     p = d.plant
     A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
     E = expm(np.block([[A, np.array([[1 / p.J_m], [0.0]])], [np.zeros((1, 3))]]) * 1e-3)
@@ -211,7 +211,7 @@ def _simulated_z_spring(d, fs, delay, periods, samples, sub=20, settle=2000):
     steady state is periodic with that window) on `sub` points per sample."""
     from scipy.linalg import expm
 
-    from synth.deploy.runtime import Controller
+    from synth.deploy.controllers import controller_from_design
 
     T = 1.0 / fs
     w = 2 * math.pi * periods / (samples * T)
@@ -223,7 +223,7 @@ def _simulated_z_spring(d, fs, delay, periods, samples, sub=20, settle=2000):
     h = T / sub
     E = expm(np.block([[A, Bu], [np.zeros((1, 5))]]) * h)
     Phi, Gam = E[:4, :4], E[:4, 4]
-    ctrl = Controller.from_design(d, fs, delay)
+    ctrl = controller_from_design(d, fs, delay)
     x = np.array([0.0, 0.0, 0.0, 1.0])
     line = [0.0] * delay
     n0 = samples * math.ceil(settle / samples)

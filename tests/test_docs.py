@@ -9,11 +9,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_mkdocs_build_strict(tmp_path):
+    """Any mkdocs warning fails.  No ``-q``: it raises the log level above WARNING, so the
+    strict mode never sees a warning (a broken anchor passed that way)."""
     # mkdocs is in the test extra (pyproject.toml), so CI has it: no skip
-    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q",
+    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict",
                         "-f", str(ROOT / "mkdocs.yml"), "-d", str(tmp_path / "site")],
                        capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stdout + r.stderr
+    log = r.stdout + r.stderr
+    assert r.returncode == 0, log
+    assert "WARNING" not in log, log
     assert (tmp_path / "site" / "reproduction" / "index.html").exists()
 
 

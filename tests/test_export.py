@@ -14,7 +14,7 @@ from synth.certification.check import check
 from synth.cli.app import app
 from synth.deploy.discrete import DiscretePassivityWarning
 from synth.deploy.gainfile import read_gain_file, write_gain_file
-from synth.deploy.runtime import Controller
+from synth.deploy.controllers import controller_from_gain_file
 from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,7 +65,7 @@ def test_c_header_compiles_and_matches_runtime(files, tmp_path, label):
                     "-o", str(exe), str(tmp_path / "main.c"), "-lm"], check=True, cwd=tmp_path)
     got = np.array([float(v) for v in subprocess.run([str(exe)], capture_output=True, text=True,
                                                      check=True).stdout.split()])
-    ctrl = Controller.from_gain_file(files[label])
+    ctrl = controller_from_gain_file(files[label])
     t = 1e-3 * np.arange(200)
     ref = np.array([ctrl.step(3.0 * np.sin(90.0 * ti), 40.0 * np.cos(33.0 * ti), 1e-4 * ti,
                               2e-3 * np.sin(7.0 * ti)) for ti in t])

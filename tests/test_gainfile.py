@@ -14,7 +14,7 @@ from synth.certification.check import check
 from synth.deploy.discrete import DiscretePassivityWarning
 from synth.errors import GainFileError, OutputExistsError
 from synth.deploy.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
-from synth.deploy.runtime import Controller
+from synth.deploy.controllers import controller_from_design, controller_from_gain_file
 from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,10 +112,10 @@ def test_verify_recertifies(written, spec, results):
 
 def test_runtime_loads_every_file(written, results):
     for label, p in written.items():
-        ctrl = Controller.from_gain_file(p)
-        ref = Controller.from_design(results[label].design, 1000.0)
+        ctrl = controller_from_gain_file(p)
+        ref = controller_from_design(results[label].design, 1000.0)
         assert ctrl.architecture == results[label].structure.architecture
-        assert list(ctrl._coef) == list(ref._coef)
+        assert list(ctrl.coefficients) == list(ref.coefficients)
         assert [ctrl.step(1.0, 2.0, 1e-4, 0.1) for _ in range(5)] == \
                [ref.step(1.0, 2.0, 1e-4, 0.1) for _ in range(5)]
 
@@ -276,7 +276,7 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
         chk = CliRunner().invoke(app, ["check", str(spec_path), "--gains", str(f), "--json"])
         assert chk.exit_code == 0, chk.output
         assert json.loads(chk.stdout)["results"][0]["load"]["passive"] is True
-        ctrl = Controller.from_gain_file(f)
+        ctrl = controller_from_gain_file(f)
         assert ctrl.architecture == gf.structure.architecture
 
 
@@ -288,8 +288,8 @@ def test_plain_tustin_file_round_trips(tmp_path, spec, results):
     gf = read_gain_file(p)
     assert gf.data["discrete"]["prewarp_hz"] is None
     assert gf.data["discrete"]["derivative_rolloff_hz"] == 2000.0
-    assert list(Controller.from_gain_file(p)._coef) == list(Controller.from_design(
-        r.design, 1000.0, prewarp=False, derivative_rolloff_hz=2000.0)._coef)
+    assert list(controller_from_gain_file(p).coefficients) == list(controller_from_design(
+        r.design, 1000.0, prewarp=False, derivative_rolloff_hz=2000.0).coefficients)
     assert verify_gain_file(spec, p).load == r.load
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from tests.fixtures import ROOT
 from synth.certification import infeasibility
 from synth.certification.certify import certify
 from synth.certification.infeasibility import prove_infeasible

@@ -14,13 +14,14 @@ import pytest
 
 from synth.certification.certify import certify
 from synth.model.derive import STRUCTURE_KEYS
+from tests.fixtures import RFSEA_PARAMS
 from synth.certification.lmi import (LmiCertificate, _weighted, certified_bracket, even_part_in_x,
                        exact_realisation, exact_schur_index, lmi_certify, lmi_certify_ports,
                        point_upper_bound, port_polynomials, realisation, scale_port)
 from synth.model.core import Design, Gains, Plant, PortModel, Structure
 
 # The RFSEA of problems/rfsea_fixed.yaml (Haninger et al., ICRA 2020, Table sys_params).
-RFSEA = dict(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+RFSEA = RFSEA_PARAMS  # the paper plant of problems/rfsea_icra2020.yaml (tests/fixtures.py)
 STRUCTURES = [Structure(*k.split("_")) for k in STRUCTURE_KEYS]
 GRID = np.logspace(-6, 8, 4000)  # rad/s
 

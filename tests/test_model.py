@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 from numpy.testing import assert_allclose
 
-from conftest import RFSEA, RFSEA_MISMATCH, ROOT, STRUCTURES, make_design
+from tests.fixtures import RFSEA, RFSEA_MISMATCH, ROOT, STRUCTURES, make_design
 from synth.model.core import PortModel
 
 OMEGA = np.geomspace(1e-3, 1e5, 400)

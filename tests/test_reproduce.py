@@ -22,6 +22,7 @@ from numpy.testing import assert_allclose
 from typer.testing import CliRunner
 
 from synth.cli.app import app
+from synth.certification.certify import certify
 from synth.certification.interval import kimp_interval
 from synth.certification.metrics import z_region_value
 from synth.model.core import Design, Gains, PortModel, Structure
@@ -100,6 +101,12 @@ def test_pinned_max_kimp(key):
 # DOBm: the corner K_p = 10, K_d = 0.1, f_dob = 100 Hz.  Confirmed by synthesize and
 # by the exact grid (benchmarks/results/reproduce_paper.json).
 BOX_OPT_LOAD = {"none": 282499.48899504956 / K, "dobm": 145476.18481336016 / K}
+BOX_OPT_CORNER = {"none": "corner", "dobm": "corner_hi"}  # where BOX_OPT_LOAD is attained
+
+
+def _box_opt_load(a):
+    """The exact max load-port K_imp/K at the corner of BOX_OPT_CORNER (C_ff = 0), computed."""
+    return _hi(a, "zero", GAINS[BOX_OPT_CORNER[a]], "load") / K
 
 
 def test_box_optimum_is_at_the_pinned_corners():
@@ -138,8 +145,17 @@ def test_load_port_less_conservative_than_spring_port(a, f):
 
 @pytest.mark.parametrize("a", ["none", "dobm"])
 def test_kimp_above_K_is_safe_at_load_port(a):
-    """Paper, Table stiff_results point (i): K_imp can be safely set higher than K."""
-    assert BOX_OPT_LOAD[a] > 1.0
+    """Paper, Table stiff_results point (i): K_imp can be safely set higher than K.  The
+    exact interval at the box optimum reaches above K, and the design with K_imp just
+    below its end (and above K) is certified passive at the load port; just past the end
+    it is not (boundary test)."""
+    hi = _box_opt_load(a)
+    assert_allclose(hi, BOX_OPT_LOAD[a], rtol=RTOL_EXACT)
+    assert hi > 1.0
+    d = Design(PLANT, Structure(a, "zero"), GAINS[BOX_OPT_CORNER[a]])
+    inside = certify(d.with_gains(K_imp=hi * K * (1 - 1e-6)), "load")
+    assert inside.passive and hi * (1 - 1e-6) > 1.0
+    assert not certify(d.with_gains(K_imp=hi * K * (1 + 1e-6)), "load").passive
 
 
 def test_kimp_above_K_is_safe_dobt_original():
@@ -259,15 +275,17 @@ def test_paper_spring_port_max_is_K_for_dobt_original():
 def test_paper_load_port_values(a):
     # DOBt: the exact value at the box corner K_p = 10, K_d = 0.1 s, f_dob = 100 Hz (1.218 K;
     # synthesize's interior optimum is 1.2437 K, still 33 % below the paper)
-    ours = {"dobm": BOX_OPT_LOAD["dobm"], "dobt": 172175.72933886247 / K}[a]
+    ours = (_box_opt_load("dobm") if a == "dobm"
+            else _hi("dobt", "original", GAINS["corner_hi"], "load") / K)
     assert_allclose(ours, PAPER_STIFF[a]["load"], rtol=0.05)
 
 
 def test_paper_load_port_value_no_dob_within_4_percent():
     """Documented: the no-DOB row agrees to 3.6 % (ours higher), at the box corner
     K_p = 0.1, K_d = 0.01 s; the paper does not say where its optimum lies."""
-    assert_allclose(BOX_OPT_LOAD["none"], PAPER_STIFF["none"]["load"], rtol=0.04)
-    assert BOX_OPT_LOAD["none"] > PAPER_STIFF["none"]["load"]
+    ours = _box_opt_load("none")
+    assert_allclose(ours, PAPER_STIFF["none"]["load"], rtol=0.04)
+    assert ours > PAPER_STIFF["none"]["load"]
 
 
 @pytest.mark.xfail(strict=True, reason="Table stiff_results caption: 'the DOBm allows a "
@@ -275,7 +293,7 @@ def test_paper_load_port_value_no_dob_within_4_percent():
                    "(1.029 K) is below both no DOB (1.999 K) and DOBt with P_t^-1 Q (>= 1.218 K)")
 def test_paper_dobm_highest():
     dobt = _hi("dobt", "original", GAINS["corner_hi"], "load") / K
-    assert BOX_OPT_LOAD["dobm"] >= max(BOX_OPT_LOAD["none"], dobt)
+    assert _box_opt_load("dobm") >= max(_box_opt_load("none"), dobt)
 
 
 @pytest.mark.xfail(strict=True, reason="Fig. max_stiff_compare text: 'as K_p increases, "

@@ -7,11 +7,12 @@ from numpy.testing import assert_allclose
 
 from synth.deploy.discrete import (CHANNELS, continuous_controller_response, discrete_controller_response,
                             discretize)
-from synth.model.core import Design, Gains, Plant, Structure
+from synth.model.core import Design, Gains, Structure
 from synth.deploy.runtime import Controller
+from synth.deploy.controllers import controller_from_design
+from tests.fixtures import RFSEA_OFF
 
-PLANT = Plant(J_m=6.4e-6, B_m=6.0e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4,
-              Jh_m=7.04e-6, Bh_m=7.2e-5)
+PLANT = RFSEA_OFF  # nominal model off by 10 %/20 % (tests/fixtures.py)
 STRUCTS = [("none", "zero"), ("none", "proposed"), ("dobm", "zero"), ("dobm", "proposed"),
            ("dobt", "zero"), ("dobt", "original"), ("dobt", "proposed")]
 FS = 1000.0
@@ -40,7 +41,7 @@ def test_difference_equations_are_the_discretised_blocks(arch, ff, prewarp):
     """Runtime step() realises exactly the Tustin blocks composed per synth/model/derive.py
     (DOB algebraic loop solved exactly), from 0.1 Hz to just below Nyquist."""
     d = Design(PLANT, Structure(arch, ff), DESIGNS[0])
-    ctrl = Controller.from_design(d, FS, prewarp=prewarp)
+    ctrl = controller_from_design(d, FS, prewarp=prewarp)
     w = 2 * math.pi * np.logspace(-1, math.log10(0.49 * FS), 60)
     got = response_from_difference_equations(ctrl, w)
     ref = discrete_controller_response(discretize(d, FS, prewarp=prewarp), w)
@@ -50,7 +51,7 @@ def test_difference_equations_are_the_discretised_blocks(arch, ff, prewarp):
 
 def _deviation(d, fmax_hz, prewarp):
     w = 2 * math.pi * np.linspace(0.1, fmax_hz, 400)
-    got = response_from_difference_equations(Controller.from_design(d, FS, prewarp=prewarp), w)
+    got = response_from_difference_equations(controller_from_design(d, FS, prewarp=prewarp), w)
     ref = continuous_controller_response(d, w)
     mag = ph = 0.0
     for ch in CHANNELS:
@@ -84,7 +85,7 @@ def test_tustin_warping_bounds_the_match_at_fs_over_10():
     d = Design(PLANT, Structure("none", "zero"), Gains(0.0, 0.05, 50.0, 0.0))
     f = FS / 10
     w = np.array([2 * math.pi * f])
-    got = response_from_difference_equations(Controller.from_design(d, FS, prewarp=False), w)
+    got = response_from_difference_equations(controller_from_design(d, FS, prewarp=False), w)
     ratio = got["tau_s"][0] / continuous_controller_response(d, w)["tau_s"][0]
     x = math.pi * f / FS
     rolloff = 1 / abs(1 + 1j * math.tan(x) * 2 * FS / (2 * math.pi * 10 * FS))
@@ -101,14 +102,14 @@ def test_prewarp_at_q_cutoff_scales_low_frequencies():
     ref = continuous_controller_response(d, w)["tau_s"][0]
     x = math.pi * 100.0 / FS
     for prewarp, expected in ((True, math.tan(x) / x), (False, 1.0)):
-        got = response_from_difference_equations(Controller.from_design(d, FS, prewarp=prewarp), w)
+        got = response_from_difference_equations(controller_from_design(d, FS, prewarp=prewarp), w)
         assert_allclose(abs(got["tau_s"][0] / ref), expected, rtol=1e-4)
 
 
 def test_sine_drive_matches_difference_equation_response():
     """Independent measurement: drive tau_s with a 20 Hz sine, fit the steady state."""
     d = Design(PLANT, Structure("dobt", "proposed"), DESIGNS[0])
-    ctrl = Controller.from_design(d, FS)
+    ctrl = controller_from_design(d, FS)
     f = 20.0
     n = 4000
     k = np.arange(n)
@@ -126,12 +127,12 @@ def test_sine_drive_matches_difference_equation_response():
 
 def test_reset_and_determinism():
     d = Design(PLANT, Structure("dobm", "proposed"), DESIGNS[0])
-    ctrl = Controller.from_design(d, FS)
+    ctrl = controller_from_design(d, FS)
     rng = np.random.default_rng(0)
     inputs = rng.standard_normal((200, 4))
     first = [ctrl.step(*r) for r in inputs]
     ctrl.reset()
-    assert list(ctrl._z) == [0.0] * len(ctrl._z)
+    assert list(ctrl.state) == [0.0] * len(ctrl.state)
     again = [ctrl.step(*r) for r in inputs]
     assert first == again
 
@@ -140,13 +141,13 @@ def test_step_signs_follow_derive():
     """Static checks of the sign conventions, DOB off: u = C (tau_ref - tau_s) + C_ff tau_ref,
     with C = N K_p at DC (normalised) and tau_ref = K_imp theta_l + B_imp omega_l."""
     g = Gains(K_p=2.0, K_d=0.0, f_dob_hz=50.0, K_imp=1000.0, B_imp=5.0)
-    ctrl = Controller.from_design(Design(PLANT, Structure("none", "zero"), g), FS)
+    ctrl = controller_from_design(Design(PLANT, Structure("none", "zero"), g), FS)
     N = PLANT.N
     assert_allclose(ctrl.step(3.0, 0.0, 0.0, 0.0), -N * 2.0 * 3.0, rtol=1e-12)
     ctrl.reset()
     assert_allclose(ctrl.step(0.0, 0.0, 1e-3, 0.2), N * 2.0 * (1.0 + 1.0), rtol=1e-12)
     assert ctrl.tau_ref == pytest.approx(2.0)
-    raw = Controller.from_design(Design(PLANT, Structure("none", "zero", "raw"), g), FS)
+    raw = controller_from_design(Design(PLANT, Structure("none", "zero", "raw"), g), FS)
     assert_allclose(raw.step(3.0, 0.0, 0.0, 0.0), -2.0 * 3.0, rtol=1e-12)
 
 
@@ -155,7 +156,7 @@ def test_dob_integrates_a_constant_motor_velocity():
     -w_q Bh_m omega_m / (2 zeta) [N m/s] (analytic: -F/(1-Q) ~ -(w_q/2 zeta)(Jh_m + Bh_m/s));
     plain Tustin keeps the integrator gain exact.  dhat = v - u holds every sample."""
     g = Gains(K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=0.0, q_damping=0.8)
-    ctrl = Controller.from_design(Design(PLANT, Structure("dobm", "zero"), g), FS, prewarp=False)
+    ctrl = controller_from_design(Design(PLANT, Structure("dobm", "zero"), g), FS, prewarp=False)
     u = [ctrl.step(0.0, 10.0, 0.0, 0.0) for _ in range(3000)]
     assert_allclose(ctrl.dhat, -u[-1], rtol=1e-12)       # v = 0: u = -dhat
     slope = (u[-1] - u[-2]) * FS

@@ -11,12 +11,13 @@ from numpy.testing import assert_allclose
 from synth.certification.certify import certify
 from synth.sim.closedloop import closed_loop_matrix, coupled_stability, poles
 from synth.errors import SpecError
-from synth.model.core import Design, Gains, Plant, Structure
+from synth.model.core import Design, Gains, Structure
 from synth.spec.simulation import DetectorSpec, parse_simulation
 from synth.sim.simulate import SimulationError, detect, plot, simulate
+from tests.fixtures import RFSEA
 
 # The RFSEA of the paper's Table sys_params (problems/rfsea_icra2020.yaml).
-PLANT = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+PLANT = RFSEA
 STRUCTURES = ["none/zero", "none/proposed", "dobm/zero", "dobm/proposed", "dobt/zero",
               "dobt/original", "dobt/proposed"]
 
@@ -79,7 +80,7 @@ def test_hammer_certified_design_never_negative_load_energy(tmp_path):
     observer of a design that is not spring-port passive does go negative in the same
     scenario (the observer can fail)."""
     from synth.deploy.gainfile import read_gain_file, write_gain_file
-    from synth.deploy.runtime import Controller
+    from synth.deploy.controllers import controller_from_gain_file
     from synth.spec.problem import spec_from_dict
 
     g = GOOD.gains
@@ -93,7 +94,7 @@ def test_hammer_certified_design_never_negative_load_energy(tmp_path):
         write_gain_file(path, spec, GOOD, {})
     cert = read_gain_file(path).data["certificates"]
     assert cert["continuous"]["load"]["passive"] and cert["discrete"]["load"]["passive"]
-    ctrl = Controller.from_gain_file(path)
+    ctrl = controller_from_gain_file(path)
     for m, v, k in [(0.5, 0.5, 1e7), (5.0, 0.2, 1e4), (20.0, 0.2, 3e4)]:
         sim = {"hammer": {"mass_kg": m, "velocity_m_per_s": v, "contact_stiffness_N_per_m": k},
                "duration_s": 1.0}

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from tests.fixtures import ROOT
 from synth.synthesis.baseline import de_optimum
 from synth.certification.certify import certify
 from synth.model.core import PortModel, Structure
@@ -92,7 +92,7 @@ def test_infeasible_box_is_reported_with_best_margin():
 
 
 def test_scaling_round_trip():
-    from conftest import RFSEA
+    from tests.fixtures import RFSEA
     sc = Scaling.build(["K_p", "K_d", "f_dob_hz", "K_imp"],
                        {"K_p": (0.1, 10), "K_d": (0.01, 0.1), "f_dob_hz": (10, 100),
                         "K_imp": (0.0, 1e7)}, RFSEA)

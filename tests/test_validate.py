@@ -12,11 +12,12 @@ from typer.testing import CliRunner
 from synth.certification.certify import routh_hurwitz
 from synth.cli.app import app
 from synth.sim.closedloop import coupled_polynomial, coupled_stability
-from synth.model.core import Design, Gains, Plant, PortModel, Structure
+from synth.model.core import Design, Gains, PortModel, Structure
 from synth.spec.simulation import parse_simulation
 from synth.sim.validate import Counts, max_stable_stiffness, validate
+from tests.fixtures import RFSEA
 
-PLANT = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+PLANT = RFSEA
 SMALL = {"validation": {"K_p": [1.0, 10.0], "K_d": [0.01], "f_dob_hz": [10.0, 100.0],
                         "environments": [{"stiffness_N_per_m": 1e5}, {"stiffness_N_per_m": 1e7}],
                         "confirm_cases": 4, "confirm_duration_s": 1.5}}
@@ -179,13 +180,13 @@ def test_sampled_loop_poles_match_simulation_and_continuous_limit():
     they predict the 1 kHz simulation (verdict and frequency); at 20 kHz / no delay their
     growth rate approaches the continuous abscissa."""
     from synth.sim.closedloop import sampled_coupled_poles
-    from synth.deploy.runtime import Controller
+    from synth.deploy.controllers import controller_from_design
     from synth.sim.simulate import simulate
 
     bad = Design(PLANT, Structure("dobt", "original"),
                  Gains(K_p=10.0, K_d=0.01, f_dob_hz=10.0, K_imp=1000.0, B_imp=0.1))
     for k_e in (1e5, 1e7):
-        ctrl = Controller.from_design(bad, 1000.0, 1)
+        ctrl = controller_from_design(bad, 1000.0, 1)
         ev = sampled_coupled_poles(bad, ctrl, k_e, 0.0, 1)
         i = int(np.argmax(np.abs(ev)))
         rho, w = abs(ev[i]), abs(np.angle(ev[i])) * 1000.0
@@ -195,7 +196,7 @@ def test_sampled_loop_poles_match_simulation_and_continuous_limit():
                      scenario="collision", controller=ctrl, delay_samples=1)
         assert r.verdict.stable == (rho < 1.0)
         assert 2 * math.pi * r.verdict.oscillation_hz == pytest.approx(w, rel=0.05)
-        fast = Controller.from_design(bad, 20000.0, 0)
+        fast = controller_from_design(bad, 20000.0, 0)
         rho_f = max(abs(sampled_coupled_poles(bad, fast, k_e, 0.0, 0)))
         sigma = math.log(rho_f) * 20000.0
         assert sigma == pytest.approx(coupled_stability(bad, k_e).abscissa, abs=0.1)

@@ -26,8 +26,8 @@ import math
 import sympy as sp
 
 from ..model.core import Design, coefficient_forms
+from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
 
-_X = sp.Symbol("x")
 PORTS = ("spring", "load")
 METHOD = "exact-rational: Routh(Delta) + residue at 0 + Sturm nonnegativity of Re numerator in w^2"
 
@@ -56,16 +56,9 @@ class Certificate:
         return d
 
 
-def _trim(c):
-    c = list(c)
-    while len(c) > 1 and c[-1] == 0:
-        c.pop()
-    return c
-
-
 def routh_hurwitz(coeffs_ascending) -> bool:
     """Exact Hurwitz test (all roots in Re s < 0) of a polynomial with rational coefficients."""
-    a = [Fraction(v) for v in _trim(coeffs_ascending)][::-1]  # descending
+    a = [Fraction(v) for v in trim(coeffs_ascending)][::-1]  # descending
     n = len(a) - 1
     if n == 0:
         return a[0] != 0
@@ -90,17 +83,12 @@ def routh_hurwitz(coeffs_ascending) -> bool:
     return all(v != 0 for v in first) and all((v > 0) == (first[0] > 0) for v in first)
 
 
-def _poly(coeffs_ascending) -> sp.Poly:
-    return sp.Poly([sp.Rational(c.numerator, c.denominator) for c in reversed(coeffs_ascending)],
-                   _X, domain="QQ")
-
-
 def nonnegative_on_halfline(coeffs_ascending) -> bool:
     """Exact test of P(x) >= 0 for all x >= 0 (rational coefficients, ascending)."""
-    c = _trim([Fraction(v) for v in coeffs_ascending])
+    c = trim([Fraction(v) for v in coeffs_ascending])
     if all(v == 0 for v in c):
         return True
-    p = _poly(c)
+    p = sympy_poly(c)
     if p.LC() < 0:
         return False
     # P changes sign on (0, inf) only at a root of odd multiplicity there.
@@ -108,7 +96,7 @@ def nonnegative_on_halfline(coeffs_ascending) -> bool:
     for f, mult in factors:
         if mult % 2 == 0 or f.degree() == 0:
             continue
-        f = sp.Poly(f, _X, domain="QQ")
+        f = sp.Poly(f, X, domain="QQ")
         n_closed = f.count_roots(0, None)
         at_zero = 1 if f.eval(0) == 0 else 0
         if n_closed - at_zero > 0:
@@ -133,17 +121,12 @@ def positive_roots(poly, rel: float = 1e-13) -> list[Fraction]:
     return out
 
 
-def _frac_polyval(c, x):
-    out = Fraction(0)
-    for a in reversed(c):
-        out = out * x + a
-    return out
 
 
 def min_real_part(R, D):
     """min over x >= 0 of R(x)/D(x) (D > 0), with its argmin x (inf for the limit)."""
-    R = _trim(R)
-    D = _trim(D)
+    R = trim(R)
+    D = trim(D)
     # a common root at x = 0 (e.g. Delta(0) = 0 when K_p = 0: a marginal mode that the
     # stability test already rejects) is divided out; a remaining D(0) = 0 is a pole
     while len(R) > 1 and len(D) > 1 and R[0] == 0 and D[0] == 0:
@@ -161,11 +144,11 @@ def min_real_part(R, D):
         lim = Fraction(R[-1]) / D[-1]
     else:
         lim = None if R[-1] > 0 else Fraction(-10**300)
-    pR, pD = _poly(R), _poly(D)
-    stat = sp.Poly(pR.diff(_X) * pD - pR * pD.diff(_X), _X, domain="QQ")
+    pR, pD = sympy_poly(R), sympy_poly(D)
+    stat = sp.Poly(pR.diff(X) * pD - pR * pD.diff(X), X, domain="QQ")
     if not stat.is_zero and stat.degree() > 0:
         for xm in positive_roots(stat):
-            cands.append((_frac_polyval(R, xm) / _frac_polyval(D, xm), xm))
+            cands.append((frac_polyval(R, xm) / frac_polyval(D, xm), xm))
     if not cands:
         return (lim, math.inf) if lim is not None else (Fraction(10**300), math.inf)
     best = min(cands, key=lambda t: t[0])
@@ -182,7 +165,7 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
     p = design.plant
     f = coefficient_forms(p, design.structure, g.K_p, g.K_d, g.w_q, g.q_damping, exact=True)
     K_imp, B_imp = Fraction(g.K_imp), Fraction(g.B_imp)
-    delta = _trim(f["Delta"])
+    delta = trim(f["Delta"])
     stable = routh_hurwitz(delta)
     # residue at s = 0 and properness: Z_s = n / (s Delta), n = s N_w + (K_imp + B_imp s) N_ref
     nref = list(f["N_ref"])
@@ -193,7 +176,7 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
     for i, c in enumerate(nref):
         n[i] += K_imp * c
         n[i + 1] += B_imp * c
-    n = _trim(n)
+    n = trim(n)
     residue_ok = bool(delta[0] != 0 and K_imp * nref[0] / delta[0] >= 0)
     deg_n, deg_d = len(n) - 1, len(delta)  # deg(s Delta) = len(delta)
     if deg_n <= deg_d:
@@ -204,9 +187,9 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
         properness_ok = False
     shift = Fraction(p.B_l) if port == "load" else Fraction(0)
     m = Fraction(required_margin)
-    R = [a + B_imp * b + K_imp * c for a, b, c in _zip_pad(f["R_0"], f["R_B"], f["R_K"])]
+    R = [a + B_imp * b + K_imp * c for a, b, c in zip_pad(f["R_0"], f["R_B"], f["R_K"])]
     D = list(f["D"])
-    Pcoef = [r + (shift - m) * d for r, d in _zip_pad(R, D)]
+    Pcoef = [r + (shift - m) * d for r, d in zip_pad(R, D)]
     real_part_ok = nonnegative_on_halfline(Pcoef)
     mn, xw = min_real_part(R, D)
     margin = max(float(mn + shift), -math.inf)
@@ -225,9 +208,3 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
                        required_margin=float(required_margin), stable=stable,
                        residue_ok=residue_ok, properness_ok=properness_ok,
                        real_part_ok=real_part_ok, reason="; ".join(reasons))
-
-
-def _zip_pad(*lists):
-    n = max(len(v) for v in lists)
-    padded = [list(v) + [Fraction(0)] * (n - len(v)) for v in lists]
-    return zip(*padded)

@@ -16,8 +16,8 @@ import math
 
 import sympy as sp
 
-from .certify import (_X, _frac_polyval, _poly, _trim, _zip_pad, nonnegative_on_halfline,
-                      positive_roots, routh_hurwitz)
+from .certify import nonnegative_on_halfline, positive_roots, routh_hurwitz
+from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
 from ..model.core import Design, coefficient_forms
 
 
@@ -40,20 +40,20 @@ def _forms(design: Design):
 
 
 def _ok(A, RK, K: Fraction) -> bool:
-    return nonnegative_on_halfline([a + K * r for a, r in _zip_pad(A, RK)])
+    return nonnegative_on_halfline([a + K * r for a, r in zip_pad(A, RK)])
 
 
 def kimp_interval(design: Design, port: str = "load", required_margin: float = 0.0) -> KimpInterval:
     """Exact set of K_imp >= 0 that make ``design`` (its K_imp ignored) passive at ``port``."""
     f = _forms(design)
     p, g = design.plant, design.gains
-    delta = _trim(f["Delta"])
+    delta = trim(f["Delta"])
     stable = routh_hurwitz(delta)
     ratio = f["N_ref"][0] / delta[0] if delta[0] != 0 else Fraction(0)
     shift = Fraction(p.B_l) if port == "load" else Fraction(0)
     B_imp, m = Fraction(g.B_imp), Fraction(required_margin)
-    A = _trim([a + B_imp * b + (shift - m) * d for a, b, d in _zip_pad(f["R_0"], f["R_B"], f["D"])])
-    RK = _trim(list(f["R_K"]))
+    A = trim([a + B_imp * b + (shift - m) * d for a, b, d in zip_pad(f["R_0"], f["R_B"], f["D"])])
+    RK = trim(list(f["R_K"]))
     empty = KimpInterval(math.nan, math.nan, False, stable, math.nan, float(ratio))
     if not stable:
         return empty
@@ -65,7 +65,7 @@ def kimp_interval(design: Design, port: str = "load", required_margin: float = 0
         if not nonnegative_on_halfline(A):
             return empty
         return KimpInterval(0.0, 0.0 if hi == 0 else math.inf, True, stable, math.nan, float(ratio))
-    pA, pR = _poly(A), _poly(RK)
+    pA, pR = sympy_poly(A), sympy_poly(RK)
     gcd = sp.gcd(pA, pR)
     cands = [Fraction(0)]
     if gcd.degree() > 0:
@@ -74,18 +74,18 @@ def kimp_interval(design: Design, port: str = "load", required_margin: float = 0
         # root both constraints apply.
         cands += _positive_roots(gcd)
         pA, pR = sp.div(pA, gcd)[0], sp.div(pR, gcd)[0]
-    stat = sp.Poly(pA.diff(_X) * pR - pA * pR.diff(_X), _X, domain="QQ")
+    stat = sp.Poly(pA.diff(X) * pR - pA * pR.diff(X), X, domain="QQ")
     if not stat.is_zero and stat.degree() > 0:
         cands += _positive_roots(stat)
     Ac = [Fraction(int(c.p), int(c.q)) for c in reversed(pA.all_coeffs())]
     Rc = [Fraction(int(c.p), int(c.q)) for c in reversed(pR.all_coeffs())]
     best_hi, best_lo = None, None
     for xv in cands:
-        r_red = _frac_polyval(Rc, xv)
+        r_red = frac_polyval(Rc, xv)
         if r_red == 0:
             continue
-        h = -_frac_polyval(Ac, xv) / r_red
-        r = _frac_polyval(RK, xv)
+        h = -frac_polyval(Ac, xv) / r_red
+        r = frac_polyval(RK, xv)
         if r <= 0 and (best_hi is None or h < best_hi[0]):
             best_hi = (h, xv)
         if r >= 0 and (best_lo is None or h > best_lo[0]):
@@ -136,7 +136,7 @@ def kimp_interval(design: Design, port: str = "load", required_margin: float = 0
 
 def _positive_roots(poly) -> list:
     """Midpoints of exact isolating intervals of the roots of ``poly`` in (0, inf)."""
-    return positive_roots(sp.Poly(poly, _X, domain="QQ"))
+    return positive_roots(sp.Poly(poly, X, domain="QQ"))
 
 
 def _neighbours(k: float, n: int = 4):

@@ -72,9 +72,10 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from .certify import PORTS, _frac_polyval, routh_hurwitz
+from .certify import PORTS, routh_hurwitz
 from ..errors import CertificationError
 from ..model.core import Design, coefficient_forms
+from .polynomials import frac_polyval, trim
 
 METHOD = "kyp-lmi (cvxpy/clarabel)"
 VERDICTS = ("passive", "not passive", "unknown")
@@ -113,16 +114,9 @@ class LmiCertificate:
 
 # --- exact polynomial helpers (ascending Fraction lists) ------------------------
 
-def _trim(c):
-    c = list(c)
-    while len(c) > 1 and c[-1] == 0:
-        c.pop()
-    return c
-
-
 def _add(a, b):
     n = max(len(a), len(b))
-    return _trim([(a[i] if i < len(a) else 0) + (b[i] if i < len(b) else 0) for i in range(n)])
+    return trim([(a[i] if i < len(a) else 0) + (b[i] if i < len(b) else 0) for i in range(n)])
 
 
 def _mul(a, b):
@@ -131,12 +125,12 @@ def _mul(a, b):
         if x:
             for j, y in enumerate(b):
                 out[i + j] += x * y
-    return _trim(out)
+    return trim(out)
 
 
 def _divmod(num, den):
     """Exact polynomial division num = q den + r, deg r < deg den."""
-    num, den = _trim(num), _trim(den)
+    num, den = trim(num), trim(den)
     r = list(num)
     dq = len(num) - len(den)
     if dq < 0:
@@ -148,7 +142,7 @@ def _divmod(num, den):
         if coef:
             for j, dj in enumerate(den):
                 r[k + j] -= coef * dj
-    return _trim(q), _trim(r[:len(den) - 1] or [Fraction(0)])
+    return trim(q), trim(r[:len(den) - 1] or [Fraction(0)])
 
 
 def _mirror(a):
@@ -159,7 +153,7 @@ def _mirror(a):
 def even_part_in_x(g, h):
     """P(x) with P(w^2) = Re{g(jw) h(-jw)}, i.e. Ev[g(s) h(-s)] at s^2 = -x (ascending)."""
     p = _mul(g, _mirror(h))
-    return _trim([p[2 * i] * (-1) ** i for i in range((len(p) + 1) // 2)])
+    return trim([p[2 * i] * (-1) ** i for i in range((len(p) + 1) // 2)])
 
 
 def _solve_exact(M, rhs):
@@ -191,7 +185,7 @@ def numerator_with_real_part(delta, pw):
             if 0 <= k <= d:
                 M[i][j] = dm[k]
     rhs = [(pw[i] if i < len(pw) else Fraction(0)) * (-1) ** i for i in range(d + 1)]
-    return _trim(_solve_exact(M, rhs))
+    return trim(_solve_exact(M, rhs))
 
 
 # --- the port, scaled -------------------------------------------------------------
@@ -219,7 +213,7 @@ def port_polynomials(design: Design):
     # n = s N_w + (K_imp + B_imp s) N_ref
     n = _add(_add([Fraction(0)] + nw, [K_imp * c for c in nref]),
              [Fraction(0)] + [B_imp * c for c in nref])
-    return n, _trim(f["Delta"]), nref
+    return n, trim(f["Delta"]), nref
 
 
 def _log_abs(q: Fraction) -> float:
@@ -234,7 +228,7 @@ def scale_port(n, delta) -> ScaledPort:
     rest = _add(n, [-r0 * c for c in delta])
     if rest[0] != 0:  # cannot happen: n(0) = r0 Delta(0) by definition of r0
         raise CertificationError("internal: n - r0 Delta not divisible by s")
-    nprime = _trim(rest[1:] or [Fraction(0)])
+    nprime = trim(rest[1:] or [Fraction(0)])
     q, r = _divmod(nprime, delta)
     if len(q) > 2:
         raise ValueError("improper")
@@ -248,7 +242,7 @@ def scale_port(n, delta) -> ScaledPort:
     z0f = _peak_magnitude(num, den, float(d0))
     z0 = Fraction(z0f) if z0f > 0 and math.isfinite(z0f) else Fraction(1)
     num = [c / z0 for c in num]
-    return ScaledPort(w0=w0, z0=z0, num=_trim(num), den=den, d0=d0 / z0, r0=r0,
+    return ScaledPort(w0=w0, z0=z0, num=trim(num), den=den, d0=d0 / z0, r0=r0,
                       lossless_s=lossless)
 
 
@@ -484,7 +478,7 @@ def point_upper_bound(num, den, d0, scale=Fraction(1)):
     d0q = Fraction(d0)
 
     def exact(x: Fraction):
-        return (d0q + _frac_polyval(pn, x) / _frac_polyval(dd, x)) / scale
+        return (d0q + frac_polyval(pn, x) / frac_polyval(dd, x)) / scale
 
     pnf = np.array([float(c) for c in pn][::-1])
     ddf = np.array([float(c) for c in dd][::-1])

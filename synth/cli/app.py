@@ -5,7 +5,9 @@ infeasible); 1 a structure failed to certify; 2 bad input; 130 interrupted.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -26,6 +28,35 @@ err = Console(stderr=True)
 @app.callback()
 def _root() -> None:
     """synth: safe, high-stiffness controller synthesis for series-elastic actuators."""
+    use_file_backend()
+
+
+def use_file_backend() -> None:
+    """The CLI only writes figure files: matplotlib's Agg backend, chosen here (not in the
+    library) and without importing matplotlib when it is not loaded yet."""
+    os.environ["MPLBACKEND"] = "Agg"
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+
+
+@contextmanager
+def sigint_stops_solves():
+    """While active (main thread only), Ctrl-C stops a CasADi/IPOPT solve: SIGINT goes to
+    :func:`synth.synthesis.interrupts.handler`; the previous handler is restored after."""
+    import signal
+    import threading
+
+    from ..synthesis import interrupts
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, interrupts.handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        interrupts.clear()
 
 
 def fail(message: str, code: int = 2) -> None:
@@ -34,7 +65,8 @@ def fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
-def _fmt_omega(w) -> str:
+def fmt_omega(w) -> str:
+    """A frequency [rad/s] for a table: ``inf`` for None or infinity, else 4 digits."""
     return "inf" if w is None or w == float("inf") else f"{w:.4g}"
 
 
@@ -71,7 +103,7 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                f"{r.rendered_ratio:.4g}"]
         for c in (r.spring, r.load):
             row += ["passive" if c.passive else "NOT passive", f"{c.margin:.6g}",
-                    _fmt_omega(c.worst_omega)]
+                    fmt_omega(c.worst_omega)]
         t.add_row(*row)
     out.print(t)
     for r in results:
@@ -89,8 +121,6 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
 
 
 def main() -> None:  # console-script entry point
-    import os
-
     try:
         app(standalone_mode=True)
     except KeyboardInterrupt:

@@ -149,7 +149,7 @@ def export(file: Path = typer.Argument(..., help="gain file written by synth syn
            node: str = typer.Option("sea_torque_controller", "--node", help="ROS 2 node name (ros2)"),
            force: bool = typer.Option(False, "--force", help="overwrite OUTPUT")):
     """Export a gain file as a C header (SOS arrays + reference step) or ros2 parameters."""
-    from ..deploy.gainfile import _write_atomic, read_gain_file
+    from ..deploy.gainfile import write_atomic, read_gain_file
 
     if fmt not in FORMATS:
         fail(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")
@@ -161,7 +161,7 @@ def export(file: Path = typer.Argument(..., help="gain file written by synth syn
             return
         if not output.parent.is_dir():
             fail(f"--output: {output.parent}: no such directory")
-        _write_atomic(output, text, force)
+        write_atomic(output, text, force)
     except SynthError as e:
         fail(str(e))
     typer.echo(f"wrote {output}", err=True)

@@ -7,7 +7,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, err, fail, out
+from .app import app, err, fail, out, sigint_stops_solves
 from ..errors import SynthError
 
 DEFAULT_SPEC = Path("problems/rfsea_icra2020.yaml")
@@ -32,8 +32,9 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
             prog.update(tasks[stage], completed=done, total=total)
 
         try:
-            r = run(spec, out_dir, quick=quick, progress=progress,
-                    use_synthesis=False if no_synthesis else None)
+            with sigint_stops_solves():
+                r = run(spec, out_dir, quick=quick, progress=progress,
+                        use_synthesis=False if no_synthesis else None)
         except SynthError as e:
             fail(str(e))
     t = Table(title=f"Table stiff_results (max normalised stiffness), {'quick' if quick else 'full'} run")

@@ -61,7 +61,7 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
              force: bool = typer.Option(False, "--force", help="overwrite existing outputs")):
     """Simulate the gain file's discrete controller on the SEA in one scenario."""
     from ..deploy.gainfile import plant_mismatch, read_gain_file
-    from ..deploy.runtime import Controller
+    from ..deploy.controllers import controller_from_gain_file
     from ..spec.simulation import SCENARIOS
     from ..sim.simulate import plot as plot_result, sim_spec_of, simulate as run
     from ..spec.problem import load_spec
@@ -87,7 +87,7 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
                  f"sections are discretised at {fs:g} Hz")
         ctrl = None
         if sim.controller == "runtime":
-            ctrl = Controller.from_gain_file(gains)
+            ctrl = controller_from_gain_file(gains)
         delay = sim.delay_samples if sim.delay_samples is not None else gf.delay_samples
         res = run(design, sim, scenario=scenario, controller=ctrl, sample_rate_hz=fs,
                   delay_samples=delay)

@@ -11,7 +11,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, err, fail, out, _fmt_omega
+from .app import app, err, fail, fmt_omega, out, sigint_stops_solves
 from ..errors import SynthError
 
 
@@ -66,7 +66,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                         TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                         console=err, transient=True, disable=as_json and not err.is_terminal)
     try:
-        with progress:
+        with sigint_stops_solves(), progress:
             task = progress.add_task(ps.name, total=len(structures))
 
             def on_progress(label, i, n):
@@ -120,11 +120,11 @@ def _print_table(result, ps) -> None:
             row = [r.structure.label, r.status, f"{g.K_p:.4g}", f"{g.K_d:.4g}", f_dob,
                    f"{g.K_imp:.6g}", f"{r.k_imp_ratio:.4f}", f"{r.rendered_stiffness:.6g}",
                    f"{r.rendered_ratio:.4f}", f"{r.certificate.margin:.4g}",
-                   _fmt_omega(r.certificate.worst_omega)]
+                   fmt_omega(r.certificate.worst_omega)]
         else:
             row = [r.structure.label, r.status] + ["-"] * 7 + [
                 "-" if math.isnan(r.best_margin) else f"{r.best_margin:.4g}",
-                "-" if math.isnan(r.best_margin_omega) else _fmt_omega(r.best_margin_omega)]
+                "-" if math.isnan(r.best_margin_omega) else fmt_omega(r.best_margin_omega)]
         row += [f"{r.starts_agreed}/{r.starts}", f"{r.seconds:.2f}"]
         t.add_row(*row)
     out.print(t)

@@ -185,7 +185,7 @@ _Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,20
                                                                  flow_style=True))
 
 
-def _write_atomic(path: Path, text: str, force: bool) -> None:
+def write_atomic(path: Path, text: str, force: bool) -> None:
     if path.exists() and not force:
         raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -234,7 +234,7 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
         raise GainFileError(f"{path.parent}: no such directory")
     text = _serialise(gain_document(spec, design, certificates, prewarp=prewarp,
                                     derivative_rolloff_hz=derivative_rolloff_hz), fmt)
-    _write_atomic(path, text, force)
+    write_atomic(path, text, force)
     return path
 
 

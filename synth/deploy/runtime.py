@@ -76,25 +76,19 @@ class Controller:
         self.tau_ref = 0.0                   # last tau_ref [N]
         self.dhat = 0.0                      # last disturbance estimate [N m]
 
-    @classmethod
-    def from_design(cls, design, sample_rate_hz: float = 1000.0, delay_samples: int = 1,
-                    **discretize_options) -> "Controller":
-        """Discretise ``design`` (:func:`synth.deploy.discrete.discretize`) and build the controller."""
-        from .discrete import discretize
+    # Built from a design or a gain file by synth.deploy.controllers (this module imports
+    # nothing from synth, so that it can be ported as is).
 
-        b = discretize(design, sample_rate_hz, **discretize_options)
-        return cls(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, delay_samples)
+    @property
+    def state(self) -> array:
+        """The filter states, two per section in the order of SECTIONS (the live array:
+        writing to it sets the state, e.g. to probe the step map)."""
+        return self._z
 
-    @classmethod
-    def from_gain_file(cls, path) -> "Controller":
-        """Build the controller from the discretised sections of a gain file."""
-        from .gainfile import read_gain_file
-
-        gf = read_gain_file(path)
-        d = gf.data["discrete"]
-        g = gf.data["gains"]
-        return cls(gf.data["structure"]["architecture"], d["sections"], g["K_imp"], g["B_imp"],
-                   d["sample_rate_hz"], d["delay_samples"])
+    @property
+    def coefficients(self) -> array:
+        """The section coefficients b0, b1, b2, a1, a2 per section, in the order of SECTIONS."""
+        return self._coef
 
     def reset(self) -> None:
         """Zero every filter state."""

@@ -15,10 +15,8 @@ import math
 import numpy as np
 
 from . import generated as gen
-from .derive import structure_key
+from .structures import ARCHITECTURES, FEEDFORWARDS, structure_key
 
-ARCHITECTURES = ("none", "dobm", "dobt")
-FEEDFORWARDS = ("zero", "original", "proposed")
 GAIN_CONVENTIONS = ("normalized", "raw")
 
 

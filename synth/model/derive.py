@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import sympy as sp
 
+from .structures import ARCHITECTURES, FEEDFORWARDS, STRUCTURE_KEYS, structure_key  # noqa: F401
+
 s = sp.Symbol("s")
 w = sp.Symbol("w", real=True)  # omega [rad/s]
 x = sp.Symbol("x", nonnegative=True)  # omega^2
@@ -32,21 +34,6 @@ PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "K", "N", "g", "K_p", "K_d", "w_q",
 P = {n: sp.Symbol(n, positive=True) for n in PARAM_NAMES}
 K_imp, B_imp = sp.symbols("K_imp B_imp", positive=True)
 
-ARCHITECTURES = ("none", "dobm", "dobt")
-FEEDFORWARDS = ("zero", "original", "proposed")
-
-
-def structure_key(architecture: str, feedforward: str) -> str:
-    """Canonical key of a structure; ``none/original`` is the same loop as ``none/zero``."""
-    if architecture == "none" and feedforward == "original":
-        feedforward = "zero"
-    if architecture == "dobm" and feedforward == "original":
-        feedforward = "zero"
-    return f"{architecture}_{feedforward}"
-
-
-STRUCTURE_KEYS = ("none_zero", "none_proposed", "dobm_zero", "dobm_proposed",
-                  "dobt_zero", "dobt_original", "dobt_proposed")
 
 
 def _filters():

@@ -473,8 +473,6 @@ def po_results(spec: ProblemSpec, table, quick: bool, tick) -> dict:
 
 
 def _plot_po(data, path: Path):
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     keys = list(data["series"])
@@ -517,8 +515,6 @@ def _write_csv(path: Path, header, rows):
 
 
 def _plot_no_cff(data, K, path: Path):
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
@@ -546,8 +542,6 @@ def _plot_no_cff(data, K, path: Path):
 
 
 def _plot_compare(data, K, path: Path):
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True, sharey=True)
@@ -574,8 +568,6 @@ def _plot_compare(data, K, path: Path):
 
 
 def _plot_z_region(data, path: Path):
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
@@ -821,22 +813,24 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                                  for k, v in zr["series"].items()},
         "simulation": sim,
     }
-    (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2, allow_nan=False))
+    (out / "results.json").write_text(json.dumps(jsonable(results), indent=2, allow_nan=False))
     files.append("results.json")
     (out / "REPORT.md").write_text(report_markdown(results, table, zr, K, po))
     files.append("REPORT.md")
     return Reproduction(out, quick, seconds, table, files, results)
 
 
-def _jsonable(o):
+def jsonable(o):
+    """``o`` for JSON: tuples as lists, keys as strings, numpy scalars as Python numbers,
+    non-finite floats as None."""
     if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
+        return {str(k): jsonable(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
+        return [jsonable(v) for v in o]
     if isinstance(o, float):
         return o if math.isfinite(o) else None
     if isinstance(o, np.generic):
-        return _jsonable(o.item())
+        return jsonable(o.item())
     return o
 
 

@@ -384,15 +384,15 @@ __all__ = ["Environment", "FREE", "CLAMP", "plant_matrices", "LinearController",
 def controller_state_space(ctrl):
     """Exact ``(Ac, Bc, Cc, Dc)`` of a linear runtime controller, by probing its step map.
 
-    ``ctrl`` is a :class:`synth.deploy.runtime.Controller` (state: the plain array ``_z`` of its
-    sections).  Its update is linear in ``[state, measurements]``, so one call per basis
+    ``ctrl`` is a :class:`synth.deploy.runtime.Controller` (state: the plain array
+    :attr:`~synth.deploy.runtime.Controller.state` of its sections).  Its update is linear in ``[state, measurements]``, so one call per basis
     vector gives the matrices exactly (up to rounding): ``x+ = Ac x + Bc y``,
     ``u = Cc x + Dc y`` with ``y = [tau_s, omega_m, theta_l, omega_l]``.  The controller
     is reset afterwards.
     """
-    z = getattr(ctrl, "_z", None)
+    z = getattr(ctrl, "state", None)
     if z is None:
-        raise TypeError("controller_state_space needs a synth.deploy.runtime.Controller (state array _z)")
+        raise TypeError("controller_state_space needs a synth.deploy.runtime.Controller (state array)")
     n = len(z)
     Ac, Bc = np.zeros((n, n)), np.zeros((n, 4))
     Cc, Dc = np.zeros(n), np.zeros(4)
@@ -400,11 +400,11 @@ def controller_state_space(ctrl):
         ctrl.reset()
         y = [0.0] * 4
         if j < n:
-            ctrl._z[j] = 1.0
+            ctrl.state[j] = 1.0
         else:
             y[j - n] = 1.0
         u = ctrl.step(*y)
-        col = np.array(ctrl._z, dtype=float)
+        col = np.array(ctrl.state, dtype=float)
         if j < n:
             Ac[:, j], Cc[j] = col, u
         else:

@@ -223,8 +223,8 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     mode_name = "continuous" if (controller is None and sim.controller == "continuous") else (
         "none" if controller is False else "runtime")
     if mode_name == "runtime" and controller is None:
-        from ..deploy.runtime import Controller
-        controller = Controller.from_design(design, sample_rate_hz=fs, delay_samples=delay)
+        from ..deploy.controllers import controller_from_design
+        controller = controller_from_design(design, sample_rate_hz=fs, delay_samples=delay)
     if mode_name == "runtime":
         fs = float(getattr(controller, "sample_rate_hz", fs))
     T = 1.0 / fs
@@ -521,8 +521,6 @@ def _step_metrics(res: SimResult, t0: float, amp: float) -> dict:
 
 def plot(res: SimResult, path) -> None:
     """A four-panel figure: positions, forces, motor torque, passivity-observer energies."""
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     s, t = res.series, res.t

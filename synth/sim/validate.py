@@ -154,7 +154,7 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
     cases, counts, by_setting, sampled, coll = [], {}, {}, {}, {}
     if v.sampled or v.collision:
         from .closedloop import sampled_coupled_poles
-        from ..deploy.runtime import Controller
+        from ..deploy.controllers import controller_from_design
     if v.collision:
         from .simulate import simulate
         base = sim.model_dump()
@@ -174,7 +174,7 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
             cs_, cl_ = certify(d, "spring"), certify(d, "load")
             all_stable = True
             fx, ff = design_forms(d, exact=True), design_forms(d)
-            ctrl = (Controller.from_design(d, v.sampled_rate_hz, v.sampled_delay_samples)
+            ctrl = (controller_from_design(d, v.sampled_rate_hz, v.sampled_delay_samples)
                     if v.sampled or v.collision else None)
             for env in v.environments:
                 cst = coupled_stability(d, env.stiffness_N_per_m, env.damping_Ns_per_m,

@@ -19,7 +19,7 @@ from scipy.optimize import differential_evolution
 from ..model.core import Structure
 from ..spec.problem import ProblemSpec
 from ..certification.certify import certify
-from .synthesize import _numeric_kimp_hi, _polish, _Problem, Scaling, FREE_PARAMS
+from .synthesize import numeric_kimp_hi, polish, Problem, Scaling, FREE_PARAMS
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ def de_optimum(spec: ProblemSpec, structure: Structure, port: str, objective: st
     if structure.architecture == "none":
         fixed["f_dob_hz"] = c.f_dob_hz.lo
     scaling = Scaling.build(free, {n: (c.bound(n).lo, c.bound(n).hi) for n in free}, plant)
-    prob = _Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
+    prob = Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
                     spec.solver.name, {})
     k = scaling.names.index("K_imp")
     zl, zu = scaling.z_bounds()
@@ -58,7 +58,7 @@ def de_optimum(spec: ProblemSpec, structure: Structure, port: str, objective: st
         z[others] = y
         vals = prob.params(list(z))
         d = prob.design(vals)
-        hi = _numeric_kimp_hi(prob, d)
+        hi = numeric_kimp_hi(prob, d)
         if not math.isfinite(hi):
             return 1e3  # infeasible here
         hi = min(hi, c.K_imp.hi)
@@ -72,7 +72,7 @@ def de_optimum(spec: ProblemSpec, structure: Structure, port: str, objective: st
                                  tol=1e-10, polish=True, init="sobol")
     z = np.zeros(len(free))
     z[others] = res.x
-    pol = _polish(prob, spec, z)
+    pol = polish(prob, spec, z)
     if pol is None:
         return None
     obj, design, _, _ = pol

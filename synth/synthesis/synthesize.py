@@ -52,6 +52,7 @@ from ..certification.interval import kimp_interval
 from ..certification.infeasibility import InfeasibilityProof, prove_infeasible
 from ..model.core import Design, Gains, Plant, PortModel, Structure, coefficient_forms
 from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
+from . import interrupts
 
 STATUSES = ("certified", "infeasible", "failed")
 
@@ -208,7 +209,10 @@ def nlpsol(name: str, plugin: str, nlp: dict, options: dict):
 
 
 @dataclass
-class _Problem:
+class Problem:
+    """One structure's NLP: plant, fixed gains, scaling, port, objective and the CasADi
+    solver built for them (shared by :func:`synthesize_structure` and the baseline)."""
+
     plant: Plant
     structure: Structure
     fixed: dict
@@ -295,29 +299,10 @@ class _Problem:
         args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
         solver = self._solver
         sol = solver(**args)
-        _raise_if_interrupted()  # CasADi turns SIGINT inside IPOPT into a solver status
+        interrupts.raise_if_interrupted()  # CasADi turns SIGINT inside IPOPT into a solver status
         st = solver.stats()
         zs = np.clip(np.array(sol["x"]).ravel(), zl, zu)
         return float(sol["f"]), zs, st.get("return_status", ""), bool(st.get("success", False))
-
-
-class _Interrupts:
-    """SIGINT bookkeeping: CasADi/IPOPT catch a Ctrl-C raised inside a solve and report it as
-    a solver failure ("NonIpopt_Exception_Thrown"), so a Ctrl-C is recorded here and
-    re-raised as KeyboardInterrupt when the solve returns."""
-
-    seen = False
-
-    @classmethod
-    def handler(cls, signum, frame):
-        cls.seen = True
-        raise KeyboardInterrupt
-
-
-def _raise_if_interrupted() -> None:
-    if _Interrupts.seen:
-        _Interrupts.seen = False
-        raise KeyboardInterrupt
 
 
 def _zip_pad(*lists):
@@ -357,7 +342,7 @@ def _grid(spec: ProblemSpec) -> np.ndarray:
 _DENSE_W = np.concatenate([[0.0], np.geomspace(1e-5, 1e7, 3000)])
 
 
-def _re_dense(prob: _Problem, design: Design):
+def _re_dense(prob: Problem, design: Design):
     """(A, R_K) on the dense grid: Re Z_s + shift - margin = A + K_imp R_K (per unit D)."""
     f = coefficient_forms(prob.plant, prob.structure, design.gains.K_p, design.gains.K_d,
                           design.gains.w_q, design.gains.q_damping)
@@ -369,7 +354,7 @@ def _re_dense(prob: _Problem, design: Design):
     return A, RK
 
 
-def _numeric_kimp_hi(prob: _Problem, design: Design) -> float:
+def numeric_kimp_hi(prob: Problem, design: Design) -> float:
     """Grid estimate of the largest feasible K_imp for the design's other gains (or nan)."""
     A, RK = _re_dense(prob, design)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -382,7 +367,7 @@ def _numeric_kimp_hi(prob: _Problem, design: Design) -> float:
     return float(hi)
 
 
-def _violations(prob: _Problem, design: Design, tol: float) -> list[float]:
+def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
     """Grid frequencies (with neighbours) where the NLP solution violates the port
     condition by more than ``tol`` [N s/m] on the dense grid; empty if none."""
     A, RK = _re_dense(prob, design)
@@ -414,7 +399,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         fixed["f_dob_hz"] = c.f_dob_hz.lo
     bounds = {n: (c.bound(n).lo, c.bound(n).hi) for n in free}
     scaling = Scaling.build(free, bounds, plant)
-    prob = _Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
+    prob = Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
                     spec.solver.name, dict(spec.solver.options))
     if spec.export.enforce_discrete:
         prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
@@ -438,7 +423,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             break
         z0 = np.array(z0, dtype=float)
         z0[k_index] = 0.0   # K_imp = its lower bound (log) or 0 (lin): k0 does not depend on it
-        k0 = _numeric_kimp_hi(prob, prob.design(prob.params(list(z0))))
+        k0 = numeric_kimp_hi(prob, prob.design(prob.params(list(z0))))
         if not math.isfinite(k0):
             k0 = plant.K if math.isnan(k0) else c.K_imp.hi
         z0[k_index] = scaling.scale_one(k_index, min(max(k0, c.K_imp.lo), c.K_imp.hi))
@@ -465,7 +450,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         grid = x_grid
         for _ in range(spec.solver.max_rounds):
             d = prob.design(prob.params(list(z)))
-            k_hi = _numeric_kimp_hi(prob, d)
+            k_hi = numeric_kimp_hi(prob, d)
             add_d = _discrete_violations(prob, d) if prob.discrete is not None else []
             if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4) and not add_d:
                 break
@@ -494,7 +479,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     for f_val, z, n_added in cands:
         if polished and f_val > polished[0][2] + 1e-3 * abs(polished[0][2]):
             break  # clearly worse than a polished candidate: no need to polish it
-        res = _polish(prob, spec, z, why)
+        res = polish(prob, spec, z, why)
         if res is not None:
             polished.append((-res[0], res, f_val, n_added))
     polished.sort(key=lambda t: t[0])
@@ -515,7 +500,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
 
 
-def _polish(prob: _Problem, spec: ProblemSpec, z, why: list | None = None):
+def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
     """Exact K_imp for the NLP's other gains: (objective, design, discrete check or None,
     adjustment), or None (with the reason appended to ``why``).  The design is not yet
     certified: the caller certifies the one it keeps."""
@@ -567,14 +552,14 @@ def _discrete_grid(fs: float) -> tuple:
     return tuple(np.geomspace(1e-2, 0.98 * math.pi * fs, 40))
 
 
-def _discrete_re(prob: _Problem, design: Design, omega) -> np.ndarray:
+def _discrete_re(prob: Problem, design: Design, omega) -> np.ndarray:
     from ..deploy.discrete import sampled_re_z_spring
 
     fs, delay = prob.discrete
     return sampled_re_z_spring(design, omega, fs, delay) + prob.shift - prob.margin
 
 
-def _discrete_violations(prob: _Problem, design: Design) -> list[float]:
+def _discrete_violations(prob: Problem, design: Design) -> list[float]:
     """Frequencies (below Nyquist) where the sampled-data condition fails on a dense grid."""
     fs, _ = prob.discrete
     w = np.geomspace(1e-3, 0.999 * math.pi * fs, 2000)
@@ -588,7 +573,7 @@ def _discrete_violations(prob: _Problem, design: Design) -> list[float]:
     return out
 
 
-def _discrete_backoff(prob: _Problem, design: Design, k_lo: float):
+def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
     """Largest K_imp <= the design's whose sampled-data check passes.  The sampled-data
     Z_s is affine in K_imp too, so the limit is min over w of -a(w)/b(w) where b < 0;
     it is taken on a dense grid, tightened at the checker's worst frequency, and
@@ -621,7 +606,7 @@ def _discrete_backoff(prob: _Problem, design: Design, k_lo: float):
     return None
 
 
-def _max_margin(prob: _Problem, spec: ProblemSpec, starts, k_index, zl, zu):
+def _max_margin(prob: Problem, spec: ProblemSpec, starts, k_index, zl, zu):
     """Best margin found over the box (a feasibility NLP: max t s.t. Re_k >= t), and where
     it binds; used to report infeasible structures."""
     nz = len(prob.scaling.names)
@@ -658,7 +643,7 @@ Z_REGION_STARTS = 3
 Z_REGION_MAXFEV = 150
 
 
-def _z_region_search(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:
+def _z_region_search(prob: Problem, spec: ProblemSpec, t0: float) -> StructureResult:
     """``objective: z_region``: maximise the Z-region (synth.certification.metrics) of the design at its
     maximum safe K_imp over the other free gains.  The Z-region is an adaptive quadrature,
     not a CasADi expression, so this is a derivative-free bounded search (Powell, scipy)
@@ -735,7 +720,7 @@ def _z_region_search(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureR
     return replace(res, objective_value=best[0])
 
 
-def _fixed_kimp(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult:
+def _fixed_kimp(prob: Problem, spec: ProblemSpec, t0: float) -> StructureResult:
     """K_imp fixed by the spec: nothing to maximise over K_imp; certify the other gains
     on a coarse exact search (all other parameters must then be fixed too)."""
     if prob.scaling.names:
@@ -749,7 +734,7 @@ def _fixed_kimp(prob: _Problem, spec: ProblemSpec, t0: float) -> StructureResult
                    "" if cert.passive else cert.reason, cert.margin, cert.worst_omega, proof)
 
 
-def _box(prob: _Problem) -> dict:
+def _box(prob: Problem) -> dict:
     """The spec's box in physical units: name -> (lo, hi), lo == hi for fixed values."""
     box = {n: (float(v), float(v)) for n, v in prob.fixed.items()}
     for n, lo, hi in zip(prob.scaling.names, prob.scaling.lo, prob.scaling.hi):
@@ -789,20 +774,11 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
 
     ``port``/``objective`` override the spec; ``progress(label, i, n)`` is called before
     each structure; ``time_limit`` [s] bounds the multi-start of each structure;
-    ``on_result(result)`` is called after each structure.
+    ``on_result(result)`` is called after each structure.  Installs no signal handler: for
+    Ctrl-C to stop a solve, install :func:`synth.synthesis.interrupts.handler` (the CLI does).
     """
-    import signal
-    import threading
-
     port = port or spec.safety.port
     objective = objective or spec.objective
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGINT, _Interrupts.handler)
-        try:
-            return _synthesize(spec, port, objective, progress, time_limit, on_result)
-        finally:
-            signal.signal(signal.SIGINT, previous)
-            _Interrupts.seen = False
     return _synthesize(spec, port, objective, progress, time_limit, on_result)
 
 

@@ -1,0 +1,1 @@
+"""The test suite of synth: a package, so tests import shared fixtures as ``tests.fixtures``."""
