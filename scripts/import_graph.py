@@ -120,7 +120,10 @@ def cycles(edges: dict[str, set[str]]) -> list[list[str]]:
 
 
 def package_of(mod: str, mods: dict[str, Path]) -> str:
-    return mod if mods[mod].name == "__init__.py" else mod.rsplit(".", 1)[0]
+    """The subpackage of a module; a top-level module (synth.errors) stands for itself."""
+    if mods[mod].name == "__init__.py" or mod.count(".") == 1:
+        return mod
+    return mod.rsplit(".", 1)[0]
 
 
 def main(argv: list[str]) -> int:
@@ -136,7 +139,8 @@ def main(argv: list[str]) -> int:
         for a, bs in edges.items():
             for b in bs:
                 pa, pb = package_of(a, mods), package_of(b, mods)
-                if pa != pb and pb != "synth" and pa != "synth":
+                if pa != pb and pa.count(".") == pb.count(".") == 1 and pb != "synth.errors" \
+                        and pa != "synth.__main__":
                     pk[pa].add(pb)
         print("graph TD")
         for a in sorted(pk):
@@ -152,10 +156,19 @@ def main(argv: list[str]) -> int:
     print(f"import cycles (strongly connected components, imports inside functions counted): {len(cyc)}")
     for c in cyc:
         print("  " + " <-> ".join(m.replace("synth.", "") for m in c))
+    pk = {}
+    for a, bs in edges.items():
+        pa = package_of(a, mods)
+        pk.setdefault(pa, set()).update(package_of(b, mods) for b in bs)
+        pk[pa].discard(pa)
+    pcyc = cycles(pk)
+    print(f"import cycles between subpackages: {len(pcyc)}")
+    for c in pcyc:
+        print("  " + " <-> ".join(c))
     print(f"private names used outside their module: {len(set(private))}")
     for user, owner, name in sorted(set(private)):
         print(f"  {user} uses {owner}.{name}")
-    return 1 if cyc or private else 0
+    return 1 if cyc or pcyc or private else 0
 
 
 if __name__ == "__main__":
