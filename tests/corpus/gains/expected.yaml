@@ -4,7 +4,7 @@
 # line must contain (exit code 2).  The fragment names the field; for YAML syntax errors,
 # the line.
 #
-# A plain string: the reader (synth.gainfile.read_gain_file) rejects the file, so
+# A plain string: the reader (synth.deploy.gainfile.read_gain_file) rejects the file, so
 # `synth check SPEC --gains`, `synth export` and `synth simulate SPEC --gains` all must.
 # A mapping {check: fragment[, spec: path]}: the file reads fine and only verification
 # against a spec rejects it (export takes no spec; simulate compares only the plant), so

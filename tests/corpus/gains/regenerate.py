@@ -9,7 +9,7 @@ from pathlib import Path
 import sys
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
-from synth.spec import load_spec  # noqa: E402
+from synth.spec.problem import load_spec  # noqa: E402
 
 D = Path(__file__).resolve().parent
 BASE = (D / "base.yaml").read_text()
