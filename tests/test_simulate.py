@@ -13,7 +13,9 @@ from synth.sim.closedloop import closed_loop_matrix, coupled_stability, poles
 from synth.errors import SpecError
 from synth.model.core import Design, Gains, Structure
 from synth.spec.simulation import DetectorSpec, parse_simulation
-from synth.sim.simulate import SimulationError, detect, plot, simulate
+from synth.sim.detector import detect
+from synth.sim.plots import plot
+from synth.sim.simulate import SimulationError, simulate
 from tests.fixtures import RFSEA
 
 # The RFSEA of the paper's Table sys_params (problems/rfsea_icra2020.yaml).

@@ -63,7 +63,8 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
     from ..deploy.gainfile import plant_mismatch, read_gain_file
     from ..deploy.controllers import controller_from_gain_file
     from ..spec.simulation import SCENARIOS
-    from ..sim.simulate import plot as plot_result, sim_spec_of, simulate as run
+    from ..sim.plots import plot as plot_result
+    from ..sim.simulate import sim_spec_of, simulate as run
     from ..spec.problem import load_spec
 
     if scenario is not None and scenario not in SCENARIOS:

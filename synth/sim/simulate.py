@@ -28,7 +28,7 @@ into the SEA at the load port) and ``E_spring(t) = int tau_s w_l dt`` (at the sp
 port), by the trapezoidal rule on the substep grid.  Starting from rest, a port that is
 passive has ``E(t) >= 0`` for all t.
 
-Stability detector: see :class:`synth.spec.simulation.DetectorSpec` and :func:`detect`.
+Stability detector: :mod:`synth.sim.detector`; the figure: :mod:`synth.sim.plots`.
 """
 from __future__ import annotations
 
@@ -39,9 +39,10 @@ import numpy as np
 from scipy.linalg import expm
 
 from .closedloop import Environment, FREE, CLAMP, closed_loop, plant_matrices
+from .detector import Verdict, detect
 from ..errors import SynthError
 from ..model.core import Design
-from ..spec.simulation import DetectorSpec, SimulationSpec, parse_simulation
+from ..spec.simulation import SimulationSpec, parse_simulation
 
 
 class SimulationError(SynthError):
@@ -118,23 +119,6 @@ def build_scenario(design: Design, sim: SimulationSpec, name: str | None = None)
 
 
 # --- result ------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Verdict:
-    """Outcome of the stability detector (``docs/simulation.md``, "Detector")."""
-
-    stable: bool
-    kind: str                   # stable | growing | sustained | divergent
-    amplitude_ratio: float      # A2 / A1 over the two tail halves
-    tail_amplitude: float       # A2 [N] (RMS of the detrended tail of tau_s)
-    threshold: float            # amplitude_tol * force scale [N]
-    oscillation_hz: float       # dominant frequency of the detrended tail [Hz]
-    tail_s: float = math.nan    # length of the tail examined [s]
-    periods_per_half: float = math.nan  # periods of oscillation_hz in each half (< 1: unresolved)
-
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 @dataclass
 class SimResult:
@@ -370,71 +354,7 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     return res
 
 
-# --- detector and metrics -------------------------------------------------------
-
-def _detrended_rms(t, y):
-    if len(y) < 3:
-        return 0.0, y - np.mean(y)
-    A = np.vstack([t - t.mean(), np.ones_like(t)]).T
-    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-    r = y - A @ coef
-    return float(np.sqrt(np.mean(r * r))), r
-
-
-def detect(t, y, force_scale: float, det: DetectorSpec, diverged: bool = False) -> Verdict:
-    """Stability verdict from a force signal ``y`` sampled at times ``t`` (module docs).
-
-    Divergence: non-finite values, or |y| > ``divergence_factor * force_scale``.  Else the
-    tail (last ``tail_fraction`` of the run, at least ``min_tail_s``, at most half the run)
-    (lengthened to ``2 periods_per_half`` periods of the dominant oscillation of the run's
-    second half) is cut in two halves with detrended RMS A1, A2.  ``growing`` if A2 > threshold and
-    A2 >= ``growth_ratio`` A1; ``sustained`` if A2 > threshold and A2 >= ``sustain_ratio``
-    A1; ``stable`` otherwise (threshold = ``amplitude_tol * force_scale``).
-    """
-    thr = det.amplitude_tol * force_scale
-    finite = np.isfinite(y)
-    if diverged or not np.all(finite) or np.max(np.abs(y)) > det.divergence_factor * force_scale:
-        # the frequency of what diverged: the last min_tail_s of the finite samples
-        tf, yf = t[finite], y[finite]
-        sel = tf >= tf[-1] - det.min_tail_s if len(tf) else tf > 0
-        f_osc = _dominant_hz(tf[sel], _detrended_rms(tf[sel], yf[sel])[1]) if np.sum(sel) > 8 else math.nan
-        return Verdict(False, "divergent", math.inf, math.inf, thr, f_osc, math.nan, math.nan)
-    dur = t[-1] - t[0]
-    late = t >= t[0] + 0.5 * dur
-    f_late = _dominant_hz(t[late], _detrended_rms(t[late], y[late])[1])
-    tail = max(det.tail_fraction * dur, det.min_tail_s)
-    if f_late > 0:
-        tail = max(tail, 2.0 * det.periods_per_half / f_late)
-    tail = min(tail, 0.5 * dur)
-    sel = t >= t[-1] - tail
-    tt, yy = t[sel], y[sel]
-    half = len(tt) // 2
-    a1, _ = _detrended_rms(tt[:half], yy[:half])
-    a2, r2 = _detrended_rms(tt[half:], yy[half:])
-    _, r = _detrended_rms(tt, yy)
-    ratio = a2 / a1 if a1 > 0 else (math.inf if a2 > 0 else 1.0)
-    f_osc = _dominant_hz(tt, r)
-    periods = 0.5 * tail * f_osc if f_osc == f_osc else math.nan
-    if a2 > thr and ratio >= det.growth_ratio:
-        kind = "growing"
-    elif a2 > thr and ratio >= det.sustain_ratio:
-        kind = "sustained"
-    else:
-        kind = "stable"
-    return Verdict(kind == "stable", kind, float(ratio), float(a2), float(thr), f_osc,
-                   float(tail), float(periods))
-
-
-def _dominant_hz(t, r):
-    if len(r) < 8:
-        return math.nan
-    dt = t[1] - t[0]
-    nfft = 1 << int(math.ceil(math.log2(len(r) * 8)))
-    spec = np.abs(np.fft.rfft(r * np.hanning(len(r)), nfft))
-    spec[0] = 0.0
-    k = int(np.argmax(spec))
-    return float(k / (nfft * dt))
-
+# --- metrics ------------------------------------------------------------------------
 
 def _settling_time(t, y, t0, band):
     """First time after t0 from which y stays within band*|final| of its final value."""
@@ -517,62 +437,9 @@ def _step_metrics(res: SimResult, t0: float, amp: float) -> dict:
     return out
 
 
-# --- plot -----------------------------------------------------------------------------
-
-def plot(res: SimResult, path) -> None:
-    """A four-panel figure: positions, forces, motor torque, passivity-observer energies."""
-    import matplotlib.pyplot as plt
-
-    s, t = res.series, res.t
-    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
-    ax[0].plot(t, s["x_l"] * 1e3, label="load position $x_l$")
-    ax[0].plot(t, s["x_ref"] * 1e3, "--", label="impedance reference $x_{ref}$")
-    if res.wall_position is not None:
-        ax[0].axhline(res.wall_position * 1e3, color="k", lw=2,
-                      label="wall surface" if res.wall_unilateral else "wall rest position (bilateral)")
-    if "x_h" in s:
-        ax[0].plot(t, s["x_h"] * 1e3, ":", label="hammer position")
-        lo, hi = np.min(s["x_l"]), np.max(s["x_l"])
-        pad = max(hi - lo, 1e-6)
-        ax[0].set_ylim((lo - pad) * 1e3, (hi + pad) * 1e3)
-    ax[0].set_ylabel("position [mm]\n(+ into actuator)")
-    ax[0].legend(loc="best", fontsize=8)
-    ax[1].plot(t, s["tau_s"], label=r"spring force $\tau_s$")
-    ax[1].plot(t, s["tau_e"], label=r"environment force $\tau_e$", alpha=0.8)
-    ax[1].set_ylabel("force [N]")
-    ax[1].legend(loc="best", fontsize=8)
-    ax[2].plot(t, s["u"] * 1e3, label="motor torque $u$ (applied)")
-    if np.any(s["d"] != 0):
-        ax[2].plot(t, s["d"] * 1e3, label="disturbance $d$")
-    ax[2].set_ylabel("torque [mN m]")
-    ax[2].legend(loc="best", fontsize=8)
-    ax[3].plot(t, res.energy["load"], label=r"load port $\int \tau_e \omega_l\,dt$")
-    ax[3].plot(t, res.energy["spring"], label=r"spring port $\int \tau_s \omega_l\,dt$")
-    ax[3].axhline(0.0, color="k", lw=0.8)
-    ax[3].axhline(-res.energy_tolerance, color="r", lw=0.8, ls=":", label="tolerance")
-    ax[3].set_ylabel("PO energy [J]")
-    ax[3].set_xlabel("time [s]")
-    ax[3].legend(loc="best", fontsize=8)
-    v = res.verdict
-    g = res.design.gains
-    em = res.energy_min
-    fig.suptitle(
-        f"{res.scenario}: {res.design.structure.label}, K_p={g.K_p:g}, K_d={g.K_d:g} s, "
-        f"f_dob={g.f_dob_hz:g} Hz, K_imp={g.K_imp:.4g} N/m, B_imp={g.B_imp:g} N s/m\n"
-        f"{res.controller} controller at {res.sample_rate_hz:g} Hz, delay {res.delay_samples}  |  "
-        f"verdict: {v.kind.upper()}  |  peak force {res.metrics.get('peak_force', 0):.4g} N  |  "
-        f"min E: load {em['load']:.3g} J, spring {em['spring']:.3g} J", fontsize=9)
-    for a in ax:
-        a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def sim_spec_of(spec) -> SimulationSpec:
     """The validated ``simulation:`` mapping of a :class:`synth.spec.problem.ProblemSpec`."""
     return parse_simulation(spec.simulation, getattr(spec, "name", ""))
 
 
-__all__ = ["simulate", "detect", "plot", "SimResult", "Verdict", "Scenario", "build_scenario",
-           "SimulationError", "sim_spec_of"]
+__all__ = ["simulate", "SimResult", "Scenario", "build_scenario", "SimulationError", "sim_spec_of"]
