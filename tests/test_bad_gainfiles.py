@@ -28,7 +28,7 @@ import sys
 import pytest
 import yaml
 
-from synth.gainfile import read_gain_file
+from synth.deploy.gainfile import read_gain_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT / "tests" / "corpus" / "gains"
@@ -103,10 +103,33 @@ def test_base_passes_every_command(tmp_path):
     assert (d / "series.npz").read_bytes() != OLD_SERIES
 
 
-def test_spec_cases_read_fine():
-    """Only verification against the spec may reject these: the reader accepts them."""
-    for n in SPEC_CASES:
-        read_gain_file(CORPUS / n)
+@pytest.mark.parametrize("name", SPEC_CASES)
+def test_spec_cases_read_fine(name):
+    """Only verification against the spec may reject these: the reader accepts them and
+    returns the document it recomputed from the file's inputs: the same keys everywhere,
+    the inputs and every verdict as written, numbers equal to rel. 1e-7 (the reader's
+    comparison; base.yaml was written on another machine, so the last digits of a
+    floating-point eigenvalue may differ)."""
+    gf = read_gain_file(CORPUS / name)
+    written = yaml.safe_load((CORPUS / name).read_text())
+
+    def same(a, b, where):
+        if isinstance(b, dict):
+            assert isinstance(a, dict) and set(a) == set(b), where
+            for k in b:
+                same(a[k], b[k], f"{where}.{k}")
+        elif isinstance(b, list):
+            assert isinstance(a, list) and len(a) == len(b), where
+            for i, (x, y) in enumerate(zip(a, b)):
+                same(x, y, f"{where}[{i}]")
+        elif isinstance(b, float) and not isinstance(a, bool):
+            assert a == pytest.approx(b, rel=1e-7, abs=1e-300), where
+        else:
+            assert a == b and type(a) is type(b), where
+
+    same(gf.data, written, name)
+    for part in ("spec", "structure", "gains", "plant"):   # the inputs, exactly
+        assert gf.data[part] == written[part], part
 
 
 @pytest.mark.parametrize("name", READER_CASES)

@@ -10,12 +10,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from synth.check import check
-from synth.cli import app
-from synth.discrete import DiscretePassivityWarning
-from synth.gainfile import read_gain_file, write_gain_file
-from synth.runtime import Controller
-from synth.spec import load_spec
+from synth.certification.check import check
+from synth.cli.app import app
+from synth.deploy.discrete import DiscretePassivityWarning
+from synth.deploy.gainfile import read_gain_file, write_gain_file
+from synth.deploy.controllers import controller_from_gain_file
+from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXED = ROOT / "problems" / "rfsea_fixed.yaml"
@@ -67,7 +67,7 @@ def test_c_header_compiles_and_matches_runtime(files, tmp_path, label):
                     "-o", str(exe), str(tmp_path / "main.c"), "-lm"], check=True, cwd=tmp_path)
     got = np.array([float(v) for v in subprocess.run([str(exe)], capture_output=True, text=True,
                                                      check=True).stdout.split()])
-    ctrl = Controller.from_gain_file(files[label])
+    ctrl = controller_from_gain_file(files[label])
     t = 1e-3 * np.arange(200)
     ref = np.array([ctrl.step(3.0 * np.sin(90.0 * ti), 40.0 * np.cos(33.0 * ti), 1e-4 * ti,
                               2e-3 * np.sin(7.0 * ti)) for ti in t])
@@ -115,7 +115,7 @@ def test_export_rejects_a_bad_gain_file(tmp_path):
 def _file_of(tmp_path, name, **gains):
     """A gain file of the fixed spec's none/zero structure with other gains (through the
     library writer, so it is a consistent, verifiable file)."""
-    from conftest import make_design
+    from tests.fixtures import make_design
 
     spec = load_spec(FIXED)
     with warnings.catch_warnings():
@@ -160,7 +160,7 @@ def test_export_writes_a_certified_design(tmp_path):
 
 
 def test_c_comment_text_cannot_close_the_comment():
-    from synth.cli_export import c_comment_text
+    from synth.cli.export import c_comment_text
 
     for text in ("a */ int x; /* b", "**/", "*/*/", "x\n#define y", "\u00e9\u4e2d*\u0000/"):
         out = c_comment_text(text)

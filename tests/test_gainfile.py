@@ -1,4 +1,4 @@
-"""synth.gainfile: write / read / verify, atomicity, rejection of malformed files."""
+"""synth.deploy.gainfile: write / read / verify, atomicity, rejection of malformed files."""
 import json
 import re
 import os
@@ -10,13 +10,13 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from synth import gainfile as gfm
-from synth.check import check
-from synth.discrete import DiscretePassivityWarning
+from synth.deploy import gainfile as gfm
+from synth.certification.check import check
+from synth.deploy.discrete import DiscretePassivityWarning
 from synth.errors import GainFileError, OutputExistsError
-from synth.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
-from synth.runtime import Controller
-from synth.spec import load_spec
+from synth.deploy.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
+from synth.deploy.controllers import controller_from_design, controller_from_gain_file
+from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXED = ROOT / "problems" / "rfsea_fixed.yaml"
@@ -70,7 +70,7 @@ def test_round_trip_identical_numbers(written, results, spec):
         assert back["certificates"]["continuous"]["load"] == r.load.to_dict()
 
 
-@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+@pytest.mark.filterwarnings("ignore::synth.deploy.discrete.DiscretePassivityWarning")
 def test_json_twin_round_trips(tmp_path, spec, results):
     r = results["dobt/proposed"]
     py = write_gain_file(tmp_path / "a.yaml", spec, r.design, {"load": r.load})
@@ -113,10 +113,10 @@ def test_verify_recertifies(written, spec, results):
 
 def test_runtime_loads_every_file(written, results):
     for label, p in written.items():
-        ctrl = Controller.from_gain_file(p)
-        ref = Controller.from_design(results[label].design, 1000.0)
+        ctrl = controller_from_gain_file(p)
+        ref = controller_from_design(results[label].design, 1000.0)
         assert ctrl.architecture == results[label].structure.architecture
-        assert list(ctrl._coef) == list(ref._coef)
+        assert list(ctrl.coefficients) == list(ref.coefficients)
         assert [ctrl.step(1.0, 2.0, 1e-4, 0.1) for _ in range(5)] == \
                [ref.step(1.0, 2.0, 1e-4, 0.1) for _ in range(5)]
 
@@ -166,7 +166,7 @@ def test_failure_mid_write_leaves_nothing(tmp_path, spec, results, monkeypatch):
     (lambda d: d["discrete"]["sections"]["F"].update(b1=0.5), r"discrete\.sections\.F\.b1: .*does not match"),
     (lambda d: d["gains"].update(K_d=0.06), r"does not match the gains"),
     (lambda d: d.update(extra=1), r"extra: unknown key"),
-    (lambda d: d["discrete"].update(delay_samples=1.5), r"discrete\.delay_samples: must be a non-negative integer"),
+    (lambda d: d["discrete"].update(delay_samples=1.5), r"discrete\.delay_samples: must be an integer in \[0, 1000\]"),
 ])
 def test_malformed_rejected_with_field_named(tmp_path, written, mutate, match):
     bad = _rewrite(written["dobt/proposed"], tmp_path / "bad.yaml", mutate)
@@ -293,7 +293,7 @@ def test_json_gain_file_with_duplicate_keys_is_refused(tmp_path, written):
 def test_cli_check_gains(written):
     from typer.testing import CliRunner
 
-    from synth.cli import app
+    from synth.cli.app import app
 
     res = CliRunner().invoke(app, ["check", str(FIXED), "--gains", str(written["dobt/proposed"]),
                                    "--json"])
@@ -316,14 +316,14 @@ def test_q_cutoff_above_nyquist_is_a_spec_error(tmp_path, spec, results):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+@pytest.mark.filterwarnings("ignore::synth.deploy.discrete.DiscretePassivityWarning")
 def test_synthesize_outdir_files_verify_and_load(tmp_path):
     """Issue 4 'done when': synth synthesize -o writes one gain file per certified structure,
     each with continuous and discrete certificates; synth check --gains re-verifies each;
     the runtime controller loads each."""
     from typer.testing import CliRunner
 
-    from synth.cli import app
+    from synth.cli.app import app
 
     spec_path = ROOT / "problems" / "rfsea_icra2020.yaml"
     res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json"])
@@ -337,11 +337,11 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
         chk = CliRunner().invoke(app, ["check", str(spec_path), "--gains", str(f), "--json"])
         assert chk.exit_code == 0, chk.output
         assert json.loads(chk.stdout)["results"][0]["load"]["passive"] is True
-        ctrl = Controller.from_gain_file(f)
+        ctrl = controller_from_gain_file(f)
         assert ctrl.architecture == gf.structure.architecture
 
 
-@pytest.mark.filterwarnings("ignore::synth.discrete.DiscretePassivityWarning")
+@pytest.mark.filterwarnings("ignore::synth.deploy.discrete.DiscretePassivityWarning")
 def test_plain_tustin_file_round_trips(tmp_path, spec, results):
     r = results["dobt/proposed"]
     p = write_gain_file(tmp_path / "plain.yaml", spec, r.design, {"load": r.load}, prewarp=False,
@@ -349,8 +349,8 @@ def test_plain_tustin_file_round_trips(tmp_path, spec, results):
     gf = read_gain_file(p)
     assert gf.data["discrete"]["prewarp_hz"] is None
     assert gf.data["discrete"]["derivative_rolloff_hz"] == 2000.0
-    assert list(Controller.from_gain_file(p)._coef) == list(Controller.from_design(
-        r.design, 1000.0, prewarp=False, derivative_rolloff_hz=2000.0)._coef)
+    assert list(controller_from_gain_file(p).coefficients) == list(controller_from_design(
+        r.design, 1000.0, prewarp=False, derivative_rolloff_hz=2000.0).coefficients)
     assert verify_gain_file(spec, p).load == r.load
 
 
@@ -358,11 +358,11 @@ def test_written_gain_file_has_ordinary_permissions(tmp_path):
     """Atomic writing goes through mkstemp (mode 0600); the result must follow the umask."""
     import os
     import stat
-    from synth.spec import load_spec
-    from synth.check import check_design
+    from synth.spec.problem import load_spec
+    from synth.certification.check import check_design
     spec = load_spec(FIXED)
-    from synth.check import fixed_gains
-    from synth.model import Design, Structure
+    from synth.certification.check import fixed_gains
+    from synth.model.core import Design, Structure
     d = Design(spec.plant_model, Structure("none", "zero"), fixed_gains(spec))
     r = check_design(d)
     umask = os.umask(0o022)

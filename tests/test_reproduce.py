@@ -21,12 +21,13 @@ import pytest
 from numpy.testing import assert_allclose
 from typer.testing import CliRunner
 
-from synth.cli import app
-from synth.interval import kimp_interval
-from synth.metrics import z_region_value
-from synth.model import Design, Gains, PortModel, Structure
-from synth.reproduce import PAPER_STIFF, Resolution, box_search, max_stiffness
-from synth.spec import load_spec
+from synth.cli.app import app
+from synth.certification.certify import certify
+from synth.certification.interval import kimp_interval
+from synth.certification.metrics import z_region_value
+from synth.model.core import Design, Gains, PortModel, Structure
+from synth.paper.reproduce import PAPER_STIFF, Resolution, box_search, max_stiffness
+from synth.spec.problem import load_spec
 
 SPEC = load_spec("problems/rfsea_icra2020.yaml")
 PLANT = SPEC.plant_model
@@ -100,6 +101,12 @@ def test_pinned_max_kimp(key):
 # DOBm: the corner K_p = 10, K_d = 0.1, f_dob = 100 Hz.  Confirmed by synthesize and
 # by the exact grid (benchmarks/results/reproduce_paper.json).
 BOX_OPT_LOAD = {"none": 282499.48899504956 / K, "dobm": 145476.18481336016 / K}
+BOX_OPT_CORNER = {"none": "corner", "dobm": "corner_hi"}  # where BOX_OPT_LOAD is attained
+
+
+def _box_opt_load(a):
+    """The exact max load-port K_imp/K at the corner of BOX_OPT_CORNER (C_ff = 0), computed."""
+    return _hi(a, "zero", GAINS[BOX_OPT_CORNER[a]], "load") / K
 
 
 def test_box_optimum_is_at_the_pinned_corners():
@@ -138,8 +145,17 @@ def test_load_port_less_conservative_than_spring_port(a, f):
 
 @pytest.mark.parametrize("a", ["none", "dobm"])
 def test_kimp_above_K_is_safe_at_load_port(a):
-    """Paper, Table stiff_results point (i): K_imp can be safely set higher than K."""
-    assert BOX_OPT_LOAD[a] > 1.0
+    """Paper, Table stiff_results point (i): K_imp can be safely set higher than K.  The
+    exact interval at the box optimum reaches above K, and the design with K_imp just
+    below its end (and above K) is certified passive at the load port; just past the end
+    it is not (boundary test)."""
+    hi = _box_opt_load(a)
+    assert_allclose(hi, BOX_OPT_LOAD[a], rtol=RTOL_EXACT)
+    assert hi > 1.0
+    d = Design(PLANT, Structure(a, "zero"), GAINS[BOX_OPT_CORNER[a]])
+    inside = certify(d.with_gains(K_imp=hi * K * (1 - 1e-6)), "load")
+    assert inside.passive and hi * (1 - 1e-6) > 1.0
+    assert not certify(d.with_gains(K_imp=hi * K * (1 + 1e-6)), "load").passive
 
 
 def test_kimp_above_K_is_safe_dobt_original():
@@ -259,15 +275,17 @@ def test_paper_spring_port_max_is_K_for_dobt_original():
 def test_paper_load_port_values(a):
     # DOBt: the exact value at the box corner K_p = 10, K_d = 0.1 s, f_dob = 100 Hz (1.218 K;
     # synthesize's interior optimum is 1.2437 K, still 33 % below the paper)
-    ours = {"dobm": BOX_OPT_LOAD["dobm"], "dobt": 172175.72933886247 / K}[a]
+    ours = (_box_opt_load("dobm") if a == "dobm"
+            else _hi("dobt", "original", GAINS["corner_hi"], "load") / K)
     assert_allclose(ours, PAPER_STIFF[a]["load"], rtol=0.05)
 
 
 def test_paper_load_port_value_no_dob_within_4_percent():
     """Documented: the no-DOB row agrees to 3.6 % (ours higher), at the box corner
     K_p = 0.1, K_d = 0.01 s; the paper does not say where its optimum lies."""
-    assert_allclose(BOX_OPT_LOAD["none"], PAPER_STIFF["none"]["load"], rtol=0.04)
-    assert BOX_OPT_LOAD["none"] > PAPER_STIFF["none"]["load"]
+    ours = _box_opt_load("none")
+    assert_allclose(ours, PAPER_STIFF["none"]["load"], rtol=0.04)
+    assert ours > PAPER_STIFF["none"]["load"]
 
 
 @pytest.mark.xfail(strict=True, reason="Table stiff_results caption: 'the DOBm allows a "
@@ -275,7 +293,7 @@ def test_paper_load_port_value_no_dob_within_4_percent():
                    "(1.029 K) is below both no DOB (1.999 K) and DOBt with P_t^-1 Q (>= 1.218 K)")
 def test_paper_dobm_highest():
     dobt = _hi("dobt", "original", GAINS["corner_hi"], "load") / K
-    assert BOX_OPT_LOAD["dobm"] >= max(BOX_OPT_LOAD["none"], dobt)
+    assert _box_opt_load("dobm") >= max(_box_opt_load("none"), dobt)
 
 
 @pytest.mark.xfail(strict=True, reason="Fig. max_stiff_compare text: 'as K_p increases, "
@@ -332,7 +350,7 @@ def test_synthesize_reaches_the_exact_box_values(a, f):
     """Two methods for one answer: synthesize's certified optimum over the box is at
     least the best exact value at the box corners (synthesize found these corners in the
     full run; benchmarks/results/reproduce_paper.json)."""
-    from synth.reproduce import synthesized_optimum
+    from synth.paper.reproduce import synthesized_optimum
 
     so = synthesized_optimum(SPEC, Structure(a, f), "load", "k_imp")
     assert so["status"] == "certified"
@@ -342,13 +360,13 @@ def test_synthesize_reaches_the_exact_box_values(a, f):
     assert so["value"] >= best * (1 - 1e-6)
     # and it is certified: the design it returns is passive at the load port
     d = Design(PLANT, Structure(a, f), Gains(**{k: so["gains"][k] for k in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")}))
-    from synth.certify import certify
+    from synth.certification.certify import certify
     assert certify(d, "load").passive
 
 
 # Z-region [rad/s] at the max load-port-passive K_imp, and the half-power torque-tracking
 # bandwidth [rad/s], at K_p = 1, K_d = 0.05 s, f_dob = 50 Hz (the Z-region table of
-# docs/reproduction.md).  Computed by this code (synth.metrics) at commit 4eda69b.
+# docs/reproduction.md).  Computed by this code (synth.certification.metrics) at commit 4eda69b.
 # Tolerances: the quadrature runs at epsrel 1e-10 per piece with a stated head + tail
 # bound of about 1e-9 rad/s, so rtol 1e-8 is 100x that; the bandwidth is a Brent root in
 # log(omega) with xtol 1e-14, so rtol 1e-9.
@@ -364,7 +382,7 @@ PINNED_Z = {
 
 @pytest.mark.parametrize("key", sorted(PINNED_Z), ids=lambda k: "/".join(k))
 def test_pinned_z_region_and_bandwidth(key):
-    from synth.metrics import torque_bandwidth, z_region_result
+    from synth.certification.metrics import torque_bandwidth, z_region_result
 
     d = Design(PLANT, Structure(*key), GAINS["fixed"])
     z = z_region_result(d, "load")

@@ -4,7 +4,7 @@
 # line must contain (exit code 2).  The fragment names the field; for YAML syntax errors,
 # the line.
 #
-# A plain string: the reader (synth.gainfile.read_gain_file) rejects the file, so
+# A plain string: the reader (synth.deploy.gainfile.read_gain_file) rejects the file, so
 # `synth check SPEC --gains`, `synth export` and `synth simulate SPEC --gains` all must.
 # The reader recomputes every derived field (certificates, filters, stiffness) from the
 # file's gains, plant and settings, so an edited plant or certificate is a reader case.
