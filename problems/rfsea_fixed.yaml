@@ -20,3 +20,6 @@ controller:
   K_imp: 141350.0
 safety:
   port: load
+export:
+  sample_rate_hz: 1000.0   # [Hz]: the fixed designs are deployed (and their gain files
+  delay_samples: 1         # written) at 1 kHz with one sample of delay

@@ -3,6 +3,12 @@
 # the two-mass model in spring coordinates that K [N/m] implies they are kg, N s/m and
 # m/rad (docs/model.md, "Units of the parameter table").  Box of the paper's Table
 # stiff_results: K_p in [0.1, 10], K_d in [0.01, 0.1], f_dob in [10, 100] Hz, B_imp = 0.
+#
+# The README's main job.  The paper states no controller rate; this spec deploys at 1 kHz
+# with one sample of computation delay (a common SEA torque-loop rate; the delay is the
+# runtime's measure-compute-actuate cycle), so synthesis enforces the sampled-data
+# condition there and writes only gain files certified at that rate.  The paper's own
+# continuous-time analysis is problems/rfsea_icra2020_continuous.yaml.
 name: rfsea-icra2020
 plant:
   J_m: 6.4e-6        # motor inertia [kg m^2]
@@ -25,3 +31,6 @@ safety:
   port: load
   margin: 0.0
 objective: rendered_stiffness
+export:
+  sample_rate_hz: 1000.0   # [Hz]
+  delay_samples: 1         # computation delay [samples]

@@ -19,3 +19,8 @@ class CertificationError(SynthError):
 
 class OutputExistsError(SynthError):
     """An output file exists and ``--force`` was not given."""
+
+
+class NotCertifiedError(SynthError):
+    """A design is not certified where it would run (its rate and delay), so no deployable
+    artefact is written for it (exit code 1 at the command line)."""

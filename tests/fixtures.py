@@ -1,6 +1,6 @@
 """Shared test fixtures, imported as a module: ``from tests.fixtures import RFSEA``.
 
-The paper plant is read from ``problems/rfsea_icra2020.yaml`` (the paper's Table
+The paper plant is read from ``problems/rfsea_icra2020_continuous.yaml`` (the paper's Table
 sys_params in spring coordinates, docs/model.md), never typed out again; the variants
 below change only the nominal motor model the DOB inverts.
 """
@@ -13,7 +13,7 @@ from synth.model.core import Design, Gains, Plant, Structure
 from synth.spec.problem import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_SPEC = ROOT / "problems" / "rfsea_icra2020.yaml"
+PAPER_SPEC = ROOT / "problems" / "rfsea_icra2020_continuous.yaml"
 
 # The RFSEA of the paper (Haninger, Asignacion & Oh, ICRA 2020, Table sys_params).
 RFSEA: Plant = load_spec(PAPER_SPEC).plant_model

@@ -22,39 +22,88 @@ def _all_fixed(path):
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.name for p in PROBLEMS])
 def test_every_problem_runs_through_the_cli(path, tmp_path):
+    from synth.spec.problem import load_spec
+    ps = load_spec(path)
     if _all_fixed(path):
         r = synth("check", path, "--json")
-        assert r.returncode == 0, r.stderr
         doc = json.loads(r.stdout)
         assert doc["results"]
+        # exit 1 exactly when a verdict at the spec's port (continuous, and sampled-data
+        # where the spec states a rate) is not passive
+        bad = [x for x in doc["results"] if not x[ps.safety.port]["passive"]
+               or (x["sampled"] is not None and not x["sampled"][ps.safety.port]["passive"])]
+        assert doc["not_passive"] == sum(
+            (not x[ps.safety.port]["passive"]) + (x["sampled"] is not None
+                                                  and not x["sampled"][ps.safety.port]["passive"])
+            for x in doc["results"])
+        assert r.returncode == (1 if bad else 0), r.stderr
+        assert all((x["sampled"] is not None) == ps.export.sampled for x in doc["results"])
         for res in doc["results"]:
             assert set(res) >= {"architecture", "feedforward", "rendered_stiffness", "rendered_ratio",
                                 "k_imp_ratio", "spring", "load"}
             for port in ("spring", "load"):
                 assert set(res[port]) >= {"passive", "margin", "worst_omega"}
+    elif not ps.export.sampled:
+        # a continuous-time analysis writes no gain file
+        r = synth("synthesize", path, "-o", tmp_path / "out")
+        assert r.returncode == 2 and "export.sample_rate_hz is not set" in r.stderr, r.stderr
+        assert not (tmp_path / "out").exists()
     else:
         r = synth("synthesize", path, "--json", "-o", tmp_path / "out")
-        assert r.returncode == 0, r.stderr
+        assert r.returncode in (0, 1), r.stderr
         doc = json.loads(r.stdout)
         assert set(doc) == {"spec", "port", "objective", "results"}
         files = list((tmp_path / "out").iterdir())
         certified = [x for x in doc["results"] if x["status"] == "certified"]
         assert len(files) == len(certified) > 0
+        assert (r.returncode == 0) == all(x["status"] in ("certified", "infeasible")
+                                          for x in doc["results"])
         for x in certified:
             assert set(x["gains"]) == {"K_p", "K_d", "f_dob_hz", "B_imp", "K_imp"}
             assert x["certificate"]["passive"] is True
-        # every written gain file re-verifies against its spec
+            assert x["sampled"]["passive"] is True   # certified where it runs
+        # every written gain file re-verifies against its spec, sampled-data verdict included
         for f in files:
             v = synth("check", path, "--gains", f, "--json")
             assert v.returncode == 0, v.stderr
             port = doc["port"]
-            assert json.loads(v.stdout)["results"][0][port]["passive"] is True
+            res = json.loads(v.stdout)["results"][0]
+            assert res[port]["passive"] is True and res["sampled"][port]["passive"] is True
+            assert res["sampled"][port]["sample_rate_hz"] == ps.export.sample_rate_hz
 
 
 def test_check_text_output_names_both_ports():
+    # rfsea_fixed.yaml: 9 of its 18 load-port verdicts (continuous and at 1 kHz) are not
+    # passive, so check exits 1 and says so on stderr (it can gate a CI job)
     r = synth("check", ROOT / "problems" / "rfsea_fixed.yaml")
-    assert r.returncode == 0
+    assert r.returncode == 1
     assert "spring" in r.stdout and "load" in r.stdout and "dobt/proposed" in r.stdout
+    assert "sampled" in r.stdout and "1000 Hz" in r.stdout
+    assert "NOT PASSIVE: 9 of 18 verdicts asked for (load port)" in r.stderr
+
+
+def test_check_exit_code_follows_the_port_asked(tmp_path):
+    """A design passive at the load port in continuous time and at 1 kHz (none/zero, K_imp =
+    0.3 K, K_p = 0.5, K_d = 0.02 s: margin about 99.75 N s/m sampled) exits 0 for --port
+    load; with a continuous-time spec only the exact verdict counts."""
+    import yaml
+    d = yaml.safe_load((ROOT / "problems" / "rfsea_fixed.yaml").read_text())
+    d["controller"].update(architecture="none", feedforward="zero", K_imp=0.3 * 141350.0,
+                           K_p=0.5, K_d=0.02)
+    p = tmp_path / "ok.yaml"
+    p.write_text(yaml.safe_dump(d))
+    r = synth("check", p, "--port", "load")
+    assert r.returncode == 0, r.stderr
+    r = synth("check", p, "--port", "both", "--json")
+    doc = json.loads(r.stdout)
+    assert r.returncode == (1 if doc["not_passive"] else 0)
+    assert doc["verdicts_asked"] == 4
+    del d["export"]
+    p.write_text(yaml.safe_dump(d))
+    r = synth("check", p, "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["results"][0]["sampled"] is None
+    r = synth("check", p, "--port", "elbow")
+    assert r.returncode == 2 and "--port" in r.stderr
 
 
 def test_check_rejects_free_parameters_in_one_line():

@@ -16,7 +16,7 @@ from synth.deploy.discrete import (SOS, TF, DiscretePassivityWarning, continuous
 from synth.model.core import Design, Gains, PortModel, Structure
 from tests.fixtures import RFSEA, RFSEA_OFF
 
-# The RFSEA of problems/rfsea_icra2020.yaml (the paper's Table sys_params, spring coordinates).
+# The RFSEA of problems/rfsea_icra2020_continuous.yaml (the paper's Table sys_params, spring coordinates).
 PLANT = RFSEA
 # Nominal model deliberately off by 10 %/20 % so Jh_m/Bh_m cannot be confused with J_m/B_m.
 PLANT_OFF = RFSEA_OFF

@@ -301,7 +301,7 @@ def test_cli_check_gains(written):
     out = json.loads(res.stdout)
     assert out["results"][0]["architecture"] == "dobt"
     assert out["results"][0]["load"]["passive"] is True
-    bad = CliRunner().invoke(app, ["check", str(ROOT / "problems" / "rfsea_icra2020.yaml"),
+    bad = CliRunner().invoke(app, ["check", str(ROOT / "problems" / "rfsea_icra2020_continuous.yaml"),
                                    "--gains", str(written["dobt/proposed"])])
     assert bad.exit_code == 2 and "spec.sha256" in bad.output
 
@@ -325,7 +325,7 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
 
     from synth.cli.app import app
 
-    spec_path = ROOT / "problems" / "rfsea_icra2020.yaml"
+    spec_path = ROOT / "problems" / "rfsea_icra2020.yaml"   # the main job: 1 kHz, 1 sample
     res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json"])
     assert res.exit_code in (0, 1), res.output
     files = sorted(tmp_path.glob("*.yaml"))
@@ -336,7 +336,8 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
         assert set(gf.data["certificates"]["discrete"]) == {"spring", "load"}
         chk = CliRunner().invoke(app, ["check", str(spec_path), "--gains", str(f), "--json"])
         assert chk.exit_code == 0, chk.output
-        assert json.loads(chk.stdout)["results"][0]["load"]["passive"] is True
+        got = json.loads(chk.stdout)["results"][0]
+        assert got["load"]["passive"] is True and got["sampled"]["load"]["passive"] is True
         ctrl = controller_from_gain_file(f)
         assert ctrl.architecture == gf.structure.architecture
 

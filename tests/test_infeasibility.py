@@ -14,7 +14,7 @@ from synth.model.core import Design, Gains, Structure
 from synth.spec.problem import load_spec, parse_yaml_text, spec_from_dict
 from synth.synthesis.synthesize import synthesize
 
-PAPER = ROOT / "problems" / "rfsea_icra2020.yaml"
+PAPER = ROOT / "problems" / "rfsea_icra2020_continuous.yaml"
 K = 141350.0
 BOX = {"K_p": (0.1, 10.0), "K_d": (0.01, 0.1), "f_dob_hz": (10.0, 100.0), "q_damping": (1.0, 1.0),
        "B_imp": (0.0, 0.0)}

@@ -21,7 +21,7 @@ from synth.certification.lmi import (LmiCertificate, _weighted, certified_bracke
 from synth.model.core import Design, Gains, Plant, PortModel, Structure
 
 # The RFSEA of problems/rfsea_fixed.yaml (Haninger et al., ICRA 2020, Table sys_params).
-RFSEA = RFSEA_PARAMS  # the paper plant of problems/rfsea_icra2020.yaml (tests/fixtures.py)
+RFSEA = RFSEA_PARAMS  # the paper plant of problems/rfsea_icra2020_continuous.yaml (tests/fixtures.py)
 STRUCTURES = [Structure(*k.split("_")) for k in STRUCTURE_KEYS]
 GRID = np.logspace(-6, 8, 4000)  # rad/s
 
@@ -305,8 +305,8 @@ def test_check_json_reports_both_certificates():
     root = Path(__file__).resolve().parents[1]
     r = subprocess.run([sys.executable, "-m", "synth", "check", "problems/rfsea_fixed.yaml",
                         "--json"], cwd=root, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
+    assert r.returncode == (1 if doc["not_passive"] else 0), r.stderr  # 9 of 18 are not
     assert len(doc["results"]) == 9
     for res in doc["results"]:
         assert res["warnings"] == []
@@ -340,7 +340,7 @@ def test_disagreement_is_flagged_loudly(monkeypatch):
     monkeypatch.setattr(check_mod, "check", lying_check)
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     res = CliRunner().invoke(app, ["check", str(root / "problems/rfsea_fixed.yaml")])
-    assert res.exit_code == 0
+    assert res.exit_code == 1  # a disagreement alone is exit 1 (here also 9 non-passive verdicts)
     lines = [ln for ln in res.output.splitlines() if "WARNING" in ln]
     assert len(lines) == 1 and "dobm/zero load port: CERTIFICATES DISAGREE" in lines[0]
     assert "1 disagree" in res.output

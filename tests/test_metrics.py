@@ -17,7 +17,7 @@ from synth.certification.metrics import (MetricError, _Ratio, torque_bandwidth, 
 from synth.model.core import Design, Gains, PortModel, Structure
 from synth.spec.problem import load_spec
 
-SPEC = load_spec("problems/rfsea_icra2020.yaml")
+SPEC = load_spec("problems/rfsea_icra2020_continuous.yaml")
 PLANT = SPEC.plant_model
 GAINS = Gains(K_p=1.0, K_d=0.01, f_dob_hz=25.0, K_imp=0.0)
 CASES = [("none", "zero", GAINS), ("none", "proposed", GAINS), ("dobm", "zero", GAINS),

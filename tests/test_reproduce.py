@@ -1,4 +1,4 @@
-"""Regression suite against Haninger, Asignacion & Oh (ICRA 2020) on problems/rfsea_icra2020.yaml.
+"""Regression suite against Haninger, Asignacion & Oh (ICRA 2020) on problems/rfsea_icra2020_continuous.yaml.
 
 Three kinds of test:
 
@@ -29,7 +29,7 @@ from synth.model.core import Design, Gains, PortModel, Structure
 from synth.paper.reproduce import PAPER_STIFF, Resolution, box_search, max_stiffness
 from synth.spec.problem import load_spec
 
-SPEC = load_spec("problems/rfsea_icra2020.yaml")
+SPEC = load_spec("problems/rfsea_icra2020_continuous.yaml")
 PLANT = SPEC.plant_model
 K = PLANT.K
 RTOL_EXACT = 1e-9  # exact-interval values (see the module docstring)

@@ -18,7 +18,7 @@ from synth.sim.plots import plot
 from synth.sim.simulate import SimulationError, simulate
 from tests.fixtures import RFSEA
 
-# The RFSEA of the paper's Table sys_params (problems/rfsea_icra2020.yaml).
+# The RFSEA of the paper's Table sys_params (problems/rfsea_icra2020_continuous.yaml).
 PLANT = RFSEA
 STRUCTURES = ["none/zero", "none/proposed", "dobm/zero", "dobm/proposed", "dobt/zero",
               "dobt/original", "dobt/proposed"]
@@ -89,7 +89,8 @@ def test_hammer_certified_design_never_negative_load_energy(tmp_path):
     spec = spec_from_dict({
         "name": "good", "plant": {k: getattr(PLANT, k) for k in ("J_m", "B_m", "J_l", "B_l", "K", "N")},
         "controller": {"architecture": "dobm", "feedforward": "zero", "K_p": g.K_p, "K_d": g.K_d,
-                       "f_dob_hz": g.f_dob_hz, "K_imp": g.K_imp, "B_imp": g.B_imp}})
+                       "f_dob_hz": g.f_dob_hz, "K_imp": g.K_imp, "B_imp": g.B_imp},
+        "export": {"sample_rate_hz": 1000.0, "delay_samples": 1}})
     path = tmp_path / "good.yaml"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

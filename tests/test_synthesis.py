@@ -12,7 +12,7 @@ from synth.model.core import PortModel, Structure
 from synth.spec.problem import load_spec, spec_from_dict
 from synth.synthesis.synthesize import Scaling, synthesize, synthesize_structure
 
-PAPER = ROOT / "problems" / "rfsea_icra2020.yaml"
+PAPER = ROOT / "problems" / "rfsea_icra2020_continuous.yaml"
 DENSE = np.concatenate([[0.0], np.geomspace(1e-6, 1e8, 100001)])
 
 

@@ -33,6 +33,7 @@ controller:
   f_dob_hz: 50.0
   B_imp: 0.0
   K_imp: 70675.0
+export: {sample_rate_hz: 1000.0, delay_samples: 1}
 simulation:
   duration_s: 0.5
 """

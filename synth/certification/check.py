@@ -18,6 +18,22 @@ class CheckResult:
     load: Certificate
     lmi_spring: LmiCertificate | None = None   # second, independent certificate (KYP LMI)
     lmi_load: LmiCertificate | None = None
+    #: port -> sampled-data certificate (a dict as in a gain file's
+    #: ``certificates.discrete``) when the design runs at a stated rate; None in continuous time
+    sampled: dict | None = None
+
+    def verdicts(self, ports=("spring", "load")) -> list[tuple[str, bool, str]]:
+        """(what, passive, reason) of every verdict at ``ports``: the continuous exact one
+        and, where a rate is stated, the sampled-data one."""
+        out = []
+        for port in ports:
+            c = getattr(self, port)
+            out.append((f"{self.structure.label} {port} port, continuous time", c.passive, c.reason))
+            if self.sampled is not None:
+                d = self.sampled[port]
+                out.append((f"{self.structure.label} {port} port at {d['sample_rate_hz']:g} Hz "
+                            f"with {d['delay_samples']} sample(s) delay", d["passive"], d["reason"]))
+        return out
 
     @property
     def structure(self) -> Structure:
@@ -40,6 +56,7 @@ class CheckResult:
             "k_imp_ratio": self.k_imp_ratio,
             "spring": _cert_summary(self.spring, self.lmi_spring),
             "load": _cert_summary(self.load, self.lmi_load),
+            "sampled": self.sampled,
             "warnings": self.disagreements(),
         }
 
@@ -89,7 +106,9 @@ def check_design(design: Design, required_margin: float = 0.0, lmi: bool = True)
 
 
 def check(spec: ProblemSpec) -> list[CheckResult]:
-    """Certify every listed structure of a fixed-gain spec at the spring and load ports."""
+    """Certify every listed structure of a fixed-gain spec at the spring and load ports
+    (continuous time; :func:`synth.deploy.checks.check_deployment` adds the sampled-data
+    certificates at the spec's rate)."""
     gains = fixed_gains(spec)
     plant = spec.plant_model
     return [check_design(Design(plant, s, gains), spec.safety.margin)

@@ -1,7 +1,9 @@
 """Command-line interface: parses arguments, calls the library, prints, sets exit codes.
 
-Exit codes: 0 ran (and, for ``synthesize``, every structure certified or proven
-infeasible); 1 a structure failed to certify; 2 bad input; 130 interrupted.
+Exit codes: 0 done and safe (every verdict asked for passive; every structure certified
+where it runs or proven infeasible; a run stable and passive); 1 not safe (a verdict not
+passive, a structure not certified, an export not certified at its rate, an unstable or
+energy-producing simulation); 2 bad input; 3 internal error; 130 interrupted.
 """
 from __future__ import annotations
 
@@ -73,30 +75,65 @@ def fmt_omega(w) -> str:
 @app.command()
 def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed controller gains"),
           as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
-          gains: Optional[Path] = typer.Option(None, "--gains", help="re-verify a gain file against SPEC")):
-    """Certify the fixed design(s) of SPEC at the spring and load ports (exact test)."""
-    from ..certification.check import check as run_check
+          gains: Optional[Path] = typer.Option(None, "--gains", help="re-verify a gain file against SPEC"),
+          port: Optional[str] = typer.Option(None, "--port",
+                                             help="spring | load | both: the verdicts that set the "
+                                                  "exit code (default: the spec's safety.port)")):
+    """Certify the fixed design(s) of SPEC, or a gain file (--gains), at both ports.
+
+    Exact continuous-time certificates and, where a rate is stated (the spec's
+    export.sample_rate_hz, or the gain file's own rate), the sampled-data certificates.
+    Exit codes: 0 every verdict asked for (--port) is passive; 1 any is not, or the two
+    continuous certificates disagree; 2 bad input.
+    """
+    from ..deploy.checks import check_deployment
     from ..spec.problem import load_spec
 
+    if port is not None and port not in ("spring", "load", "both"):
+        fail(f"--port: must be spring, load or both, got {port!r}")
     try:
         ps = load_spec(spec)
         if gains is not None:
-            from ..deploy.gainfile import verify_gain_file  # defined by the gain-file issue
+            from ..deploy.gainfile import verify_gain_file
             results = [verify_gain_file(ps, gains)]
         else:
-            results = run_check(ps)
+            results = check_deployment(ps)
     except SynthError as e:
         fail(str(e))
+    ports = ("spring", "load") if port == "both" else (port or ps.safety.port,)
+    asked = [v for r in results for v in r.verdicts(ports)]
+    failing = [v for v in asked if not v[1]]
     warnings = [w for r in results for w in r.disagreements()]
     if as_json:
-        print(json.dumps({"spec": ps.name, "results": [r.to_dict() for r in results]}, indent=2))
-        for w in warnings:
-            err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
-        return
-    t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} N/m)")
-    for col in ("structure", "K_imp/K", "rendered [N/m]", "rendered/K",
-                "spring", "margin [N s/m]", "worst w [rad/s]",
-                "load", "margin [N s/m]", "worst w [rad/s]"):
+        print(json.dumps({"spec": ps.name, "ports_asked": list(ports),
+                          "verdicts_asked": len(asked), "not_passive": len(failing),
+                          "results": [r.to_dict() for r in results]}, indent=2))
+    else:
+        _check_table(ps, results)
+    for w in warnings:
+        err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
+    if failing:
+        first = "; ".join(f"{what}: {why}" for what, _, why in failing[:2])
+        more = f"; and {len(failing) - 2} more" if len(failing) > 2 else ""
+        err.print(f"synth: NOT PASSIVE: {len(failing)} of {len(asked)} verdicts asked for "
+                  f"({', '.join(ports)} port): {first}{more}", markup=False, highlight=False,
+                  soft_wrap=True)
+    if failing or warnings:
+        raise typer.Exit(1)
+
+
+def _check_table(ps, results) -> None:
+    sampled = [r.sampled for r in results if r.sampled is not None]
+    where = (f"; sampled-data at {sampled[0]['load']['sample_rate_hz']:g} Hz, "
+             f"{sampled[0]['load']['delay_samples']} sample(s) delay" if sampled else
+             "; continuous time")
+    t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} N/m){where}")
+    cols = ["structure", "K_imp/K", "rendered [N/m]", "rendered/K",
+            "spring", "margin [N s/m]", "worst w [rad/s]",
+            "load", "margin [N s/m]", "worst w [rad/s]"]
+    if sampled:
+        cols += ["spring sampled", "margin [N s/m]", "load sampled", "margin [N s/m]"]
+    for col in cols:
         t.add_column(col, justify="right")
     for r in results:
         row = [r.structure.label, f"{r.k_imp_ratio:.4g}", f"{r.rendered_stiffness:.6g}",
@@ -104,20 +141,23 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         for c in (r.spring, r.load):
             row += ["passive" if c.passive else "NOT passive", f"{c.margin:.6g}",
                     fmt_omega(c.worst_omega)]
+        if sampled:
+            for p in ("spring", "load"):
+                d = r.sampled[p]
+                row += ["passive" if d["passive"] else "NOT passive", f"{d['margin']:.6g}"]
         t.add_row(*row)
     out.print(t)
     for r in results:
-        for c in (r.spring, r.load):
-            if not c.passive:
-                out.print(f"  {r.structure.label} {c.port} port: {c.reason}", markup=False)
+        for what, ok, why in r.verdicts():
+            if not ok:
+                out.print(f"  {what}: {why}", markup=False)
     lm = [x for r in results for x in (r.lmi_spring, r.lmi_load) if x is not None]
     if lm:
+        n_bad = sum(len(r.disagreements()) for r in results)
         unknown = sum(x.verdict == "unknown" for x in lm)
-        out.print(f"  second certificate ({lm[0].method}): {len(lm) - unknown - len(warnings)} "
+        out.print(f"  second certificate ({lm[0].method}): {len(lm) - unknown - n_bad} "
                   f"of {len(lm)} port verdicts agree, {unknown} unknown (requirement inside the "
-                  f"certified bracket of the index), {len(warnings)} disagree", markup=False)
-    for w in warnings:
-        out.print(f"WARNING: {w}", style="bold red", markup=False, highlight=False, soft_wrap=True)
+                  f"certified bracket of the index), {n_bad} disagree", markup=False)
 
 
 def main() -> None:  # console-script entry point

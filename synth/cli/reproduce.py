@@ -10,7 +10,7 @@ from rich.table import Table
 from .app import app, err, fail, out, sigint_stops_solves
 from ..errors import SynthError
 
-DEFAULT_SPEC = Path("problems/rfsea_icra2020.yaml")
+DEFAULT_SPEC = Path("problems/rfsea_icra2020_continuous.yaml")
 
 
 @app.command()

@@ -12,7 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from .app import app, err, fail, fmt_omega, out, sigint_stops_solves
-from ..errors import SynthError
+from ..errors import NotCertifiedError, SynthError
 
 
 @app.command()
@@ -28,8 +28,13 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                force: bool = typer.Option(False, "--force", help="overwrite existing gain files")):
     """Find the gains of maximum safe stiffness for every structure of SPEC, and certify them.
 
-    Exit code 0 when every structure was certified or found infeasible, 1 when any
-    failed, 2 on bad input, 130 when interrupted.
+    With export.sample_rate_hz in SPEC, synthesis enforces the sampled-data condition at
+    that rate and delay, and a gain file is written only for a design certified there;
+    without a rate it is a continuous-time analysis and writes no gain file.
+
+    Exit codes: 0 every structure certified (where it runs) or proven infeasible; 1 a
+    structure failed to certify, infeasibility was not proven, or a design certified in
+    continuous time only got no gain file; 2 bad input; 130 interrupted.
     """
     from ..spec.problem import load_spec
     from ..synthesis.synthesize import StructureResult, synthesize as run
@@ -51,6 +56,11 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     if outdir is not None:
         from ..deploy.gainfile import gain_file_name
 
+        if not ps.export.sampled:
+            fail(f"--outdir: {spec}: export.sample_rate_hz is not set, so this is a "
+                 "continuous-time analysis; gain files are written only for a stated rate "
+                 "(add export.sample_rate_hz and export.delay_samples)")
+
         if outdir.exists() and not outdir.is_dir():
             fail(f"--outdir: {outdir} exists and is not a directory")
         for s in structures:
@@ -61,7 +71,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
 
     done: list[StructureResult] = []
     written: list[Path] = []
-    notes: list[str] = []  # warnings raised while writing gain files (discrete re-check)
+    notes: list[str] = []  # warnings raised while writing gain files
+    refused: list[str] = []  # certified in continuous time, not where they run: not written
     progress = Progress(TextColumn("[bold]synthesize[/] {task.description}"), BarColumn(),
                         TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                         console=err, transient=True, disable=as_json and not err.is_terminal)
@@ -76,6 +87,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                          time_limit=time_limit, on_result=done.append)
             progress.update(task, completed=len(structures))
         if outdir is not None:
+            from ..deploy.discrete import DiscretePassivityWarning
             from ..deploy.gainfile import write_gain_file
 
             outdir.mkdir(parents=True, exist_ok=True)
@@ -84,9 +96,15 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                     continue
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
-                    written.append(write_gain_file(targets[r.structure.label], ps, r.design,
-                                                   {port: r.certificate}, force=force))
-                notes.extend(str(w.message) for w in caught)
+                    try:
+                        written.append(write_gain_file(targets[r.structure.label], ps, r.design,
+                                                       {port: r.certificate}, force=force,
+                                                       require_port=port))
+                    except NotCertifiedError as e:
+                        refused.append(f"{r.structure.label}: certified in continuous time "
+                                       f"only; {e}; no gain file written")
+                notes.extend(str(w.message) for w in caught
+                             if not issubclass(w.category, DiscretePassivityWarning))
     except KeyboardInterrupt:
         err.print(f"synth: interrupted after {len(done)} of {len(structures)} structures; "
                   f"gain files written: {len(written)}", markup=False)
@@ -103,15 +121,17 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
             out.print(f"wrote {p}", markup=False, highlight=False)
     for note in notes:
         err.print(f"synth: warning: {note}", markup=False, highlight=False, soft_wrap=True)
-    raise typer.Exit(0 if result.ok else 1)
+    for line in refused:
+        err.print(f"synth: NOT CERTIFIED: {line}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(0 if result.ok and not refused else 1)
 
 
 def _print_table(result, ps) -> None:
     t = Table(title=f"synth synthesize: {ps.name}  port={result.port}  objective={result.objective}"
-                    f"  (K = {ps.plant.K:g} N/m)")
+                    f"  (K = {ps.plant.K:g} N/m); certified {ps.export.where}")
     for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", "K_imp [N/m]", "K_imp/K",
-                "rendered [N/m]", "rendered/K", "margin [N s/m]", "worst w [rad/s]", "starts",
-                "time [s]"):
+                "rendered [N/m]", "rendered/K", "margin [N s/m]", "worst w [rad/s]",
+                *(["sampled margin"] if ps.export.sampled else []), "starts", "time [s]"):
         t.add_column(col, justify="right")
     for r in result.results:
         if r.design is not None:
@@ -125,6 +145,8 @@ def _print_table(result, ps) -> None:
             row = [r.structure.label, r.status] + ["-"] * 7 + [
                 "-" if math.isnan(r.best_margin) else f"{r.best_margin:.4g}",
                 "-" if math.isnan(r.best_margin_omega) else fmt_omega(r.best_margin_omega)]
+        if ps.export.sampled:
+            row.append("-" if r.sampled is None else f"{r.sampled.margin:.4g}")
         row += [f"{r.starts_agreed}/{r.starts}", f"{r.seconds:.2f}"]
         t.add_row(*row)
     out.print(t)

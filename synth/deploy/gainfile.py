@@ -14,7 +14,7 @@ exact, :mod:`synth.certify`; discrete: sampled-data re-check, :mod:`synth.discre
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import json
 import math
 import os
@@ -29,7 +29,7 @@ from ..certification.certify import Certificate, certify
 from ..certification.check import CheckResult, check_design
 from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
                        discrete_check, discretize)
-from ..errors import GainFileError, OutputExistsError, SpecError
+from ..errors import GainFileError, NotCertifiedError, OutputExistsError, SpecError
 from ..spec.problem import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, SUPPORTED_MAX, SUPPORTED_MIN,
                             check_name, read_input_file, supported_range_text)
 from ..model.core import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
@@ -236,7 +236,8 @@ def write_atomic(path: Path, text: str, force: bool) -> None:
 
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
                     fmt: str = "yaml", prewarp: bool = True,
-                    derivative_rolloff_hz: float | None = None) -> Path:
+                    derivative_rolloff_hz: float | None = None,
+                    require_port: str | None = None) -> Path:
     """Write the gain file of ``design`` (made from ``spec``) to ``path``; return the path.
 
     ``certificates``: port -> continuous :class:`synth.certify.Certificate`; a missing port is
@@ -244,17 +245,32 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     ``spec.export`` (sample rate, delay); :class:`synth.discrete.DiscretePassivityWarning` is
     emitted when the sampled-data loop loses a passivity the continuous design had.
     ``prewarp`` and ``derivative_rolloff_hz`` go to :func:`synth.discrete.discretize`.
+    ``require_port`` (``"load"``/``"spring"``): write only if that port is passive in the
+    sampled-data loop at the spec's rate and delay, else raise
+    :class:`synth.errors.NotCertifiedError` and write nothing.
     Atomic: a failure leaves no partial file and never touches an existing one.  Raises
-    :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``.
+    :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``, and
+    :class:`synth.errors.SpecError` if the spec states no sample rate (a gain file is
+    deployable only at a stated rate).
     """
     path = Path(path)
     _ext(fmt)
+    if not spec.export.sampled:
+        raise SpecError("export.sample_rate_hz: not set, so this spec is a continuous-time "
+                        "analysis; a gain file is written only for a stated rate (add "
+                        "export.sample_rate_hz and export.delay_samples)")
     if path.exists() and not force:
         raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
     if not path.parent.is_dir():
         raise GainFileError(f"{path.parent}: no such directory")
-    text = _serialise(gain_document(spec, design, certificates, prewarp=prewarp,
-                                    derivative_rolloff_hz=derivative_rolloff_hz), fmt)
+    doc = gain_document(spec, design, certificates, prewarp=prewarp,
+                        derivative_rolloff_hz=derivative_rolloff_hz)
+    if require_port is not None:
+        disc = doc["certificates"]["discrete"][require_port]
+        if not disc["passive"]:
+            raise NotCertifiedError(f"{require_port} port not passive {spec.export.where}: "
+                                    f"{disc['reason']}")
+    text = _serialise(doc, fmt)
     write_atomic(path, text, force)
     return path
 
@@ -684,4 +700,11 @@ def verify_gain_file(spec, path) -> CheckResult:
                 f"{where}: certificates.continuous.{port}: records passive={rec['passive']}, "
                 f"margin {rec['margin']:.9g}; re-certification gives passive={cert.passive}, "
                 f"margin {cert.margin:.9g}")
-    return result
+    # the sampled-data certificates at the file's own rate and delay (recomputed on read),
+    # at the spec's required margin
+    disc = gf.data["certificates"]["discrete"]
+    if disc["load"]["required_margin"] != spec.safety.margin:
+        disc = {p: c.to_dict() for p, c in discrete_check(
+            gf.design, gf.sample_rate_hz, gf.delay_samples, spec.safety.margin,
+            warn=False).items()}
+    return replace(result, sampled=disc)

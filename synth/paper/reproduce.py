@@ -1,7 +1,7 @@
 """Reproduce the analysis of Haninger, Asignacion & Oh (ICRA 2020) from a problem spec.
 
 ``reproduce(spec_path, out_dir, quick=False)`` regenerates, from
-``problems/rfsea_icra2020.yaml``:
+``problems/rfsea_icra2020_continuous.yaml``:
 
 * Table stiff_results: the maximum normalised stiffness per architecture under spring-
   and load-port passivity over the spec's gain box, as both K_imp/K and rendered/K,

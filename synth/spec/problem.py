@@ -12,7 +12,7 @@ import os
 import re
 import stat
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Any, Literal, Optional, Union
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -365,13 +365,35 @@ class SolverSpec(_StrictTypes):
 
 
 class ExportSpec(_StrictTypes):
-    sample_rate_hz: float = Field(1000.0, description="controller sample rate [Hz]")
-    enforce_discrete: bool = False
+    """Where the controller runs.  No rate: a continuous-time analysis (the paper's), whose
+    results are certified for the continuous loop and cannot be deployed.  A rate: the
+    sampled-data loop at that rate with ``delay_samples`` of computation delay, which
+    synthesis enforces (unless ``enforce_discrete: false``) and every gain file is
+    certified for."""
+
+    sample_rate_hz: Optional[float] = Field(None, description="controller sample rate [Hz]; "
+                                            "none: continuous-time analysis")
+    enforce_discrete: bool = Field(True, description="synthesis enforces the sampled-data "
+                                   "condition at sample_rate_hz")
     delay_samples: int = Field(1, description="computation delay [samples]")
+
+    @property
+    def sampled(self) -> bool:
+        """True when a rate is given: what is certified is the sampled-data loop."""
+        return self.sample_rate_hz is not None
+
+    @property
+    def where(self) -> str:
+        """'continuous time' or 'at 1000 Hz with 1 sample(s) delay', for every output."""
+        if not self.sampled:
+            return "continuous time"
+        return f"at {self.sample_rate_hz:g} Hz with {self.delay_samples} sample(s) delay"
 
     @field_validator("sample_rate_hz")
     @classmethod
     def _fs(cls, v):
+        if v is None:
+            return v
         _finite(v)
         if v <= 0:
             raise ValueError("must be positive")

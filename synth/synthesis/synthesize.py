@@ -133,6 +133,8 @@ class StructureResult:
     #: how the sampled-data condition entered the synthesis ("" when it was not enforced);
     #: the certificate itself stays the plain continuous one, as the gain file records it
     sampled_data: str = ""
+    #: the sampled-data check of the port at the spec's rate and delay, when enforced
+    sampled: Optional[object] = None
 
     @property
     def rendered_ratio(self) -> float:
@@ -168,6 +170,7 @@ class StructureResult:
             "points_added": self.points_added,
             "kimp_adjustment": self.kimp_adjustment,
             "sampled_data": self.sampled_data or None,
+            "sampled": None if self.sampled is None else self.sampled.to_dict(),
             "message": self.message,
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
@@ -408,7 +411,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         options["ipopt.max_wall_time"] = min(time_limit, options.get("ipopt.max_wall_time", math.inf))
     prob = Problem(plant, structure, fixed, scaling, port, objective, spec.safety.margin,
                    spec.solver.name, options)
-    if spec.export.enforce_discrete:
+    if spec.export.sampled and spec.export.enforce_discrete:
         prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
         prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
     if "K_imp" not in free:
@@ -499,7 +502,9 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             continue
         result = _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
                          math.nan, math.nan)
-        return replace(result, sampled_data=DISCRETE_METHOD) if discrete is not None else result
+        if discrete is None:
+            return result
+        return replace(result, sampled_data=DISCRETE_METHOD, sampled=discrete)
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
     msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
         else "every start failed in the solver"

@@ -1,5 +1,5 @@
 # Malformed gain files for tests/test_bad_gainfiles.py, each a small edit of base.yaml (the
-# dobm/proposed file of `synth synthesize problems/rfsea_icra2020.yaml`; regenerate the
+# dobm/proposed file of `synth synthesize problems/rfsea_icra2020_continuous.yaml`; regenerate the
 # cases with tests/corpus/gains/regenerate.py).  File name -> a fragment the single stderr
 # line must contain (exit code 2).  The fragment names the field; for YAML syntax errors,
 # the line.
@@ -10,7 +10,7 @@
 # file's gains, plant and settings, so an edited plant or certificate is a reader case.
 # A mapping {check: fragment[, spec: path]}: the file reads fine and only verification
 # against a spec rejects it (export takes no spec; simulate compares only the plant), so
-# only `synth check SPEC --gains FILE` is run, with SPEC = problems/rfsea_icra2020.yaml
+# only `synth check SPEC --gains FILE` is run, with SPEC = problems/rfsea_icra2020_continuous.yaml
 # unless `spec` says otherwise.
 architecture_not_in_spec.yaml:
   check: "structure.architecture: 'dobm' is not among the spec's architectures (none, dobt)"

@@ -1,6 +1,6 @@
 """Rewrite the malformed gain files of this directory from base.yaml (run from the repo root).
 
-base.yaml itself: ``synth synthesize problems/rfsea_icra2020.yaml -o DIR`` and copy
+base.yaml itself: ``synth synthesize problems/rfsea_icra2020_continuous.yaml -o DIR`` and copy
 ``DIR/rfsea-icra2020.dobm-proposed.gains.yaml``.  Each case is one small text edit of it,
 so only the intended defect triggers; the fragments in expected.yaml name line numbers
 and values of this base, so review them after regenerating.
@@ -13,7 +13,7 @@ from synth.spec.problem import load_spec  # noqa: E402
 
 D = Path(__file__).resolve().parent
 BASE = (D / "base.yaml").read_text()
-OWN = load_spec("problems/rfsea_icra2020.yaml")
+OWN = load_spec("problems/rfsea_icra2020_continuous.yaml")
 SPEC = f"  name: {OWN.name}\n  sha256: {OWN.source_hash}\n"
 K_P = "  K_p: 1.8758469321782418\n"
 K_IMP = "  K_imp: 146545.87891216058\n"
