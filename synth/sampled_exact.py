@@ -1,0 +1,918 @@
+"""Exact sampled-data passivity certificate (intersample behaviour and every alias included).
+
+The loop is the one of :mod:`synth.discrete`: the load velocity ``v = omega_l`` is imposed,
+the runtime controller (:class:`synth.runtime.Controller`, the Tustin sections of
+:func:`synth.discrete.discretize`) takes the samples ``y_k = y(k h)`` of
+``(tau_s, omega_m, theta_l, omega_l)``, and its command ``u_k`` reaches the motor through a
+zero-order hold after ``d = delay_samples`` samples.  The single-sinusoid check of
+:func:`synth.discrete.discrete_check` measures only the fundamental of the port force; this
+module decides passivity for every finite-energy input (docs/sampled-data.md).
+
+Lifted frequency response (Fardad & Bamieh 2009, frequency-response operators).  At
+``theta in [0, w_s)`` the aliases are ``w_n = theta + n w_s``, ``h = 1/f_s``.  With
+``P11 = tau_s/v`` (u = 0), ``P12 = tau_s/u_plant``, ``P21 = (tau_s, omega_m, theta_l)/v``,
+``H0(jw) = (1 - e^{-jwh})/(jw)``, ``G(z)`` the exact ZOH discretisation of the plant and
+``K(z)`` the runtime controller, the port force of the alias vector ``(v_n)`` is::
+
+    f_m = P11(j w_m) v_m + a_m sum_n c_n v_n,
+    a_n = P12(j w_n) H0(j w_n) z^-d,   c_n = T(z) P21(j w_n) / h,   z = e^{j theta h},
+    T(z) = K(z) / (1 - z^-d K(z) G(z)).
+
+Parseval over ``theta`` gives ``int f v dt = (1/2pi) int_0^{w_s} <v, M(theta) v> dtheta``, so
+the port is passive iff ``Herm M(theta) + shift >= 0`` for every theta (shift = B_l at the load
+port, where ``J_l s`` is lossless; 0 at the spring port).  The **margin** is
+``min_theta inf spec(Herm M(theta) + shift)`` [N s/m]; with ``e_0`` as test vector it is at most
+the single-sinusoid margin.
+
+The Hermitian part is ``Delta + V B V^*`` with ``Delta = diag(r_n - mu)``,
+``r_n = Re P11(j w_n) + shift``, ``V = [e_0, A', y']`` (``A'_n = P12(j w_n)/(j w_n)``,
+``y'_n = conj c_n``, n != 0) and a 3x3 Hermitian ``B`` built from ``a_0``, ``Re(a_0 c_0)``,
+``alpha c_0`` and ``alpha = (1 - e^{-j theta h}) z^-d`` (every entry bounded as theta -> 0:
+the factor of H0 that vanishes at the nonzero aliases is taken out).  For ``mu < inf r_n``,
+``Herm M - mu >= 0`` iff ``Phi = Gr + Gr B Gr >= 0`` with the 3x3 Gram matrix
+``Gr = V^* Delta^-1 V`` (alias sums).  Verdicts:
+
+* numeric margin: the sums truncated at ``|n| <= aliases`` with the leading ``1/w^2`` tail of
+  ``sum |c_n|^2/r_n`` added in closed form (trigamma), theta on a grid refined near its
+  minimum, mu by bisection (floating point);
+* ``passive``: proved with ball arithmetic (python-flint arb/acb) on boxes that cover
+  ``theta in [0, w_s/2]`` (the other half is the mirror image), each with the truncated sums
+  plus a proven tail bound, ``Phi > 0`` by Sylvester's criterion; boxes that fail are split;
+* ``not passive``: a finite principal section of ``Herm M - m`` (aliases ``|n| <= N``, no
+  tail) has a vector with a provably negative quadratic form, or the loop is provably
+  unstable;
+* ``unknown`` otherwise (including the spring port at ``required_margin >= 0``: ``r_n -> 0``).
+
+Internal stability: the sampled loop (plant discretised with a ZOH enclosed by arb's matrix
+exponential, the runtime state space, the delay line) with the load fixed and with the load
+free (zero environment impedance), decided by the discrete Lyapunov inertia theorem: P
+from a float Lyapunov solve, ``P - W^T P W`` and P (or a negative direction of P) checked in
+ball arithmetic.  The runtime state space is probed in floating point
+(:meth:`synth.runtime.Controller.state_space`); each entry x is enclosed in a ball of radius
+``CONTROLLER_REL_RADIUS |x|`` (an assumed bound on the probe's rounding, not a proof of it;
+structural zeros stay exact).  The loop matrix is balanced by an exact power-of-two
+similarity first.
+
+References
+----------
+M. Fardad and B. Bamieh, "A necessary and sufficient frequency domain criterion for the
+passivity of SISO sampled-data systems", IEEE TAC 54(3), 2009.
+J. E. Colgate and G. Schenkel, "Passivity of a class of sampled-data systems: application to
+haptic interfaces", J. Robotic Systems 14(1), 1997.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+import math
+
+import numpy as np
+
+from .model import Design
+
+PORTS = ("spring", "load")
+VERDICTS = ("passive", "not passive", "unknown")
+NUMERIC_ALIASES = 64           # |n| <= 64 in the numeric sums (plus the closed-form 1/w^2 tail)
+THETA_POINTS = 400             # theta grid of the numeric margin, on (0, w_s/2]
+PROOF_ALIASES = 48             # |n| <= 48 in the ball-arithmetic sums (plus the proven tail)
+PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
+PROOF_MAX_BOXES = 300          # give up ("unknown") beyond this many boxes
+PROOF_PREC = 106               # bits
+CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
+
+
+@dataclass(frozen=True)
+class SampledCertificate:
+    """Exact sampled-data passivity certificate of one port (see the module docstring).
+
+    ``margin`` [N s/m] is the numeric value of ``min_theta inf spec(Herm M(theta) + shift)``;
+    ``verdict`` is ``"passive"`` only when ``Herm M(theta) + shift - required_margin > 0`` was
+    proved with ball arithmetic on every theta box and both loops were proved stable.
+    """
+
+    port: str
+    verdict: str                    # rigorous: "passive" only when proved
+    numeric_verdict: str            # "passive"/"not passive" from the numeric margin and the
+                                    # numeric stability (floating point, not a proof)
+    margin: float                   # numeric [N s/m]
+    worst_omega: float              # [rad/s], in [0, pi f_s]
+    required_margin: float
+    stable_load_fixed: bool | None  # None: undecided
+    stable_load_free: bool | None
+    max_pole_modulus_fixed: float   # numeric
+    max_pole_modulus_free: float
+    sample_rate_hz: float
+    delay_samples: int
+    method: str
+    tolerances: dict = field(default_factory=dict)
+    proof_boxes: int = 0            # theta boxes in the proof (0: no proof attempted)
+    reason: str = ""
+
+    @property
+    def passive(self) -> bool:
+        return self.verdict == "passive"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# --- arithmetic back ends -----------------------------------------------------------------
+class _NumpyOps:
+    exp = staticmethod(np.exp)
+    conj = staticmethod(np.conj)
+    real = staticmethod(np.real)
+    imag = staticmethod(np.imag)
+    j = 1j
+
+    @staticmethod
+    def sinc(x):  # sin(x)/x
+        return np.sinc(np.asarray(x) / math.pi)
+
+
+class _ArbOps:
+    j = None
+
+    def __init__(self):
+        from flint import acb
+        self.j = acb(0, 1)
+        self._acb = acb
+
+    def exp(self, x):
+        return x.exp()
+
+    @staticmethod
+    def conj(x):
+        return x.conjugate()
+
+    @staticmethod
+    def real(x):
+        return x.real
+
+    @staticmethod
+    def imag(x):
+        return x.imag
+
+    @staticmethod
+    def sinc(x):
+        return x.sinc()
+
+
+class _Dual:
+    """First-order forward-mode number ``v + dv eps`` over acb (for d/dphi enclosures)."""
+
+    __slots__ = ("v", "d")
+
+    def __init__(self, v, d=0):
+        self.v, self.d = v, d
+
+    @staticmethod
+    def _of(o):
+        return o if isinstance(o, _Dual) else _Dual(o, 0)
+
+    def __add__(self, o):
+        o = _Dual._of(o)
+        return _Dual(self.v + o.v, self.d + o.d)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        o = _Dual._of(o)
+        return _Dual(self.v - o.v, self.d - o.d)
+
+    def __rsub__(self, o):
+        return _Dual._of(o) - self
+
+    def __neg__(self):
+        return _Dual(-self.v, -self.d)
+
+    def __mul__(self, o):
+        o = _Dual._of(o)
+        return _Dual(self.v * o.v, self.v * o.d + self.d * o.v)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        o = _Dual._of(o)
+        q = self.v / o.v
+        return _Dual(q, (self.d - q * o.d) / o.v)
+
+    def __rtruediv__(self, o):
+        return _Dual._of(o) / self
+
+
+class _DualOps(_ArbOps):
+    def exp(self, x):
+        e = x.v.exp()
+        return _Dual(e, e * x.d)
+
+
+# --- the loop at one phase phi = theta h ------------------------------------------------
+class _Loop:
+    """Everything of one design at one rate that does not depend on theta (floats)."""
+
+    def __init__(self, design: Design, sample_rate_hz: float, delay_samples: int, port: str):
+        from .discrete import discretize, zoh_plant
+
+        p = design.plant
+        self.design = design
+        self.h = 1.0 / float(sample_rate_hz)
+        self.fs = float(sample_rate_hz)
+        self.d = int(delay_samples)
+        self.shift = p.B_l if port == "load" else 0.0
+        self.blocks = discretize(design, sample_rate_hz)
+        self.arch = self.blocks.architecture
+        sec = self.blocks.sections
+        self.sos = {k: (None if v is None else (v.b0, v.b1, v.b2, v.a1, v.a2)) for k, v in sec.items()}
+        self.K_imp, self.B_imp = self.blocks.K_imp, self.blocks.B_imp
+        Phi, Gam = zoh_plant(p, sample_rate_hz)
+        self.Phi, self.Gam = Phi, Gam
+        self.J_m, self.B_m, self.K, self.N = p.J_m, p.B_m, p.K, p.N
+        self.twopi = 2 * math.pi
+
+    def as_arb(self) -> "_Loop":
+        """A copy whose plant numbers, period and ZOH matrices are arb balls (the plant
+        floats and 1/f_s exactly, Phi and Gamma from arb's matrix exponential)."""
+        import copy
+
+        from flint import arb, arb_mat
+
+        c = copy.copy(self)
+        c.J_m, c.B_m, c.K, c.N = (arb(v) for v in (self.J_m, self.B_m, self.K, self.N))
+        c.h = 1 / arb(self.fs)
+        c.shift = arb(self.shift)
+        c.twopi = 2 * arb.pi()
+        A = arb_mat([[-c.B_m / c.J_m, -c.N / c.J_m, 1 / c.J_m], [c.K * c.N, 0, 0], [0, 0, 0]])
+        E = (A * c.h).exp()
+        c.Phi = ((E[0, 0], E[0, 1]), (E[1, 0], E[1, 1]))
+        c.Gam = (E[0, 2], E[1, 2])
+        return c
+
+    # plant at real frequency w (any back end)
+    def plant(self, w, ops):
+        s = w * ops.j
+        den = self.J_m * s * s + self.B_m * s + self.K * self.N**2
+        return self.K * (self.J_m * s + self.B_m) / den, -self.K * self.N / den, self.K * self.N / den
+
+    def r(self, w):
+        """Re P11(jw) + shift, in real arithmetic (floats, numpy or arb)."""
+        x = w * w
+        kn2 = self.K * self.N**2
+        dd = (kn2 - self.J_m * x) ** 2 + self.B_m**2 * x
+        return kn2 * kn2 * self.B_m / (self.N**2 * dd) + self.shift
+
+    def controller_T(self, phi, ops):
+        """T = K/(1 - z^-d K G) at z = e^{j phi}, channels (tau_s, omega_m, theta_l, omega_l).
+
+        Written without the DOB's 1/(1 - Q), which is singular at z = 1:
+        ``K = k~ Qd/(Qd - Qn)`` so ``T = k~ Qd / ((Qd - Qn) - z^-d Qd (k~ . G))``.
+        """
+        zi = ops.exp(phi * (-ops.j))
+        z = 1 / zi
+
+        def sos(name):
+            b0, b1, b2, a1, a2 = self.sos[name]
+            return (b0 + zi * (b1 + zi * b2)) / (1 + zi * (a1 + zi * a2))
+
+        C, Cff = sos("C"), sos("C_ff")
+        if self.arch == "none":
+            nq, dq = 1, 1
+            kt, km = -C, 0
+        else:
+            b0, b1, b2, a1, a2 = self.sos["Q"]
+            Qn, Qd = b0 + zi * (b1 + zi * b2), 1 + zi * (a1 + zi * a2)
+            nq, dq = Qd, Qd - Qn
+            F = sos("F")
+            kt, km = (-C, -F) if self.arch == "dobm" else (-(C + F), 0)
+        kr = C + Cff
+        (a, b), (c, d) = self.Phi
+        g0, g1 = self.Gam
+        det = (z - a) * (z - d) - b * c
+        Gm = ((z - d) * g0 + b * g1) / det
+        Gt = (c * g0 + (z - a) * g1) / det
+        zd = 1
+        for _ in range(self.d):
+            zd = zd * zi
+        tden = dq - zd * nq * (kt * Gt + km * Gm)
+        f = nq / tden
+        return kt * f, km * f, self.K_imp * kr * f, self.B_imp * kr * f, zd
+
+    def n0_terms(self, phi, ops, T=None, imx_over_phi=None):
+        """(a0, alpha, alpha c0, Re(a0 c0), r0) at phi (phi = theta h)."""
+        h = self.h
+        th = phi / h
+        Tt, Tm, Tth, _, zd = self.controller_T(phi, ops) if T is None else T
+        P11, Pwm, P12 = self.plant(th, ops)
+        half = ops.exp(-ops.j * phi / 2) * ops.sinc(phi / 2)        # H0(j theta)/h
+        alpha = (1 - ops.exp(-ops.j * phi)) * zd
+        Y = Tt * P11 + Tm * Pwm
+        a0 = h * P12 * zd * half
+        ac0 = zd * half * (ops.j * th * Y + Tth)
+        X = P12 * zd * Tth
+        if imx_over_phi is None:
+            imx_over_phi = ops.imag(X) / phi
+        s2 = ops.sinc(phi / 2)
+        re_a0c0 = ops.real(a0 * Y / h) + h * (-ops.real(X) * s2 * s2 / 2 + imx_over_phi * ops.sinc(phi))
+        return a0, alpha, ac0, re_a0c0, self.r(th)
+
+    def alias_terms(self, phi, n, ops, T=None):
+        """(|A_n|^2, |c_n|^2, conj(A_n c_n), r_n) at the aliases n != 0 (any back end)."""
+        h = self.h
+        w = (phi + self.twopi * n) / h
+        Tt, Tm, Tth, _, _ = self.controller_T(phi, ops) if T is None else T
+        P11, Pwm, P12 = self.plant(w, ops)
+        jw = ops.j * w
+        A = P12 / jw
+        c = (Tt * P11 + Tm * Pwm + Tth / jw) / h
+        Ac = A * c
+        return (ops.real(A * ops.conj(A)), ops.real(c * ops.conj(c)), ops.conj(Ac), self.r(w))
+
+
+def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
+    """Phi = Gr + Gr B Gr (3x3 Hermitian) as nested lists, any back end."""
+    half = 0.5
+    B = [[re_a0c0, _cj(ac0) * half, a0 * half],
+         [ac0 * half, 0 * a0, alpha * half],
+         [_cj(a0) * half, _cj(alpha) * half, 0 * a0]]
+    G = [[g0, 0 * a0, 0 * a0], [0 * a0, g11, g12], [0 * a0, _cj(g12), g22]]
+    GB = [[sum(G[i][k] * B[k][l] for k in range(3)) for l in range(3)] for i in range(3)]
+    return [[G[i][l] + sum(GB[i][k] * G[k][l] for k in range(3)) for l in range(3)] for i in range(3)]
+
+
+def _cj(x):
+    if isinstance(x, (np.ndarray, complex, float, int, np.generic)):
+        return np.conj(x)
+    return x.conjugate()
+
+
+def _minors(P):
+    """Leading principal minors of a 3x3 Hermitian (real parts), any back end."""
+    m1 = P[0][0]
+    m2 = P[0][0] * P[1][1] - P[0][1] * P[1][0]
+    m3 = (P[0][0] * (P[1][1] * P[2][2] - P[1][2] * P[2][1])
+          - P[0][1] * (P[1][0] * P[2][2] - P[1][2] * P[2][0])
+          + P[0][2] * (P[1][0] * P[2][1] - P[1][1] * P[2][0]))
+    return m1, m2, m3
+
+
+# --- numeric margin ------------------------------------------------------------------------
+class _NumericLifted:
+    """Vectorised float evaluation on a theta grid: precomputes every mu-independent term."""
+
+    def __init__(self, loop: _Loop, phi: np.ndarray, aliases: int = NUMERIC_ALIASES):
+        from scipy.special import polygamma
+
+        ops = _NumpyOps
+        self.loop = loop
+        phi = np.asarray(phi, dtype=float)
+        self.phi = phi
+        T = loop.controller_T(phi, ops)
+        self.T = T
+        n = np.concatenate([np.arange(-aliases, 0), np.arange(1, aliases + 1)])
+        P = phi[:, None]
+        Tb = tuple(t[:, None] if isinstance(t, np.ndarray) else t for t in T)
+        self.aa, self.cc, self.ac, self.rn = loop.alias_terms(P, n[None, :], ops, T=Tb)
+        a0, alpha, ac0, re_a0c0, r0 = loop.n0_terms(phi, ops, T=T)
+        self.a0, self.alpha, self.ac0, self.re_a0c0, self.r0 = a0, alpha, ac0, re_a0c0, r0
+        # leading tail of sum |c_n|^2 / r_n: c_n ~ kappa / (h j w_n), r_n -> shift
+        kappa = (loop.K * T[0] + T[2]) / loop.h
+        t = phi / (2 * math.pi)
+        ws = 2 * math.pi / loop.h
+        tail = (polygamma(1, aliases + 1 + t) + polygamma(1, aliases + 1 - t)) / ws**2
+        self.cc_tail = np.abs(kappa) ** 2 * tail
+
+    def single_sinusoid(self) -> np.ndarray:
+        return self.r0 + self.re_a0c0
+
+    def positive(self, mu) -> np.ndarray:
+        """Phi_mu > 0 (Sylvester), i.e. Herm M + shift - mu > 0, per theta (mu array or scalar)."""
+        mu = np.broadcast_to(np.asarray(mu, dtype=float), self.phi.shape)
+        rho = self.rn - mu[:, None]
+        ok_rho = np.all(rho > 0, axis=1) & (self.r0 - mu > 0) & (self.loop.shift - mu > 0)
+        rho = np.where(rho > 0, rho, np.inf)
+        g11 = np.sum(self.aa / rho, axis=1)
+        g22 = np.sum(self.cc / rho, axis=1) + self.cc_tail / np.maximum(self.loop.shift - mu, 1e-300)
+        g12 = np.sum(self.ac / rho, axis=1)
+        g0 = 1.0 / np.where(self.r0 - mu > 0, self.r0 - mu, np.inf)
+        P = _phi_matrix(g0, g11, g22, g12, self.a0, self.alpha, self.ac0, self.re_a0c0)
+        m1, m2, m3 = (np.real(m) for m in _minors(P))
+        return ok_rho & (m1 > 0) & (m2 > 0) & (m3 > 0)
+
+    def margins(self, iters: int = 60) -> np.ndarray:
+        """inf spec(Herm M(theta) + shift) per theta, by bisection on mu (floats)."""
+        hi = np.minimum(self.single_sinusoid(), self.loop.shift)
+        scale = max(1.0, float(np.max(np.abs(hi))))
+        lo = hi - scale
+        for _ in range(60):
+            bad = ~self.positive(lo)
+            if not bad.any():
+                break
+            lo = np.where(bad, hi - 2 * (hi - lo), lo)
+        top = self.positive(hi - 1e-12 * scale)
+        for _ in range(iters):
+            mid = 0.5 * (lo + hi)
+            ok = self.positive(mid)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        return np.where(top, np.minimum(self.single_sinusoid(), self.loop.shift), lo)
+
+
+def _phi_grid(points: int) -> np.ndarray:
+    """phi = theta h on (0, pi]: geometric near 0 and linear above."""
+    lin = np.linspace(0.0, math.pi, points // 2 + 1)[1:]
+    geo = np.geomspace(1e-5, lin[0], points - len(lin), endpoint=False)
+    return np.concatenate([geo, lin])
+
+
+def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, port: str = "load",
+                   *, aliases: int = NUMERIC_ALIASES, points: int = THETA_POINTS,
+                   refine: int = 4):
+    """Numeric ``min_theta inf spec(Herm M(theta) + shift)`` (floats, see the module docstring).
+
+    theta on :func:`_phi_grid`; the ``refine`` lowest local minima of the grid are refined by
+    bounded Brent.  Returns ``(margin [N s/m], worst_omega [rad/s])``.
+    """
+    from scipy.optimize import minimize_scalar
+
+    loop = _Loop(design, sample_rate_hz, delay_samples, port)
+    phi = _phi_grid(points)
+    m = _NumericLifted(loop, phi, aliases).margins()
+    i_best = int(np.argmin(m))
+    best, best_phi = float(m[i_best]), float(phi[i_best])
+    k = len(phi)
+    local = [i for i in range(k) if (i == 0 or m[i] <= m[i - 1]) and (i == k - 1 or m[i] <= m[i + 1])]
+    local = sorted(local, key=lambda i: m[i])[:refine]
+    f = lambda x: float(_NumericLifted(loop, np.array([x]), aliases).margins()[0])  # noqa: E731
+    for i in local:
+        lo, hi = phi[max(i - 1, 0)], phi[min(i + 1, k - 1)]
+        if hi <= lo:
+            continue
+        r = minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-7 * (hi - lo)})
+        if r.fun < best:
+            best, best_phi = float(r.fun), float(r.x)
+    return best, best_phi / loop.h
+
+
+# --- brute force (independent cross-check) --------------------------------------------------
+def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int, omega: float,
+                       aliases: int, port: str = "load") -> np.ndarray:
+    """The (2N+1)x(2N+1) section of the lifted operator M(theta) + shift at theta = omega.
+
+    Built entry by entry from its definition (no rank structure used):
+    ``M_mn = delta_mn (P11(j w_m) + shift) + P12(j w_m) H0(j w_m) z^-d T(z) P21(j w_n) / h``,
+    ``T`` from :func:`synth.discrete.discrete_controller_response` and the ZOH plant.
+    """
+    from .discrete import discrete_controller_response, discretize, zoh_plant
+
+    p = design.plant
+    h = 1.0 / sample_rate_hz
+    blocks = discretize(design, sample_rate_hz)
+    ch = discrete_controller_response(blocks, np.array([omega]))
+    Kz = np.array([complex(ch[k][0]) for k in ("tau_s", "omega_m", "theta_l", "omega_l")])
+    z = np.exp(1j * omega * h)
+    (a, b), (c, d) = zoh_plant(p, sample_rate_hz)[0]
+    g0, g1 = zoh_plant(p, sample_rate_hz)[1]
+    det = (z - a) * (z - d) - b * c
+    G = np.array([(c * g0 + (z - a) * g1) / det, ((z - d) * g0 + b * g1) / det, 0.0, 0.0])
+    zd = z ** (-delay_samples)
+    T = Kz / (1.0 - zd * (Kz @ G))
+    n = np.arange(-aliases, aliases + 1)
+    w = omega + n * 2 * math.pi / h
+    s = 1j * w
+    den = p.J_m * s**2 + p.B_m * s + p.K * p.N**2
+    P11 = p.K * (p.J_m * s + p.B_m) / den
+    P12 = p.K * p.N / den
+    P21 = np.vstack([P11, -p.K * p.N / den, 1.0 / s, np.ones_like(s)])
+    H0 = (1 - np.exp(-s * h)) / s
+    a_ = P12 * H0 * zd
+    c_ = (T @ P21) / h
+    shift = p.B_l if port == "load" else 0.0
+    return np.diag(P11 + shift) + np.outer(a_, c_)
+
+
+def brute_force_margin(design: Design, sample_rate_hz: float, delay_samples: int, aliases: int,
+                       port: str = "load", points: int = 400, omega=None) -> tuple:
+    """min over a theta grid of lambda_min(Herm of :func:`truncated_operator`); decreases to the
+    exact margin as ``aliases`` grows (a principal section).  Returns (margin, worst_omega)."""
+    h = 1.0 / sample_rate_hz
+    om = _phi_grid(points) / h if omega is None else np.atleast_1d(omega)
+    best = (math.inf, math.nan)
+    for w in om:
+        M = truncated_operator(design, sample_rate_hz, delay_samples, float(w), aliases, port)
+        lam = float(np.linalg.eigvalsh(0.5 * (M + M.conj().T))[0])
+        if lam < best[0]:
+            best = (lam, float(w))
+    return best
+
+
+# --- ball arithmetic -----------------------------------------------------------------------
+def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
+    """Truncated alias sums (g11, g22, g12) over 1 <= |n| <= aliases in ball arithmetic,
+    or None if some r_n - mu is not provably positive."""
+    from flint import acb, arb
+
+    ops = _ArbOps()
+    g11, g22, g12 = arb(0), arb(0), acb(0)
+    for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
+        aa, cc, ac, rn = al.alias_terms(phi, n, ops, T=T)
+        rho = rn.real - mu
+        if not rho > 0:
+            return None
+        g11 += aa.real / rho
+        g22 += cc.real / rho
+        g12 += ac / rho
+    return g11, g22, g12
+
+
+def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool:
+    """True if Herm M(theta) + shift - mu > 0 is proved for every phi = theta h in [lo, hi]."""
+    from flint import acb, arb
+
+    ops, dops = _ArbOps(), _DualOps()
+    mu = arb(mu)
+    phi = acb(arb(0.5 * (lo + hi), 0.5 * (hi - lo)))
+    T = al.controller_T(phi, ops)
+    # Im X / phi: directly away from 0, else by the mean value theorem on [0, hi]
+    # (X(0) is real: every coefficient is real)
+    imx = None
+    if not (lo > 0 and hi < 1.5 * lo):
+        ph0 = _Dual(acb(arb(0.5 * hi, 0.5 * hi)), acb(1))
+        Td = al.controller_T(ph0, dops)
+        X = al.plant(ph0 / al.h, dops)[2] * Td[4] * Td[2]
+        imx = acb(X.d.imag)
+    a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
+    rho0 = r0.real - mu
+    rho_min = al.shift - mu
+    if not (rho0 > 0 and rho_min > 0):
+        return False
+    sums = _arb_sums(al, phi, mu, aliases, T)
+    if sums is None:
+        return False
+    g11, g22, g12 = sums
+    # proven tail for |n| > N: |w_n| >= Omega = (N + 1/2) w_s, |A_n| <= Ca/|w|, |c_n| <= Cc/|w|,
+    # r_n - mu >= shift - mu, sum_{|n|>N} 1/w_n^2 <= 2/(w_s^2 (N - 1/2))
+    ws = al.twopi / al.h
+    Om = arb(aliases + 0.5) * ws
+    J, B, K, N = al.J_m, al.B_m, al.K, al.N
+    beta = 1 - K * N * N / (J * Om * Om)
+    if not beta > 0:
+        return False
+    Tt, Tm, Tth = (abs(acb(t)) for t in T[:3])
+    Cc = (Tt * K * (1 + B / (J * Om)) / beta + Tm * K * N / (J * beta * Om) + Tth) / al.h
+    Ca = K * N / (J * beta * Om * Om)
+    tau = 2 / (ws * ws * (arb(aliases) - 0.5))
+    t11, t22, t12 = (x * tau / rho_min for x in (Ca * Ca, Cc * Cc, Ca * Cc))
+    g11 = g11 + _halfball(t11)
+    g22 = g22 + _halfball(t22)
+    g12 = g12 + acb(arb(0, 1), arb(0, 1)) * t12.upper()
+    P = _phi_matrix(acb(1 / rho0), acb(g11), acb(g22), g12, a0, alpha, ac0, acb(re_a0c0))
+    return all(m.real > 0 for m in _minors(P))
+
+
+def _halfball(t):
+    """The interval [0, t] for an arb t >= 0."""
+    from flint import arb
+    u = t.upper()
+    return arb(u / 2, u / 2)
+
+
+def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PROOF_BOXES,
+           max_boxes: int = PROOF_MAX_BOXES):
+    """Branch and bound over phi in [0, pi].  Returns (proved, boxes_used, failing_phi)."""
+    from flint import ctx
+
+    old = ctx.prec
+    ctx.prec = PROOF_PREC
+    try:
+        al = loop.as_arb()
+        edges = list(np.linspace(0, math.pi, boxes + 1))
+        edges[-1] = math.nextafter(math.pi, 4.0)        # cover pi itself
+        stack = [(edges[i], edges[i + 1]) for i in range(boxes)][::-1]
+        used = 0
+        while stack:
+            lo, hi = stack.pop()
+            used += 1
+            if used > max_boxes:
+                return False, used, 0.5 * (lo + hi)
+            if _box_check(al, lo, hi, mu, aliases):
+                continue
+            if hi - lo < 1e-9:
+                return False, used, 0.5 * (lo + hi)
+            mid = 0.5 * (lo + hi)
+            stack += [(mid, hi), (lo, mid)]
+        return True, used, None
+    finally:
+        ctx.prec = old
+
+
+def _disprove(loop: _Loop, phi: float, mu: float, aliases: int) -> bool:
+    """True if the section |n| <= aliases of Herm M(theta) + shift - mu is provably not PSD."""
+    from flint import acb, arb, ctx
+
+    old = ctx.prec
+    ctx.prec = PROOF_PREC
+    try:
+        al = loop.as_arb()
+        ops = _ArbOps()
+        mu = arb(mu)
+        ph = acb(arb(phi))
+        T = al.controller_T(ph, ops)
+        a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(ph, ops, T=T)
+        if (r0.real + re_a0c0.real - mu) < 0:
+            return True                      # e_0: the single sinusoid already
+        rho0 = r0.real - mu
+        sums = _arb_sums(al, ph, mu, aliases, T)
+        if sums is None or not rho0 > 0:
+            return False
+        g11, g22, g12 = sums
+        P = _phi_matrix(acb(1 / rho0), acb(g11), acb(g22), g12, a0, alpha, ac0,
+                        acb(re_a0c0.real))
+        Pm = np.array([[complex(acb(x).mid()) for x in row] for row in P])
+        lam, vec = np.linalg.eigh(0.5 * (Pm + Pm.conj().T))
+        x = [acb(complex(v)) for v in vec[:, 0]]
+        q = sum((x[i].conjugate() * P[i][k] * x[k] for i in range(3) for k in range(3)), acb(0))
+        return bool(q.real < 0)
+    finally:
+        ctx.prec = old
+
+
+# --- internal stability --------------------------------------------------------------------
+def _arb_pd(S) -> bool:
+    """True if the symmetric arb matrix S (nested lists) is provably positive definite
+    (Cholesky in ball arithmetic: every pivot provably > 0)."""
+    n = len(S)
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = S[j][j] - sum((L[j][k] * L[j][k] for k in range(j)), 0 * S[j][j])
+        if not d > 0:
+            return False
+        L[j][j] = d.sqrt()
+        for i in range(j + 1, n):
+            L[i][j] = (S[i][j] - sum((L[i][k] * L[j][k] for k in range(j)), 0 * S[i][j])) / L[j][j]
+    return True
+
+
+def _lyapunov_stability(W, Wf) -> bool | None:
+    """Discrete Lyapunov inertia test of the arb matrix W (float copy Wf).
+
+    P solves ``Wf^T P Wf - P = -I`` in floats (taken as exact); if ``Q = P - W^T P W`` is
+    provably positive definite, W has no eigenvalue on the unit circle and as many outside
+    it as P has negative eigenvalues (inertia theorem): stable iff P is provably PD,
+    unstable if a vector gives a provably negative ``x^T P x``.  ``None``: undecided."""
+    from flint import arb
+    from scipy.linalg import solve_discrete_lyapunov
+
+    n = Wf.shape[0]
+    try:
+        Pf = solve_discrete_lyapunov(Wf.T, np.eye(n))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    Pf = 0.5 * (Pf + Pf.T)
+    if not np.all(np.isfinite(Pf)):
+        return None
+    P = [[arb(float(Pf[i, k])) for k in range(n)] for i in range(n)]
+    Wl = [[W[i, k] for k in range(n)] for i in range(n)]
+    PW = [[sum((P[i][m] * Wl[m][k] for m in range(n)), arb(0)) for k in range(n)] for i in range(n)]
+    Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0)) for k in range(n)]
+         for i in range(n)]
+    if not _arb_pd(Q):
+        return None
+    if _arb_pd(P):
+        return True
+    lam, vec = np.linalg.eigh(Pf)
+    x = [arb(float(v)) for v in vec[:, 0]]
+    q = sum((x[i] * P[i][k] * x[k] for i in range(n) for k in range(n)), arb(0))
+    return False if q < 0 else None
+
+
+def _loop_matrix_arb(loop: _Loop, free: bool):
+    """Closed sampled loop (arb_mat) with the load fixed or free, and its float copy."""
+    from dataclasses import replace as _replace
+
+    from flint import arb, arb_mat
+
+    from .closedloop import FREE, plant_matrices
+    from .runtime import Controller
+
+    b = loop.blocks
+    ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, loop.d)
+    Ac, Bc, Cc, Dc = ctrl.state_space()           # only the sections in use
+    Cc, Dc = Cc[0], Dc[0]
+    p = loop.design.plant
+    if free:
+        Ap, Bp, out = plant_matrices(p, FREE)
+        Bu = Bp[:, 0]
+        n = Ap.shape[0]
+        Cy = np.zeros((4, n))
+        Cy[0] = out["tau_s"][0]
+        Cy[1, 1] = Cy[2, 2] = Cy[3, 3] = 1.0
+    else:
+        Ap = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+        Bu = np.array([1.0 / p.J_m, 0.0])
+        n = 2
+        Cy = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    # exact-input plant: entries of Ap, Bu are sums/products of the plant floats; enclose them
+    J, Bm, K, N, Jl, Bl = (arb(v) for v in (p.J_m, p.B_m, p.K, p.N, p.J_l, p.B_l))
+    if free:
+        Aa = [[0, 1, 0, 0], [-N * K * N / J, -Bm / J, -N * K / J, 0], [0, 0, 0, 1],
+              [-K * N / Jl, 0, -K / Jl, -Bl / Jl]]
+        Ba = [0, 1 / J, 0, 0]
+    else:
+        Aa = [[-Bm / J, -N / J], [K * N, 0]]
+        Ba = [1 / J, 0]
+    if not np.allclose(np.array([[float(arb(x).mid()) for x in r] for r in Aa]), Ap, rtol=1e-12,
+                       atol=0):
+        raise RuntimeError("internal: plant matrix of the stability test disagrees with closedloop")
+    M = arb_mat(n + 1, n + 1)
+    hh = 1 / arb(loop.fs)
+    for i in range(n):
+        for k in range(n):
+            M[i, k] = arb(Aa[i][k]) * hh
+        M[i, n] = arb(Ba[i]) * hh
+    E = M.exp()
+    nc, d = Ac.shape[0], loop.d
+    tot = n + nc + d
+
+    def ball(x):
+        # probe rounding: a few hundred ulps of the entry (structural zeros stay exact zeros)
+        return arb(float(x), CONTROLLER_REL_RADIUS * abs(float(x)))
+
+    Acb = [[ball(Ac[i, k]) for k in range(nc)] for i in range(nc)]
+    Bcb = [[ball(Bc[i, k]) for k in range(4)] for i in range(nc)]
+    Ccb = [ball(v) for v in Cc]
+    Dcb = [ball(v) for v in Dc]
+    # y = Cy x_p (exact 0/1 or K, K N entries)
+    Cya = [[arb(0)] * n for _ in range(4)]
+    if free:
+        Cya[0][0], Cya[0][2] = K * N, K
+        Cya[1][1] = Cya[2][2] = Cya[3][3] = arb(1)
+    else:
+        Cya[0][1] = arb(1)
+        Cya[1][0] = arb(1)
+    u_row = [sum((Dcb[j] * Cya[j][k] for j in range(4)), arb(0)) for k in range(n)] + Ccb + [arb(0)] * d
+    W = arb_mat(tot, tot)
+    for i in range(n):
+        for k in range(n):
+            W[i, k] = E[i, k]
+    for i in range(nc):
+        for k in range(n):
+            W[n + i, k] = sum((Bcb[i][j] * Cya[j][k] for j in range(4)), arb(0))
+        for k in range(nc):
+            W[n + i, n + k] = Acb[i][k]
+    if d == 0:
+        for i in range(n):
+            for k in range(tot):
+                W[i, k] = W[i, k] + E[i, n] * u_row[k]
+    else:
+        for i in range(n):
+            W[i, n + nc + d - 1] = E[i, n]
+        for k in range(tot):
+            W[n + nc, k] = u_row[k]
+        for i in range(1, d):
+            W[n + nc + i, n + nc + i - 1] = arb(1)
+    Wf = np.array([[float(W[i, k].mid()) for k in range(tot)] for i in range(tot)])
+    # exact power-of-two balancing (a similarity: same eigenvalues, tighter charpoly balls)
+    from scipy.linalg import matrix_balance
+
+    _, (sc, _perm) = matrix_balance(Wf, permute=False, separate=True)
+    for i in range(tot):
+        for k in range(tot):
+            if sc[i] != sc[k]:
+                W[i, k] = W[i, k] * (arb(float(sc[k])) / arb(float(sc[i])))
+    return W, Wf
+
+
+def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int, free: bool):
+    """(stable: True/False/None, max |pole| numeric) of the sampled loop, load fixed or free.
+
+    ``None``: the Lyapunov inertia test in ball arithmetic could not decide."""
+    from flint import ctx
+
+    loop = _Loop(design, sample_rate_hz, delay_samples, "load")
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        W, Wf = _loop_matrix_arb(loop, free)
+        Wb = np.array([[float(W[i, k].mid()) for k in range(Wf.shape[0])]
+                       for i in range(Wf.shape[0])])
+        ok = _lyapunov_stability(W, Wb)
+    finally:
+        ctx.prec = old
+    rho = float(np.max(np.abs(np.linalg.eigvals(Wf)))) if Wf.size else 0.0
+    return ok, rho
+
+
+# --- the certificate ---------------------------------------------------------------------
+def _method(aliases, proof_aliases, points) -> str:
+    return (f"exact lifted frequency response (Fardad-Bamieh), Herm M(theta) = diag + rank 2 "
+            f"reduced to a 3x3 Gram test; margin numeric: alias sums |n| <= {aliases} + closed-form "
+            f"1/w^2 tail, {points} theta points + bounded Brent, bisection on mu (floating point); "
+            f"verdict 'passive' proved in arb ball arithmetic on theta boxes covering [0, w_s/2] "
+            f"(|n| <= {proof_aliases} + proven tail bound, Sylvester); 'not passive' from a "
+            f"truncated section with a provably negative direction; stability load fixed and "
+            f"free by a Lyapunov inertia test in arb (ZOH by arb "
+            f"matrix exponential, runtime state space probed in floats, enclosed at relative "
+            f"{CONTROLLER_REL_RADIUS:g})")
+
+
+def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: int,
+                        port: str = "load", required_margin: float = 0.0, *,
+                        prove: bool = True, aliases: int = NUMERIC_ALIASES,
+                        points: int = THETA_POINTS,
+                        proof_aliases: int = PROOF_ALIASES) -> SampledCertificate:
+    """Exact sampled-data passivity of one port of ``design`` at ``sample_rate_hz``.
+
+    Parameters
+    ----------
+    design : Design
+        The design; its controller is discretised by :func:`synth.discrete.discretize`
+        (the runtime sections, default options).
+    sample_rate_hz : float
+        Sample rate f_s [Hz].
+    delay_samples : int
+        Whole samples of computation delay d >= 0 before the ZOH.
+    port : {"load", "spring"}
+        Port; the load port adds B_l (``J_l s`` is lossless).
+    required_margin : float
+        Required ``inf spec(Herm M + shift)`` [N s/m].
+    prove : bool
+        Run the ball-arithmetic proof (needed for the verdict "passive"); without it the
+        verdict is never "passive".
+    aliases, points, proof_aliases : int
+        Alias truncation of the numeric sums, theta grid size, alias truncation of the
+        proven sums.
+
+    Returns
+    -------
+    SampledCertificate
+
+    References
+    ----------
+    Fardad & Bamieh, IEEE TAC 54(3), 2009; docs/sampled-data.md.
+    """
+    if port not in PORTS:
+        raise ValueError(f"port must be one of {PORTS}")
+    if delay_samples < 0 or int(delay_samples) != delay_samples:
+        raise ValueError("delay_samples must be a non-negative integer")
+    delay_samples = int(delay_samples)
+    tol = {"numeric_aliases": aliases, "theta_points": points, "proof_aliases": proof_aliases,
+           "proof_prec_bits": PROOF_PREC, "controller_rel_radius": CONTROLLER_REL_RADIUS,
+           "bisection_iterations": 60}
+    st_fixed, rho_fixed = sampled_stability(design, sample_rate_hz, delay_samples, free=False)
+    st_free, rho_free = sampled_stability(design, sample_rate_hz, delay_samples, free=True)
+    method = _method(aliases, proof_aliases, points)
+    common = dict(port=port, required_margin=float(required_margin),
+                  stable_load_fixed=st_fixed, stable_load_free=st_free,
+                  max_pole_modulus_fixed=rho_fixed, max_pole_modulus_free=rho_free,
+                  sample_rate_hz=float(sample_rate_hz), delay_samples=delay_samples,
+                  method=method, tolerances=tol)
+    if design.gains.B_imp != 0:
+        return SampledCertificate(
+            verdict="not passive", numeric_verdict="not passive", margin=-math.inf,
+            worst_omega=math.nan, reason=(
+                "B_imp != 0: the runtime samples omega_l directly (no anti-alias filter), so "
+                "c_n does not decay and the lifted Hermitian part is unbounded below "
+                "(docs/sampled-data.md, 'Direct velocity sampling')"), **common)
+    loop = _Loop(design, sample_rate_hz, delay_samples, port)
+    margin, w_worst = numeric_margin(design, sample_rate_hz, delay_samples, port,
+                                         aliases=aliases, points=points)
+    reasons = []
+    if st_fixed is False or st_free is False:
+        which = [k for k, v in (("load fixed", st_fixed), ("load free", st_free)) if v is False]
+        reasons.append(f"sampled loop unstable ({', '.join(which)}; max |pole| "
+                       f"{max(rho_fixed, rho_free):.6g})")
+        verdict = "not passive"
+    else:
+        verdict = "unknown"
+    boxes = 0
+    if verdict == "unknown":
+        if required_margin >= loop.shift:
+            reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} N s/m, the "
+                           f"limit of the diagonal (inf spec <= shift): not decidable here")
+            if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin,
+                                                      proof_aliases):
+                verdict = "not passive"
+        elif margin < required_margin:
+            if _disprove(loop, w_worst * loop.h, required_margin, proof_aliases):
+                verdict = "not passive"
+                reasons.append(f"margin {margin:.6g} < {required_margin:g} N s/m at "
+                               f"{w_worst:.6g} rad/s (a finite alias section is provably not "
+                               f"positive semidefinite there)")
+            else:
+                reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} N s/m but "
+                               f"the truncated section did not prove it")
+        elif prove and st_fixed and st_free:
+            ok, boxes, bad = _prove(loop, required_margin, proof_aliases)
+            if ok:
+                verdict = "passive"
+            else:
+                reasons.append(f"ball-arithmetic proof failed near {bad / loop.h:.6g} rad/s "
+                               f"after {boxes} boxes")
+        elif not prove:
+            reasons.append("proof not run (prove=False): numeric evidence only")
+        else:
+            reasons.append("stability undecided")
+    stable_num = max(rho_fixed, rho_free) < 1.0 - 1e-9
+    numeric_verdict = "passive" if (stable_num and margin >= required_margin) else "not passive"
+    return SampledCertificate(verdict=verdict, numeric_verdict=numeric_verdict,
+                              margin=float(margin), worst_omega=float(w_worst),
+                              proof_boxes=boxes,
+                              reason="; ".join(reasons), **common)
