@@ -71,8 +71,9 @@ from .model import Design
 
 PORTS = ("spring", "load")
 VERDICTS = ("passive", "not passive", "unknown")
-NUMERIC_ALIASES = 64           # |n| <= 64 in the numeric sums (plus the closed-form 1/w^2 tail)
-THETA_POINTS = 400             # theta grid of the numeric margin, on (0, w_s/2]
+NUMERIC_ALIASES = 16           # |n| <= 16 in the numeric sums (plus the closed-form 1/w^2 tail)
+THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
+BISECTION_ITERATIONS = 26      # on mu, per theta
 PROOF_ALIASES = 48             # |n| <= 48 in the ball-arithmetic sums (plus the proven tail)
 PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
 PROOF_MAX_BOXES = 300          # give up ("unknown") beyond this many boxes
@@ -198,11 +199,39 @@ class _Dual:
     def __rtruediv__(self, o):
         return _Dual._of(o) / self
 
+    def __pow__(self, k: int):
+        out = _Dual(1, 0)
+        for _ in range(int(k)):
+            out = out * self
+        return out
+
 
 class _DualOps(_ArbOps):
+    """d/dphi along the real phi axis (so d conj(f) = conj(df))."""
+
     def exp(self, x):
         e = x.v.exp()
         return _Dual(e, e * x.d)
+
+    @staticmethod
+    def conj(x):
+        return _Dual(x.v.conjugate(), x.d.conjugate()) if isinstance(x, _Dual) else x.conjugate()
+
+    @staticmethod
+    def real(x):
+        return _Dual(x.v.real, x.d.real) if isinstance(x, _Dual) else x.real
+
+    @staticmethod
+    def imag(x):
+        return _Dual(x.v.imag, x.d.imag) if isinstance(x, _Dual) else x.imag
+
+    @staticmethod
+    def sinc(x):
+        """sinc'(t) = -int_0^1 u sin(u t) du, so |sinc'(t)| <= |t|/3 for real t."""
+        from flint import arb
+        t = x.v.real
+        bound = abs(t).upper() / 3
+        return _Dual(x.v.sinc(), arb(0, bound) * x.d)
 
 
 # --- the loop at one phase phi = theta h ------------------------------------------------
@@ -380,38 +409,57 @@ class _NumericLifted:
         self.cc_tail = np.abs(kappa) ** 2 * tail
 
     def single_sinusoid(self) -> np.ndarray:
+        """The (0, 0) entry of Herm M + shift: the single-sinusoid Re Z_s + shift."""
         return self.r0 + self.re_a0c0
+
+    def _B(self):
+        if getattr(self, "_Bm", None) is None:
+            m = len(self.phi)
+            B = np.zeros((m, 3, 3), dtype=complex)
+            B[:, 0, 0] = self.re_a0c0
+            B[:, 0, 1], B[:, 1, 0] = np.conj(self.ac0) / 2, self.ac0 / 2
+            B[:, 0, 2], B[:, 2, 0] = self.a0 / 2, np.conj(self.a0) / 2
+            B[:, 1, 2], B[:, 2, 1] = self.alpha / 2, np.conj(self.alpha) / 2
+            self._Bm = B
+        return self._Bm
 
     def positive(self, mu) -> np.ndarray:
         """Phi_mu > 0 (Sylvester), i.e. Herm M + shift - mu > 0, per theta (mu array or scalar)."""
         mu = np.broadcast_to(np.asarray(mu, dtype=float), self.phi.shape)
         rho = self.rn - mu[:, None]
-        ok_rho = np.all(rho > 0, axis=1) & (self.r0 - mu > 0) & (self.loop.shift - mu > 0)
+        shift = self.loop.shift
+        ok = (shift - mu > 0) & (self.r0 - mu > 0)   # r_n > shift for every n (Re P11 > 0)
         rho = np.where(rho > 0, rho, np.inf)
-        g11 = np.sum(self.aa / rho, axis=1)
-        g22 = np.sum(self.cc / rho, axis=1) + self.cc_tail / np.maximum(self.loop.shift - mu, 1e-300)
-        g12 = np.sum(self.ac / rho, axis=1)
-        g0 = 1.0 / np.where(self.r0 - mu > 0, self.r0 - mu, np.inf)
-        P = _phi_matrix(g0, g11, g22, g12, self.a0, self.alpha, self.ac0, self.re_a0c0)
-        m1, m2, m3 = (np.real(m) for m in _minors(P))
-        return ok_rho & (m1 > 0) & (m2 > 0) & (m3 > 0)
+        G = np.zeros((len(self.phi), 3, 3), dtype=complex)
+        G[:, 0, 0] = 1.0 / np.where(self.r0 - mu > 0, self.r0 - mu, np.inf)
+        G[:, 1, 1] = np.sum(self.aa / rho, axis=1)
+        G[:, 2, 2] = (np.sum(self.cc / rho, axis=1)
+                      + self.cc_tail / np.where(shift - mu > 0, shift - mu, np.inf))
+        G[:, 1, 2] = np.sum(self.ac / rho, axis=1)
+        G[:, 2, 1] = np.conj(G[:, 1, 2])
+        P = G + G @ self._B() @ G
+        m1 = P[:, 0, 0].real
+        m2 = (P[:, 0, 0] * P[:, 1, 1] - P[:, 0, 1] * P[:, 1, 0]).real
+        m3 = np.linalg.det(P).real
+        return ok & (m1 > 0) & (m2 > 0) & (m3 > 0)
 
-    def margins(self, iters: int = 60) -> np.ndarray:
+    def margins(self, iters: int = BISECTION_ITERATIONS) -> np.ndarray:
         """inf spec(Herm M(theta) + shift) per theta, by bisection on mu (floats)."""
-        hi = np.minimum(self.single_sinusoid(), self.loop.shift)
-        scale = max(1.0, float(np.max(np.abs(hi))))
+        top_v = np.minimum(self.single_sinusoid(), self.loop.shift)
+        scale = max(1.0, float(np.max(np.abs(top_v))))
+        hi = top_v - 1e-12 * scale
+        top = self.positive(hi)
         lo = hi - scale
         for _ in range(60):
             bad = ~self.positive(lo)
             if not bad.any():
                 break
-            lo = np.where(bad, hi - 2 * (hi - lo), lo)
-        top = self.positive(hi - 1e-12 * scale)
+            lo = np.where(bad, hi - 4 * (hi - lo), lo)
         for _ in range(iters):
             mid = 0.5 * (lo + hi)
             ok = self.positive(mid)
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
-        return np.where(top, np.minimum(self.single_sinusoid(), self.loop.shift), lo)
+        return np.where(top, top_v, lo)
 
 
 def _phi_grid(points: int) -> np.ndarray:
@@ -423,31 +471,33 @@ def _phi_grid(points: int) -> np.ndarray:
 
 def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, port: str = "load",
                    *, aliases: int = NUMERIC_ALIASES, points: int = THETA_POINTS,
-                   refine: int = 4):
+                   refine: int = 4, zoom: int = 3):
     """Numeric ``min_theta inf spec(Herm M(theta) + shift)`` (floats, see the module docstring).
 
-    theta on :func:`_phi_grid`; the ``refine`` lowest local minima of the grid are refined by
-    bounded Brent.  Returns ``(margin [N s/m], worst_omega [rad/s])``.
+    theta on :func:`_phi_grid`; around the ``refine`` lowest local minima of the grid the
+    search zooms ``zoom`` times on 32-point sub-grids.  Returns
+    ``(margin [N s/m], worst_omega [rad/s])``.
     """
-    from scipy.optimize import minimize_scalar
-
     loop = _Loop(design, sample_rate_hz, delay_samples, port)
     phi = _phi_grid(points)
     m = _NumericLifted(loop, phi, aliases).margins()
-    i_best = int(np.argmin(m))
-    best, best_phi = float(m[i_best]), float(phi[i_best])
     k = len(phi)
     local = [i for i in range(k) if (i == 0 or m[i] <= m[i - 1]) and (i == k - 1 or m[i] <= m[i + 1])]
     local = sorted(local, key=lambda i: m[i])[:refine]
-    f = lambda x: float(_NumericLifted(loop, np.array([x]), aliases).margins()[0])  # noqa: E731
-    for i in local:
-        lo, hi = phi[max(i - 1, 0)], phi[min(i + 1, k - 1)]
-        if hi <= lo:
-            continue
-        r = minimize_scalar(f, bounds=(lo, hi), method="bounded",
-                            options={"xatol": 1e-7 * (hi - lo)})
-        if r.fun < best:
-            best, best_phi = float(r.fun), float(r.x)
+    brackets = [(phi[max(i - 1, 0)], phi[min(i + 1, k - 1)]) for i in local]
+    best_i = int(np.argmin(m))
+    best, best_phi = float(m[best_i]), float(phi[best_i])
+    for _ in range(zoom):
+        sub = np.concatenate([np.linspace(lo, hi, 32) for lo, hi in brackets])
+        ms = _NumericLifted(loop, sub, aliases).margins()
+        nb = []
+        for j in range(len(brackets)):
+            seg, mseg = sub[32 * j:32 * j + 32], ms[32 * j:32 * j + 32]
+            i = int(np.argmin(mseg))
+            if mseg[i] < best:
+                best, best_phi = float(mseg[i]), float(seg[i])
+            nb.append((seg[max(i - 1, 0)], seg[min(i + 1, 31)]))
+        brackets = nb
     return best, best_phi / loop.h
 
 
@@ -522,31 +572,72 @@ def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
     return g11, g22, g12
 
 
+def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
+    """The phi-dependent inputs of the 3x3 test at phi (point acb, or _Dual over a box):
+    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta]
+    (g.. the sums over 1 <= |n| <= aliases)."""
+    T = al.controller_T(phi, ops)
+    a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
+    g11 = g22 = g12 = 0
+    for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
+        aa, cc, ac, rn = al.alias_terms(phi, n, ops, T=T)
+        inv = 1 / (ops.real(rn) - mu)
+        g11 = g11 + ops.real(aa) * inv
+        g22 = g22 + ops.real(cc) * inv
+        g12 = g12 + ac * inv
+    return [a0, alpha, ac0, ops.real(re_a0c0), ops.real(r0), g11, g22, g12] + list(T[:3])
+
+
+def _imx_dual_near0(al: _Loop, hi: float):
+    """Im X / phi on [0, hi] enclosed by Im X'([0, hi]) (mean value theorem, X(0) real)."""
+    from flint import acb, arb
+
+    ph0 = _Dual(acb(arb(0.5 * hi, 0.5 * hi)), acb(1))
+    dops = _DualOps()
+    Td = al.controller_T(ph0, dops)
+    X = al.plant(ph0 / al.h, dops)[2] * Td[4] * Td[2]
+    return acb(X.d.imag)
+
+
 def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool:
-    """True if Herm M(theta) + shift - mu > 0 is proved for every phi = theta h in [lo, hi]."""
+    """True if Herm M(theta) + shift - mu > 0 is proved for every phi = theta h in [lo, hi].
+
+    Centred (mean-value) form: every input q of the 3x3 test is enclosed by
+    ``q(mid) + q'([lo, hi]) [-r, r]``, q' by forward differentiation in ball arithmetic; on a
+    box touching 0, Re(a0 c0) is enclosed directly with Im X/phi in Im X'([0, hi]).
+    """
     from flint import acb, arb
 
     ops, dops = _ArbOps(), _DualOps()
-    mu = arb(mu)
-    phi = acb(arb(0.5 * (lo + hi), 0.5 * (hi - lo)))
-    T = al.controller_T(phi, ops)
-    # Im X / phi: directly away from 0, else by the mean value theorem on [0, hi]
-    # (X(0) is real: every coefficient is real)
-    imx = None
-    if not (lo > 0 and hi < 1.5 * lo):
-        ph0 = _Dual(acb(arb(0.5 * hi, 0.5 * hi)), acb(1))
-        Td = al.controller_T(ph0, dops)
-        X = al.plant(ph0 / al.h, dops)[2] * Td[4] * Td[2]
-        imx = acb(X.d.imag)
-    a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
-    rho0 = r0.real - mu
-    rho_min = al.shift - mu
-    if not (rho0 > 0 and rho_min > 0):
+    mu_b = arb(mu)
+    rho_min = al.shift - mu_b
+    if not rho_min > 0:              # r_n > shift >= ... > mu for every n (Re P11 >= 0)
         return False
-    sums = _arb_sums(al, phi, mu, aliases, T)
-    if sums is None:
+    mid, rad = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    near0 = lo < 2 * rad
+    pm = acb(arb(mid))
+    X = al.plant(pm / al.h, ops)[2]
+    Tm_ = al.controller_T(pm, ops)
+    X = X * Tm_[4] * Tm_[2]
+    vals = _primitives(al, pm, ops, mu_b, aliases, imx=acb(X.imag / arb(mid)))
+    pb = _Dual(acb(arb(mid, rad)), acb(1))
+    imx_b = None
+    if not near0:
+        Tb = al.controller_T(pb, dops)
+        Xb = al.plant(pb / al.h, dops)[2] * Tb[4] * Tb[2]
+        imx_b = dops.imag(Xb) / dops.real(pb)
+    ders = _primitives(al, pb, dops, mu_b, aliases, imx=imx_b)
+    ball = arb(0, rad)
+    enc = [acb(v) + acb(dv.d) * ball for v, dv in zip(vals, ders)]
+    if near0:                       # Re(a0 c0) directly on [0, hi]
+        phb = acb(arb(0.5 * hi, 0.5 * hi))
+        direct = al.n0_terms(phb, ops, T=al.controller_T(phb, ops),
+                             imx_over_phi=_imx_dual_near0(al, hi))
+        enc[3] = acb(direct[3].real)
+    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth = enc
+    rho0 = r0.real - mu_b
+    if not rho0 > 0:
         return False
-    g11, g22, g12 = sums
     # proven tail for |n| > N: |w_n| >= Omega = (N + 1/2) w_s, |A_n| <= Ca/|w|, |c_n| <= Cc/|w|,
     # r_n - mu >= shift - mu, sum_{|n|>N} 1/w_n^2 <= 2/(w_s^2 (N - 1/2))
     ws = al.twopi / al.h
@@ -555,15 +646,15 @@ def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool
     beta = 1 - K * N * N / (J * Om * Om)
     if not beta > 0:
         return False
-    Tt, Tm, Tth = (abs(acb(t)) for t in T[:3])
-    Cc = (Tt * K * (1 + B / (J * Om)) / beta + Tm * K * N / (J * beta * Om) + Tth) / al.h
+    Tt, Tw, Tth = (abs(t) for t in (Tt, Tw, Tth))
+    Cc = (Tt * K * (1 + B / (J * Om)) / beta + Tw * K * N / (J * beta * Om) + Tth) / al.h
     Ca = K * N / (J * beta * Om * Om)
     tau = 2 / (ws * ws * (arb(aliases) - 0.5))
     t11, t22, t12 = (x * tau / rho_min for x in (Ca * Ca, Cc * Cc, Ca * Cc))
-    g11 = g11 + _halfball(t11)
-    g22 = g22 + _halfball(t22)
+    g11 = acb(g11.real + _halfball(t11))
+    g22 = acb(g22.real + _halfball(t22))
     g12 = g12 + acb(arb(0, 1), arb(0, 1)) * t12.upper()
-    P = _phi_matrix(acb(1 / rho0), acb(g11), acb(g22), g12, a0, alpha, ac0, acb(re_a0c0))
+    P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
     return all(m.real > 0 for m in _minors(P))
 
 
@@ -804,7 +895,7 @@ def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int,
 def _method(aliases, proof_aliases, points) -> str:
     return (f"exact lifted frequency response (Fardad-Bamieh), Herm M(theta) = diag + rank 2 "
             f"reduced to a 3x3 Gram test; margin numeric: alias sums |n| <= {aliases} + closed-form "
-            f"1/w^2 tail, {points} theta points + bounded Brent, bisection on mu (floating point); "
+            f"1/w^2 tail, {points} theta points + 3 zooms on the 4 lowest minima, bisection on mu (floating point); "
             f"verdict 'passive' proved in arb ball arithmetic on theta boxes covering [0, w_s/2] "
             f"(|n| <= {proof_aliases} + proven tail bound, Sylvester); 'not passive' from a "
             f"truncated section with a provably negative direction; stability load fixed and "
@@ -855,7 +946,7 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     delay_samples = int(delay_samples)
     tol = {"numeric_aliases": aliases, "theta_points": points, "proof_aliases": proof_aliases,
            "proof_prec_bits": PROOF_PREC, "controller_rel_radius": CONTROLLER_REL_RADIUS,
-           "bisection_iterations": 60}
+           "bisection_iterations": BISECTION_ITERATIONS}
     st_fixed, rho_fixed = sampled_stability(design, sample_rate_hz, delay_samples, free=False)
     st_free, rho_free = sampled_stability(design, sample_rate_hz, delay_samples, free=True)
     method = _method(aliases, proof_aliases, points)
