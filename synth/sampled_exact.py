@@ -1007,3 +1007,86 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
                               margin=float(margin), worst_omega=float(w_worst),
                               proof_boxes=boxes,
                               reason="; ".join(reasons), **common)
+
+
+# --- time-domain cross-check -----------------------------------------------------------------
+def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: int, omegas,
+                        amplitudes, *, port: str = "load", window_s: float = 1.0,
+                        settle_s: float | None = None, nodes: int = 16) -> float:
+    """Mean power [W] into the port for the imposed velocity ``v = Re sum_k V_k e^{j w_k t}``.
+
+    An independent time-domain run: the runtime controller (:class:`synth.runtime.Controller`,
+    its own difference equations, ``delay_samples`` queue) at its sample instants, against the
+    continuous plant (w_m, tau_s) solved exactly between samples (the response to each
+    exponential of v in closed form, the held command through ``expm``), the port power
+    ``(B_l v + tau_s) v`` (load) or ``tau_s v`` (spring) integrated by ``nodes``-point
+    Gauss-Legendre per sample interval and averaged over ``window_s`` (a whole number of
+    samples; the mean is exact when every ``w_k`` is a multiple of ``2 pi / window_s``, e.g.
+    whole hertz for 1 s) after ``settle_s`` (default: 14 time constants
+    of the slowest pole of the sampled loop with the load fixed).  Starts at rest; the
+    lossless ``J_l v'`` term has zero mean and is left out.
+    """
+    from scipy.linalg import expm
+
+    from .discrete import discretize
+    from .runtime import Controller
+
+    p = design.plant
+    h = 1.0 / sample_rate_hz
+    w = np.asarray(omegas, dtype=float)
+    V = np.asarray(amplitudes, dtype=complex)
+    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+    bu = np.array([1.0 / p.J_m, 0.0])
+    ev = np.array([0.0, p.K])
+    # particular solution of x' = A x + e v for each exponential: X_k e^{j w_k t}
+    Xk = np.array([np.linalg.solve(1j * wk * np.eye(2) - A, ev) * Vk for wk, Vk in zip(w, V)])
+
+    def xv(t):
+        t = np.atleast_1d(t)
+        return np.real(np.exp(1j * np.outer(t, w)) @ Xk)            # (len t, 2)
+
+    def vel(t):
+        return np.real(np.exp(1j * np.outer(np.atleast_1d(t), w)) @ V)
+
+    def pos(t):                                                    # theta_l, 0 at t = 0
+        t = np.atleast_1d(t)
+        return np.real((np.exp(1j * np.outer(t, w)) - 1) @ (V / (1j * w)))
+
+    g, gw = np.polynomial.legendre.leggauss(nodes)
+    tau = 0.5 * h * (g + 1)
+    wq = 0.5 * h * gw
+
+    def flow(t):
+        E = expm(np.block([[A, bu[:, None]], [np.zeros((1, 3))]]) * t)
+        return E[:2, :2], E[:2, 2]
+
+    Phi, Gam = flow(h)
+    nodes_E = [flow(t) for t in tau]
+    blocks = discretize(design, sample_rate_hz)
+    ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
+                      blocks.sample_rate_hz, delay_samples)
+    if settle_s is None:
+        rho = sampled_stability(design, sample_rate_hz, delay_samples, free=False)[1]
+        if not rho < 1:
+            raise ValueError("the sampled loop is not stable: no steady state to average")
+        settle_s = 14 * h / max(-math.log(rho), 1e-12)
+    k0 = int(math.ceil(settle_s * sample_rate_hz))
+    steps = k0 + max(1, int(round(window_s * sample_rate_hz)))
+    shift = p.B_l if port == "load" else 0.0
+    y = -xv(0.0)[0]                      # x = y + x_v, at rest at t = 0
+    queue = [0.0] * delay_samples
+    energy = 0.0
+    for k in range(steps):
+        t0 = k * h
+        x = y + xv(t0)[0]
+        u = ctrl.step(float(x[1]), float(x[0]), float(pos(t0)[0]), float(vel(t0)[0]))
+        queue.append(u)
+        ua = queue.pop(0)
+        if k >= k0:
+            ts = t0 + tau
+            yv = np.array([E @ y + G * ua for E, G in nodes_E])
+            tau_s = yv[:, 1] + xv(ts)[:, 1]
+            v = vel(ts)
+            energy += float(np.sum(wq * (shift * v + tau_s) * v))
+        y = Phi @ y + Gam * ua
+    return energy / ((steps - k0) * h)
