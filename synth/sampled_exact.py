@@ -38,8 +38,8 @@ the factor of H0 that vanishes at the nonzero aliases is taken out).  For ``mu <
 * ``passive``: proved with ball arithmetic (python-flint arb/acb) on boxes that cover
   ``theta in [0, w_s/2]`` (the other half is the mirror image), each with the truncated sums
   plus a proven tail bound, ``Phi > 0`` by Sylvester's criterion; boxes that fail are split;
-* ``not passive``: a finite principal section of ``Herm M - m`` (aliases ``|n| <= N``, no
-  tail) has a vector with a provably negative quadratic form, or the loop is provably
+* ``not passive``: at the numeric worst theta, a direction ``Delta^-1 V x`` has a provably
+  negative quadratic form (truncated sums plus the proven tails), or the loop is provably
   unstable;
 * ``unknown`` otherwise (including the spring port at ``required_margin >= 0``: ``r_n -> 0``).
 
@@ -74,9 +74,10 @@ VERDICTS = ("passive", "not passive", "unknown")
 NUMERIC_ALIASES = 16           # |n| <= 16 in the numeric sums (plus the closed-form 1/w^2 tail)
 THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
 BISECTION_ITERATIONS = 26      # on mu, per theta
-PROOF_ALIASES = 48             # |n| <= 48 in the ball-arithmetic sums (plus the proven tail)
+PROOF_ALIASES = 16             # |n| <= 16 in the ball-arithmetic sums (plus the proven tail)
+DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not passive" proof
 PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
-PROOF_MAX_BOXES = 300          # give up ("unknown") beyond this many boxes
+PROOF_MAX_BOXES = 1000         # give up ("unknown") beyond this many boxes
 PROOF_PREC = 106               # bits
 CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
 
@@ -638,24 +639,38 @@ def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool
     rho0 = r0.real - mu_b
     if not rho0 > 0:
         return False
-    # proven tail for |n| > N: |w_n| >= Omega = (N + 1/2) w_s, |A_n| <= Ca/|w|, |c_n| <= Cc/|w|,
-    # r_n - mu >= shift - mu, sum_{|n|>N} 1/w_n^2 <= 2/(w_s^2 (N - 1/2))
+    tails = _tails(al, (Tt, Tw, Tth), aliases, rho_min)
+    if tails is None:
+        return False
+    g11, g22, g12 = (g + t for g, t in zip((acb(g11.real), acb(g22.real), g12), tails))
+    P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
+    return all(m.real > 0 for m in _minors(P))
+
+
+def _tails(al: _Loop, T, aliases: int, rho_min):
+    """Enclosures of the alias sums' tails |n| > aliases: (t11, t22, t12) as acb balls.
+
+    For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n|,
+    |c_n| <= Cc/|w_n| (plant bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta, and
+    ``h j w c_n = K T_tau + T_theta - T_tau K^2 N^2/den + T_wm j w P_wm``), r_n - mu >= shift - mu, and
+    sum_{|n|>N} 1/w_n^2 <= 2/(w_s^2 (N - 1/2)); the cross sum by Cauchy-Schwarz."""
+    from flint import acb, arb
+
     ws = al.twopi / al.h
     Om = arb(aliases + 0.5) * ws
     J, B, K, N = al.J_m, al.B_m, al.K, al.N
     beta = 1 - K * N * N / (J * Om * Om)
     if not beta > 0:
-        return False
-    Tt, Tw, Tth = (abs(t) for t in (Tt, Tw, Tth))
-    Cc = (Tt * K * (1 + B / (J * Om)) / beta + Tw * K * N / (J * beta * Om) + Tth) / al.h
+        return None
+    kappa = abs(K * acb(T[0]) + acb(T[2]))       # h j w c_n -> K T_tau + T_theta
+    Tt, Tw = (abs(acb(t)) for t in T[:2])
+    # h j w c_n = K T_tau + T_theta - T_tau K^2 N^2/den + T_wm j w P_wm
+    Cc = (kappa + Tt * K * K * N * N / (J * beta * Om * Om) + Tw * K * N / (J * beta * Om)) / al.h
     Ca = K * N / (J * beta * Om * Om)
     tau = 2 / (ws * ws * (arb(aliases) - 0.5))
     t11, t22, t12 = (x * tau / rho_min for x in (Ca * Ca, Cc * Cc, Ca * Cc))
-    g11 = acb(g11.real + _halfball(t11))
-    g22 = acb(g22.real + _halfball(t22))
-    g12 = g12 + acb(arb(0, 1), arb(0, 1)) * t12.upper()
-    P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
-    return all(m.real > 0 for m in _minors(P))
+    return (acb(_halfball(t11)), acb(_halfball(t22)),
+            acb(arb(0, 1), arb(0, 1)) * t12.upper())
 
 
 def _halfball(t):
@@ -694,8 +709,12 @@ def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PR
         ctx.prec = old
 
 
-def _disprove(loop: _Loop, phi: float, mu: float, aliases: int) -> bool:
-    """True if the section |n| <= aliases of Herm M(theta) + shift - mu is provably not PSD."""
+def _disprove(loop: _Loop, phi: float, mu: float, aliases: int = DISPROOF_ALIASES) -> bool:
+    """True if ``Herm M(theta) + shift - mu`` at phi = theta h has a provably negative direction.
+
+    The direction is ``Delta^-1 V x`` with x the float eigenvector of the most negative
+    eigenvalue of Phi; its quadratic form ``x^* Phi x`` is enclosed with the truncated sums
+    plus the proven tails and must be provably negative."""
     from flint import acb, arb, ctx
 
     old = ctx.prec
@@ -709,13 +728,15 @@ def _disprove(loop: _Loop, phi: float, mu: float, aliases: int) -> bool:
         a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(ph, ops, T=T)
         if (r0.real + re_a0c0.real - mu) < 0:
             return True                      # e_0: the single sinusoid already
-        rho0 = r0.real - mu
+        rho0, rho_min = r0.real - mu, al.shift - mu
         sums = _arb_sums(al, ph, mu, aliases, T)
-        if sums is None or not rho0 > 0:
+        if sums is None or not (rho0 > 0 and rho_min > 0):
             return False
-        g11, g22, g12 = sums
-        P = _phi_matrix(acb(1 / rho0), acb(g11), acb(g22), g12, a0, alpha, ac0,
-                        acb(re_a0c0.real))
+        tails = _tails(al, T[:3], aliases, rho_min)
+        if tails is None:
+            return False
+        g11, g22, g12 = (acb(g) + t for g, t in zip(sums, tails))
+        P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
         Pm = np.array([[complex(acb(x).mid()) for x in row] for row in P])
         lam, vec = np.linalg.eigh(0.5 * (Pm + Pm.conj().T))
         x = [acb(complex(v)) for v in vec[:, 0]]
@@ -898,7 +919,7 @@ def _method(aliases, proof_aliases, points) -> str:
             f"1/w^2 tail, {points} theta points + 3 zooms on the 4 lowest minima, bisection on mu (floating point); "
             f"verdict 'passive' proved in arb ball arithmetic on theta boxes covering [0, w_s/2] "
             f"(|n| <= {proof_aliases} + proven tail bound, Sylvester); 'not passive' from a "
-            f"truncated section with a provably negative direction; stability load fixed and "
+            f"provably negative direction at the worst theta (|n| <= {DISPROOF_ALIASES} + tail); stability load fixed and "
             f"free by a Lyapunov inertia test in arb (ZOH by arb "
             f"matrix exponential, runtime state space probed in floats, enclosed at relative "
             f"{CONTROLLER_REL_RADIUS:g})")
@@ -978,11 +999,10 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
         if required_margin >= loop.shift:
             reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} N s/m, the "
                            f"limit of the diagonal (inf spec <= shift): not decidable here")
-            if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin,
-                                                      proof_aliases):
+            if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin):
                 verdict = "not passive"
         elif margin < required_margin:
-            if _disprove(loop, w_worst * loop.h, required_margin, proof_aliases):
+            if _disprove(loop, w_worst * loop.h, required_margin):
                 verdict = "not passive"
                 reasons.append(f"margin {margin:.6g} < {required_margin:g} N s/m at "
                                f"{w_worst:.6g} rad/s (a finite alias section is provably not "
