@@ -1,0 +1,180 @@
+"""synth.sampled_exact: the exact (lifted) sampled-data passivity certificate.
+
+Cross-checks (docs/sampled-data.md):
+(a) at least as strict as the single-sinusoid check of synth.discrete, every structure;
+(b) the brute-force truncated lifted operator (built entry by entry) converges to it;
+(c) an independent time-domain run (runtime controller, exact continuous plant) reproduces
+    the predicted port power and shows net energy out just past the boundary only;
+(d) boundary: numerically passive at the margin, provably not passive just above it.
+"""
+from dataclasses import replace
+import math
+from pathlib import Path
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+
+from synth.discrete import discrete_check
+from synth.model import Design, Gains, Structure
+from synth import sampled_exact as se
+from synth.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT = load_spec(ROOT / "problems" / "rfsea_icra2020.yaml").plant.to_plant()
+FS, DELAY = 1000.0, 1
+WS = 2 * math.pi * FS
+
+# Gains written by `synth synthesize` at commit 3405ea8 (the branch point): the three designs
+# of problems/rfsea_1khz.yaml (1 N s/m of single-sinusoid load-port margin enforced at 1 kHz,
+# one sample of delay) and the continuous optima of problems/rfsea_icra2020.yaml.
+KHZ = {
+    "none/proposed": dict(K_p=7.2334445864589005, K_d=0.1, f_dob_hz=50.0, K_imp=145168.2486287338),
+    "dobm/proposed": dict(K_p=9.843051652891338, K_d=0.1, f_dob_hz=99.99999986213483,
+                          K_imp=145826.97508476482),
+    "dobt/proposed": dict(K_p=0.10000000202352388, K_d=0.031667824747780474, f_dob_hz=100.0,
+                          K_imp=168629.17919209198),
+}
+PAPER = {
+    "none/zero": dict(K_p=10.0, K_d=0.1, f_dob_hz=50.0, K_imp=158055.4404062994),
+    "none/proposed": dict(K_p=9.592484006138106, K_d=0.1, f_dob_hz=50.0, K_imp=145840.51895006667),
+    "dobm/zero": dict(K_p=9.999999561165303, K_d=0.0999999989608982, f_dob_hz=99.99999311556132,
+                      K_imp=145476.18466472093),
+    "dobm/proposed": dict(K_p=1.875846932178265, K_d=0.1, f_dob_hz=10.000000009671634,
+                          K_imp=146545.87891216058),
+    "dobt/zero": dict(K_p=0.9595630265269343, K_d=0.1, f_dob_hz=10.0, K_imp=185958.77019052135),
+    "dobt/original": dict(K_p=4.595784767185726, K_d=0.1, f_dob_hz=100.0, K_imp=175790.9779518561),
+    "dobt/proposed": dict(K_p=0.10000053491607552, K_d=0.0999999894907376,
+                          f_dob_hz=99.99999910250722, K_imp=175045.22206491188),
+}
+
+
+def design(label, gains, plant=PLANT):
+    arch, ff = label.split("/")
+    return Design(plant, Structure(arch, ff), Gains(**gains))
+
+
+CASES = [("1khz", k, g) for k, g in KHZ.items()] + [("paper", k, g) for k, g in PAPER.items()]
+
+
+@pytest.mark.parametrize("src,label,gains", CASES, ids=[f"{s}-{k}" for s, k, _ in CASES])
+def test_at_least_as_strict_as_single_sinusoid(src, label, gains):
+    # (a): e_0 is one direction of the lifted operator, so the exact margin is <= the
+    # single-sinusoid one; both are numeric minima over theta (tolerance for the grids)
+    d = design(label, gains)
+    old = discrete_check(d, FS, DELAY, warn=False)["load"].margin
+    new, w = se.numeric_margin(d, FS, DELAY)
+    assert new <= old + 1e-6
+    if src == "1khz":
+        assert old >= 1.0 - 1e-5                          # what the spec enforces
+        assert 0.7 < new < 0.99                           # the issue: ~0.78 with 21 aliases
+
+
+def test_rfsea_1khz_loses_about_a_fifth_of_the_margin():
+    m = {k: se.numeric_margin(design(k, g), FS, DELAY)[0] for k, g in KHZ.items()}
+    assert_allclose(min(m.values()), 0.774, atol=2e-3)    # dobt/proposed, measured
+    assert min(m, key=m.get) == "dobt/proposed"
+
+
+def test_brute_force_converges_from_above():
+    # (b): the (2N+1)-alias section of M(theta), built entry by entry from the definition
+    # (no rank structure), has lambda_min decreasing in N towards the structured value
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    exact, w = se.numeric_margin(d, FS, DELAY)
+    loop = se._Loop(d, FS, DELAY, "load")
+    at_w = float(se._NumericLifted(loop, np.array([w / FS]), 64).margins()[0])
+    assert_allclose(at_w, exact, atol=5e-6)               # bisection resolution
+    lam = [se.brute_force_margin(d, FS, DELAY, n, omega=w)[0] for n in (8, 16, 32, 64)]
+    assert all(a >= b - 1e-12 for a, b in zip(lam, lam[1:]))       # monotone (sections)
+    assert all(x >= at_w - 1e-9 for x in lam)
+    gaps = [x - at_w for x in lam]
+    assert gaps[-1] < 2.5e-3                                       # measured 2.1e-3 at N = 64
+    assert all(0.45 < b / a < 0.55 for a, b in zip(gaps, gaps[1:]))  # O(1/N) convergence
+    assert abs(2 * lam[-1] - lam[-2] - at_w) < 1e-4               # Richardson: 3.4e-5
+
+
+def _tones(d, w_hz, n_alias):
+    """Worst input of the (2N+1)-alias section at w (whole hertz, exact 1 s averages)."""
+    w = 2 * math.pi * w_hz
+    M = se.truncated_operator(d, FS, DELAY, w, n_alias)
+    lam, vec = np.linalg.eigh(0.5 * (M + M.conj().T))
+    return w + np.arange(-n_alias, n_alias + 1) * WS, vec[:, 0], 0.5 * lam[0]
+
+
+def test_simulation_matches_the_lifted_operator_and_finds_energy_out_past_the_boundary():
+    # (c): design A = rfsea_1khz dobt/proposed (exact margin 0.774 > 0: certified); design B
+    # is A on a load with B_l lowered by 0.97 N s/m: single-sinusoid margin still > 0
+    # (0.03), exact margin about -0.2 (just past the boundary).
+    a = design("dobt/proposed", KHZ["dobt/proposed"])
+    m, w = se.numeric_margin(a, FS, DELAY)
+    b = replace(a, plant=replace(PLANT, B_l=PLANT.B_l - 0.97))
+    assert discrete_check(b, FS, DELAY, warn=False)["load"].margin > 0     # single sinusoid: ok
+    assert se.numeric_margin(b, FS, DELAY)[0] < -0.15
+    f_hz = round(w / (2 * math.pi))
+    om, V, pred_a = _tones(a, f_hz, 8)                    # 17 tones: w, w_s - w, w_s + w, ...
+    pa = se.simulate_port_power(a, FS, DELAY, om, V, nodes=48)   # 8 kHz tones: fine quadrature
+    pb = se.simulate_port_power(b, FS, DELAY, om, V, nodes=48)
+    assert_allclose(pa, pred_a, rtol=1e-5)                # simulation = lifted operator
+    assert_allclose(pb, pred_a - 0.97 * 0.5, rtol=1e-4)
+    assert pa > 0                                         # certified: no energy out
+    assert pb < -0.03                                     # past the boundary: energy out
+    # random-phase pairs (w, w_s - w) at several frequencies: never energy out for A
+    rng = np.random.default_rng(11)
+    for f in (37, 151, 299):
+        ph = rng.uniform(0, 2 * math.pi, 2)
+        om2 = np.array([2 * math.pi * f, 2 * math.pi * f - WS])
+        assert se.simulate_port_power(a, FS, DELAY, om2, np.exp(1j * ph), window_s=1.0) > 0
+
+
+def test_boundary_and_verdicts():
+    # (d): numeric verdict passive at the margin; "not passive" proved (ball arithmetic,
+    # 400 aliases + proven tail) 1e-3 above it
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    m, w = se.numeric_margin(d, FS, DELAY)
+    at = se.sampled_certificate(d, FS, DELAY, required_margin=m, prove=False)
+    assert at.numeric_verdict == "passive" and at.verdict == "unknown"
+    assert at.stable_load_fixed is True and at.stable_load_free is True
+    above = se.sampled_certificate(d, FS, DELAY, required_margin=m + 1e-3, prove=False)
+    assert above.verdict == "not passive" and above.numeric_verdict == "not passive"
+    assert "provably" in above.reason
+
+
+def test_proof_closes_with_slack():
+    # a soft design (K_imp = 3e4 N/m) at 1 kHz / 1 delay: margin ~99.23 N s/m; "passive"
+    # at 94 N s/m is proved on theta boxes in ball arithmetic
+    d = design("none/proposed", dict(K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=3e4))
+    c = se.sampled_certificate(d, FS, DELAY, required_margin=94.0)
+    assert_allclose(c.margin, 99.2294, atol=1e-3)
+    assert c.verdict == "passive" and c.proof_boxes > 0
+
+
+def test_free_load_stability_matches_numeric_poles():
+    for label, g in KHZ.items():
+        d = design(label, g)
+        ok, rho = se.sampled_stability(d, FS, DELAY, free=True)
+        assert ok is True and rho < 1
+    # a clearly unstable rate: the paper's dobt/zero optimum with 3 samples of delay
+    d = design("dobt/zero", PAPER["dobt/zero"])
+    ok, rho = se.sampled_stability(d, FS, 3, free=False)
+    assert (ok is False) == (rho > 1)
+
+
+def test_spring_port_is_never_certified():
+    # r_n -> 0 at the spring port while c_n ~ 1/w: sum |c_n|^2/r_n diverges (docs)
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    c = se.sampled_certificate(d, FS, DELAY, port="spring", prove=False)
+    assert c.margin < 0 and c.verdict != "passive"
+
+
+def test_direct_velocity_sampling_is_not_passive():
+    g = dict(KHZ["none/proposed"], B_imp=1.0)
+    c = se.sampled_certificate(design("none/proposed", g), FS, DELAY, prove=False)
+    assert c.verdict == "not passive" and c.margin == -math.inf
+
+
+def test_bad_arguments():
+    d = design("none/proposed", KHZ["none/proposed"])
+    with pytest.raises(ValueError):
+        se.sampled_certificate(d, FS, -1)
+    with pytest.raises(ValueError):
+        se.sampled_certificate(d, FS, 1, port="motor")
