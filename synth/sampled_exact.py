@@ -79,6 +79,7 @@ DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not pa
 PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
 PROOF_MAX_BOXES = 1000         # give up ("unknown") beyond this many boxes
 PROOF_PREC = 106               # bits
+TAYLOR_ORDER = 4               # series length of the Taylor models on the theta boxes
 CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
 
 
@@ -235,6 +236,42 @@ class _DualOps(_ArbOps):
         return _Dual(x.v.sinc(), arb(0, bound) * x.d)
 
 
+class _SeriesOps(_ArbOps):
+    """Truncated Taylor series in t (phi = x0 + t, t real) over acb: python-flint acb_series."""
+
+    @staticmethod
+    def _map(x, f):
+        from flint import acb_series
+        if isinstance(x, acb_series):
+            return acb_series([f(c) for c in x.coeffs()] or [0], prec=x.prec)
+        return f(x)
+
+    def exp(self, x):
+        return x.exp()
+
+    @classmethod
+    def conj(cls, x):
+        from flint import acb
+        return cls._map(x, lambda c: acb(c).conjugate())
+
+    @classmethod
+    def real(cls, x):
+        from flint import acb
+        return cls._map(x, lambda c: acb(acb(c).real))
+
+    @classmethod
+    def imag(cls, x):
+        from flint import acb
+        return cls._map(x, lambda c: acb(acb(c).imag))
+
+    @staticmethod
+    def sinc(x):
+        """sinc(s) = Si(s)'/s' (no division by s; s must be linear in t, as phi/2 and phi)."""
+        from flint import acb_series
+        e = acb_series(x.coeffs(), prec=x.prec + 1)
+        return e.si().derivative() / e.derivative()
+
+
 # --- the loop at one phase phi = theta h ------------------------------------------------
 class _Loop:
     """Everything of one design at one rate that does not depend on theta (floats)."""
@@ -370,7 +407,9 @@ def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
 def _cj(x):
     if isinstance(x, (np.ndarray, complex, float, int, np.generic)):
         return np.conj(x)
-    return x.conjugate()
+    if hasattr(x, "conjugate"):
+        return x.conjugate()
+    return _SeriesOps.conj(x)
 
 
 def _minors(P):
@@ -647,6 +686,93 @@ def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool
     return all(m.real > 0 for m in _minors(P))
 
 
+def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool):
+    """The inputs of the 3x3 test as Taylor series in t (phi = x0 + t), once at the point x0
+    and once with the whole box as centre (for the Lagrange remainder).  x0 > 0.
+
+    ``near0``: the box series of g = Im X/phi is taken from the series of X over [0, hi]:
+    g^(i)(xi)/i! = (i+1) int_0^1 s^i Im X_(i+1)(s xi) ds lies in the hull of the (i+1)-th
+    coefficient of Im X over [0, xi] (X(0) is real), so no division by a box near 0."""
+    from flint import acb, acb_series, arb
+
+    ops = _SeriesOps()
+    outs = []
+    for centre in (acb(x0), acb(box)):
+        ph = acb_series([centre, 1], prec=order)
+        T = al.controller_T(ph, ops)
+        if near0 and centre is not None and outs:
+            hi = box.upper()
+            c0 = acb(arb(0.5 * float(hi), 0.5 * float(hi)))
+            ph1 = acb_series([c0, 1], prec=order + 1)
+            T1 = al.controller_T(ph1, ops)
+            X1 = ops.imag(al.plant(ph1 / al.h, ops)[2] * T1[4] * T1[2])
+            cs = X1.coeffs()[1:]
+            imx = acb_series((cs + [acb(0)] * order)[:order], prec=order)
+        else:
+            X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
+            imx = ops.imag(X) / ph
+        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx))
+    return outs
+
+
+def _taylor_enclose(s_point, s_box, t):
+    """sum_{i<n-1} c_i(x0) t^i + c_{n-1}(box) t^{n-1} for series of length n (acb)."""
+    from flint import acb
+
+    cp, cb = s_point.coeffs(), s_box.coeffs()
+    n = max(s_point.prec, 1)
+    cp = cp + [acb(0)] * (n - len(cp))
+    cb = cb + [acb(0)] * (n - len(cb))
+    out = acb(0)
+    for i in range(n - 1, -1, -1):       # Horner in the ball t
+        out = out * t + (cb[i] if i == n - 1 else cp[i])
+    return out
+
+
+def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
+                      order: int = 4) -> bool:
+    """True if Herm M(theta) + shift - mu > 0 is proved on phi in [lo, hi] (lo >= 0) with
+    Taylor models of order ``order`` of every input of the 3x3 test: each input q is enclosed
+    by ``sum_{i<k-1} q_i(x0) t^i + q_{k-1}(box) t^{k-1}`` (Lagrange remainder: the last series
+    coefficient with the whole box as centre), t in [lo - x0, hi - x0]; the tails added as
+    balls.  Near phi = 0 the remainder of Im X/phi comes from X over [0, hi]
+    (:func:`_series_terms`)."""
+    from flint import acb, acb_series, arb, ctx
+
+    mu_b = arb(mu)
+    rho_min = al.shift - mu_b
+    if not rho_min > 0:
+        return False
+    x0 = 0.5 * (lo + hi)
+    box = arb(x0, 0.5 * (hi - lo))
+    old_cap = ctx.cap
+    ctx.cap = max(old_cap, order + 2)
+    try:
+        point, boxed = _series_terms(al, x0, box, order, mu_b, aliases,
+                                     near0=lo < 4 * (hi - lo))
+    except ValueError:              # a denominator series whose leading ball contains 0
+        return False
+    finally:
+        ctx.cap = old_cap
+    t = arb(0, 0.5 * (hi - lo))
+    enc = []
+    for sp, sb in zip(point, boxed):
+        if not isinstance(sp, acb_series):
+            enc.append(acb(sb))
+            continue
+        enc.append(_taylor_enclose(sp, sb, t))
+    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth = enc
+    rho0 = r0.real - mu_b
+    if not rho0 > 0:
+        return False
+    tails = _tails(al, (Tt, Tw, Tth), aliases, rho_min)
+    if tails is None:
+        return False
+    g11, g22, g12 = (g + tt for g, tt in zip((acb(g11.real), acb(g22.real), g12), tails))
+    P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
+    return all(m.real > 0 for m in _minors(P))
+
+
 def _tails(al: _Loop, T, aliases: int, rho_min):
     """Enclosures of the alias sums' tails |n| > aliases: (t11, t22, t12) as acb balls.
 
@@ -681,7 +807,7 @@ def _halfball(t):
 
 
 def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PROOF_BOXES,
-           max_boxes: int = PROOF_MAX_BOXES):
+           max_boxes: int = PROOF_MAX_BOXES, order: int = TAYLOR_ORDER):
     """Branch and bound over phi in [0, pi].  Returns (proved, boxes_used, failing_phi)."""
     from flint import ctx
 
@@ -698,7 +824,7 @@ def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PR
             used += 1
             if used > max_boxes:
                 return False, used, 0.5 * (lo + hi)
-            if _box_check(al, lo, hi, mu, aliases):
+            if _box_check_taylor(al, lo, hi, mu, aliases, order):
                 continue
             if hi - lo < 1e-9:
                 return False, used, 0.5 * (lo + hi)
