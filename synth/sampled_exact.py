@@ -404,6 +404,23 @@ def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
     return [[G[i][l] + sum(GB[i][k] * G[k][l] for k in range(3)) for l in range(3)] for i in range(3)]
 
 
+def _phi_tilde(h00_mu, g11, g22, g12, a0, alpha, ac0):
+    """``diag(1/g0, 1, 1) Phi diag(1/g0, 1, 1)`` (same definiteness as Phi = Gr + Gr B Gr):
+    the (0, 0) entry is ``g0^-2 Phi_00 = h00 - mu`` with h00 = r0 + Re(a0 c0) the single-
+    sinusoid entry, so r0 and Re(a0 c0), which nearly cancel at low frequency, never appear
+    apart.  Nested lists, any back end."""
+    half = 0.5
+    G = [[g11, g12], [_cj(g12), g22]]
+    b = [_cj(ac0) * half, a0 * half]                  # B_{0,1:}
+    Bp = [[0 * a0, alpha * half], [_cj(alpha) * half, 0 * a0]]
+    bG = [sum(b[k] * G[k][j] for k in range(2)) for j in range(2)]
+    GB = [[sum(G[i][k] * Bp[k][l] for k in range(2)) for l in range(2)] for i in range(2)]
+    low = [[G[i][j] + sum(GB[i][k] * G[k][j] for k in range(2)) for j in range(2)] for i in range(2)]
+    return [[h00_mu, bG[0], bG[1]],
+            [_cj(bG[0]), low[0][0], low[0][1]],
+            [_cj(bG[1]), low[1][0], low[1][1]]]
+
+
 def _cj(x):
     if isinstance(x, (np.ndarray, complex, float, int, np.generic)):
         return np.conj(x)
@@ -613,8 +630,8 @@ def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
 
 
 def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
-    """The phi-dependent inputs of the 3x3 test at phi (point acb, or _Dual over a box):
-    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta]
+    """The phi-dependent inputs of the 3x3 test at phi (point acb, _Dual or series):
+    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00]
     (g.. the sums over 1 <= |n| <= aliases)."""
     T = al.controller_T(phi, ops)
     a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
@@ -625,7 +642,8 @@ def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
         g11 = g11 + ops.real(aa) * inv
         g22 = g22 + ops.real(cc) * inv
         g12 = g12 + ac * inv
-    return [a0, alpha, ac0, ops.real(re_a0c0), ops.real(r0), g11, g22, g12] + list(T[:3])
+    re_a0c0, r0 = ops.real(re_a0c0), ops.real(r0)
+    return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0]
 
 
 def _imx_dual_near0(al: _Loop, hi: float):
@@ -674,15 +692,14 @@ def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool
         direct = al.n0_terms(phb, ops, T=al.controller_T(phb, ops),
                              imx_over_phi=_imx_dual_near0(al, hi))
         enc[3] = acb(direct[3].real)
-    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth = enc
-    rho0 = r0.real - mu_b
-    if not rho0 > 0:
-        return False
+    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth, h00 = enc
+    if near0:
+        h00 = acb(r0.real + re_a0c0.real)
     tails = _tails(al, (Tt, Tw, Tth), aliases, rho_min)
     if tails is None:
         return False
     g11, g22, g12 = (g + t for g, t in zip((acb(g11.real), acb(g22.real), g12), tails))
-    P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
+    P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
     return all(m.real > 0 for m in _minors(P))
 
 
@@ -761,15 +778,12 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
             enc.append(acb(sb))
             continue
         enc.append(_taylor_enclose(sp, sb, t))
-    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth = enc
-    rho0 = r0.real - mu_b
-    if not rho0 > 0:
-        return False
+    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth, h00 = enc
     tails = _tails(al, (Tt, Tw, Tth), aliases, rho_min)
     if tails is None:
         return False
     g11, g22, g12 = (g + tt for g, tt in zip((acb(g11.real), acb(g22.real), g12), tails))
-    P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
+    P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
     return all(m.real > 0 for m in _minors(P))
 
 
