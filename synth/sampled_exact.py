@@ -30,14 +30,17 @@ The Hermitian part is ``Delta + V B V^*`` with ``Delta = diag(r_n - mu)``,
 ``alpha c_0`` and ``alpha = (1 - e^{-j theta h}) z^-d`` (every entry bounded as theta -> 0:
 the factor of H0 that vanishes at the nonzero aliases is taken out).  For ``mu < inf r_n``,
 ``Herm M - mu >= 0`` iff ``Phi = Gr + Gr B Gr >= 0`` with the 3x3 Gram matrix
-``Gr = V^* Delta^-1 V`` (alias sums).  Verdicts:
+``Gr = V^* Delta^-1 V`` (alias sums); the proof uses the congruent ``Phi~`` whose (0, 0) entry
+is ``h00 - mu``, h00 = r_0 + Re(a_0 c_0) the single-sinusoid entry.  Verdicts:
 
 * numeric margin: the sums truncated at ``|n| <= aliases`` with the leading ``1/w^2`` tail of
   ``sum |c_n|^2/r_n`` added in closed form (trigamma), theta on a grid refined near its
-  minimum, mu by bisection (floating point);
-* ``passive``: proved with ball arithmetic (python-flint arb/acb) on boxes that cover
-  ``theta in [0, w_s/2]`` (the other half is the mirror image), each with the truncated sums
-  plus a proven tail bound, ``Phi > 0`` by Sylvester's criterion; boxes that fail are split;
+  lowest minima, mu by bisection (floating point);
+* ``passive``: proved with ball arithmetic (python-flint arb/acb) on theta boxes that cover
+  ``[0, w_s/2]`` (the other half is the mirror image): on each box every input of ``Phi~``
+  is a Taylor model (acb_series, Lagrange remainder from the series centred on the whole
+  box), the alias sums are truncated with a proven tail bound, and ``Phi~ > 0`` is checked
+  by Sylvester's criterion; boxes that fail are split;
 * ``not passive``: at the numeric worst theta, a direction ``Delta^-1 V x`` has a provably
   negative quadratic form (truncated sums plus the proven tails), or the loop is provably
   unstable;
@@ -74,12 +77,12 @@ VERDICTS = ("passive", "not passive", "unknown")
 NUMERIC_ALIASES = 16           # |n| <= 16 in the numeric sums (plus the closed-form 1/w^2 tail)
 THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
 BISECTION_ITERATIONS = 26      # on mu, per theta
-PROOF_ALIASES = 16             # |n| <= 16 in the ball-arithmetic sums (plus the proven tail)
+PROOF_ALIASES = 8              # |n| <= 8 in the ball-arithmetic sums (plus the proven tail)
 DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not passive" proof
-PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
-PROOF_MAX_BOXES = 1000         # give up ("unknown") beyond this many boxes
+PROOF_BOXES = 256              # initial theta boxes on [0, w_s/2]
+PROOF_MAX_BOXES = 6000         # give up ("unknown") beyond this many boxes
 PROOF_PREC = 106               # bits
-TAYLOR_ORDER = 4               # series length of the Taylor models on the theta boxes
+TAYLOR_ORDER = 5               # series length of the Taylor models on the theta boxes
 CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
 
 
@@ -157,83 +160,6 @@ class _ArbOps:
     @staticmethod
     def sinc(x):
         return x.sinc()
-
-
-class _Dual:
-    """First-order forward-mode number ``v + dv eps`` over acb (for d/dphi enclosures)."""
-
-    __slots__ = ("v", "d")
-
-    def __init__(self, v, d=0):
-        self.v, self.d = v, d
-
-    @staticmethod
-    def _of(o):
-        return o if isinstance(o, _Dual) else _Dual(o, 0)
-
-    def __add__(self, o):
-        o = _Dual._of(o)
-        return _Dual(self.v + o.v, self.d + o.d)
-
-    __radd__ = __add__
-
-    def __sub__(self, o):
-        o = _Dual._of(o)
-        return _Dual(self.v - o.v, self.d - o.d)
-
-    def __rsub__(self, o):
-        return _Dual._of(o) - self
-
-    def __neg__(self):
-        return _Dual(-self.v, -self.d)
-
-    def __mul__(self, o):
-        o = _Dual._of(o)
-        return _Dual(self.v * o.v, self.v * o.d + self.d * o.v)
-
-    __rmul__ = __mul__
-
-    def __truediv__(self, o):
-        o = _Dual._of(o)
-        q = self.v / o.v
-        return _Dual(q, (self.d - q * o.d) / o.v)
-
-    def __rtruediv__(self, o):
-        return _Dual._of(o) / self
-
-    def __pow__(self, k: int):
-        out = _Dual(1, 0)
-        for _ in range(int(k)):
-            out = out * self
-        return out
-
-
-class _DualOps(_ArbOps):
-    """d/dphi along the real phi axis (so d conj(f) = conj(df))."""
-
-    def exp(self, x):
-        e = x.v.exp()
-        return _Dual(e, e * x.d)
-
-    @staticmethod
-    def conj(x):
-        return _Dual(x.v.conjugate(), x.d.conjugate()) if isinstance(x, _Dual) else x.conjugate()
-
-    @staticmethod
-    def real(x):
-        return _Dual(x.v.real, x.d.real) if isinstance(x, _Dual) else x.real
-
-    @staticmethod
-    def imag(x):
-        return _Dual(x.v.imag, x.d.imag) if isinstance(x, _Dual) else x.imag
-
-    @staticmethod
-    def sinc(x):
-        """sinc'(t) = -int_0^1 u sin(u t) du, so |sinc'(t)| <= |t|/3 for real t."""
-        from flint import arb
-        t = x.v.real
-        bound = abs(t).upper() / 3
-        return _Dual(x.v.sinc(), arb(0, bound) * x.d)
 
 
 class _SeriesOps(_ArbOps):
@@ -630,7 +556,7 @@ def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
 
 
 def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
-    """The phi-dependent inputs of the 3x3 test at phi (point acb, _Dual or series):
+    """The phi-dependent inputs of the 3x3 test at phi (point acb or series):
     [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00]
     (g.. the sums over 1 <= |n| <= aliases)."""
     T = al.controller_T(phi, ops)
@@ -644,63 +570,6 @@ def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
         g12 = g12 + ac * inv
     re_a0c0, r0 = ops.real(re_a0c0), ops.real(r0)
     return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0]
-
-
-def _imx_dual_near0(al: _Loop, hi: float):
-    """Im X / phi on [0, hi] enclosed by Im X'([0, hi]) (mean value theorem, X(0) real)."""
-    from flint import acb, arb
-
-    ph0 = _Dual(acb(arb(0.5 * hi, 0.5 * hi)), acb(1))
-    dops = _DualOps()
-    Td = al.controller_T(ph0, dops)
-    X = al.plant(ph0 / al.h, dops)[2] * Td[4] * Td[2]
-    return acb(X.d.imag)
-
-
-def _box_check(al: _Loop, lo: float, hi: float, mu: float, aliases: int) -> bool:
-    """True if Herm M(theta) + shift - mu > 0 is proved for every phi = theta h in [lo, hi].
-
-    Centred (mean-value) form: every input q of the 3x3 test is enclosed by
-    ``q(mid) + q'([lo, hi]) [-r, r]``, q' by forward differentiation in ball arithmetic; on a
-    box touching 0, Re(a0 c0) is enclosed directly with Im X/phi in Im X'([0, hi]).
-    """
-    from flint import acb, arb
-
-    ops, dops = _ArbOps(), _DualOps()
-    mu_b = arb(mu)
-    rho_min = al.shift - mu_b
-    if not rho_min > 0:              # r_n > shift >= ... > mu for every n (Re P11 >= 0)
-        return False
-    mid, rad = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    near0 = lo < 2 * rad
-    pm = acb(arb(mid))
-    X = al.plant(pm / al.h, ops)[2]
-    Tm_ = al.controller_T(pm, ops)
-    X = X * Tm_[4] * Tm_[2]
-    vals = _primitives(al, pm, ops, mu_b, aliases, imx=acb(X.imag / arb(mid)))
-    pb = _Dual(acb(arb(mid, rad)), acb(1))
-    imx_b = None
-    if not near0:
-        Tb = al.controller_T(pb, dops)
-        Xb = al.plant(pb / al.h, dops)[2] * Tb[4] * Tb[2]
-        imx_b = dops.imag(Xb) / dops.real(pb)
-    ders = _primitives(al, pb, dops, mu_b, aliases, imx=imx_b)
-    ball = arb(0, rad)
-    enc = [acb(v) + acb(dv.d) * ball for v, dv in zip(vals, ders)]
-    if near0:                       # Re(a0 c0) directly on [0, hi]
-        phb = acb(arb(0.5 * hi, 0.5 * hi))
-        direct = al.n0_terms(phb, ops, T=al.controller_T(phb, ops),
-                             imx_over_phi=_imx_dual_near0(al, hi))
-        enc[3] = acb(direct[3].real)
-    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth, h00 = enc
-    if near0:
-        h00 = acb(r0.real + re_a0c0.real)
-    tails = _tails(al, (Tt, Tw, Tth), aliases, rho_min)
-    if tails is None:
-        return False
-    g11, g22, g12 = (g + t for g, t in zip((acb(g11.real), acb(g22.real), g12), tails))
-    P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
-    return all(m.real > 0 for m in _minors(P))
 
 
 def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool):
@@ -1055,21 +924,22 @@ def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int,
 # --- the certificate ---------------------------------------------------------------------
 def _method(aliases, proof_aliases, points) -> str:
     return (f"exact lifted frequency response (Fardad-Bamieh), Herm M(theta) = diag + rank 2 "
-            f"reduced to a 3x3 Gram test; margin numeric: alias sums |n| <= {aliases} + closed-form "
-            f"1/w^2 tail, {points} theta points + 3 zooms on the 4 lowest minima, bisection on mu (floating point); "
-            f"verdict 'passive' proved in arb ball arithmetic on theta boxes covering [0, w_s/2] "
-            f"(|n| <= {proof_aliases} + proven tail bound, Sylvester); 'not passive' from a "
-            f"provably negative direction at the worst theta (|n| <= {DISPROOF_ALIASES} + tail); stability load fixed and "
-            f"free by a Lyapunov inertia test in arb (ZOH by arb "
-            f"matrix exponential, runtime state space probed in floats, enclosed at relative "
-            f"{CONTROLLER_REL_RADIUS:g})")
+            f"reduced to a 3x3 Gram test; margin numeric: alias sums |n| <= {aliases} + "
+            f"closed-form 1/w^2 tail, {points} theta points + 3 zooms on the 4 lowest minima, "
+            f"bisection on mu (floating point); verdict 'passive' proved in arb ball "
+            f"arithmetic on theta boxes covering [0, w_s/2] (order-{TAYLOR_ORDER} Taylor models, "
+            f"|n| <= {proof_aliases} + proven tail bound, Sylvester); 'not passive' from a "
+            f"provably negative direction at the worst theta (|n| <= {DISPROOF_ALIASES} + "
+            f"tail); stability load fixed and free by a Lyapunov inertia test in arb (ZOH by "
+            f"arb matrix exponential, runtime state space probed in floats, enclosed at "
+            f"relative {CONTROLLER_REL_RADIUS:g})")
 
 
 def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: int,
                         port: str = "load", required_margin: float = 0.0, *,
                         prove: bool = True, aliases: int = NUMERIC_ALIASES,
-                        points: int = THETA_POINTS,
-                        proof_aliases: int = PROOF_ALIASES) -> SampledCertificate:
+                        points: int = THETA_POINTS, proof_aliases: int = PROOF_ALIASES,
+                        max_boxes: int = PROOF_MAX_BOXES) -> SampledCertificate:
     """Exact sampled-data passivity of one port of ``design`` at ``sample_rate_hz``.
 
     Parameters
@@ -1088,9 +958,9 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     prove : bool
         Run the ball-arithmetic proof (needed for the verdict "passive"); without it the
         verdict is never "passive".
-    aliases, points, proof_aliases : int
+    aliases, points, proof_aliases, max_boxes : int
         Alias truncation of the numeric sums, theta grid size, alias truncation of the
-        proven sums.
+        proven sums, and the proof's budget of theta boxes (beyond it: "unknown").
 
     Returns
     -------
@@ -1106,7 +976,9 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
         raise ValueError("delay_samples must be a non-negative integer")
     delay_samples = int(delay_samples)
     tol = {"numeric_aliases": aliases, "theta_points": points, "proof_aliases": proof_aliases,
-           "proof_prec_bits": PROOF_PREC, "controller_rel_radius": CONTROLLER_REL_RADIUS,
+           "proof_prec_bits": PROOF_PREC, "taylor_order": TAYLOR_ORDER,
+           "proof_max_boxes": max_boxes, "disproof_aliases": DISPROOF_ALIASES,
+           "controller_rel_radius": CONTROLLER_REL_RADIUS,
            "bisection_iterations": BISECTION_ITERATIONS}
     st_fixed, rho_fixed = sampled_stability(design, sample_rate_hz, delay_samples, free=False)
     st_free, rho_free = sampled_stability(design, sample_rate_hz, delay_samples, free=True)
@@ -1145,13 +1017,13 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
             if _disprove(loop, w_worst * loop.h, required_margin):
                 verdict = "not passive"
                 reasons.append(f"margin {margin:.6g} < {required_margin:g} N s/m at "
-                               f"{w_worst:.6g} rad/s (a finite alias section is provably not "
-                               f"positive semidefinite there)")
+                               f"{w_worst:.6g} rad/s (an input direction with a provably "
+                               f"negative quadratic form there, tails included)")
             else:
                 reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} N s/m but "
-                               f"the truncated section did not prove it")
+                               f"no provably negative direction was found")
         elif prove and st_fixed and st_free:
-            ok, boxes, bad = _prove(loop, required_margin, proof_aliases)
+            ok, boxes, bad = _prove(loop, required_margin, proof_aliases, max_boxes=max_boxes)
             if ok:
                 verdict = "passive"
             else:

@@ -139,13 +139,14 @@ def test_boundary_and_verdicts():
     assert "provably" in above.reason
 
 
-def test_proof_closes_with_slack():
-    # a soft design (K_imp = 3e4 N/m) at 1 kHz / 1 delay: margin ~99.23 N s/m; "passive"
-    # at 94 N s/m is proved on theta boxes in ball arithmetic
-    d = design("none/proposed", dict(K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=3e4))
-    c = se.sampled_certificate(d, FS, DELAY, required_margin=94.0)
-    assert_allclose(c.margin, 99.2294, atol=1e-3)
-    assert c.verdict == "passive" and c.proof_boxes > 0
+def test_passive_is_proved_for_a_1khz_design():
+    # the rigorous verdict: ball-arithmetic Taylor models on theta boxes covering [0, w_s/2],
+    # proven alias tails, Lyapunov-inertia stability with the load fixed and free
+    d = design("none/proposed", KHZ["none/proposed"])
+    c = se.sampled_certificate(d, FS, DELAY, required_margin=0.0)
+    assert c.verdict == "passive", c.reason
+    assert c.proof_boxes > 0 and c.stable_load_fixed and c.stable_load_free
+    assert_allclose(c.margin, 0.8207, atol=1e-3)
 
 
 def test_free_load_stability_matches_numeric_poles():
