@@ -210,15 +210,19 @@ class _Loop:
         self.h = 1.0 / float(sample_rate_hz)
         self.fs = float(sample_rate_hz)
         self.d = int(delay_samples)
-        self.shift = p.B_l if port == "load" else 0.0
+        self.shift = float(p.B_l) if port == "load" else 0.0
         self.blocks = discretize(design, sample_rate_hz)
         self.arch = self.blocks.architecture
         sec = self.blocks.sections
-        self.sos = {k: (None if v is None else (v.b0, v.b1, v.b2, v.a1, v.a2)) for k, v in sec.items()}
-        self.K_imp, self.B_imp = self.blocks.K_imp, self.blocks.B_imp
+        # plain floats throughout (a numpy scalar times a flint series would become an array)
+        self.sos = {k: (None if v is None else
+                        tuple(float(c) for c in (v.b0, v.b1, v.b2, v.a1, v.a2)))
+                    for k, v in sec.items()}
+        self.K_imp, self.B_imp = float(self.blocks.K_imp), float(self.blocks.B_imp)
         Phi, Gam = zoh_plant(p, sample_rate_hz)
-        self.Phi, self.Gam = Phi, Gam
-        self.J_m, self.B_m, self.K, self.N = p.J_m, p.B_m, p.K, p.N
+        self.Phi = tuple(tuple(float(x) for x in row) for row in Phi)
+        self.Gam = tuple(float(x) for x in Gam)
+        self.J_m, self.B_m, self.K, self.N = (float(v) for v in (p.J_m, p.B_m, p.K, p.N))
         self.twopi = 2 * math.pi
 
     def as_arb(self) -> "_Loop":
