@@ -90,8 +90,8 @@ def fpfn(rng, base, n):
         tries += 1
         d0 = base[len(rows) // 2 % len(base)]
         g = d0.gains
-        gains = dict(K_imp=g.K_imp * rng.uniform(0.8, 1.05), K_p=min(10, g.K_p * rng.uniform(0.7, 1.3)),
-                     K_d=g.K_d * rng.uniform(0.8, 1.0))
+        gains = dict(K_imp=g.K_imp * rng.uniform(0.8, 1.05),
+                     K_p=min(10, g.K_p * rng.uniform(0.7, 1.3)), K_d=g.K_d * rng.uniform(0.8, 1.0))
         if d0.structure.architecture != "none":
             gains["f_dob_hz"] = float(np.clip(g.f_dob_hz * rng.uniform(0.5, 1.0), 10, 100))
         d = d0.with_gains(**gains)
@@ -177,7 +177,8 @@ def main() -> None:
               "sim min power [W]", "energy out"):
         tab.add_column(c)
     for r in rows:
-        tab.add_row(r["structure"], f"{r['exact_margin']:.3f}", f"{r['single_sinusoid_margin']:.3f}",
+        tab.add_row(r["structure"], f"{r['exact_margin']:.3f}",
+                    f"{r['single_sinusoid_margin']:.3f}",
                     f"{r['worst_tone_power_pred_W']:.4f}", f"{min(r['sim_power_W']):.4f}",
                     str(r["energy_out"]))
     con.print(tab)

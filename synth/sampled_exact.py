@@ -247,7 +247,8 @@ class _Loop:
     def plant(self, w, ops):
         s = w * ops.j
         den = self.J_m * s * s + self.B_m * s + self.K * self.N**2
-        return self.K * (self.J_m * s + self.B_m) / den, -self.K * self.N / den, self.K * self.N / den
+        kn = self.K * self.N
+        return self.K * (self.J_m * s + self.B_m) / den, -kn / den, kn / den
 
     def r(self, w):
         """Re P11(jw) + shift, in real arithmetic (floats, numpy or arb)."""
@@ -307,7 +308,8 @@ class _Loop:
         if imx_over_phi is None:
             imx_over_phi = ops.imag(X) / phi
         s2 = ops.sinc(phi / 2)
-        re_a0c0 = ops.real(a0 * Y / h) + h * (-ops.real(X) * s2 * s2 / 2 + imx_over_phi * ops.sinc(phi))
+        re_a0c0 = (ops.real(a0 * Y / h)
+                   + h * (-ops.real(X) * s2 * s2 / 2 + imx_over_phi * ops.sinc(phi)))
         return a0, alpha, ac0, re_a0c0, self.r(th)
 
     def alias_terms(self, phi, n, ops, T=None):
@@ -331,7 +333,8 @@ def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
          [_cj(a0) * half, _cj(alpha) * half, 0 * a0]]
     G = [[g0, 0 * a0, 0 * a0], [0 * a0, g11, g12], [0 * a0, _cj(g12), g22]]
     GB = [[sum(G[i][k] * B[k][l] for k in range(3)) for l in range(3)] for i in range(3)]
-    return [[G[i][l] + sum(GB[i][k] * G[k][l] for k in range(3)) for l in range(3)] for i in range(3)]
+    return [[G[i][l] + sum(GB[i][k] * G[k][l] for k in range(3)) for l in range(3)]
+            for i in range(3)]
 
 
 def _phi_tilde(h00_mu, g11, g22, g12, a0, alpha, ac0):
@@ -345,7 +348,8 @@ def _phi_tilde(h00_mu, g11, g22, g12, a0, alpha, ac0):
     Bp = [[0 * a0, alpha * half], [_cj(alpha) * half, 0 * a0]]
     bG = [sum(b[k] * G[k][j] for k in range(2)) for j in range(2)]
     GB = [[sum(G[i][k] * Bp[k][l] for k in range(2)) for l in range(2)] for i in range(2)]
-    low = [[G[i][j] + sum(GB[i][k] * G[k][j] for k in range(2)) for j in range(2)] for i in range(2)]
+    low = [[G[i][j] + sum(GB[i][k] * G[k][j] for k in range(2)) for j in range(2)]
+           for i in range(2)]
     return [[h00_mu, bG[0], bG[1]],
             [_cj(bG[0]), low[0][0], low[0][1]],
             [_cj(bG[1]), low[1][0], low[1][1]]]
@@ -469,7 +473,8 @@ def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, po
     phi = _phi_grid(points)
     m = _NumericLifted(loop, phi, aliases).margins()
     k = len(phi)
-    local = [i for i in range(k) if (i == 0 or m[i] <= m[i - 1]) and (i == k - 1 or m[i] <= m[i + 1])]
+    local = [i for i in range(k)
+             if (i == 0 or m[i] <= m[i - 1]) and (i == k - 1 or m[i] <= m[i + 1])]
     local = sorted(local, key=lambda i: m[i])[:refine]
     brackets = [(phi[max(i - 1, 0)], phi[min(i + 1, k - 1)]) for i in local]
     best_i = int(np.argmin(m))
@@ -665,7 +670,8 @@ def _tails(al: _Loop, T, aliases: int, rho_min):
 
     For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n|,
     |c_n| <= Cc/|w_n| (plant bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta, and
-    ``h j w c_n = K T_tau + T_theta - T_tau K^2 N^2/den + T_wm j w P_wm``), r_n - mu >= shift - mu, and
+    ``h j w c_n = K T_tau + T_theta - T_tau K^2 N^2/den + T_wm j w P_wm``),
+    r_n - mu >= shift - mu, and
     sum_{|n|>N} 1/w_n^2 <= 2/(w_s^2 (N - 1/2)); the cross sum by Cauchy-Schwarz."""
     from flint import acb, arb
 
@@ -872,7 +878,8 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
     else:
         Cya[0][1] = arb(1)
         Cya[1][0] = arb(1)
-    u_row = [sum((Dcb[j] * Cya[j][k] for j in range(4)), arb(0)) for k in range(n)] + Ccb + [arb(0)] * d
+    u_row = ([sum((Dcb[j] * Cya[j][k] for j in range(4)), arb(0)) for k in range(n)]
+             + Ccb + [arb(0)] * d)
     W = arb_mat(tot, tot)
     for i in range(n):
         for k in range(n):
