@@ -9,6 +9,7 @@ nav:
   - Problem spec: spec.md
   - Model and conventions: model.md
   - Certification: certification.md
+  - Sampled-data passivity: sampled-data.md
   - Synthesis: synthesis.md
   - Gain files: gain-file.md
   - Simulation: simulation.md

@@ -12,8 +12,9 @@
 * FP/FN against simulation: ``--random`` designs around the rfsea_1khz optima, each put 0.1
   N s/m on either side of the exact boundary by shifting B_l (which moves the load-port
   margin one for one and leaves the loop alone); the runtime controller is driven against
-  the exact continuous plant (``simulate_port_power``) by the worst 17-tone input of the
-  alias section (w, w_s - w, w_s + w, ...) and by 2 random-phase pairs (w, w_s - w).  FP: a
+  the exact continuous plant (``simulate_port_power``) by the worst 33-tone input of the
+  alias section (w, w_s - w, w_s + w, ...; w on the 1/4 Hz grid) and by 2 random-phase
+  pairs (w, w_s - w).  FP: a
   certified design with net energy out; FN: a design past the boundary where no input
   showed energy out.
 
@@ -43,7 +44,8 @@ from synth.synthesis import synthesize
 ROOT = Path(__file__).resolve().parents[1]
 FS, DELAY = 1000.0, 1
 TARGET_S = 0.05
-WINDOW_S = 2.0          # simulation averaging window: tones on a 0.5 Hz grid
+WINDOW_S = 4.0          # simulation averaging window: tones on a 0.25 Hz grid
+TONE_ALIASES = 16       # worst input: the 33-alias section (w, w_s - w, w_s + w, ...)
 
 
 def best_of(n, fn):
@@ -66,7 +68,7 @@ def designs(spec_path):
     return out
 
 
-def worst_tones(d, w_worst, n_alias=8):
+def worst_tones(d, w_worst, n_alias=TONE_ALIASES):
     """The worst input of the (2N+1)-alias section on the 1/WINDOW_S Hz grid near w_worst."""
     step = 2 * math.pi / WINDOW_S
     cands = [step * (round(w_worst / step) + k) for k in range(-3, 4)]
@@ -104,7 +106,7 @@ def fpfn(rng, base, n):
             cert = se.sampled_certificate(dd, FS, DELAY, prove=False)
             single = discrete_check(dd, FS, DELAY, warn=False)["load"].margin
             om, V, pred = worst_tones(dd, w)
-            powers = [se.simulate_port_power(dd, FS, DELAY, om, V, window_s=WINDOW_S, nodes=48)]
+            powers = [se.simulate_port_power(dd, FS, DELAY, om, V, window_s=WINDOW_S, nodes=96)]
             for _ in range(2):
                 f = rng.integers(5, int(FS / 2) - 5) + 0.5 * rng.integers(0, 2)
                 om2 = np.array([2 * math.pi * f, 2 * math.pi * f - ws])
@@ -128,7 +130,7 @@ def main() -> None:
                     default=ROOT / "benchmarks" / "results" / "sampled_exact.json")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    con = Console()
+    con = Console(width=150)
     cost = []
     khz = designs(ROOT / "problems" / "rfsea_1khz.yaml")
     paper = designs(ROOT / "problems" / "rfsea_icra2020.yaml")
@@ -173,7 +175,7 @@ def main() -> None:
     fn = sum(1 for r in rows if r["exact_margin"] < 0 and not r["energy_out"])
     single_fp = sum(1 for r in rows if r["single_sinusoid_margin"] >= 0 and r["energy_out"])
     tab = Table(title="FP/FN against simulation (designs 0.1 N s/m either side of the boundary)")
-    for c in ("structure", "exact margin", "single-sin.", "worst 17-tone pred [W]",
+    for c in ("structure", "exact margin", "single-sin.", "worst 33-tone pred [W]",
               "sim min power [W]", "energy out"):
         tab.add_column(c)
     for r in rows:
@@ -191,7 +193,7 @@ def main() -> None:
            "brute_force": {"structure": tight["structure"], "omega": tight["worst_omega"],
                            "exact": tight["margin"], "rows": conv},
            "fpfn": {"rows": rows, "fp": fp, "fn": fn, "single_sinusoid_fp": single_fp,
-                    "window_s": WINDOW_S, "seed": args.seed},
+                    "window_s": WINDOW_S, "tones": 2 * TONE_ALIASES + 1, "seed": args.seed},
            "machine": {"python": platform.python_version(), "platform": platform.platform(),
                        "cpus": os.cpu_count()}}
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -465,9 +465,26 @@ def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, po
                    refine: int = 4, zoom: int = 3):
     """Numeric ``min_theta inf spec(Herm M(theta) + shift)`` (floats, see the module docstring).
 
-    theta on :func:`_phi_grid`; around the ``refine`` lowest local minima of the grid the
-    search zooms ``zoom`` times on 32-point sub-grids.  Returns
-    ``(margin [N s/m], worst_omega [rad/s])``.
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+        f_s [Hz].
+    delay_samples : int
+        Whole samples of delay before the ZOH.
+    port : {"load", "spring"}
+    aliases : int
+        Alias sums over ``1 <= |n| <= aliases`` plus the closed-form leading tail.
+    points : int
+        theta grid on (0, w_s/2] (geometric near 0, linear above).
+    refine, zoom : int
+        Around the ``refine`` lowest local minima of the grid the search zooms ``zoom``
+        times on 32-point sub-grids.
+
+    Returns
+    -------
+    (margin, worst_omega) : tuple of float
+        [N s/m] and [rad/s].
     """
     loop = _Loop(design, sample_rate_hz, delay_samples, port)
     phi = _phi_grid(points)
@@ -501,6 +518,23 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
     Built entry by entry from its definition (no rank structure used):
     ``M_mn = delta_mn (P11(j w_m) + shift) + P12(j w_m) H0(j w_m) z^-d T(z) P21(j w_n) / h``,
     ``T`` from :func:`synth.discrete.discrete_controller_response` and the ZOH plant.
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+        f_s [Hz].
+    delay_samples : int
+    omega : float
+        theta [rad/s].
+    aliases : int
+        N: rows and columns n = -N..N (alias frequencies ``omega + n w_s``).
+    port : {"load", "spring"}
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex (2N+1, 2N+1) [N s/m]; row/column N is the fundamental.
     """
     from .discrete import discrete_controller_response, discretize, zoh_plant
 
@@ -532,8 +566,24 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
 
 def brute_force_margin(design: Design, sample_rate_hz: float, delay_samples: int, aliases: int,
                        port: str = "load", points: int = 400, omega=None) -> tuple:
-    """min over a theta grid of lambda_min(Herm of :func:`truncated_operator`); decreases to the
-    exact margin as ``aliases`` grows (a principal section).  Returns (margin, worst_omega)."""
+    """min over theta of lambda_min(Herm of :func:`truncated_operator`).
+
+    A principal section of the lifted operator, so it decreases to the exact margin as
+    ``aliases`` grows (an independent cross-check).
+
+    Parameters
+    ----------
+    design, sample_rate_hz, delay_samples, aliases, port
+        As in :func:`truncated_operator`.
+    points : int
+        theta grid (ignored when ``omega`` is given).
+    omega : float or array, optional
+        The theta values [rad/s] to use instead of the grid.
+
+    Returns
+    -------
+    (margin, worst_omega) : tuple of float
+    """
     h = 1.0 / sample_rate_hz
     om = _phi_grid(points) / h if omega is None else np.atleast_1d(omega)
     best = (math.inf, math.nan)
@@ -913,9 +963,23 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
 
 
 def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int, free: bool):
-    """(stable: True/False/None, max |pole| numeric) of the sampled loop, load fixed or free.
+    """Internal stability of the sampled loop with the load fixed or free.
 
-    ``None``: the Lyapunov inertia test in ball arithmetic could not decide."""
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+    delay_samples : int
+    free : bool
+        True: the load free (zero environment impedance; states theta_m, omega_m, x_l,
+        omega_l); False: the load fixed (omega_m, tau_s).
+
+    Returns
+    -------
+    (stable, max_pole_modulus) : tuple
+        ``stable`` True/False proved by the Lyapunov inertia test in ball arithmetic, None
+        if undecided; the pole modulus is numeric (floating-point eigenvalues).
+    """
     from flint import ctx
 
     loop = _Loop(design, sample_rate_hz, delay_samples, "load")
@@ -1068,6 +1132,29 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     whole hertz for 1 s) after ``settle_s`` (default: 14 time constants
     of the slowest pole of the sampled loop with the load fixed).  Starts at rest; the
     lossless ``J_l v'`` term has zero mean and is left out.
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+    delay_samples : int
+    omegas : array of float
+        Tone frequencies w_k [rad/s] (any sign; e^{j w_k t}).
+    amplitudes : array of complex
+        V_k [m/s].
+    port : {"load", "spring"}
+    window_s : float
+        Averaging window [s].
+    settle_s : float, optional
+        Time discarded first [s].
+    nodes : int
+        Gauss-Legendre nodes per sample interval (more for tones far above Nyquist).
+
+    Returns
+    -------
+    float
+        Mean power into the port [W]; with ``V`` the alias vector of one theta this is
+        ``V^* Herm(M(theta) + shift) V / 2``.
     """
     from scipy.linalg import expm
 
@@ -1084,17 +1171,6 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     # particular solution of x' = A x + e v for each exponential: X_k e^{j w_k t}
     Xk = np.array([np.linalg.solve(1j * wk * np.eye(2) - A, ev) * Vk for wk, Vk in zip(w, V)])
 
-    def xv(t):
-        t = np.atleast_1d(t)
-        return np.real(np.exp(1j * np.outer(t, w)) @ Xk)            # (len t, 2)
-
-    def vel(t):
-        return np.real(np.exp(1j * np.outer(np.atleast_1d(t), w)) @ V)
-
-    def pos(t):                                                    # theta_l, 0 at t = 0
-        t = np.atleast_1d(t)
-        return np.real((np.exp(1j * np.outer(t, w)) - 1) @ (V / (1j * w)))
-
     g, gw = np.polynomial.legendre.leggauss(nodes)
     tau = 0.5 * h * (g + 1)
     wq = 0.5 * h * gw
@@ -1104,7 +1180,11 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
         return E[:2, :2], E[:2, 2]
 
     Phi, Gam = flow(h)
-    nodes_E = [flow(t) for t in tau]
+    flows = [flow(t) for t in tau]
+    E_nodes = np.array([f[0] for f in flows])          # (nodes, 2, 2)
+    G_nodes = np.array([f[1] for f in flows])          # (nodes, 2)
+    rot_tau = np.exp(1j * np.outer(tau, w))            # e^{j w tau_i}, (nodes, tones)
+    rot_h = np.exp(1j * w * h)                          # one sample of phase
     blocks = discretize(design, sample_rate_hz)
     ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
                       blocks.sample_rate_hz, delay_samples)
@@ -1116,20 +1196,24 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     k0 = int(math.ceil(settle_s * sample_rate_hz))
     steps = k0 + max(1, int(round(window_s * sample_rate_hz)))
     shift = p.B_l if port == "load" else 0.0
-    y = -xv(0.0)[0]                      # x = y + x_v, at rest at t = 0
+    theta_off = -np.real(np.sum(V / (1j * w)))         # theta_l(0) = 0
+    y = -np.real(Xk.sum(axis=0))                       # x = y + x_v, at rest at t = 0
     queue = [0.0] * delay_samples
     energy = 0.0
+    ph = np.ones(len(w), dtype=complex)                # e^{j w t_k}, renormalised as we go
     for k in range(steps):
-        t0 = k * h
-        x = y + xv(t0)[0]
-        u = ctrl.step(float(x[1]), float(x[0]), float(pos(t0)[0]), float(vel(t0)[0]))
+        if k % 1000 == 0:
+            ph = np.exp(1j * w * (k * h))
+        x = y + np.real(ph @ Xk)
+        th = float(np.real(ph @ (V / (1j * w)))) + theta_off
+        u = ctrl.step(float(x[1]), float(x[0]), th, float(np.real(ph @ V)))
         queue.append(u)
         ua = queue.pop(0)
         if k >= k0:
-            ts = t0 + tau
-            yv = np.array([E @ y + G * ua for E, G in nodes_E])
-            tau_s = yv[:, 1] + xv(ts)[:, 1]
-            v = vel(ts)
+            rot = rot_tau * ph                          # (nodes, tones)
+            tau_s = E_nodes[:, 1, :] @ y + G_nodes[:, 1] * ua + np.real(rot @ Xk[:, 1])
+            v = np.real(rot @ V)
             energy += float(np.sum(wq * (shift * v + tau_s) * v))
         y = Phi @ y + Gam * ua
+        ph = ph * rot_h
     return energy / ((steps - k0) * h)
