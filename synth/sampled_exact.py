@@ -680,8 +680,10 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     Taylor models of order ``order`` of every input of the 3x3 test: each input q is enclosed
     by ``sum_{i<k-1} q_i(x0) t^i + q_{k-1}(box) t^{k-1}`` (Lagrange remainder: the last series
     coefficient with the whole box as centre), t in [lo - x0, hi - x0]; the tails added as
-    balls.  Near phi = 0 the remainder of Im X/phi comes from X over [0, hi]
-    (:func:`_series_terms`)."""
+    balls.  The minors of ``Phi~`` are then enclosed from the entry enclosures, and if that
+    fails, as Taylor models themselves (series arithmetic through ``Phi~``, which removes
+    the dependency between entries).  Near phi = 0 the remainder of Im X/phi comes from X
+    over [0, hi] (:func:`_series_terms`)."""
     from flint import acb, acb_series, arb, ctx
 
     mu_b = arb(mu)
@@ -700,29 +702,47 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     finally:
         ctx.cap = old_cap
     t = arb(0, 0.5 * (hi - lo))
-    enc = []
-    for sp, sb in zip(point, boxed):
+
+    def enclose(sp, sb):
         if not isinstance(sp, acb_series):
-            enc.append(acb(sb))
-            continue
-        enc.append(_taylor_enclose(sp, sb, t))
-    a0, alpha, ac0, re_a0c0, r0, g11, g22, g12, Tt, Tw, Tth, h00 = enc
-    tails = _tails(al, (Tt, Tw, Tth), aliases, rho_min)
+            return acb(sb)
+        return _taylor_enclose(sp, sb, t)
+
+    # tails from the enclosures of T over the box, added as balls to the constant terms
+    T_enc = [enclose(sp, sb) for sp, sb in zip(point[8:11], boxed[8:11])]
+    tails = _tails(al, T_enc, aliases, rho_min, phi=box)
     if tails is None:
         return False
+    # (1) Taylor models of the entries, then the minors in ball arithmetic
+    enc = [enclose(sp, sb) for sp, sb in zip(point, boxed)]
+    a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = enc
     g11, g22, g12 = (g + tt for g, tt in zip((acb(g11.real), acb(g22.real), g12), tails))
     P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
-    return all(m.real > 0 for m in _minors(P))
+    if all(m.real > 0 for m in _minors(P)):
+        return True
+    # (2) Taylor models of the minors themselves (no dependency between the entries)
+    ops = _SeriesOps()
+    minors = []
+    for prims in (point, boxed):
+        a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = prims
+        g11, g22 = ops.real(g11) + tails[0], ops.real(g22) + tails[1]
+        g12 = g12 + tails[2]
+        P = _phi_tilde(ops.real(h00) - mu_b, g11, g22, g12, a0, alpha, ac0)
+        minors.append([ops.real(m) for m in _minors(P)])
+    return all(enclose(mp, mb).real > 0 for mp, mb in zip(*minors))
 
 
-def _tails(al: _Loop, T, aliases: int, rho_min):
+def _tails(al: _Loop, T, aliases: int, rho_min, phi=None):
     """Enclosures of the alias sums' tails |n| > aliases: (t11, t22, t12) as acb balls.
 
-    For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n|,
-    |c_n| <= Cc/|w_n| (plant bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta, and
-    ``h j w c_n = K T_tau + T_theta - T_tau K^2 N^2/den + T_wm j w P_wm``),
-    r_n - mu >= shift - mu, and
-    sum_{|n|>N} 1/w_n^2 <= 2/(w_s^2 (N - 1/2)); the cross sum by Cauchy-Schwarz."""
+    For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n| (plant
+    bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta), ``h j w c_n = kappa + delta_n`` with
+    the leading alias gain ``kappa = K T_tau + T_theta`` and
+    ``delta_n = -T_tau K^2 N^2/den + T_wm j w P_wm``, ``|delta_n| <= Dd(Omega)``,
+    ``0 <= r_n - shift <= K^2 B_m/(J_m^2 beta^2 w^4)``, ``sum_{|n|>N} 1/w_n^2 = S2`` (trigamma,
+    enclosed over ``phi``; without ``phi`` bounded by ``2/(w_s^2 (N - 1/2))``).  Then
+    ``t22 = |kappa|^2 S2/(h^2 rho_inf) + [-R, R]``, and t11, t12 by the cruder ``C/|w|`` bounds
+    (Cauchy-Schwarz for the cross sum)."""
     from flint import acb, arb
 
     ws = al.twopi / al.h
@@ -731,15 +751,25 @@ def _tails(al: _Loop, T, aliases: int, rho_min):
     beta = 1 - K * N * N / (J * Om * Om)
     if not beta > 0:
         return None
-    kappa = abs(K * acb(T[0]) + acb(T[2]))       # h j w c_n -> K T_tau + T_theta
+    kappa = abs(K * acb(T[0]) + acb(T[2]))
     Tt, Tw = (abs(acb(t)) for t in T[:2])
-    # h j w c_n = K T_tau + T_theta - T_tau K^2 N^2/den + T_wm j w P_wm
-    Cc = (kappa + Tt * K * K * N * N / (J * beta * Om * Om) + Tw * K * N / (J * beta * Om)) / al.h
+    Dd = Tt * K * K * N * N / (J * beta * Om * Om) + Tw * K * N / (J * beta * Om)
+    Cc = (kappa + Dd) / al.h
     Ca = K * N / (J * beta * Om * Om)
     tau = 2 / (ws * ws * (arb(aliases) - 0.5))
-    t11, t22, t12 = (x * tau / rho_min for x in (Ca * Ca, Cc * Cc, Ca * Cc))
-    return (acb(_halfball(t11)), acb(_halfball(t22)),
-            acb(arb(0, 1), arb(0, 1)) * t12.upper())
+    if phi is None:
+        S2 = _halfball(tau)
+    else:
+        t = acb(phi) / al.twopi
+        S2 = ((acb(aliases + 1) + t).polygamma(1) + (acb(aliases + 1) - t).polygamma(1)).real
+        S2 = S2 / (ws * ws)
+        S2 = arb(S2.mid(), S2.rad()) if S2.upper() < tau else _halfball(tau)
+    eps = K * K * B / (J * J * beta * beta * Om ** 4)       # r_n - shift, |n| > N
+    R = ((2 * kappa * Dd + Dd * Dd) / (al.h * al.h * rho_min)
+         + Cc * Cc * eps / (rho_min * rho_min)) * S2.upper()
+    t22 = kappa * kappa * S2 / (al.h * al.h * rho_min) + arb(0, R.upper())
+    t11, t12 = (x * tau / rho_min for x in (Ca * Ca, Ca * Cc))
+    return (acb(_halfball(t11)), acb(t22), acb(arb(0, 1), arb(0, 1)) * t12.upper())
 
 
 def _halfball(t):
@@ -801,7 +831,7 @@ def _disprove(loop: _Loop, phi: float, mu: float, aliases: int = DISPROOF_ALIASE
         sums = _arb_sums(al, ph, mu, aliases, T)
         if sums is None or not (rho0 > 0 and rho_min > 0):
             return False
-        tails = _tails(al, T[:3], aliases, rho_min)
+        tails = _tails(al, T[:3], aliases, rho_min, phi=arb(phi))
         if tails is None:
             return False
         g11, g22, g12 = (acb(g) + t for g, t in zip(sums, tails))

@@ -127,14 +127,17 @@ def test_simulation_matches_the_lifted_operator_and_finds_energy_out_past_the_bo
 
 
 def test_boundary_and_verdicts():
-    # (d): numeric verdict passive at the margin; "not passive" proved (ball arithmetic,
-    # 400 aliases + proven tail) 1e-3 above it
+    # (d): numeric verdict passive at the margin m; in ball arithmetic "passive" proved at
+    # m - 0.01 and "not passive" proved at m + 1e-4 (a negative direction, tails included):
+    # the true margin of rfsea_1khz dobt/proposed lies in [m - 0.01, m + 1e-4]
     d = design("dobt/proposed", KHZ["dobt/proposed"])
     m, w = se.numeric_margin(d, FS, DELAY)
     at = se.sampled_certificate(d, FS, DELAY, required_margin=m, prove=False)
     assert at.numeric_verdict == "passive" and at.verdict == "unknown"
     assert at.stable_load_fixed is True and at.stable_load_free is True
-    above = se.sampled_certificate(d, FS, DELAY, required_margin=m + 1e-3, prove=False)
+    below = se.sampled_certificate(d, FS, DELAY, required_margin=m - 0.01)
+    assert below.verdict == "passive", below.reason
+    above = se.sampled_certificate(d, FS, DELAY, required_margin=m + 1e-4, prove=False)
     assert above.verdict == "not passive" and above.numeric_verdict == "not passive"
     assert "provably" in above.reason
 
