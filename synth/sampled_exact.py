@@ -39,8 +39,10 @@ is ``h00 - mu``, h00 = r_0 + Re(a_0 c_0) the single-sinusoid entry.  Verdicts:
 * ``passive``: proved with ball arithmetic (python-flint arb/acb) on theta boxes that cover
   ``[0, w_s/2]`` (the other half is the mirror image): on each box every input of ``Phi~``
   is a Taylor model (acb_series, Lagrange remainder from the series centred on the whole
-  box), the alias sums are truncated with a proven tail bound, and ``Phi~ > 0`` is checked
-  by Sylvester's criterion; boxes that fail are split;
+  box), the alias sums are truncated with a proven tail enclosure (the leading
+  ``|K T_tau + T_theta|^2`` term by trigamma, the rest bounded), and ``Phi~ > 0`` is checked
+  by Sylvester's criterion (from the entry enclosures, else from Taylor models of the
+  minors); boxes that fail are split;
 * ``not passive``: at the numeric worst theta, a direction ``Delta^-1 V x`` has a provably
   negative quadratic form (truncated sums plus the proven tails), or the loop is provably
   unstable;
@@ -646,8 +648,8 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
         ph = acb_series([centre, 1], prec=order)
         T = al.controller_T(ph, ops)
         if near0 and centre is not None and outs:
-            hi = box.upper()
-            c0 = acb(arb(0.5 * float(hi), 0.5 * float(hi)))
+            hi = math.nextafter(float(box.upper()), math.inf)    # [0, hi] covers the box
+            c0 = acb(arb(0.5 * hi, 0.5 * hi))
             ph1 = acb_series([c0, 1], prec=order + 1)
             T1 = al.controller_T(ph1, ops)
             X1 = ops.imag(al.plant(ph1 / al.h, ops)[2] * T1[4] * T1[2])
@@ -691,7 +693,9 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     if not rho_min > 0:
         return False
     x0 = 0.5 * (lo + hi)
-    box = arb(x0, 0.5 * (hi - lo))
+    # radius rounded up: the ball [x0 - r, x0 + r] covers [lo, hi] (adjacent boxes overlap)
+    r = math.nextafter(max(hi - x0, x0 - lo), math.inf)
+    box = arb(x0, r)
     old_cap = ctx.cap
     ctx.cap = max(old_cap, order + 2)
     try:
@@ -701,7 +705,7 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
         return False
     finally:
         ctx.cap = old_cap
-    t = arb(0, 0.5 * (hi - lo))
+    t = arb(0, r)
 
     def enclose(sp, sb):
         if not isinstance(sp, acb_series):
