@@ -2,7 +2,7 @@
 
     python benchmarks/bench_infeasibility.py [--out benchmarks/results/infeasibility.json]
 
-On the paper plant (problems/rfsea_icra2020.yaml) and the paper's gain box (K_p in
+On the paper plant (problems/rfsea_icra2020_continuous.yaml) and the paper's gain box (K_p in
 [0.1, 10], K_d in [0.01, 0.1] s, f_dob in [10, 100] Hz, B_imp = 0), each case raises the
 lower K_imp bound above the structure's certified optimum, so the box holds no passive
 design; the table gives whether the branch-and-bound proves it, with the boxes spent and

@@ -33,7 +33,7 @@ from synth.sim.simulate import simulate
 from synth.sim.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
-# The RFSEA (problems/rfsea_icra2020.yaml), a load-port certified DOBm design.
+# The RFSEA (problems/rfsea_icra2020_continuous.yaml), a load-port certified DOBm design.
 PLANT = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
 DESIGN = Design(PLANT, Structure("dobm", "zero"),
                 Gains(K_p=1.0, K_d=0.05, f_dob_hz=50.0, K_imp=0.5 * 141350.0, B_imp=0.0))

@@ -1,6 +1,6 @@
 """Synthesis benchmark: optimality against differential evolution, speed, paper values.
 
-Runs ``synth.synthesize`` on problems/rfsea_icra2020.yaml for both ports and both
+Runs ``synth.synthesize`` on problems/rfsea_icra2020_continuous.yaml for both ports and both
 objectives, and in the same run scipy's differential evolution over the same box
 (``synth.synthesis.baseline.de_optimum``).  Prints a table and writes
 benchmarks/results/synthesis.json.
@@ -34,7 +34,7 @@ PAPER = {"spring": {"none": 1.0, "dobm": 1.0, "dobt": 1.0},
 
 def main(argv):
     quick = "--quick" in argv
-    spec = load_spec(ROOT / "problems" / "rfsea_icra2020.yaml")
+    spec = load_spec(ROOT / "problems" / "rfsea_icra2020_continuous.yaml")
     K = spec.plant.K
     rows = []
     for port in ("load", "spring"):

@@ -1,4 +1,4 @@
-"""Benchmark: the full `synth reproduce` run on problems/rfsea_icra2020.yaml.
+"""Benchmark: the full `synth reproduce` run on problems/rfsea_icra2020_continuous.yaml.
 
     python benchmarks/reproduce_paper.py [--quick] [--out benchmarks/results/reproduce]
 
@@ -43,7 +43,7 @@ def main() -> None:
                 tasks[stage] = prog.add_task(stage, total=total)
             prog.update(tasks[stage], completed=done, total=total)
 
-        r = reproduce(ROOT / "problems" / "rfsea_icra2020.yaml", args.out, quick=args.quick,
+        r = reproduce(ROOT / "problems" / "rfsea_icra2020_continuous.yaml", args.out, quick=args.quick,
                       progress=progress)
     wall = time.perf_counter() - t0
 

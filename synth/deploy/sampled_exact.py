@@ -1,0 +1,1253 @@
+"""Exact sampled-data passivity certificate (intersample behaviour and every alias included).
+
+The loop is the one of :mod:`synth.deploy.discrete`: the load velocity ``v = omega_l`` is imposed,
+the runtime controller (:class:`synth.deploy.runtime.Controller`, the Tustin sections of
+:func:`synth.deploy.discrete.discretize`) takes the samples ``y_k = y(k h)`` of
+``(tau_s, omega_m, theta_l, omega_l)``, and its command ``u_k`` reaches the motor through a
+zero-order hold after ``d = delay_samples`` samples.  The single-sinusoid check of
+:func:`synth.deploy.discrete.discrete_check` measures only the fundamental of the port force; this
+module decides passivity for every finite-energy input (docs/sampled-data.md).
+
+Lifted frequency response (Fardad & Bamieh 2009, frequency-response operators).  At
+``theta in [0, w_s)`` the aliases are ``w_n = theta + n w_s``, ``h = 1/f_s``.  With
+``P11 = tau_s/v`` (u = 0), ``P12 = tau_s/u_plant``, ``P21 = (tau_s, omega_m, theta_l)/v``,
+``H0(jw) = (1 - e^{-jwh})/(jw)``, ``G(z)`` the exact ZOH discretisation of the plant and
+``K(z)`` the runtime controller, the port force of the alias vector ``(v_n)`` is::
+
+    f_m = P11(j w_m) v_m + a_m sum_n c_n v_n,
+    a_n = P12(j w_n) H0(j w_n) z^-d,   c_n = T(z) P21(j w_n) / h,   z = e^{j theta h},
+    T(z) = K(z) / (1 - z^-d K(z) G(z)).
+
+Parseval over ``theta`` gives ``int f v dt = (1/2pi) int_0^{w_s} <v, M(theta) v> dtheta``, so
+the port is passive iff ``Herm M(theta) + shift >= 0`` for every theta (shift = B_l at the load
+port, where ``J_l s`` is lossless; 0 at the spring port).  The **margin** is
+``min_theta inf spec(Herm M(theta) + shift)`` [N s/m]; with ``e_0`` as test vector it is at most
+the single-sinusoid margin.
+
+The Hermitian part is ``Delta + V B V^*`` with ``Delta = diag(r_n - mu)``,
+``r_n = Re P11(j w_n) + shift``, ``V = [e_0, A', y']`` (``A'_n = P12(j w_n)/(j w_n)``,
+``y'_n = conj c_n``, n != 0) and a 3x3 Hermitian ``B`` built from ``a_0``, ``Re(a_0 c_0)``,
+``alpha c_0`` and ``alpha = (1 - e^{-j theta h}) z^-d`` (every entry bounded as theta -> 0:
+the factor of H0 that vanishes at the nonzero aliases is taken out).  For ``mu < inf r_n``,
+``Herm M - mu >= 0`` iff ``Phi = Gr + Gr B Gr >= 0`` with the 3x3 Gram matrix
+``Gr = V^* Delta^-1 V`` (alias sums); the proof uses the congruent ``Phi~`` whose (0, 0) entry
+is ``h00 - mu``, h00 = r_0 + Re(a_0 c_0) the single-sinusoid entry.  Verdicts:
+
+* numeric margin: the sums truncated at ``|n| <= aliases`` with the leading ``1/w^2`` tail of
+  ``sum |c_n|^2/r_n`` added in closed form (trigamma), theta on a grid refined near its
+  lowest minima, mu by bisection (floating point);
+* ``passive``: proved with ball arithmetic (python-flint arb/acb) on theta boxes that cover
+  ``[0, w_s/2]`` (the other half is the mirror image): on each box every input of ``Phi~``
+  is a Taylor model (acb_series, Lagrange remainder from the series centred on the whole
+  box), the alias sums are truncated with a proven tail enclosure (the leading
+  ``|K T_tau + T_theta|^2`` term by trigamma, the rest bounded), and ``Phi~ > 0`` is checked
+  by Sylvester's criterion (from the entry enclosures, else from Taylor models of the
+  minors); boxes that fail are split;
+* ``not passive``: at the numeric worst theta, a direction ``Delta^-1 V x`` has a provably
+  negative quadratic form (truncated sums plus the proven tails), or the loop is provably
+  unstable;
+* ``unknown`` otherwise (including the spring port at ``required_margin >= 0``: ``r_n -> 0``).
+
+Internal stability: the sampled loop (plant discretised with a ZOH enclosed by arb's matrix
+exponential, the runtime state space, the delay line) with the load fixed and with the load
+free (zero environment impedance), decided by the discrete Lyapunov inertia theorem: P
+from a float Lyapunov solve, ``P - W^T P W`` and P (or a negative direction of P) checked in
+ball arithmetic.  The runtime state space is probed in floating point
+(:meth:`synth.deploy.runtime.Controller.state_space`); each entry x is enclosed in a ball of radius
+``CONTROLLER_REL_RADIUS |x|`` (an assumed bound on the probe's rounding, not a proof of it;
+structural zeros stay exact).  The loop matrix is balanced by an exact power-of-two
+similarity first.
+
+References
+----------
+M. Fardad and B. Bamieh, "A necessary and sufficient frequency domain criterion for the
+passivity of SISO sampled-data systems", IEEE TAC 54(3), 2009.
+J. E. Colgate and G. Schenkel, "Passivity of a class of sampled-data systems: application to
+haptic interfaces", J. Robotic Systems 14(1), 1997.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+import math
+
+import numpy as np
+
+from ..model.core import Design
+
+PORTS = ("spring", "load")
+VERDICTS = ("passive", "not passive", "unknown")
+NUMERIC_ALIASES = 16           # |n| <= 16 in the numeric sums (plus the closed-form 1/w^2 tail)
+THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
+BISECTION_ITERATIONS = 26      # on mu, per theta
+PROOF_ALIASES = 8              # |n| <= 8 in the ball-arithmetic sums (plus the proven tail)
+DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not passive" proof
+PROOF_BOXES = 256              # initial theta boxes on [0, w_s/2]
+PROOF_MAX_BOXES = 6000         # give up ("unknown") beyond this many boxes
+PROOF_PREC = 106               # bits
+TAYLOR_ORDER = 5               # series length of the Taylor models on the theta boxes
+CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
+
+
+@dataclass(frozen=True)
+class SampledCertificate:
+    """Exact sampled-data passivity certificate of one port (see the module docstring).
+
+    ``margin`` [N s/m] is the numeric value of ``min_theta inf spec(Herm M(theta) + shift)``;
+    ``verdict`` is ``"passive"`` only when ``Herm M(theta) + shift - required_margin > 0`` was
+    proved with ball arithmetic on every theta box and both loops were proved stable.
+    """
+
+    port: str
+    verdict: str                    # rigorous: "passive" only when proved
+    numeric_verdict: str            # "passive"/"not passive" from the numeric margin and the
+                                    # numeric stability (floating point, not a proof)
+    margin: float                   # numeric [N s/m]
+    worst_omega: float              # [rad/s], in [0, pi f_s]
+    required_margin: float
+    stable_load_fixed: bool | None  # None: undecided
+    stable_load_free: bool | None
+    max_pole_modulus_fixed: float   # numeric
+    max_pole_modulus_free: float
+    sample_rate_hz: float
+    delay_samples: int
+    method: str
+    tolerances: dict = field(default_factory=dict)
+    proof_boxes: int = 0            # theta boxes in the proof (0: no proof attempted)
+    reason: str = ""
+
+    @property
+    def passive(self) -> bool:
+        return self.verdict == "passive"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# --- arithmetic back ends -----------------------------------------------------------------
+class _NumpyOps:
+    exp = staticmethod(np.exp)
+    conj = staticmethod(np.conj)
+    real = staticmethod(np.real)
+    imag = staticmethod(np.imag)
+    j = 1j
+
+    @staticmethod
+    def sinc(x):  # sin(x)/x
+        return np.sinc(np.asarray(x) / math.pi)
+
+
+class _ArbOps:
+    j = None
+
+    def __init__(self):
+        from flint import acb
+        self.j = acb(0, 1)
+        self._acb = acb
+
+    def exp(self, x):
+        return x.exp()
+
+    @staticmethod
+    def conj(x):
+        return x.conjugate()
+
+    @staticmethod
+    def real(x):
+        return x.real
+
+    @staticmethod
+    def imag(x):
+        return x.imag
+
+    @staticmethod
+    def sinc(x):
+        return x.sinc()
+
+
+class _SeriesOps(_ArbOps):
+    """Truncated Taylor series in t (phi = x0 + t, t real) over acb: python-flint acb_series."""
+
+    @staticmethod
+    def _map(x, f):
+        from flint import acb_series
+        if isinstance(x, acb_series):
+            return acb_series([f(c) for c in x.coeffs()] or [0], prec=x.prec)
+        return f(x)
+
+    def exp(self, x):
+        return x.exp()
+
+    @classmethod
+    def conj(cls, x):
+        from flint import acb
+        return cls._map(x, lambda c: acb(c).conjugate())
+
+    @classmethod
+    def real(cls, x):
+        from flint import acb
+        return cls._map(x, lambda c: acb(acb(c).real))
+
+    @classmethod
+    def imag(cls, x):
+        from flint import acb
+        return cls._map(x, lambda c: acb(acb(c).imag))
+
+    @staticmethod
+    def sinc(x):
+        """sinc(s) = Si(s)'/s' (no division by s; s must be linear in t, as phi/2 and phi)."""
+        from flint import acb_series
+        e = acb_series(x.coeffs(), prec=x.prec + 1)
+        return e.si().derivative() / e.derivative()
+
+
+# --- the loop at one phase phi = theta h ------------------------------------------------
+class _Loop:
+    """Everything of one design at one rate that does not depend on theta (floats)."""
+
+    def __init__(self, design: Design, sample_rate_hz: float, delay_samples: int, port: str):
+        from .discrete import discretize, zoh_plant
+
+        p = design.plant
+        self.design = design
+        self.h = 1.0 / float(sample_rate_hz)
+        self.fs = float(sample_rate_hz)
+        self.d = int(delay_samples)
+        self.shift = float(p.B_l) if port == "load" else 0.0
+        self.blocks = discretize(design, sample_rate_hz)
+        self.arch = self.blocks.architecture
+        sec = self.blocks.sections
+        # plain floats throughout (a numpy scalar times a flint series would become an array)
+        self.sos = {k: (None if v is None else
+                        tuple(float(c) for c in (v.b0, v.b1, v.b2, v.a1, v.a2)))
+                    for k, v in sec.items()}
+        self.K_imp, self.B_imp = float(self.blocks.K_imp), float(self.blocks.B_imp)
+        Phi, Gam = zoh_plant(p, sample_rate_hz)
+        self.Phi = tuple(tuple(float(x) for x in row) for row in Phi)
+        self.Gam = tuple(float(x) for x in Gam)
+        self.J_m, self.B_m, self.K, self.N = (float(v) for v in (p.J_m, p.B_m, p.K, p.N))
+        self.twopi = 2 * math.pi
+
+    def as_arb(self) -> "_Loop":
+        """A copy whose plant numbers, period and ZOH matrices are arb balls (the plant
+        floats and 1/f_s exactly, Phi and Gamma from arb's matrix exponential)."""
+        import copy
+
+        from flint import arb, arb_mat
+
+        c = copy.copy(self)
+        c.J_m, c.B_m, c.K, c.N = (arb(v) for v in (self.J_m, self.B_m, self.K, self.N))
+        c.h = 1 / arb(self.fs)
+        c.shift = arb(self.shift)
+        c.twopi = 2 * arb.pi()
+        A = arb_mat([[-c.B_m / c.J_m, -c.N / c.J_m, 1 / c.J_m], [c.K * c.N, 0, 0], [0, 0, 0]])
+        E = (A * c.h).exp()
+        c.Phi = ((E[0, 0], E[0, 1]), (E[1, 0], E[1, 1]))
+        c.Gam = (E[0, 2], E[1, 2])
+        return c
+
+    # plant at real frequency w (any back end)
+    def plant(self, w, ops):
+        s = w * ops.j
+        den = self.J_m * s * s + self.B_m * s + self.K * self.N**2
+        kn = self.K * self.N
+        return self.K * (self.J_m * s + self.B_m) / den, -kn / den, kn / den
+
+    def r(self, w):
+        """Re P11(jw) + shift, in real arithmetic (floats, numpy or arb)."""
+        x = w * w
+        kn2 = self.K * self.N**2
+        dd = (kn2 - self.J_m * x) ** 2 + self.B_m**2 * x
+        return kn2 * kn2 * self.B_m / (self.N**2 * dd) + self.shift
+
+    def controller_T(self, phi, ops):
+        """T = K/(1 - z^-d K G) at z = e^{j phi}, channels (tau_s, omega_m, theta_l, omega_l).
+
+        Written without the DOB's 1/(1 - Q), which is singular at z = 1:
+        ``K = k~ Qd/(Qd - Qn)`` so ``T = k~ Qd / ((Qd - Qn) - z^-d Qd (k~ . G))``.
+        """
+        zi = ops.exp(phi * (-ops.j))
+        z = 1 / zi
+
+        def sos(name):
+            b0, b1, b2, a1, a2 = self.sos[name]
+            return (b0 + zi * (b1 + zi * b2)) / (1 + zi * (a1 + zi * a2))
+
+        C, Cff = sos("C"), sos("C_ff")
+        if self.arch == "none":
+            nq, dq = 1, 1
+            kt, km = -C, 0
+        else:
+            b0, b1, b2, a1, a2 = self.sos["Q"]
+            Qn, Qd = b0 + zi * (b1 + zi * b2), 1 + zi * (a1 + zi * a2)
+            nq, dq = Qd, Qd - Qn
+            F = sos("F")
+            kt, km = (-C, -F) if self.arch == "dobm" else (-(C + F), 0)
+        kr = C + Cff
+        (a, b), (c, d) = self.Phi
+        g0, g1 = self.Gam
+        det = (z - a) * (z - d) - b * c
+        Gm = ((z - d) * g0 + b * g1) / det
+        Gt = (c * g0 + (z - a) * g1) / det
+        zd = 1
+        for _ in range(self.d):
+            zd = zd * zi
+        tden = dq - zd * nq * (kt * Gt + km * Gm)
+        f = nq / tden
+        return kt * f, km * f, self.K_imp * kr * f, self.B_imp * kr * f, zd
+
+    def n0_terms(self, phi, ops, T=None, imx_over_phi=None):
+        """(a0, alpha, alpha c0, Re(a0 c0), r0) at phi (phi = theta h)."""
+        h = self.h
+        th = phi / h
+        Tt, Tm, Tth, _, zd = self.controller_T(phi, ops) if T is None else T
+        P11, Pwm, P12 = self.plant(th, ops)
+        half = ops.exp(-ops.j * phi / 2) * ops.sinc(phi / 2)        # H0(j theta)/h
+        alpha = (1 - ops.exp(-ops.j * phi)) * zd
+        Y = Tt * P11 + Tm * Pwm
+        a0 = h * P12 * zd * half
+        ac0 = zd * half * (ops.j * th * Y + Tth)
+        X = P12 * zd * Tth
+        if imx_over_phi is None:
+            imx_over_phi = ops.imag(X) / phi
+        s2 = ops.sinc(phi / 2)
+        re_a0c0 = (ops.real(a0 * Y / h)
+                   + h * (-ops.real(X) * s2 * s2 / 2 + imx_over_phi * ops.sinc(phi)))
+        return a0, alpha, ac0, re_a0c0, self.r(th)
+
+    def alias_terms(self, phi, n, ops, T=None):
+        """(|A_n|^2, |c_n|^2, conj(A_n c_n), r_n) at the aliases n != 0 (any back end)."""
+        h = self.h
+        w = (phi + self.twopi * n) / h
+        Tt, Tm, Tth, _, _ = self.controller_T(phi, ops) if T is None else T
+        P11, Pwm, P12 = self.plant(w, ops)
+        jw = ops.j * w
+        A = P12 / jw
+        c = (Tt * P11 + Tm * Pwm + Tth / jw) / h
+        Ac = A * c
+        return (ops.real(A * ops.conj(A)), ops.real(c * ops.conj(c)), ops.conj(Ac), self.r(w))
+
+
+def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
+    """Phi = Gr + Gr B Gr (3x3 Hermitian) as nested lists, any back end."""
+    half = 0.5
+    B = [[re_a0c0, _cj(ac0) * half, a0 * half],
+         [ac0 * half, 0 * a0, alpha * half],
+         [_cj(a0) * half, _cj(alpha) * half, 0 * a0]]
+    G = [[g0, 0 * a0, 0 * a0], [0 * a0, g11, g12], [0 * a0, _cj(g12), g22]]
+    GB = [[sum(G[i][k] * B[k][l] for k in range(3)) for l in range(3)] for i in range(3)]
+    return [[G[i][l] + sum(GB[i][k] * G[k][l] for k in range(3)) for l in range(3)]
+            for i in range(3)]
+
+
+def _phi_tilde(h00_mu, g11, g22, g12, a0, alpha, ac0):
+    """``diag(1/g0, 1, 1) Phi diag(1/g0, 1, 1)`` (same definiteness as Phi = Gr + Gr B Gr):
+    the (0, 0) entry is ``g0^-2 Phi_00 = h00 - mu`` with h00 = r0 + Re(a0 c0) the single-
+    sinusoid entry, so r0 and Re(a0 c0), which nearly cancel at low frequency, never appear
+    apart.  Nested lists, any back end."""
+    half = 0.5
+    G = [[g11, g12], [_cj(g12), g22]]
+    b = [_cj(ac0) * half, a0 * half]                  # B_{0,1:}
+    Bp = [[0 * a0, alpha * half], [_cj(alpha) * half, 0 * a0]]
+    bG = [sum(b[k] * G[k][j] for k in range(2)) for j in range(2)]
+    GB = [[sum(G[i][k] * Bp[k][l] for k in range(2)) for l in range(2)] for i in range(2)]
+    low = [[G[i][j] + sum(GB[i][k] * G[k][j] for k in range(2)) for j in range(2)]
+           for i in range(2)]
+    return [[h00_mu, bG[0], bG[1]],
+            [_cj(bG[0]), low[0][0], low[0][1]],
+            [_cj(bG[1]), low[1][0], low[1][1]]]
+
+
+def _cj(x):
+    if isinstance(x, (np.ndarray, complex, float, int, np.generic)):
+        return np.conj(x)
+    if hasattr(x, "conjugate"):
+        return x.conjugate()
+    return _SeriesOps.conj(x)
+
+
+def _minors(P):
+    """Leading principal minors of a 3x3 Hermitian (real parts), any back end."""
+    m1 = P[0][0]
+    m2 = P[0][0] * P[1][1] - P[0][1] * P[1][0]
+    m3 = (P[0][0] * (P[1][1] * P[2][2] - P[1][2] * P[2][1])
+          - P[0][1] * (P[1][0] * P[2][2] - P[1][2] * P[2][0])
+          + P[0][2] * (P[1][0] * P[2][1] - P[1][1] * P[2][0]))
+    return m1, m2, m3
+
+
+# --- numeric margin ------------------------------------------------------------------------
+class _NumericLifted:
+    """Vectorised float evaluation on a theta grid: precomputes every mu-independent term."""
+
+    def __init__(self, loop: _Loop, phi: np.ndarray, aliases: int = NUMERIC_ALIASES):
+        from scipy.special import polygamma
+
+        ops = _NumpyOps
+        self.loop = loop
+        phi = np.asarray(phi, dtype=float)
+        self.phi = phi
+        T = loop.controller_T(phi, ops)
+        self.T = T
+        n = np.concatenate([np.arange(-aliases, 0), np.arange(1, aliases + 1)])
+        P = phi[:, None]
+        Tb = tuple(t[:, None] if isinstance(t, np.ndarray) else t for t in T)
+        self.aa, self.cc, self.ac, self.rn = loop.alias_terms(P, n[None, :], ops, T=Tb)
+        a0, alpha, ac0, re_a0c0, r0 = loop.n0_terms(phi, ops, T=T)
+        self.a0, self.alpha, self.ac0, self.re_a0c0, self.r0 = a0, alpha, ac0, re_a0c0, r0
+        # leading tail of sum |c_n|^2 / r_n: c_n ~ kappa / (h j w_n), r_n -> shift
+        kappa = (loop.K * T[0] + T[2]) / loop.h
+        t = phi / (2 * math.pi)
+        ws = 2 * math.pi / loop.h
+        tail = (polygamma(1, aliases + 1 + t) + polygamma(1, aliases + 1 - t)) / ws**2
+        self.cc_tail = np.abs(kappa) ** 2 * tail
+
+    def single_sinusoid(self) -> np.ndarray:
+        """The (0, 0) entry of Herm M + shift: the single-sinusoid Re Z_s + shift."""
+        return self.r0 + self.re_a0c0
+
+    def _B(self):
+        if getattr(self, "_Bm", None) is None:
+            m = len(self.phi)
+            B = np.zeros((m, 3, 3), dtype=complex)
+            B[:, 0, 0] = self.re_a0c0
+            B[:, 0, 1], B[:, 1, 0] = np.conj(self.ac0) / 2, self.ac0 / 2
+            B[:, 0, 2], B[:, 2, 0] = self.a0 / 2, np.conj(self.a0) / 2
+            B[:, 1, 2], B[:, 2, 1] = self.alpha / 2, np.conj(self.alpha) / 2
+            self._Bm = B
+        return self._Bm
+
+    def positive(self, mu) -> np.ndarray:
+        """Phi_mu > 0 (Sylvester), i.e. Herm M + shift - mu > 0, per theta (mu array or scalar)."""
+        mu = np.broadcast_to(np.asarray(mu, dtype=float), self.phi.shape)
+        rho = self.rn - mu[:, None]
+        shift = self.loop.shift
+        ok = (shift - mu > 0) & (self.r0 - mu > 0)   # r_n > shift for every n (Re P11 > 0)
+        rho = np.where(rho > 0, rho, np.inf)
+        G = np.zeros((len(self.phi), 3, 3), dtype=complex)
+        G[:, 0, 0] = 1.0 / np.where(self.r0 - mu > 0, self.r0 - mu, np.inf)
+        G[:, 1, 1] = np.sum(self.aa / rho, axis=1)
+        G[:, 2, 2] = (np.sum(self.cc / rho, axis=1)
+                      + self.cc_tail / np.where(shift - mu > 0, shift - mu, np.inf))
+        G[:, 1, 2] = np.sum(self.ac / rho, axis=1)
+        G[:, 2, 1] = np.conj(G[:, 1, 2])
+        P = G + G @ self._B() @ G
+        m1 = P[:, 0, 0].real
+        m2 = (P[:, 0, 0] * P[:, 1, 1] - P[:, 0, 1] * P[:, 1, 0]).real
+        m3 = np.linalg.det(P).real
+        return ok & (m1 > 0) & (m2 > 0) & (m3 > 0)
+
+    def margins(self, iters: int = BISECTION_ITERATIONS) -> np.ndarray:
+        """inf spec(Herm M(theta) + shift) per theta, by bisection on mu (floats)."""
+        top_v = np.minimum(self.single_sinusoid(), self.loop.shift)
+        scale = max(1.0, float(np.max(np.abs(top_v))))
+        hi = top_v - 1e-12 * scale
+        top = self.positive(hi)
+        lo = hi - scale
+        for _ in range(60):
+            bad = ~self.positive(lo)
+            if not bad.any():
+                break
+            lo = np.where(bad, hi - 4 * (hi - lo), lo)
+        for _ in range(iters):
+            mid = 0.5 * (lo + hi)
+            ok = self.positive(mid)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        return np.where(top, top_v, lo)
+
+
+def _phi_grid(points: int) -> np.ndarray:
+    """phi = theta h on (0, pi]: geometric near 0 and linear above."""
+    lin = np.linspace(0.0, math.pi, points // 2 + 1)[1:]
+    geo = np.geomspace(1e-5, lin[0], points - len(lin), endpoint=False)
+    return np.concatenate([geo, lin])
+
+
+def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, port: str = "load",
+                   *, aliases: int = NUMERIC_ALIASES, points: int = THETA_POINTS,
+                   refine: int = 4, zoom: int = 3):
+    """Numeric ``min_theta inf spec(Herm M(theta) + shift)`` (floats, see the module docstring).
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+        f_s [Hz].
+    delay_samples : int
+        Whole samples of delay before the ZOH.
+    port : {"load", "spring"}
+    aliases : int
+        Alias sums over ``1 <= |n| <= aliases`` plus the closed-form leading tail.
+    points : int
+        theta grid on (0, w_s/2] (geometric near 0, linear above).
+    refine, zoom : int
+        Around the ``refine`` lowest local minima of the grid the search zooms ``zoom``
+        times on 32-point sub-grids.
+
+    Returns
+    -------
+    (margin, worst_omega) : tuple of float
+        [N s/m] and [rad/s].
+    """
+    loop = _Loop(design, sample_rate_hz, delay_samples, port)
+    phi = _phi_grid(points)
+    m = _NumericLifted(loop, phi, aliases).margins()
+    k = len(phi)
+    local = [i for i in range(k)
+             if (i == 0 or m[i] <= m[i - 1]) and (i == k - 1 or m[i] <= m[i + 1])]
+    local = sorted(local, key=lambda i: m[i])[:refine]
+    brackets = [(phi[max(i - 1, 0)], phi[min(i + 1, k - 1)]) for i in local]
+    best_i = int(np.argmin(m))
+    best, best_phi = float(m[best_i]), float(phi[best_i])
+    for _ in range(zoom):
+        sub = np.concatenate([np.linspace(lo, hi, 32) for lo, hi in brackets])
+        ms = _NumericLifted(loop, sub, aliases).margins()
+        nb = []
+        for j in range(len(brackets)):
+            seg, mseg = sub[32 * j:32 * j + 32], ms[32 * j:32 * j + 32]
+            i = int(np.argmin(mseg))
+            if mseg[i] < best:
+                best, best_phi = float(mseg[i]), float(seg[i])
+            nb.append((seg[max(i - 1, 0)], seg[min(i + 1, 31)]))
+        brackets = nb
+    return best, best_phi / loop.h
+
+
+# --- brute force (independent cross-check) --------------------------------------------------
+def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int, omega: float,
+                       aliases: int, port: str = "load") -> np.ndarray:
+    """The (2N+1)x(2N+1) section of the lifted operator M(theta) + shift at theta = omega.
+
+    Built entry by entry from its definition (no rank structure used):
+    ``M_mn = delta_mn (P11(j w_m) + shift) + P12(j w_m) H0(j w_m) z^-d T(z) P21(j w_n) / h``,
+    ``T`` from :func:`synth.deploy.discrete.discrete_controller_response` and the ZOH plant.
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+        f_s [Hz].
+    delay_samples : int
+    omega : float
+        theta [rad/s].
+    aliases : int
+        N: rows and columns n = -N..N (alias frequencies ``omega + n w_s``).
+    port : {"load", "spring"}
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex (2N+1, 2N+1) [N s/m]; row/column N is the fundamental.
+    """
+    from .discrete import discrete_controller_response, discretize, zoh_plant
+
+    p = design.plant
+    h = 1.0 / sample_rate_hz
+    blocks = discretize(design, sample_rate_hz)
+    ch = discrete_controller_response(blocks, np.array([omega]))
+    Kz = np.array([complex(ch[k][0]) for k in ("tau_s", "omega_m", "theta_l", "omega_l")])
+    z = np.exp(1j * omega * h)
+    (a, b), (c, d) = zoh_plant(p, sample_rate_hz)[0]
+    g0, g1 = zoh_plant(p, sample_rate_hz)[1]
+    det = (z - a) * (z - d) - b * c
+    G = np.array([(c * g0 + (z - a) * g1) / det, ((z - d) * g0 + b * g1) / det, 0.0, 0.0])
+    zd = z ** (-delay_samples)
+    T = Kz / (1.0 - zd * (Kz @ G))
+    n = np.arange(-aliases, aliases + 1)
+    w = omega + n * 2 * math.pi / h
+    s = 1j * w
+    den = p.J_m * s**2 + p.B_m * s + p.K * p.N**2
+    P11 = p.K * (p.J_m * s + p.B_m) / den
+    P12 = p.K * p.N / den
+    P21 = np.vstack([P11, -p.K * p.N / den, 1.0 / s, np.ones_like(s)])
+    H0 = (1 - np.exp(-s * h)) / s
+    a_ = P12 * H0 * zd
+    c_ = (T @ P21) / h
+    shift = p.B_l if port == "load" else 0.0
+    return np.diag(P11 + shift) + np.outer(a_, c_)
+
+
+def brute_force_margin(design: Design, sample_rate_hz: float, delay_samples: int, aliases: int,
+                       port: str = "load", points: int = 400, omega=None) -> tuple:
+    """min over theta of lambda_min(Herm of :func:`truncated_operator`).
+
+    A principal section of the lifted operator, so it decreases to the exact margin as
+    ``aliases`` grows (an independent cross-check).
+
+    Parameters
+    ----------
+    design, sample_rate_hz, delay_samples, aliases, port
+        As in :func:`truncated_operator`.
+    points : int
+        theta grid (ignored when ``omega`` is given).
+    omega : float or array, optional
+        The theta values [rad/s] to use instead of the grid.
+
+    Returns
+    -------
+    (margin, worst_omega) : tuple of float
+    """
+    h = 1.0 / sample_rate_hz
+    om = _phi_grid(points) / h if omega is None else np.atleast_1d(omega)
+    best = (math.inf, math.nan)
+    for w in om:
+        M = truncated_operator(design, sample_rate_hz, delay_samples, float(w), aliases, port)
+        lam = float(np.linalg.eigvalsh(0.5 * (M + M.conj().T))[0])
+        if lam < best[0]:
+            best = (lam, float(w))
+    return best
+
+
+# --- ball arithmetic -----------------------------------------------------------------------
+def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
+    """Truncated alias sums (g11, g22, g12) over 1 <= |n| <= aliases in ball arithmetic,
+    or None if some r_n - mu is not provably positive."""
+    from flint import acb, arb
+
+    ops = _ArbOps()
+    g11, g22, g12 = arb(0), arb(0), acb(0)
+    for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
+        aa, cc, ac, rn = al.alias_terms(phi, n, ops, T=T)
+        rho = rn.real - mu
+        if not rho > 0:
+            return None
+        g11 += aa.real / rho
+        g22 += cc.real / rho
+        g12 += ac / rho
+    return g11, g22, g12
+
+
+def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
+    """The phi-dependent inputs of the 3x3 test at phi (point acb or series):
+    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00]
+    (g.. the sums over 1 <= |n| <= aliases)."""
+    T = al.controller_T(phi, ops)
+    a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
+    g11 = g22 = g12 = 0
+    for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
+        aa, cc, ac, rn = al.alias_terms(phi, n, ops, T=T)
+        inv = 1 / (ops.real(rn) - mu)
+        g11 = g11 + ops.real(aa) * inv
+        g22 = g22 + ops.real(cc) * inv
+        g12 = g12 + ac * inv
+    re_a0c0, r0 = ops.real(re_a0c0), ops.real(r0)
+    return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0]
+
+
+def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool):
+    """The inputs of the 3x3 test as Taylor series in t (phi = x0 + t), once at the point x0
+    and once with the whole box as centre (for the Lagrange remainder).  x0 > 0.
+
+    ``near0``: the box series of g = Im X/phi is taken from the series of X over [0, hi]:
+    g^(i)(xi)/i! = (i+1) int_0^1 s^i Im X_(i+1)(s xi) ds lies in the hull of the (i+1)-th
+    coefficient of Im X over [0, xi] (X(0) is real), so no division by a box near 0."""
+    from flint import acb, acb_series, arb
+
+    ops = _SeriesOps()
+    outs = []
+    for centre in (acb(x0), acb(box)):
+        ph = acb_series([centre, 1], prec=order)
+        T = al.controller_T(ph, ops)
+        if near0 and centre is not None and outs:
+            hi = math.nextafter(float(box.upper()), math.inf)    # [0, hi] covers the box
+            c0 = acb(arb(0.5 * hi, 0.5 * hi))
+            ph1 = acb_series([c0, 1], prec=order + 1)
+            T1 = al.controller_T(ph1, ops)
+            X1 = ops.imag(al.plant(ph1 / al.h, ops)[2] * T1[4] * T1[2])
+            cs = X1.coeffs()[1:]
+            imx = acb_series((cs + [acb(0)] * order)[:order], prec=order)
+        else:
+            X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
+            imx = ops.imag(X) / ph
+        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx))
+    return outs
+
+
+def _taylor_enclose(s_point, s_box, t):
+    """sum_{i<n-1} c_i(x0) t^i + c_{n-1}(box) t^{n-1} for series of length n (acb)."""
+    from flint import acb
+
+    cp, cb = s_point.coeffs(), s_box.coeffs()
+    n = max(s_point.prec, 1)
+    cp = cp + [acb(0)] * (n - len(cp))
+    cb = cb + [acb(0)] * (n - len(cb))
+    out = acb(0)
+    for i in range(n - 1, -1, -1):       # Horner in the ball t
+        out = out * t + (cb[i] if i == n - 1 else cp[i])
+    return out
+
+
+def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
+                      order: int = 4) -> bool:
+    """True if Herm M(theta) + shift - mu > 0 is proved on phi in [lo, hi] (lo >= 0) with
+    Taylor models of order ``order`` of every input of the 3x3 test: each input q is enclosed
+    by ``sum_{i<k-1} q_i(x0) t^i + q_{k-1}(box) t^{k-1}`` (Lagrange remainder: the last series
+    coefficient with the whole box as centre), t in [lo - x0, hi - x0]; the tails added as
+    balls.  The minors of ``Phi~`` are then enclosed from the entry enclosures, and if that
+    fails, as Taylor models themselves (series arithmetic through ``Phi~``, which removes
+    the dependency between entries).  Near phi = 0 the remainder of Im X/phi comes from X
+    over [0, hi] (:func:`_series_terms`)."""
+    from flint import acb, acb_series, arb, ctx
+
+    mu_b = arb(mu)
+    rho_min = al.shift - mu_b
+    if not rho_min > 0:
+        return False
+    x0 = 0.5 * (lo + hi)
+    # radius rounded up: the ball [x0 - r, x0 + r] covers [lo, hi] (adjacent boxes overlap)
+    r = math.nextafter(max(hi - x0, x0 - lo), math.inf)
+    box = arb(x0, r)
+    old_cap = ctx.cap
+    ctx.cap = max(old_cap, order + 2)
+    try:
+        point, boxed = _series_terms(al, x0, box, order, mu_b, aliases,
+                                     near0=lo < 4 * (hi - lo))
+    except ValueError:              # a denominator series whose leading ball contains 0
+        return False
+    finally:
+        ctx.cap = old_cap
+    t = arb(0, r)
+
+    def enclose(sp, sb):
+        if not isinstance(sp, acb_series):
+            return acb(sb)
+        return _taylor_enclose(sp, sb, t)
+
+    # tails from the enclosures of T over the box, added as balls to the constant terms
+    T_enc = [enclose(sp, sb) for sp, sb in zip(point[8:11], boxed[8:11])]
+    tails = _tails(al, T_enc, aliases, rho_min, phi=box)
+    if tails is None:
+        return False
+    # (1) Taylor models of the entries, then the minors in ball arithmetic
+    enc = [enclose(sp, sb) for sp, sb in zip(point, boxed)]
+    a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = enc
+    g11, g22, g12 = (g + tt for g, tt in zip((acb(g11.real), acb(g22.real), g12), tails))
+    P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
+    if all(m.real > 0 for m in _minors(P)):
+        return True
+    # (2) Taylor models of the minors themselves (no dependency between the entries)
+    ops = _SeriesOps()
+    minors = []
+    for prims in (point, boxed):
+        a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = prims
+        g11, g22 = ops.real(g11) + tails[0], ops.real(g22) + tails[1]
+        g12 = g12 + tails[2]
+        P = _phi_tilde(ops.real(h00) - mu_b, g11, g22, g12, a0, alpha, ac0)
+        minors.append([ops.real(m) for m in _minors(P)])
+    return all(enclose(mp, mb).real > 0 for mp, mb in zip(*minors))
+
+
+def _tails(al: _Loop, T, aliases: int, rho_min, phi=None):
+    """Enclosures of the alias sums' tails |n| > aliases: (t11, t22, t12) as acb balls.
+
+    For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n| (plant
+    bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta), ``h j w c_n = kappa + delta_n`` with
+    the leading alias gain ``kappa = K T_tau + T_theta`` and
+    ``delta_n = -T_tau K^2 N^2/den + T_wm j w P_wm``, ``|delta_n| <= Dd(Omega)``,
+    ``0 <= r_n - shift <= K^2 B_m/(J_m^2 beta^2 w^4)``, ``sum_{|n|>N} 1/w_n^2 = S2`` (trigamma,
+    enclosed over ``phi``; without ``phi`` bounded by ``2/(w_s^2 (N - 1/2))``).  Then
+    ``t22 = |kappa|^2 S2/(h^2 rho_inf) + [-R, R]``, and t11, t12 by the cruder ``C/|w|`` bounds
+    (Cauchy-Schwarz for the cross sum)."""
+    from flint import acb, arb
+
+    ws = al.twopi / al.h
+    Om = arb(aliases + 0.5) * ws
+    J, B, K, N = al.J_m, al.B_m, al.K, al.N
+    beta = 1 - K * N * N / (J * Om * Om)
+    if not beta > 0:
+        return None
+    kappa = abs(K * acb(T[0]) + acb(T[2]))
+    Tt, Tw = (abs(acb(t)) for t in T[:2])
+    Dd = Tt * K * K * N * N / (J * beta * Om * Om) + Tw * K * N / (J * beta * Om)
+    Cc = (kappa + Dd) / al.h
+    Ca = K * N / (J * beta * Om * Om)
+    tau = 2 / (ws * ws * (arb(aliases) - 0.5))
+    if phi is None:
+        S2 = _halfball(tau)
+    else:
+        t = acb(phi) / al.twopi
+        S2 = ((acb(aliases + 1) + t).polygamma(1) + (acb(aliases + 1) - t).polygamma(1)).real
+        S2 = S2 / (ws * ws)
+        S2 = arb(S2.mid(), S2.rad()) if S2.upper() < tau else _halfball(tau)
+    eps = K * K * B / (J * J * beta * beta * Om ** 4)       # r_n - shift, |n| > N
+    R = ((2 * kappa * Dd + Dd * Dd) / (al.h * al.h * rho_min)
+         + Cc * Cc * eps / (rho_min * rho_min)) * S2.upper()
+    t22 = kappa * kappa * S2 / (al.h * al.h * rho_min) + arb(0, R.upper())
+    t11, t12 = (x * tau / rho_min for x in (Ca * Ca, Ca * Cc))
+    return (acb(_halfball(t11)), acb(t22), acb(arb(0, 1), arb(0, 1)) * t12.upper())
+
+
+def _halfball(t):
+    """The interval [0, t] for an arb t >= 0."""
+    from flint import arb
+    u = t.upper()
+    return arb(u / 2, u / 2)
+
+
+def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PROOF_BOXES,
+           max_boxes: int = PROOF_MAX_BOXES, order: int = TAYLOR_ORDER):
+    """Branch and bound over phi in [0, pi].  Returns (proved, boxes_used, failing_phi)."""
+    from flint import ctx
+
+    old = ctx.prec
+    ctx.prec = PROOF_PREC
+    try:
+        al = loop.as_arb()
+        edges = list(np.linspace(0, math.pi, boxes + 1))
+        edges[-1] = math.nextafter(math.pi, 4.0)        # cover pi itself
+        stack = [(edges[i], edges[i + 1]) for i in range(boxes)][::-1]
+        used = 0
+        while stack:
+            lo, hi = stack.pop()
+            used += 1
+            if used > max_boxes:
+                return False, used, 0.5 * (lo + hi)
+            if _box_check_taylor(al, lo, hi, mu, aliases, order):
+                continue
+            if hi - lo < 1e-9:
+                return False, used, 0.5 * (lo + hi)
+            mid = 0.5 * (lo + hi)
+            stack += [(mid, hi), (lo, mid)]
+        return True, used, None
+    finally:
+        ctx.prec = old
+
+
+def _disprove(loop: _Loop, phi: float, mu: float, aliases: int = DISPROOF_ALIASES) -> bool:
+    """True if ``Herm M(theta) + shift - mu`` at phi = theta h has a provably negative direction.
+
+    The direction is ``Delta^-1 V x`` with x the float eigenvector of the most negative
+    eigenvalue of Phi; its quadratic form ``x^* Phi x`` is enclosed with the truncated sums
+    plus the proven tails and must be provably negative."""
+    from flint import acb, arb, ctx
+
+    old = ctx.prec
+    ctx.prec = PROOF_PREC
+    try:
+        al = loop.as_arb()
+        ops = _ArbOps()
+        mu = arb(mu)
+        ph = acb(arb(phi))
+        T = al.controller_T(ph, ops)
+        a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(ph, ops, T=T)
+        if (r0.real + re_a0c0.real - mu) < 0:
+            return True                      # e_0: the single sinusoid already
+        rho0, rho_min = r0.real - mu, al.shift - mu
+        sums = _arb_sums(al, ph, mu, aliases, T)
+        if sums is None or not (rho0 > 0 and rho_min > 0):
+            return False
+        tails = _tails(al, T[:3], aliases, rho_min, phi=arb(phi))
+        if tails is None:
+            return False
+        g11, g22, g12 = (acb(g) + t for g, t in zip(sums, tails))
+        P = _phi_matrix(acb(1 / rho0), g11, g22, g12, a0, alpha, ac0, acb(re_a0c0.real))
+        Pm = np.array([[complex(acb(x).mid()) for x in row] for row in P])
+        lam, vec = np.linalg.eigh(0.5 * (Pm + Pm.conj().T))
+        x = [acb(complex(v)) for v in vec[:, 0]]
+        q = sum((x[i].conjugate() * P[i][k] * x[k] for i in range(3) for k in range(3)), acb(0))
+        return bool(q.real < 0)
+    finally:
+        ctx.prec = old
+
+
+# --- internal stability --------------------------------------------------------------------
+def _arb_pd(S) -> bool:
+    """True if the symmetric arb matrix S (nested lists) is provably positive definite
+    (Cholesky in ball arithmetic: every pivot provably > 0)."""
+    n = len(S)
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = S[j][j] - sum((L[j][k] * L[j][k] for k in range(j)), 0 * S[j][j])
+        if not d > 0:
+            return False
+        L[j][j] = d.sqrt()
+        for i in range(j + 1, n):
+            L[i][j] = (S[i][j] - sum((L[i][k] * L[j][k] for k in range(j)), 0 * S[i][j])) / L[j][j]
+    return True
+
+
+def _lyapunov_stability(W, Wf) -> bool | None:
+    """Discrete Lyapunov inertia test of the arb matrix W (float copy Wf).
+
+    P solves ``Wf^T P Wf - P = -I`` in floats (taken as exact); if ``Q = P - W^T P W`` is
+    provably positive definite, W has no eigenvalue on the unit circle and as many outside
+    it as P has negative eigenvalues (inertia theorem): stable iff P is provably PD,
+    unstable if a vector gives a provably negative ``x^T P x``.  ``None``: undecided."""
+    from flint import arb
+    from scipy.linalg import solve_discrete_lyapunov
+
+    n = Wf.shape[0]
+    try:
+        Pf = solve_discrete_lyapunov(Wf.T, np.eye(n))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    Pf = 0.5 * (Pf + Pf.T)
+    if not np.all(np.isfinite(Pf)):
+        return None
+    P = [[arb(float(Pf[i, k])) for k in range(n)] for i in range(n)]
+    Wl = [[W[i, k] for k in range(n)] for i in range(n)]
+    PW = [[sum((P[i][m] * Wl[m][k] for m in range(n)), arb(0)) for k in range(n)] for i in range(n)]
+    Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0)) for k in range(n)]
+         for i in range(n)]
+    if not _arb_pd(Q):
+        return None
+    if _arb_pd(P):
+        return True
+    lam, vec = np.linalg.eigh(Pf)
+    x = [arb(float(v)) for v in vec[:, 0]]
+    q = sum((x[i] * P[i][k] * x[k] for i in range(n) for k in range(n)), arb(0))
+    return False if q < 0 else None
+
+
+def _loop_matrix_arb(loop: _Loop, free: bool):
+    """Closed sampled loop (arb_mat) with the load fixed or free, and its float copy."""
+    from dataclasses import replace as _replace
+
+    from flint import arb, arb_mat
+
+    from ..model.plant_ss import FREE, plant_matrices
+    from .runtime import Controller
+
+    b = loop.blocks
+    ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, loop.d)
+    Ac, Bc, Cc, Dc = ctrl.state_space()           # only the sections in use
+    Cc, Dc = Cc[0], Dc[0]
+    p = loop.design.plant
+    if free:
+        Ap, Bp, out = plant_matrices(p, FREE)
+        Bu = Bp[:, 0]
+        n = Ap.shape[0]
+        Cy = np.zeros((4, n))
+        Cy[0] = out["tau_s"][0]
+        Cy[1, 1] = Cy[2, 2] = Cy[3, 3] = 1.0
+    else:
+        Ap = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+        Bu = np.array([1.0 / p.J_m, 0.0])
+        n = 2
+        Cy = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    # exact-input plant: entries of Ap, Bu are sums/products of the plant floats; enclose them
+    J, Bm, K, N, Jl, Bl = (arb(v) for v in (p.J_m, p.B_m, p.K, p.N, p.J_l, p.B_l))
+    if free:
+        Aa = [[0, 1, 0, 0], [-N * K * N / J, -Bm / J, -N * K / J, 0], [0, 0, 0, 1],
+              [-K * N / Jl, 0, -K / Jl, -Bl / Jl]]
+        Ba = [0, 1 / J, 0, 0]
+    else:
+        Aa = [[-Bm / J, -N / J], [K * N, 0]]
+        Ba = [1 / J, 0]
+    if not np.allclose(np.array([[float(arb(x).mid()) for x in r] for r in Aa]), Ap, rtol=1e-12,
+                       atol=0):
+        raise RuntimeError("internal: plant matrix of the stability test disagrees with closedloop")
+    M = arb_mat(n + 1, n + 1)
+    hh = 1 / arb(loop.fs)
+    for i in range(n):
+        for k in range(n):
+            M[i, k] = arb(Aa[i][k]) * hh
+        M[i, n] = arb(Ba[i]) * hh
+    E = M.exp()
+    nc, d = Ac.shape[0], loop.d
+    tot = n + nc + d
+
+    def ball(x):
+        # probe rounding: a few hundred ulps of the entry (structural zeros stay exact zeros)
+        return arb(float(x), CONTROLLER_REL_RADIUS * abs(float(x)))
+
+    Acb = [[ball(Ac[i, k]) for k in range(nc)] for i in range(nc)]
+    Bcb = [[ball(Bc[i, k]) for k in range(4)] for i in range(nc)]
+    Ccb = [ball(v) for v in Cc]
+    Dcb = [ball(v) for v in Dc]
+    # y = Cy x_p (exact 0/1 or K, K N entries)
+    Cya = [[arb(0)] * n for _ in range(4)]
+    if free:
+        Cya[0][0], Cya[0][2] = K * N, K
+        Cya[1][1] = Cya[2][2] = Cya[3][3] = arb(1)
+    else:
+        Cya[0][1] = arb(1)
+        Cya[1][0] = arb(1)
+    u_row = ([sum((Dcb[j] * Cya[j][k] for j in range(4)), arb(0)) for k in range(n)]
+             + Ccb + [arb(0)] * d)
+    W = arb_mat(tot, tot)
+    for i in range(n):
+        for k in range(n):
+            W[i, k] = E[i, k]
+    for i in range(nc):
+        for k in range(n):
+            W[n + i, k] = sum((Bcb[i][j] * Cya[j][k] for j in range(4)), arb(0))
+        for k in range(nc):
+            W[n + i, n + k] = Acb[i][k]
+    if d == 0:
+        for i in range(n):
+            for k in range(tot):
+                W[i, k] = W[i, k] + E[i, n] * u_row[k]
+    else:
+        for i in range(n):
+            W[i, n + nc + d - 1] = E[i, n]
+        for k in range(tot):
+            W[n + nc, k] = u_row[k]
+        for i in range(1, d):
+            W[n + nc + i, n + nc + i - 1] = arb(1)
+    Wf = np.array([[float(W[i, k].mid()) for k in range(tot)] for i in range(tot)])
+    # exact power-of-two balancing (a similarity: same eigenvalues, tighter charpoly balls)
+    from scipy.linalg import matrix_balance
+
+    _, (sc, _perm) = matrix_balance(Wf, permute=False, separate=True)
+    for i in range(tot):
+        for k in range(tot):
+            if sc[i] != sc[k]:
+                W[i, k] = W[i, k] * (arb(float(sc[k])) / arb(float(sc[i])))
+    return W, Wf
+
+
+def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int, free: bool):
+    """Internal stability of the sampled loop with the load fixed or free.
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+    delay_samples : int
+    free : bool
+        True: the load free (zero environment impedance; states theta_m, omega_m, x_l,
+        omega_l); False: the load fixed (omega_m, tau_s).
+
+    Returns
+    -------
+    (stable, max_pole_modulus) : tuple
+        ``stable`` True/False proved by the Lyapunov inertia test in ball arithmetic, None
+        if undecided; the pole modulus is numeric (floating-point eigenvalues).
+    """
+    from flint import ctx
+
+    loop = _Loop(design, sample_rate_hz, delay_samples, "load")
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        W, Wf = _loop_matrix_arb(loop, free)
+        Wb = np.array([[float(W[i, k].mid()) for k in range(Wf.shape[0])]
+                       for i in range(Wf.shape[0])])
+        ok = _lyapunov_stability(W, Wb)
+    finally:
+        ctx.prec = old
+    rho = float(np.max(np.abs(np.linalg.eigvals(Wf)))) if Wf.size else 0.0
+    return ok, rho
+
+
+# --- the certificate ---------------------------------------------------------------------
+def _method(aliases, proof_aliases, points) -> str:
+    return (f"exact lifted frequency response (Fardad-Bamieh), Herm M(theta) = diag + rank 2 "
+            f"reduced to a 3x3 Gram test; margin numeric: alias sums |n| <= {aliases} + "
+            f"closed-form 1/w^2 tail, {points} theta points + 3 zooms on the 4 lowest minima, "
+            f"bisection on mu (floating point); verdict 'passive' proved in arb ball "
+            f"arithmetic on theta boxes covering [0, w_s/2] (order-{TAYLOR_ORDER} Taylor models, "
+            f"|n| <= {proof_aliases} + proven tail bound, Sylvester); 'not passive' from a "
+            f"provably negative direction at the worst theta (|n| <= {DISPROOF_ALIASES} + "
+            f"tail); stability load fixed and free by a Lyapunov inertia test in arb (ZOH by "
+            f"arb matrix exponential, runtime state space probed in floats, enclosed at "
+            f"relative {CONTROLLER_REL_RADIUS:g})")
+
+
+def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: int,
+                        port: str = "load", required_margin: float = 0.0, *,
+                        prove: bool = True, aliases: int = NUMERIC_ALIASES,
+                        points: int = THETA_POINTS, proof_aliases: int = PROOF_ALIASES,
+                        max_boxes: int = PROOF_MAX_BOXES) -> SampledCertificate:
+    """Exact sampled-data passivity of one port of ``design`` at ``sample_rate_hz``.
+
+    Parameters
+    ----------
+    design : Design
+        The design; its controller is discretised by :func:`synth.deploy.discrete.discretize`
+        (the runtime sections, default options).
+    sample_rate_hz : float
+        Sample rate f_s [Hz].
+    delay_samples : int
+        Whole samples of computation delay d >= 0 before the ZOH.
+    port : {"load", "spring"}
+        Port; the load port adds B_l (``J_l s`` is lossless).
+    required_margin : float
+        Required ``inf spec(Herm M + shift)`` [N s/m].
+    prove : bool
+        Run the ball-arithmetic proof (needed for the verdict "passive"); without it the
+        verdict is never "passive".
+    aliases, points, proof_aliases, max_boxes : int
+        Alias truncation of the numeric sums, theta grid size, alias truncation of the
+        proven sums, and the proof's budget of theta boxes (beyond it: "unknown").
+
+    Returns
+    -------
+    SampledCertificate
+
+    References
+    ----------
+    Fardad & Bamieh, IEEE TAC 54(3), 2009; docs/sampled-data.md.
+    """
+    if port not in PORTS:
+        raise ValueError(f"port must be one of {PORTS}")
+    if delay_samples < 0 or int(delay_samples) != delay_samples:
+        raise ValueError("delay_samples must be a non-negative integer")
+    delay_samples = int(delay_samples)
+    tol = {"numeric_aliases": aliases, "theta_points": points, "proof_aliases": proof_aliases,
+           "proof_prec_bits": PROOF_PREC, "taylor_order": TAYLOR_ORDER,
+           "proof_max_boxes": max_boxes, "disproof_aliases": DISPROOF_ALIASES,
+           "controller_rel_radius": CONTROLLER_REL_RADIUS,
+           "bisection_iterations": BISECTION_ITERATIONS}
+    st_fixed, rho_fixed = sampled_stability(design, sample_rate_hz, delay_samples, free=False)
+    st_free, rho_free = sampled_stability(design, sample_rate_hz, delay_samples, free=True)
+    method = _method(aliases, proof_aliases, points)
+    common = dict(port=port, required_margin=float(required_margin),
+                  stable_load_fixed=st_fixed, stable_load_free=st_free,
+                  max_pole_modulus_fixed=rho_fixed, max_pole_modulus_free=rho_free,
+                  sample_rate_hz=float(sample_rate_hz), delay_samples=delay_samples,
+                  method=method, tolerances=tol)
+    if design.gains.B_imp != 0:
+        return SampledCertificate(
+            verdict="not passive", numeric_verdict="not passive", margin=-math.inf,
+            worst_omega=math.nan, reason=(
+                "B_imp != 0: the runtime samples omega_l directly (no anti-alias filter), so "
+                "c_n does not decay and the lifted Hermitian part is unbounded below "
+                "(docs/sampled-data.md, 'Direct velocity sampling')"), **common)
+    loop = _Loop(design, sample_rate_hz, delay_samples, port)
+    margin, w_worst = numeric_margin(design, sample_rate_hz, delay_samples, port,
+                                         aliases=aliases, points=points)
+    reasons = []
+    if st_fixed is False or st_free is False:
+        which = [k for k, v in (("load fixed", st_fixed), ("load free", st_free)) if v is False]
+        reasons.append(f"sampled loop unstable ({', '.join(which)}; max |pole| "
+                       f"{max(rho_fixed, rho_free):.6g})")
+        verdict = "not passive"
+    else:
+        verdict = "unknown"
+    boxes = 0
+    if verdict == "unknown":
+        if required_margin >= loop.shift:
+            reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} N s/m, the "
+                           f"limit of the diagonal (inf spec <= shift): not decidable here")
+            if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin):
+                verdict = "not passive"
+        elif margin < required_margin:
+            if _disprove(loop, w_worst * loop.h, required_margin):
+                verdict = "not passive"
+                reasons.append(f"margin {margin:.6g} < {required_margin:g} N s/m at "
+                               f"{w_worst:.6g} rad/s (an input direction with a provably "
+                               f"negative quadratic form there, tails included)")
+            else:
+                reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} N s/m but "
+                               f"no provably negative direction was found")
+        elif prove and st_fixed and st_free:
+            ok, boxes, bad = _prove(loop, required_margin, proof_aliases, max_boxes=max_boxes)
+            if ok:
+                verdict = "passive"
+            else:
+                reasons.append(f"ball-arithmetic proof failed near {bad / loop.h:.6g} rad/s "
+                               f"after {boxes} boxes")
+        elif not prove:
+            reasons.append("proof not run (prove=False): numeric evidence only")
+        else:
+            reasons.append("stability undecided")
+    stable_num = max(rho_fixed, rho_free) < 1.0 - 1e-9
+    numeric_verdict = "passive" if (stable_num and margin >= required_margin) else "not passive"
+    return SampledCertificate(verdict=verdict, numeric_verdict=numeric_verdict,
+                              margin=float(margin), worst_omega=float(w_worst),
+                              proof_boxes=boxes,
+                              reason="; ".join(reasons), **common)
+
+
+# --- time-domain cross-check -----------------------------------------------------------------
+def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: int, omegas,
+                        amplitudes, *, port: str = "load", window_s: float = 1.0,
+                        settle_s: float | None = None, nodes: int = 16) -> float:
+    """Mean power [W] into the port for the imposed velocity ``v = Re sum_k V_k e^{j w_k t}``.
+
+    An independent time-domain run: the runtime controller (:class:`synth.deploy.runtime.Controller`,
+    its own difference equations, ``delay_samples`` queue) at its sample instants, against the
+    continuous plant (w_m, tau_s) solved exactly between samples (the response to each
+    exponential of v in closed form, the held command through ``expm``), the port power
+    ``(B_l v + tau_s) v`` (load) or ``tau_s v`` (spring) integrated by ``nodes``-point
+    Gauss-Legendre per sample interval and averaged over ``window_s`` (a whole number of
+    samples; the mean is exact when every ``w_k`` is a multiple of ``2 pi / window_s``, e.g.
+    whole hertz for 1 s) after ``settle_s`` (default: 14 time constants
+    of the slowest pole of the sampled loop with the load fixed).  Starts at rest; the
+    lossless ``J_l v'`` term has zero mean and is left out.
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+    delay_samples : int
+    omegas : array of float
+        Tone frequencies w_k [rad/s] (any sign; e^{j w_k t}).
+    amplitudes : array of complex
+        V_k [m/s].
+    port : {"load", "spring"}
+    window_s : float
+        Averaging window [s].
+    settle_s : float, optional
+        Time discarded first [s].
+    nodes : int
+        Gauss-Legendre nodes per sample interval (more for tones far above Nyquist).
+
+    Returns
+    -------
+    float
+        Mean power into the port [W]; with ``V`` the alias vector of one theta this is
+        ``V^* Herm(M(theta) + shift) V / 2``.
+    """
+    from scipy.linalg import expm
+
+    from .discrete import discretize
+    from .runtime import Controller
+
+    p = design.plant
+    h = 1.0 / sample_rate_hz
+    w = np.asarray(omegas, dtype=float)
+    V = np.asarray(amplitudes, dtype=complex)
+    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+    bu = np.array([1.0 / p.J_m, 0.0])
+    ev = np.array([0.0, p.K])
+    # particular solution of x' = A x + e v for each exponential: X_k e^{j w_k t}
+    Xk = np.array([np.linalg.solve(1j * wk * np.eye(2) - A, ev) * Vk for wk, Vk in zip(w, V)])
+
+    g, gw = np.polynomial.legendre.leggauss(nodes)
+    tau = 0.5 * h * (g + 1)
+    wq = 0.5 * h * gw
+
+    def flow(t):
+        E = expm(np.block([[A, bu[:, None]], [np.zeros((1, 3))]]) * t)
+        return E[:2, :2], E[:2, 2]
+
+    Phi, Gam = flow(h)
+    flows = [flow(t) for t in tau]
+    E_nodes = np.array([f[0] for f in flows])          # (nodes, 2, 2)
+    G_nodes = np.array([f[1] for f in flows])          # (nodes, 2)
+    rot_tau = np.exp(1j * np.outer(tau, w))            # e^{j w tau_i}, (nodes, tones)
+    rot_h = np.exp(1j * w * h)                          # one sample of phase
+    blocks = discretize(design, sample_rate_hz)
+    ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
+                      blocks.sample_rate_hz, delay_samples)
+    if settle_s is None:
+        rho = sampled_stability(design, sample_rate_hz, delay_samples, free=False)[1]
+        if not rho < 1:
+            raise ValueError("the sampled loop is not stable: no steady state to average")
+        settle_s = 14 * h / max(-math.log(rho), 1e-12)
+    k0 = int(math.ceil(settle_s * sample_rate_hz))
+    steps = k0 + max(1, int(round(window_s * sample_rate_hz)))
+    shift = p.B_l if port == "load" else 0.0
+    theta_off = -np.real(np.sum(V / (1j * w)))         # theta_l(0) = 0
+    y = -np.real(Xk.sum(axis=0))                       # x = y + x_v, at rest at t = 0
+    queue = [0.0] * delay_samples
+    energy = 0.0
+    ph = np.ones(len(w), dtype=complex)                # e^{j w t_k}, renormalised as we go
+    for k in range(steps):
+        if k % 1000 == 0:
+            ph = np.exp(1j * w * (k * h))
+        x = y + np.real(ph @ Xk)
+        th = float(np.real(ph @ (V / (1j * w)))) + theta_off
+        u = ctrl.step(float(x[1]), float(x[0]), th, float(np.real(ph @ V)))
+        queue.append(u)
+        ua = queue.pop(0)
+        if k >= k0:
+            rot = rot_tau * ph                          # (nodes, tones)
+            tau_s = E_nodes[:, 1, :] @ y + G_nodes[:, 1] * ua + np.real(rot @ Xk[:, 1])
+            v = np.real(rot @ V)
+            energy += float(np.sum(wq * (shift * v + tau_s) * v))
+        y = Phi @ y + Gam * ua
+        ph = ph * rot_h
+    return energy / ((steps - k0) * h)
