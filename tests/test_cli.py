@@ -30,12 +30,19 @@ def test_every_problem_runs_through_the_cli(path, tmp_path):
         assert doc["results"]
         # exit 1 exactly when a verdict at the spec's port (continuous, and sampled-data
         # where the spec states a rate) is not passive
-        bad = [x for x in doc["results"] if not x[ps.safety.port]["passive"]
-               or (x["sampled"] is not None and not x["sampled"][ps.safety.port]["passive"])]
-        assert doc["not_passive"] == sum(
-            (not x[ps.safety.port]["passive"]) + (x["sampled"] is not None
-                                                  and not x["sampled"][ps.safety.port]["passive"])
-            for x in doc["results"])
+        port = ps.safety.port
+
+        def exact_ok(x):   # the exact sampled-data verdict: passive only when proved
+            return x["exact_sampled"] is None or x["exact_sampled"][port]["verdict"] == "passive"
+
+        bad = [x for x in doc["results"] if not x[port]["passive"] or not exact_ok(x)]
+        assert doc["not_passive"] == sum((not x[port]["passive"]) + (not exact_ok(x))
+                                         for x in doc["results"])
+        # the exact certificate is at least as strict as the single-sinusoid check
+        for x in doc["results"]:
+            if x["exact_sampled"] is not None:
+                for q in ("spring", "load"):
+                    assert x["exact_sampled"][q]["margin"] <= x["sampled"][q]["margin"] + 1e-9
         assert r.returncode == (1 if bad else 0), r.stderr
         assert all((x["sampled"] is not None) == ps.export.sampled for x in doc["results"])
         for res in doc["results"]:
@@ -61,15 +68,21 @@ def test_every_problem_runs_through_the_cli(path, tmp_path):
         for x in certified:
             assert set(x["gains"]) == {"K_p", "K_d", "f_dob_hz", "B_imp", "K_imp"}
             assert x["certificate"]["passive"] is True
-            assert x["sampled"]["passive"] is True   # certified where it runs
-        # every written gain file re-verifies against its spec, sampled-data verdict included
-        for f in files:
-            v = synth("check", path, "--gains", f, "--json")
-            assert v.returncode == 0, v.stderr
-            port = doc["port"]
-            res = json.loads(v.stdout)["results"][0]
-            assert res[port]["passive"] is True and res["sampled"][port]["passive"] is True
-            assert res["sampled"][port]["sample_rate_hz"] == ps.export.sample_rate_hz
+            assert x["sampled"]["verdict"] == "passive"   # proved where it runs (exact)
+        # every written gain file re-verifies against its spec, the exact sampled-data
+        # verdict (proved again, a few seconds each) included; two at a time (2 cores)
+        port = doc["port"]
+        for pair in (files[i:i + 2] for i in range(0, len(files), 2)):
+            procs = [subprocess.Popen([sys.executable, "-m", "synth", "check", str(path),
+                                       "--gains", str(f), "--json"], stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True) for f in pair]
+            for p in procs:
+                so, se = p.communicate(timeout=600)
+                assert p.returncode == 0, se
+                res = json.loads(so)["results"][0]
+                assert res[port]["passive"] is True and res["sampled"][port]["passive"] is True
+                assert res["exact_sampled"][port]["verdict"] == "passive"
+                assert res["sampled"][port]["sample_rate_hz"] == ps.export.sample_rate_hz
 
 
 def test_check_text_output_names_both_ports():

@@ -325,7 +325,8 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
 
     from synth.cli.app import app
 
-    spec_path = ROOT / "problems" / "rfsea_icra2020.yaml"   # the main job: 1 kHz, 1 sample
+    # 1 kHz, 1 sample, three structures (the main job runs in test_cli already)
+    spec_path = ROOT / "problems" / "rfsea_1khz.yaml"
     res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json"])
     assert res.exit_code in (0, 1), res.output
     files = sorted(tmp_path.glob("*.yaml"))

@@ -21,18 +21,23 @@ class CheckResult:
     #: port -> sampled-data certificate (a dict as in a gain file's
     #: ``certificates.discrete``) when the design runs at a stated rate; None in continuous time
     sampled: dict | None = None
+    #: port -> the exact sampled-data certificate (a dict of
+    #: synth.deploy.sampled_exact.SampledCertificate) where a rate is stated
+    exact: dict | None = None
 
     def verdicts(self, ports=("spring", "load")) -> list[tuple[str, bool, str]]:
         """(what, passive, reason) of every verdict at ``ports``: the continuous exact one
-        and, where a rate is stated, the sampled-data one."""
+        and, where a rate is stated, the exact sampled-data one (passive only when proved;
+        the single-sinusoid check is reported beside it but is no proof)."""
         out = []
         for port in ports:
             c = getattr(self, port)
             out.append((f"{self.structure.label} {port} port, continuous time", c.passive, c.reason))
-            if self.sampled is not None:
-                d = self.sampled[port]
+            if self.exact is not None:
+                d = self.exact[port]
                 out.append((f"{self.structure.label} {port} port at {d['sample_rate_hz']:g} Hz "
-                            f"with {d['delay_samples']} sample(s) delay", d["passive"], d["reason"]))
+                            f"with {d['delay_samples']} sample(s) delay (exact sampled-data)",
+                            d["verdict"] == "passive", f"{d['verdict']}: {d['reason']}"))
         return out
 
     @property
@@ -57,6 +62,7 @@ class CheckResult:
             "spring": _cert_summary(self.spring, self.lmi_spring),
             "load": _cert_summary(self.load, self.lmi_load),
             "sampled": self.sampled,
+            "exact_sampled": self.exact,
             "warnings": self.disagreements(),
         }
 

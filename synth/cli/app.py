@@ -125,8 +125,8 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
 def _check_table(ps, results) -> None:
     sampled = [r.sampled for r in results if r.sampled is not None]
     where = (f"; sampled-data at {sampled[0]['load']['sample_rate_hz']:g} Hz, "
-             f"{sampled[0]['load']['delay_samples']} sample(s) delay" if sampled else
-             "; continuous time")
+             f"{sampled[0]['load']['delay_samples']} sample(s) delay (exact certificate; "
+             "1-sine: the single-sinusoid check)" if sampled else "; continuous time")
     t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} N/m){where}")
     cols = ["structure", "K_imp/K", "rendered [N/m]", "rendered/K",
             "spring", "margin [N s/m]", "worst w [rad/s]",
@@ -143,8 +143,10 @@ def _check_table(ps, results) -> None:
                     fmt_omega(c.worst_omega)]
         if sampled:
             for p in ("spring", "load"):
-                d = r.sampled[p]
-                row += ["passive" if d["passive"] else "NOT passive", f"{d['margin']:.6g}"]
+                d, e = r.sampled[p], r.exact[p]
+                verdict = {"passive": "passive (proved)", "not passive": "NOT passive"}.get(
+                    e["verdict"], "unknown")
+                row += [verdict, f"{e['margin']:.6g} (1-sine {d['margin']:.4g})"]
         t.add_row(*row)
     out.print(t)
     for r in results:

@@ -99,7 +99,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                     try:
                         written.append(write_gain_file(targets[r.structure.label], ps, r.design,
                                                        {port: r.certificate}, force=force,
-                                                       require_port=port))
+                                                       require_port=port, proof=r.sampled))
                     except NotCertifiedError as e:
                         refused.append(f"{r.structure.label}: certified in continuous time "
                                        f"only; {e}; no gain file written")
@@ -146,7 +146,8 @@ def _print_table(result, ps) -> None:
                 "-" if math.isnan(r.best_margin) else f"{r.best_margin:.4g}",
                 "-" if math.isnan(r.best_margin_omega) else fmt_omega(r.best_margin_omega)]
         if ps.export.sampled:
-            row.append("-" if r.sampled is None else f"{r.sampled.margin:.4g}")
+            row.append("-" if r.sampled is None else
+                       f"{r.sampled.margin:.4g} ({'proved' if r.sampled.passive else r.sampled.verdict})")
         row += [f"{r.starts_agreed}/{r.starts}", f"{r.seconds:.2f}"]
         t.add_row(*row)
     out.print(t)

@@ -1,5 +1,6 @@
 """``synth check`` where the controller runs: the continuous certificates of
-:mod:`synth.certification.check` plus the sampled-data certificates at the spec's rate."""
+:mod:`synth.certification.check` plus the sampled-data certificates at the spec's rate
+(the single-sinusoid check of :mod:`.discrete` and the exact one of :mod:`.sampled_exact`)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -19,6 +20,29 @@ def sampled_certificates(design: Design, sample_rate_hz: float, delay_samples: i
                                                       required_margin, warn=False).items()}
 
 
+def exact_certificates(design: Design, sample_rate_hz: float, delay_samples: int,
+                       required_margin: float = 0.0) -> dict:
+    """Port -> the exact sampled-data certificate of ``design`` (a dict of
+    :class:`synth.deploy.sampled_exact.SampledCertificate`: ``verdict`` is "passive" or
+    "not passive" only when proved)."""
+    from .sampled_exact import sampled_certificate
+
+    return {p: sampled_certificate(design, sample_rate_hz, delay_samples, p,
+                                   required_margin).to_dict() for p in ("spring", "load")}
+
+
+def with_sampled(result: CheckResult, sample_rate_hz: float, delay_samples: int,
+                 required_margin: float = 0.0, sampled: dict | None = None) -> CheckResult:
+    """``result`` with its sampled-data certificates at the rate and delay: the
+    single-sinusoid check (``sampled``, computed unless given) and the exact one."""
+    if sampled is None:
+        sampled = sampled_certificates(result.design, sample_rate_hz, delay_samples,
+                                       required_margin)
+    return replace(result, sampled=sampled,
+                   exact=exact_certificates(result.design, sample_rate_hz, delay_samples,
+                                            required_margin))
+
+
 def check_deployment(spec: ProblemSpec) -> list[CheckResult]:
     """:func:`synth.certification.check.check` and, when the spec states
     ``export.sample_rate_hz``, each result's ``sampled`` certificates at that rate and
@@ -27,6 +51,5 @@ def check_deployment(spec: ProblemSpec) -> list[CheckResult]:
     if not spec.export.sampled:
         return results
     ex = spec.export
-    return [replace(r, sampled=sampled_certificates(r.design, ex.sample_rate_hz,
-                                                    ex.delay_samples, spec.safety.margin))
+    return [with_sampled(r, ex.sample_rate_hz, ex.delay_samples, spec.safety.margin)
             for r in results]

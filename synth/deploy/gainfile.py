@@ -14,7 +14,7 @@ exact, :mod:`synth.certify`; discrete: sampled-data re-check, :mod:`synth.discre
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import json
 import math
 import os
@@ -237,7 +237,7 @@ def write_atomic(path: Path, text: str, force: bool) -> None:
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
                     fmt: str = "yaml", prewarp: bool = True,
                     derivative_rolloff_hz: float | None = None,
-                    require_port: str | None = None) -> Path:
+                    require_port: str | None = None, proof=None) -> Path:
     """Write the gain file of ``design`` (made from ``spec``) to ``path``; return the path.
 
     ``certificates``: port -> continuous :class:`synth.certify.Certificate`; a missing port is
@@ -245,8 +245,10 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     ``spec.export`` (sample rate, delay); :class:`synth.discrete.DiscretePassivityWarning` is
     emitted when the sampled-data loop loses a passivity the continuous design had.
     ``prewarp`` and ``derivative_rolloff_hz`` go to :func:`synth.discrete.discretize`.
-    ``require_port`` (``"load"``/``"spring"``): write only if that port is passive in the
-    sampled-data loop at the spec's rate and delay, else raise
+    ``require_port`` (``"load"``/``"spring"``): write only if that port is proved passive
+    in the sampled-data loop at the spec's rate and delay by the exact certificate
+    (:func:`synth.deploy.sampled_exact.sampled_certificate`; ``proof``, one already
+    computed for this design, is used when given), else raise
     :class:`synth.errors.NotCertifiedError` and write nothing.
     Atomic: a failure leaves no partial file and never touches an existing one.  Raises
     :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``, and
@@ -266,13 +268,30 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     doc = gain_document(spec, design, certificates, prewarp=prewarp,
                         derivative_rolloff_hz=derivative_rolloff_hz)
     if require_port is not None:
-        disc = doc["certificates"]["discrete"][require_port]
-        if not disc["passive"]:
-            raise NotCertifiedError(f"{require_port} port not passive {spec.export.where}: "
-                                    f"{disc['reason']}")
+        reason = not_proved_reason(design, spec.export.sample_rate_hz, spec.export.delay_samples,
+                                   require_port, spec.safety.margin, proof)
+        if reason:
+            raise NotCertifiedError(reason)
     text = _serialise(doc, fmt)
     write_atomic(path, text, force)
     return path
+
+
+def not_proved_reason(design: Design, sample_rate_hz: float, delay_samples: int, port: str,
+                      required_margin: float = 0.0, proof=None) -> str | None:
+    """None when the exact sampled-data certificate proves ``port`` passive at the rate and
+    delay (``proof``: a :class:`synth.deploy.sampled_exact.SampledCertificate` of this very
+    design, rate, delay, port and margin, if one was computed), else why not."""
+    from .sampled_exact import sampled_certificate
+
+    c = proof
+    if c is None or (c.port, c.sample_rate_hz, c.delay_samples, c.required_margin) != (
+            port, sample_rate_hz, delay_samples, required_margin):
+        c = sampled_certificate(design, sample_rate_hz, delay_samples, port, required_margin)
+    if c.passive:
+        return None
+    return (f"{port} port not proved passive at {sample_rate_hz:g} Hz with {delay_samples} "
+            f"sample(s) delay by the exact sampled-data certificate ({c.verdict}: {c.reason})")
 
 
 # --- reading and validation --------------------------------------------------------
@@ -329,8 +348,9 @@ class GainFile:
 
     def uncertified_reason(self) -> str | None:
         """None when the design is certified where it runs: the load port passive in
-        continuous time and in the sampled-data loop at the file's own rate and delay
-        (sampled loop stable); else why not, in one line.  (A passive spring port implies a
+        continuous time and in the sampled-data loop at the file's own rate and delay (the
+        single-sinusoid check, then the exact sampled-data certificate, proved, with the
+        sampled loop proved stable with the load fixed and free); else why not, in one line.  (A passive spring port implies a
         passive load port, so the load port is the least any deployment needs.)  Read from
         the certificates :func:`read_gain_file` recomputed, never from the file's claims."""
         ce = self.data["certificates"]
@@ -341,7 +361,8 @@ class GainFile:
         if not disc["passive"]:
             return (f"load port not passive at {self.sample_rate_hz:g} Hz with "
                     f"{self.delay_samples} sample(s) delay: {disc.get('reason') or 'see the certificate'}")
-        return None
+        return not_proved_reason(self.design, self.sample_rate_hz, self.delay_samples, "load",
+                                 cont["required_margin"])
 
 
 def _fail(where: str, msg: str):
@@ -702,9 +723,9 @@ def verify_gain_file(spec, path) -> CheckResult:
                 f"margin {cert.margin:.9g}")
     # the sampled-data certificates at the file's own rate and delay (recomputed on read),
     # at the spec's required margin
+    from .checks import with_sampled
+
     disc = gf.data["certificates"]["discrete"]
     if disc["load"]["required_margin"] != spec.safety.margin:
-        disc = {p: c.to_dict() for p, c in discrete_check(
-            gf.design, gf.sample_rate_hz, gf.delay_samples, spec.safety.margin,
-            warn=False).items()}
-    return replace(result, sampled=disc)
+        disc = None
+    return with_sampled(result, gf.sample_rate_hz, gf.delay_samples, spec.safety.margin, disc)

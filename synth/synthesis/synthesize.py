@@ -133,7 +133,8 @@ class StructureResult:
     #: how the sampled-data condition entered the synthesis ("" when it was not enforced);
     #: the certificate itself stays the plain continuous one, as the gain file records it
     sampled_data: str = ""
-    #: the sampled-data check of the port at the spec's rate and delay, when enforced
+    #: the exact sampled-data certificate of the port at the spec's rate and delay
+    #: (synth.deploy.sampled_exact.SampledCertificate, proved), when enforced
     sampled: Optional[object] = None
 
     @property
@@ -494,6 +495,18 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             polished.append((-res[0], res, f_val, n_added))
     polished.sort(key=lambda t: t[0])
     for _, (obj, design, discrete, adj), _, n_added in polished:
+        exact = None
+        if discrete is not None:
+            # the exact sampled-data certificate, for the winner only (a proof costs seconds)
+            got = exact_backoff(prob, design, discrete[1])
+            if got is None:
+                why.append(f"no K_imp in [{discrete[1]:.6g}, {design.gains.K_imp:.6g}] N/m was "
+                           f"proved passive by the exact sampled-data certificate at "
+                           f"{prob.discrete[0]:g} Hz")
+                continue
+            if got[0].gains.K_imp < design.gains.K_imp:
+                adj = "backed off"
+            design, exact = got
         # the K_imp interval end was confirmed exactly, so this certificate holds unless
         # there is a bug; it is computed for the winner only (it is the costly part)
         cert = certify(design, prob.port, spec.safety.margin)
@@ -502,9 +515,9 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             continue
         result = _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
                          math.nan, math.nan)
-        if discrete is None:
+        if exact is None:
             return result
-        return replace(result, sampled_data=DISCRETE_METHOD, sampled=discrete)
+        return replace(result, sampled_data=DISCRETE_METHOD, sampled=exact)
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
     msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
         else "every start failed in the solver"
@@ -543,6 +556,7 @@ def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
                        f"the continuous passive interval [{lo:.6g}, {hi:.6g}] N/m")
             return None
         design, discrete = got
+        discrete = (discrete, lo)   # the check, and the lowest K_imp the exact back-off may take
     rel = (design.gains.K_imp - k_nlp) / max(abs(k_nlp), 1e-12)
     adj = "converged" if abs(rel) <= 1e-6 else ("polished" if rel > 0 else "backed off")
     pm = PortModel.from_design(design)
@@ -551,9 +565,10 @@ def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
 
 
 # ------------------------------------------------------------- sampled-data enforcement
-DISCRETE_METHOD = ("sampled-data condition (export.enforce_discrete) enforced in the NLP on a "
-                   "grid below Nyquist and checked by synth.deploy.discrete.discrete_check (dense log "
-                   "grid to Nyquist, every local minimum refined; numeric, not exact)")
+DISCRETE_METHOD = ("sampled-data condition enforced in the NLP on a grid below Nyquist "
+                   "(single sinusoids, numeric) and checked by synth.deploy.discrete.discrete_check; "
+                   "then K_imp backed off until the exact sampled-data certificate "
+                   "(synth.deploy.sampled_exact, lifted operator, intersample) is proved passive")
 
 
 MAX_DISCRETE_REBUILDS = 2  # each rebuild of the sampled-data NLP costs about a second
@@ -614,6 +629,48 @@ def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
         b0 = _discrete_re(prob, design.with_gains(K_imp=1.0), wo)[0] - a0
         k_new = -a0 / b0 * (1 - 1e-9) if b0 < 0 else k * (1 - 1e-6)
         k = min(k * (1 - 1e-9), k_new)
+    return None
+
+
+#: room the exact back-off leaves above the required margin, as a fraction of B_l, so that
+#: the ball-arithmetic proof can close (it does not within 1e-3 N s/m of the margin on the
+#: paper plant; docs/sampled-data.md)
+EXACT_SLACK = 2e-4
+
+
+def exact_backoff(prob: Problem, design: Design, k_lo: float):
+    """Largest K_imp in [k_lo, design's] whose exact sampled-data certificate
+    (:func:`synth.deploy.sampled_exact.sampled_certificate`) is proved passive at the port:
+    ``(design, certificate)`` or None.  The lifted operator is affine in K_imp (K_imp
+    weighs the measured theta_l, which the loop does not feed back), so its margin is
+    concave in K_imp and the passive set an interval: bisection on the numeric margin
+    down to ``required + EXACT_SLACK B_l``, then the proof, backing off further if it
+    does not close."""
+    from ..deploy.sampled_exact import numeric_margin, sampled_certificate
+
+    fs, delay = prob.discrete
+
+    def margin(k):
+        return numeric_margin(design.with_gains(K_imp=k), fs, delay, prob.port)[0]
+
+    slack = EXACT_SLACK * prob.b_ref
+    k_hi = design.gains.K_imp
+    for attempt in range(3):
+        target = prob.margin + slack * 4 ** attempt
+        if margin(k_hi) < target:
+            if margin(k_lo) < target:
+                return None
+            lo, hi = k_lo, k_hi
+            while hi - lo > 1e-6 * max(abs(hi), 1.0):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if margin(mid) >= target else (lo, mid)
+            k_hi = lo
+        d = design.with_gains(K_imp=k_hi)
+        cert = sampled_certificate(d, fs, delay, prob.port, prob.margin)
+        if cert.passive:
+            return d, cert
+        if cert.verdict == "not passive" and cert.stable_load_fixed is False:
+            return None
     return None
 
 
