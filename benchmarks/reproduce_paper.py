@@ -44,7 +44,7 @@ def main() -> None:
             prog.update(tasks[stage], completed=done, total=total)
 
         r = reproduce(ROOT / "problems" / "rfsea_icra2020.yaml", args.out, quick=args.quick,
-                      progress=progress)
+                      progress=progress, force=True)  # regenerates its own results
     wall = time.perf_counter() - t0
 
     t = Table(title="Table stiff_results: max normalised stiffness (ours | paper)")

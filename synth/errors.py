@@ -19,3 +19,8 @@ class CertificationError(SynthError):
 
 class OutputExistsError(SynthError):
     """An output file exists and ``--force`` was not given."""
+
+
+class OutputError(SynthError):
+    """An output cannot be written (a link or directory at the target, a missing or
+    read-only directory, a full disk, a file-size limit); the message names the path."""

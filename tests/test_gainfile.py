@@ -10,10 +10,10 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from synth.deploy import gainfile as gfm
+from synth.deploy import gainfile as gfm, writer
 from synth.certification.check import check
 from synth.deploy.discrete import DiscretePassivityWarning
-from synth.errors import GainFileError, OutputExistsError
+from synth.errors import GainFileError, OutputError, OutputExistsError
 from synth.deploy.gainfile import gain_file_name, read_gain_file, verify_gain_file, write_gain_file
 from synth.deploy.controllers import controller_from_design, controller_from_gain_file
 from synth.spec.problem import load_spec
@@ -139,14 +139,14 @@ def test_failure_mid_write_leaves_nothing(tmp_path, spec, results, monkeypatch):
     def boom(fd):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(gfm.os, "fsync", boom)
+    monkeypatch.setattr(writer.os, "fsync", boom)   # the one writer (synth.deploy.writer)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DiscretePassivityWarning)
-        with pytest.raises(OSError, match="No space"):
+        with pytest.raises(OutputError, match="x.yaml: cannot write: no space left"):
             write_gain_file(target, spec, r.design, {"load": r.load})
         assert list(tmp_path.iterdir()) == []
         target.write_text("old contents\n")
-        with pytest.raises(OSError):
+        with pytest.raises(OutputError):
             write_gain_file(target, spec, r.design, {"load": r.load}, force=True)
     assert target.read_text() == "old contents\n"
     assert [q.name for q in tmp_path.iterdir()] == ["x.yaml"]

@@ -441,7 +441,7 @@ def primal_lower_bound(exact, A, B, C, D, P, tries: int = 3) -> float:
     """
     d = A.shape[0]
     try:
-        Q = scipy.linalg.solve_continuous_lyapunov(A.T, -np.eye(d))
+        Q = lyapunov(A.T, -np.eye(d))
     except (np.linalg.LinAlgError, ValueError, scipy.linalg.LinAlgError):
         Q = -np.eye(d)
     Q = (Q + Q.T) / 2
@@ -576,6 +576,21 @@ def solve_index(A, B, C, D, solver="CLARABEL", solver_opts=None):
     return math.nan, " / ".join(statuses), math.inf, None, rungs[-1]
 
 
+def lyapunov(A, Q):
+    """X with A X + X A' = Q (scipy), silent on A's near-zero eigenvalue sums.
+
+    scipy warns ("eigenvalue pair whose sum is very close to or exactly zero") for a
+    lightly damped or near-integrating A and perturbs the solve.  Neither use here can
+    change a verdict: the shift direction of :func:`primal_lower_bound` and the balanced
+    coordinates of :func:`gramian_balanced` only propose a P, which is then checked exactly
+    in rationals (:func:`exact_schur_index`); a bad X gives a worse or no bound, never a
+    false one.  So the warning is handled here and not shown.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*eigenvalue pair whose sum", category=RuntimeWarning)
+        return scipy.linalg.solve_continuous_lyapunov(A, Q)
+
+
 def gramian_balanced(A, B, C):
     """Balanced realisation (equal, diagonal Gramians) of a stable (A, B, C), or None.
 
@@ -584,8 +599,8 @@ def gramian_balanced(A, B, C):
     transformation is ill-conditioned).
     """
     try:
-        Wc = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
-        Wo = scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C)
+        Wc = lyapunov(A, -B @ B.T)
+        Wo = lyapunov(A.T, -C.T @ C)
         L = np.linalg.cholesky((Wc + Wc.T) / 2)
         U, S, _ = np.linalg.svd(L.T @ ((Wo + Wo.T) / 2) @ L)
         if S[-1] <= 1e-24 * S[0]:

@@ -65,6 +65,28 @@ def fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def dump_json(doc, **kw) -> str:
+    """Strict JSON (RFC 8259) for ``--json``: NaN and infinities become null (documented in
+    docs/spec.md, "JSON output"); ``allow_nan=False`` guards that none slips through."""
+    import math
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if hasattr(v, "item") and not isinstance(v, (str, bytes)):   # numpy scalars
+            try:
+                v = v.item()
+            except (ValueError, AttributeError, TypeError):
+                pass
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v
+
+    return json.dumps(clean(doc), allow_nan=False, **{"indent": 2, **kw})
+
+
 def fmt_omega(w) -> str:
     """A frequency [rad/s] for a table: ``inf`` for None or infinity, else 4 digits."""
     return "inf" if w is None or w == float("inf") else f"{w:.4g}"
@@ -89,7 +111,7 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         fail(str(e))
     warnings = [w for r in results for w in r.disagreements()]
     if as_json:
-        print(json.dumps({"spec": ps.name, "results": [r.to_dict() for r in results]}, indent=2))
+        print(dump_json({"spec": ps.name, "results": [r.to_dict() for r in results]}))
         for w in warnings:
             err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
         return

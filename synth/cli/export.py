@@ -195,7 +195,8 @@ def export(file: Path = typer.Argument(..., help="gain file written by synth syn
     1 the design is not certified at the file's own rate and delay (load port, continuous
     and sampled-data), nothing written unless --allow-uncertified; 2 bad input.
     """
-    from ..deploy.gainfile import read_gain_file, write_atomic
+    from ..deploy.gainfile import read_gain_file
+    from ..deploy.writer import write_atomic
 
     if fmt not in FORMATS:
         fail(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")

@@ -18,9 +18,20 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
               spec: Path = typer.Option(DEFAULT_SPEC, "--spec", help="problem spec of the paper"),
               quick: bool = typer.Option(False, "--quick", help="reduced resolution (CI)"),
               no_synthesis: bool = typer.Option(False, "--no-synthesis",
-                                                help="table from the exact box grid only")):
-    """Regenerate Table stiff_results and the paper's figures into DIR, with REPORT.md."""
-    from ..paper.reproduce import PAPER_STIFF, reproduce as run
+                                                help="table from the exact box grid only"),
+              force: bool = typer.Option(False, "--force",
+                                         help="overwrite the files of an earlier run in DIR")):
+    """Regenerate Table stiff_results and the paper's figures into DIR, with REPORT.md.
+
+    A file of the run that already exists in DIR is refused before any work unless
+    --force; a symbolic link there is refused even with --force (exit 2).
+    """
+    from ..paper.reproduce import PAPER_STIFF, check_out_dir, reproduce as run
+
+    try:
+        check_out_dir(out_dir, force)
+    except SynthError as e:
+        fail(str(e))
 
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=err, transient=False) as prog:
@@ -34,7 +45,7 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
         try:
             with sigint_stops_solves():
                 r = run(spec, out_dir, quick=quick, progress=progress,
-                        use_synthesis=False if no_synthesis else None)
+                        use_synthesis=False if no_synthesis else None, force=force)
         except SynthError as e:
             fail(str(e))
     t = Table(title=f"Table stiff_results (max normalised stiffness), {'quick' if quick else 'full'} run")

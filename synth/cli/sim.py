@@ -1,43 +1,57 @@
 """``synth simulate`` and ``synth validate`` (see ``docs/simulation.md``)."""
 from __future__ import annotations
 
-import json
+from contextlib import contextmanager
 import math
 from pathlib import Path
 from typing import Optional
+import warnings
 
 import typer
 from rich.markup import escape
 from rich.table import Table
 
-from .app import app, fail, out
-from ..errors import SynthError
-
-
-def _clean(v):
-    """JSON-safe copy: non-finite floats become null, numpy scalars plain numbers."""
-    if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if hasattr(v, "item") and not isinstance(v, (str, bytes)):
-        try:
-            v = v.item()
-        except (ValueError, AttributeError):
-            pass
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+from .app import app, dump_json, err, fail, out
+from ..errors import SpecError, SynthError
 
 
 def _check_outputs(paths, force: bool) -> None:
+    """Refuse an output before the run (a link, a directory, an existing file without
+    --force, a missing or read-only directory); the writer checks again when it writes."""
+    from ..deploy.writer import check_output
+
     for p in paths:
         if p is None:
             continue
-        if p.exists() and not force:
-            fail(f"{p}: exists (use --force to overwrite)")
-        if not p.parent.is_dir():
-            fail(f"{p.parent}: no such directory")
+        try:
+            check_output(p, force)
+        except SynthError as e:
+            fail(str(e))
+
+
+@contextmanager
+def _announced_warnings(what: str):
+    """Numerical RuntimeWarnings (numpy, scipy) during ``what`` are collected and announced
+    in one stderr line, not printed as raw warnings."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        yield caught
+    msgs = sorted({str(w.message).split("\n")[0] for w in caught
+                   if issubclass(w.category, RuntimeWarning)})
+    if msgs:
+        err.print(f"synth: note: numerical warnings during {what} ({len(msgs)} kind(s), e.g. "
+                  f"{msgs[0]!r}); the results are reported as computed", markup=False,
+                  highlight=False, soft_wrap=True)
+
+
+@contextmanager
+def _named(spec: Path):
+    """A field error of the run (vacuous or oversized, see synth.sim.simulate.check_run)
+    names the spec file, like the loader's errors."""
+    try:
+        yield
+    except SpecError as e:
+        raise SpecError(f"{spec}: {e}") from None
 
 
 def _fmt(v, spec=".4g"):
@@ -59,13 +73,20 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
              series: Optional[Path] = typer.Option(None, "--out", help="write the time series (.npz or .csv)"),
              as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
              force: bool = typer.Option(False, "--force", help="overwrite existing outputs")):
-    """Simulate the gain file's discrete controller on the SEA in one scenario."""
+    """Simulate the gain file's discrete controller on the SEA in one scenario.
+
+    Exit codes: 0 the run is stable and, where the energy test applies (no reference or
+    disturbance step), the passivity observer stays above -energy_tolerance_J at both
+    ports; 1 the detector's verdict is not stable, or the energy test applies and fails
+    (the reason in one stderr line; outputs are still written); 2 bad input.
+    """
     from ..deploy.gainfile import plant_mismatch, read_gain_file
     from ..deploy.controllers import controller_from_gain_file
     from ..spec.simulation import SCENARIOS
     from ..sim.plots import plot as plot_result
     from ..sim.simulate import sim_spec_of, simulate as run
     from ..spec.problem import load_spec
+    from ..deploy.writer import write_atomic
 
     if scenario is not None and scenario not in SCENARIOS:
         fail(f"--scenario: unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
@@ -90,18 +111,24 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
         if sim.controller == "runtime":
             ctrl = controller_from_gain_file(gains)
         delay = sim.delay_samples if sim.delay_samples is not None else gf.delay_samples
-        res = run(design, sim, scenario=scenario, controller=ctrl, sample_rate_hz=fs,
-                  delay_samples=delay)
-        if plot is not None:
-            plot_result(res, plot)
+        rate_field = ("simulation.sample_rate_hz" if sim.sample_rate_hz is not None
+                      else f"the sample_rate_hz of {gains}")
+        with _announced_warnings("the simulation"), _named(spec):
+            res = run(design, sim, scenario=scenario, controller=ctrl, sample_rate_hz=fs,
+                      delay_samples=delay, rate_field=rate_field)
+        with _announced_warnings("the figure"):
+            if plot is not None:
+                plot_result(res, plot, force)
         if series is not None:
-            _write_series(res, series)
+            write_atomic(series, res.npz_bytes() if series.suffix.lower() == ".npz"
+                         else res.csv_bytes(), force)
     except SynthError as e:
         fail(str(e))
-    d = _clean(res.to_dict())
+    d = res.to_dict()
     d["gain_file"] = str(gains)
     if as_json:
-        print(json.dumps(d, indent=2))
+        print(dump_json(d))
+        _verdict_exit(res)
         return
     v = res.verdict
     t = Table(title=f"synth simulate: {res.scenario}, {design.structure.label}, {gains.name}")
@@ -131,19 +158,26 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
     else:
         out.print("  (reference or disturbance step: the actuator is a source of energy, so E < 0 "
                   "is not a passivity violation in this scenario)", markup=False)
+    _verdict_exit(res)
 
 
-def _write_series(res, path: Path) -> None:
-    import numpy as np
-
-    if path.suffix.lower() == ".npz":
-        res.save_npz(path)
+def _verdict_exit(res) -> None:
+    """Exit 1, with the reason in one stderr line, if the run is unstable or the energy
+    test applies and the passivity observer shows net energy out beyond its tolerance."""
+    v = res.verdict
+    if not v.stable:
+        osc = f", oscillation {v.oscillation_hz:.4g} Hz" if math.isfinite(v.oscillation_hz) else ""
+        reason = f"unstable run: detector verdict {v.kind}{osc}"
+    elif res.energy_test_valid and any(res.passivity_violated.values()):
+        ports = [p for p, bad in res.passivity_violated.items() if bad]
+        em = res.energy_min
+        reason = ("passivity violated: the passivity observer went below "
+                  f"-{res.energy_tolerance:g} J at the "
+                  + ", ".join(f"{p} port (min {em[p]:.4g} J)" for p in ports))
+    else:
         return
-    cols = {"t": res.t, **res.series, "energy_load": res.energy["load"],
-            "energy_spring": res.energy["spring"]}
-    names = list(cols)
-    data = np.column_stack([cols[n] for n in names])
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="")
+    err.print(f"synth: {res.scenario}: {reason}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(1)
 
 
 @app.command()
@@ -154,6 +188,7 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
              output: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here"),
              force: bool = typer.Option(False, "--force", help="overwrite --out")):
     """Coupled-stability validation of the spring- and load-port conditions (paper's Table)."""
+    from ..deploy.writer import write_atomic
     from ..spec.simulation import parse_simulation
     from ..spec.problem import load_spec
     from ..sim.validate import PAPER_COUNTS, PAPER_MAX_STIFFNESS, validate as run
@@ -162,15 +197,16 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
     try:
         ps = load_spec(spec)
         sim = parse_simulation(ps.simulation, str(spec))
-        res = run(ps.plant_model, sim, ps.controller.gain_convention, ps.controller.q_damping,
-                  confirm=confirm)
+        with _announced_warnings("the validation"), _named(spec):
+            res = run(ps.plant_model, sim, ps.controller.gain_convention, ps.controller.q_damping,
+                      confirm=confirm)
+        text = dump_json(res.to_dict())
+        if output is not None:
+            write_atomic(output, text + "\n", force)
     except SynthError as e:
         fail(str(e))
-    d = _clean(res.to_dict())
-    if output is not None:
-        output.write_text(json.dumps(d, indent=2) + "\n")
     if as_json:
-        print(json.dumps(d, indent=2))
+        print(text)
         return
     v = res.spec
     by = res.counts

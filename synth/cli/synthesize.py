@@ -1,7 +1,6 @@
 """``synth synthesize``: the main job (thin wrapper over :func:`synth.synthesis.synthesize.synthesize`)."""
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from pathlib import Path
@@ -11,7 +10,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, err, fail, fmt_omega, out, sigint_stops_solves
+from .app import app, dump_json, err, fail, fmt_omega, out, sigint_stops_solves
 from ..errors import SynthError
 
 
@@ -96,7 +95,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     except SynthError as e:
         fail(str(e))
     if as_json:
-        print(json.dumps(result.to_dict(), indent=2))
+        print(dump_json(result.to_dict()))
     else:
         _print_table(result, ps)
         for p in written:

@@ -17,10 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 import json
 import math
-import os
 from pathlib import Path
 import re
-import tempfile
 import warnings
 
 import yaml
@@ -30,6 +28,7 @@ from ..certification.check import CheckResult, check_design
 from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous_blocks,
                        discrete_check, discretize)
 from ..errors import GainFileError, OutputExistsError, SpecError
+from .writer import write_atomic  # the one writer (re-exported: gain files are written here)
 from ..spec.problem import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, SUPPORTED_MAX, SUPPORTED_MIN,
                             check_name, read_input_file, supported_range_text)
 from ..model.core import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
@@ -204,34 +203,6 @@ class _Dumper(yaml.SafeDumper):
 
 _Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v,
                                                                  flow_style=True))
-
-
-def write_atomic(path: Path, text: str, force: bool) -> None:
-    if path.exists() and not force:
-        raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a gain file is an ordinary file
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if force:
-            os.replace(tmp, path)
-        else:
-            try:
-                os.link(tmp, path)          # atomic and never clobbers
-            except FileExistsError:
-                raise OutputExistsError(f"{path}: exists (use --force to overwrite)") from None
-            except OSError:                 # no hard links on this file system
-                if path.exists():
-                    raise OutputExistsError(f"{path}: exists (use --force to overwrite)") from None
-                os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,

@@ -19,6 +19,7 @@ Nothing here is tuned to the paper: its values are printed beside ours.
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import math
@@ -472,7 +473,7 @@ def po_results(spec: ProblemSpec, table, quick: bool, tick) -> dict:
     return out
 
 
-def _plot_po(data, path: Path):
+def _plot_po(data) -> bytes:
     import matplotlib.pyplot as plt
 
     keys = list(data["series"])
@@ -496,8 +497,7 @@ def _plot_po(data, path: Path):
             ax.legend(fontsize=7)
     fig.suptitle("Passivity observer, hammer strike on the load (continuous controller); "
                  "E < 0 = passivity violated", fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return _png(fig)
 
 
 # --------------------------------------------------------------------------- output
@@ -505,16 +505,48 @@ def _nan(v):
     return None if (isinstance(v, float) and not math.isfinite(v)) else v
 
 
-def _write_csv(path: Path, header, rows):
-    with open(path, "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(header)
-        for r in rows:
-            wr.writerow(["" if (isinstance(v, float) and math.isnan(v)) else
-                         (f"{v:.12g}" if isinstance(v, float) else v) for v in r])
+def _png(fig) -> bytes:
+    """The figure as PNG bytes (rendered in memory; the writer puts them in place)."""
+    from ..sim.plots import png_bytes
+
+    return png_bytes(fig, dpi=120)
 
 
-def _plot_no_cff(data, K, path: Path):
+def _csv(header, rows) -> str:
+    buf = io.StringIO(newline="")
+    wr = csv.writer(buf)
+    wr.writerow(header)
+    for r in rows:
+        wr.writerow(["" if (isinstance(v, float) and math.isnan(v)) else
+                     (f"{v:.12g}" if isinstance(v, float) else v) for v in r])
+    return buf.getvalue()
+
+
+#: Every file :func:`reproduce` may write into its output directory.
+OUTPUT_FILES = ("sensitivity.csv", "stiff_results.csv", "max_stiff_no_cff.csv",
+                "max_stiff_compare.csv", "z-region_cff_comparison.csv",
+                "z-region_cff_comparison_bode.csv", "max_stiff_no_cff.png",
+                "max_stiff_compare.png", "z-region_cff_comparison.png", "PO_results.csv",
+                "PO_results.png", "coupled_stab_table.csv", "results.json", "REPORT.md")
+
+
+def check_out_dir(out_dir, force: bool = False) -> Path:
+    """Refuse an output directory before any work: a path that is not a directory, or (without
+    ``force``) one that holds a file :func:`reproduce` would write; never a link at any of
+    those names (:func:`synth.deploy.writer.check_output`)."""
+    from ..deploy.writer import check_output
+    from ..errors import OutputError
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a directory")
+    if out.is_dir():
+        for name in OUTPUT_FILES:
+            check_output(out / name, force)
+    return out
+
+
+def _plot_no_cff(data, K) -> bytes:
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
@@ -537,11 +569,10 @@ def _plot_no_cff(data, K, path: Path):
         ax.grid(True, which="both", alpha=0.3)
     axs[1].legend(fontsize=7, loc="best")
     fig.suptitle("Max stiffness, load-port passivity, B_imp = 0 (no point: no passive K_imp)")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return _png(fig)
 
 
-def _plot_compare(data, K, path: Path):
+def _plot_compare(data, K) -> bytes:
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True, sharey=True)
@@ -563,11 +594,10 @@ def _plot_compare(data, K, path: Path):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     axs[0].set_ylabel("max safe stiffness / K [-] (load port)")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return _png(fig)
 
 
-def _plot_z_region(data, path: Path):
+def _plot_z_region(data) -> bytes:
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
@@ -602,8 +632,7 @@ def _plot_z_region(data, path: Path):
                      fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return _png(fig)
 
 
 def _fmt(v, nd=4):
@@ -655,19 +684,27 @@ class Reproduction:
 
 def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
               progress: Optional[Callable[[str, int, int], None]] = None,
-              use_synthesis: Optional[bool] = None) -> Reproduction:
+              use_synthesis: Optional[bool] = None, force: bool = False) -> Reproduction:
     """Regenerate the paper's tables and figures into ``out_dir``.
 
     ``progress(stage, done, total)`` is called as work completes.  ``use_synthesis``
     None uses :func:`synth.synthesis.synthesize.synthesize` for the table when it is importable and
     the run is not ``quick`` (the quick run uses the exact box grid only, and the end
-    points of the paper's validation grid).
+    points of the paper's validation grid).  Every file goes through
+    :func:`synth.deploy.writer.write_atomic`: an existing file in ``out_dir`` is refused
+    before any work unless ``force`` (:func:`check_out_dir`), a link never followed.
     """
+    from ..deploy.writer import write_atomic
+    from ..errors import OutputError
+
     t0 = time.perf_counter()
     spec = load_spec(spec_path)
     res = Resolution.make(quick)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_out_dir(out_dir, force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"{out}: cannot create the directory: {e.strerror}") from None
     if use_synthesis is None:  # the quick (CI) run uses the exact grid only
         use_synthesis = (not quick) and _synthesis_available()
     K = spec.plant.K
@@ -723,6 +760,11 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     timings["fig PO_results"] = time.perf_counter() - t
 
     files = []
+
+    def _write(name: str, data) -> None:
+        write_atomic(out / name, data, force)
+        files.append(name)
+
     # ---- CSVs
     rows = []
     for r in table:
@@ -734,16 +776,15 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                          e.get("synth_k_imp_ratio", math.nan), e.get("synth_rendered_ratio", math.nan),
                          p[port] if p else math.nan,
                          (e["k_imp_ratio"] / p[port]) if p else math.nan])
-    _write_csv(out / "sensitivity.csv", ["reading", "row", "architecture", "feedforward", "load_k_imp_ratio",
-                                         "method", "at_spec_k_imp_bound", "paper_load"],
-               [[r["reading"], r["row"], r["architecture"], r["feedforward"], r["k_imp_ratio"], r["method"],
-                 r["at_spec_k_imp_bound"], r["paper"]] for r in sens])
-    files.append("sensitivity.csv")
-    _write_csv(out / "stiff_results.csv",
-               ["architecture", "feedforward", "port", "k_imp_ratio", "rendered_ratio", "method",
-                "grid_k_imp_ratio", "grid_rendered_ratio", "synth_k_imp_ratio", "synth_rendered_ratio",
-                "paper", "ours_k_imp_over_paper"], rows)
-    files.append("stiff_results.csv")
+    _write("sensitivity.csv", _csv(
+        ["reading", "row", "architecture", "feedforward", "load_k_imp_ratio", "method",
+         "at_spec_k_imp_bound", "paper_load"],
+        [[r["reading"], r["row"], r["architecture"], r["feedforward"], r["k_imp_ratio"], r["method"],
+          r["at_spec_k_imp_bound"], r["paper"]] for r in sens]))
+    _write("stiff_results.csv", _csv(
+        ["architecture", "feedforward", "port", "k_imp_ratio", "rendered_ratio", "method",
+         "grid_k_imp_ratio", "grid_rendered_ratio", "synth_k_imp_ratio", "synth_rendered_ratio",
+         "paper", "ours_k_imp_over_paper"], rows))
 
     rows = []
     for key, sr in no_cff["series"].items():
@@ -753,48 +794,41 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                 g[sweep] = x
                 rows.append([key, sweep, g["K_p"], g["K_d"], g["f_dob_hz"], m.k_imp / K, m.rendered / K,
                              m.binding_omega])
-    _write_csv(out / "max_stiff_no_cff.csv", ["structure", "swept", "K_p", "K_d_s", "f_dob_hz",
-                                              "k_imp_ratio", "rendered_ratio", "binding_omega_rad_s"], rows)
-    files.append("max_stiff_no_cff.csv")
+    _write("max_stiff_no_cff.csv", _csv(["structure", "swept", "K_p", "K_d_s", "f_dob_hz",
+                                         "k_imp_ratio", "rendered_ratio", "binding_omega_rad_s"], rows))
     rows = [[key, x, COMPARE["K_d"], COMPARE["f_dob_hz"], m.k_imp / K, m.rendered / K, m.binding_omega]
             for key, ms in cmp_["series"].items() for x, m in zip(cmp_["K_p"], ms)]
-    _write_csv(out / "max_stiff_compare.csv", ["structure", "K_p", "K_d_s", "f_dob_hz", "k_imp_ratio",
-                                               "rendered_ratio", "binding_omega_rad_s"], rows)
-    files.append("max_stiff_compare.csv")
+    _write("max_stiff_compare.csv", _csv(["structure", "K_p", "K_d_s", "f_dob_hz", "k_imp_ratio",
+                                          "rendered_ratio", "binding_omega_rad_s"], rows))
     rows = [[key, x, FIXED["K_d"], FIXED["f_dob_hz"], k, z, bw]
             for key, sr in zr["series"].items()
             for x, k, z, bw in zip(zr["K_p"], sr["k_imp"], sr["z_region"], sr["bandwidth_hz"])]
-    _write_csv(out / "z-region_cff_comparison.csv", ["structure", "K_p", "K_d_s", "f_dob_hz",
-                                                     "max_k_imp_N_per_m", "z_region_rad_s",
-                                                     "torque_bandwidth_hz"], rows)
-    files.append("z-region_cff_comparison.csv")
+    _write("z-region_cff_comparison.csv", _csv(["structure", "K_p", "K_d_s", "f_dob_hz",
+                                                "max_k_imp_N_per_m", "z_region_rad_s",
+                                                "torque_bandwidth_hz"], rows))
     rows = [[key, w, zl, zu] for key, sr in zr["series"].items()
             for w, zl, zu in zip(zr["omega"], sr["abs_z_l"], sr["abs_z_u"])]
-    _write_csv(out / "z-region_cff_comparison_bode.csv", ["structure", "omega_rad_s", "abs_z_l_N_s_per_m",
-                                                          "abs_z_u_N_s_per_m"], rows)
-    files.append("z-region_cff_comparison_bode.csv")
+    _write("z-region_cff_comparison_bode.csv", _csv(["structure", "omega_rad_s", "abs_z_l_N_s_per_m",
+                                                     "abs_z_u_N_s_per_m"], rows))
 
-    # ---- figures
-    _plot_no_cff(no_cff, K, out / "max_stiff_no_cff.png")
-    _plot_compare(cmp_, K, out / "max_stiff_compare.png")
-    _plot_z_region(zr, out / "z-region_cff_comparison.png")
-    files += ["max_stiff_no_cff.png", "max_stiff_compare.png", "z-region_cff_comparison.png"]
+    # ---- figures (rendered in memory, written by the one writer)
+    _write("max_stiff_no_cff.png", _plot_no_cff(no_cff, K))
+    _write("max_stiff_compare.png", _plot_compare(cmp_, K))
+    _write("z-region_cff_comparison.png", _plot_z_region(zr))
 
     if po["available"]:
         rows = [[key, run["factor"], run["K_imp"], tt, el, es]
                 for key, sr in po["series"].items() for run in sr["runs"]
                 for tt, el, es in zip(run["t"], run["E_load"], run["E_spring"])]
-        _write_csv(out / "PO_results.csv", ["structure", "k_imp_factor", "K_imp_N_per_m", "t_s",
-                                            "E_load_J", "E_spring_J"], rows)
-        _plot_po(po, out / "PO_results.png")
-        files += ["PO_results.csv", "PO_results.png"]
+        _write("PO_results.csv", _csv(["structure", "k_imp_factor", "K_imp_N_per_m", "t_s",
+                                       "E_load_J", "E_spring_J"], rows))
+        _write("PO_results.png", _plot_po(po))
     if coupled["available"]:
         rows = [[st, port, c["false_positive"], c["false_negative"], c["true_positive"],
                  c["true_negative"], c["n"], *PAPER_COUPLED[port].get(st.split("/")[0], ("", ""))]
                 for st, per in coupled["by_setting"].items() for port, c in per.items()]
-        _write_csv(out / "coupled_stab_table.csv", ["structure", "port", "FP", "FN", "TP", "TN", "n",
-                                                    "paper_FP", "paper_FN"], rows)
-        files.append("coupled_stab_table.csv")
+        _write("coupled_stab_table.csv", _csv(["structure", "port", "FP", "FN", "TP", "TN", "n",
+                                               "paper_FP", "paper_FN"], rows))
     sim = {"column": sim_col, "coupled": coupled,
            "po": {k: v for k, v in po.items() if k != "series"} | (
                {"summary": {key: [{kk: run[kk] for kk in ("factor", "K_imp", "E_min", "violated", "verdict")}
@@ -813,10 +847,8 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                                  for k, v in zr["series"].items()},
         "simulation": sim,
     }
-    (out / "results.json").write_text(json.dumps(jsonable(results), indent=2, allow_nan=False))
-    files.append("results.json")
-    (out / "REPORT.md").write_text(report_markdown(results, table, zr, K, po))
-    files.append("REPORT.md")
+    _write("results.json", json.dumps(jsonable(results), indent=2, allow_nan=False))
+    _write("REPORT.md", report_markdown(results, table, zr, K, po))
     return Reproduction(out, quick, seconds, table, files, results)
 
 

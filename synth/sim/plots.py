@@ -1,5 +1,5 @@
 """The figure of a simulation run (matplotlib; the caller chooses the backend: the CLI
-uses Agg)."""
+uses Agg), rendered to bytes in memory and written by :mod:`synth.deploy.writer`."""
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -10,8 +10,17 @@ if TYPE_CHECKING:
     from .simulate import SimResult
 
 
-def plot(res: SimResult, path) -> None:
-    """A four-panel figure: positions, forces, motor torque, passivity-observer energies."""
+def plot(res: SimResult, path, force: bool = False) -> None:
+    """Write :func:`figure_png` of ``res`` to ``path`` (through
+    :func:`synth.deploy.writer.write_atomic`: no link followed, no partial file)."""
+    from ..deploy.writer import write_atomic
+
+    write_atomic(path, figure_png(res), force)
+
+
+def figure_png(res: SimResult) -> bytes:
+    """A four-panel figure as PNG bytes: positions, forces, motor torque,
+    passivity-observer energies (rendered in memory; matplotlib opens no file)."""
     import matplotlib.pyplot as plt
 
     s, t = res.series, res.t
@@ -56,5 +65,19 @@ def plot(res: SimResult, path) -> None:
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return png_bytes(fig, dpi=110)
+
+
+def png_bytes(fig, dpi: int = 120) -> bytes:
+    """A matplotlib figure as PNG bytes, rendered in memory (no file is opened); the
+    figure is closed.  The caller writes the bytes with :func:`synth.deploy.writer.write_atomic`."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    return buf.getvalue()

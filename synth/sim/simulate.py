@@ -33,6 +33,7 @@ Stability detector: :mod:`synth.sim.detector`; the figure: :mod:`synth.sim.plots
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import io
 import math
 
 import numpy as np
@@ -40,7 +41,7 @@ from scipy.linalg import expm
 
 from .closedloop import Environment, FREE, CLAMP, closed_loop, plant_matrices
 from .detector import Verdict, detect
-from ..errors import SynthError
+from ..errors import SpecError, SynthError
 from ..model.core import Design
 from ..spec.simulation import SimulationSpec, parse_simulation
 
@@ -182,22 +183,117 @@ class SimResult:
                       "B_imp": g.B_imp, "q_damping": g.q_damping},
         }
 
-    def save_npz(self, path) -> None:
-        arrays = {"t": self.t, **self.series, "energy_load": self.energy["load"],
-                  "energy_spring": self.energy["spring"]}
-        np.savez_compressed(path, **arrays)
+    def columns(self) -> dict:
+        """name -> array on ``t``: the time series of ``--out`` (``t`` first)."""
+        return {"t": self.t, **self.series, "energy_load": self.energy["load"],
+                "energy_spring": self.energy["spring"]}
+
+    def npz_bytes(self) -> bytes:
+        """The time series as a compressed ``.npz`` archive, in memory."""
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **self.columns())
+        return buf.getvalue()
+
+    def csv_bytes(self) -> bytes:
+        """The time series as CSV (header line of column names), in memory."""
+        cols = self.columns()
+        buf = io.BytesIO()
+        np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",",
+                   header=",".join(cols), comments="")
+        return buf.getvalue()
+
+    def save_npz(self, path, force: bool = False) -> None:
+        """Write :meth:`npz_bytes` to ``path`` through :func:`synth.deploy.writer.write_atomic`."""
+        from ..deploy.writer import write_atomic
+        write_atomic(path, self.npz_bytes(), force)
+
+
+# --- limits of a run ----------------------------------------------------------------
+
+#: Memory a run may ask for [bytes]: the substep grid (duration x rate x substeps points)
+#: times :data:`CHANNELS` float64 arrays (the recorded states and outputs, the energy
+#: integrals, the copies made at the end).
+MEMORY_BUDGET_BYTES = 2_000_000_000
+CHANNELS = 36
+#: Control samples the detector's tail must hold (its two halves are compared).
+MIN_TAIL_SAMPLES = 20
+
+
+def _event(sim: SimulationSpec, scenario: str):
+    """(time [s], field name) of the event that excites the scenario."""
+    if scenario == "collision":
+        return sim.collision.step_time_s, "simulation.collision.step_time_s"
+    if scenario == "hammer":
+        return sim.hammer.impact_time_s, "simulation.hammer.impact_time_s"
+    return sim.fixed_load.step_time_s, "simulation.fixed_load.step_time_s"
+
+
+def check_run(sim: SimulationSpec, sample_rate_hz: float, scenario: str, *,
+              duration_field: str = "simulation.duration_s",
+              rate_field: str = "the sample rate",
+              substeps_field: str = "simulation.substeps",
+              substeps: int | None = None, duration_s: float | None = None,
+              event: tuple | None = None, disturbance: bool = True) -> None:
+    """Refuse a vacuous or oversized run before anything is allocated.
+
+    Vacuous: the scenario's event (reference step, hammer impact) or a disturbance step at
+    or after the end of the run, the detector's tail (the part of the run it judges, see
+    :func:`synth.sim.detector.detect`) starting before the event, or that tail holding
+    fewer than :data:`MIN_TAIL_SAMPLES` control samples: such a run would be given a
+    verdict ("stable", peak force 0) for a response it never simulated.
+    Oversized: the estimated memory (grid points x :data:`CHANNELS` x 8 bytes) above
+    :data:`MEMORY_BUDGET_BYTES`.  The ``*_field`` names go into the messages; ``substeps``,
+    ``duration_s`` and ``event`` (time, name) override the spec's (validation runs);
+    ``disturbance=False`` for runs that drop the disturbance.
+
+    Raises
+    ------
+    synth.errors.SpecError
+        One line naming the fields.
+    """
+    dur = sim.duration_s if duration_s is None else duration_s
+    nsub = sim.substeps if substeps is None else substeps
+    fs = float(sample_rate_hz)
+    t_ev, ev_field = event if event is not None else _event(sim, scenario)
+    if t_ev >= dur:
+        raise SpecError(f"{ev_field}: {t_ev:g} s is not before the end of the run "
+                        f"({duration_field} = {dur:g} s): the run would never see it")
+    dist = sim.disturbance
+    if disturbance and dist.step_Nm != 0.0 and dist.step_time_s >= dur:
+        raise SpecError(f"simulation.disturbance.step_time_s: {dist.step_time_s:g} s is not "
+                        f"before the end of the run ({duration_field} = {dur:g} s)")
+    det = sim.detector
+    tail = min(max(det.tail_fraction * dur, det.min_tail_s), 0.5 * dur)   # as detect() does
+    if dur - tail < t_ev:
+        raise SpecError(f"{duration_field}: {dur:g} s: the stability detector judges the last "
+                        f"{tail:.3g} s of the run, which begin before {ev_field} = {t_ev:g} s; "
+                        f"lengthen the run (to {2 * t_ev:g} s or more)")
+    if tail * fs < MIN_TAIL_SAMPLES:
+        raise SpecError(f"{duration_field}: {dur:g} s: the stability detector's last {tail:.3g} s "
+                        f"hold {tail * fs:.3g} control samples at {fs:g} Hz ({rate_field}); it "
+                        f"needs at least {MIN_TAIL_SAMPLES}")
+    points = dur * fs * nsub + 1
+    need_bytes = points * CHANNELS * 8
+    if need_bytes > MEMORY_BUDGET_BYTES:
+        raise SpecError(f"{duration_field} x {rate_field} x {substeps_field}: {dur:g} s x "
+                        f"{fs:g} Hz x {nsub} = {points:.3g} grid points would need about "
+                        f"{need_bytes / 1e9:.3g} GB, over the {MEMORY_BUDGET_BYTES / 1e9:.3g} GB "
+                        f"budget of a run; shorten the run or use fewer substeps")
 
 
 # --- the simulation loop ----------------------------------------------------------
 
 def simulate(design: Design, sim=None, *, scenario: str | None = None, controller=None,
-             sample_rate_hz: float | None = None, delay_samples: int | None = None) -> SimResult:
+             sample_rate_hz: float | None = None, delay_samples: int | None = None,
+             rate_field: str = "the sample rate") -> SimResult:
     """Simulate ``design`` in one scenario of the ``simulation:`` spec ``sim``.
 
     ``controller``: an object with ``step(tau_s, omega_m, theta_l, omega_l) -> u`` and
     ``reset()`` (e.g. :class:`synth.deploy.runtime.Controller`); default: built from ``design``
     at ``sample_rate_hz`` (``sim.sample_rate_hz``, else 1 kHz) unless ``sim.controller`` is
     ``continuous``.  ``controller=False`` simulates the bare mechanics (u = 0).
+    A vacuous or oversized run is refused first (:func:`check_run`; ``rate_field`` names
+    the sample rate in its messages): :class:`synth.errors.SpecError`.
     """
     sim = parse_simulation(sim)
     sc = build_scenario(design, sim, scenario)
@@ -206,11 +302,14 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
         sim.delay_samples if sim.delay_samples is not None else 1)
     mode_name = "continuous" if (controller is None and sim.controller == "continuous") else (
         "none" if controller is False else "runtime")
+    if mode_name != "runtime":
+        check_run(sim, fs, sc.name, rate_field=rate_field)
     if mode_name == "runtime" and controller is None:
         from ..deploy.controllers import controller_from_design
         controller = controller_from_design(design, sample_rate_hz=fs, delay_samples=delay)
     if mode_name == "runtime":
         fs = float(getattr(controller, "sample_rate_hz", fs))
+        check_run(sim, fs, sc.name, rate_field=rate_field)
     T = 1.0 / fs
     nsub = sim.substeps
     h = T / nsub
@@ -442,4 +541,5 @@ def sim_spec_of(spec) -> SimulationSpec:
     return parse_simulation(spec.simulation, getattr(spec, "name", ""))
 
 
-__all__ = ["simulate", "SimResult", "Scenario", "build_scenario", "SimulationError", "sim_spec_of"]
+__all__ = ["simulate", "SimResult", "Scenario", "build_scenario", "SimulationError", "sim_spec_of",
+           "check_run", "MEMORY_BUDGET_BYTES"]

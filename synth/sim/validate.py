@@ -24,6 +24,7 @@ import numpy as np
 from ..certification.certify import certify, routh_hurwitz
 from .closedloop import coupled_polynomial, coupled_stability, design_forms
 from ..certification.interval import kimp_interval
+from ..errors import SpecError
 from ..model.core import Design, Gains, Plant, Structure
 from ..spec.simulation import SimulationSpec, ValidationSpec
 
@@ -148,9 +149,15 @@ class ValidationResult:
 
 def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normalized",
              q_damping: float = 1.0, confirm: bool = True, max_stiffness: bool = True) -> ValidationResult:
-    """Run the coupled-stability validation grid of ``sim.validation`` on ``plant``."""
+    """Run the coupled-stability validation grid of ``sim.validation`` on ``plant``.
+
+    Raises :class:`synth.errors.SpecError` (one line naming the field) before any work if a
+    rate of ``sim.validation`` cannot discretise its Q filters or one of its simulations
+    would be vacuous or too large (:func:`check_plan`).
+    """
     t0 = time.perf_counter()
     v = sim.validation
+    check_plan(sim, confirm)
     cases, counts, by_setting, sampled, coll = [], {}, {}, {}, {}
     if v.sampled or v.collision:
         from .closedloop import sampled_coupled_poles
@@ -220,6 +227,35 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
                          f"coupled to a load-port passive SEA is unstable; this contradicts "
                          f"passivity theory and indicates a bug (see the cases)")
     return res
+
+
+def check_plan(sim: SimulationSpec, confirm: bool = True) -> None:
+    """Refuse a validation whose discretisations or simulations cannot run (see
+    :func:`validate`): each controller rate above twice the largest ``f_dob_hz`` of a DOB
+    structure, and each simulation checked by :func:`synth.sim.simulate.check_run`."""
+    from .simulate import check_run
+
+    v = sim.validation
+    pre = "simulation.validation."
+    dob = any(label.split("/")[0] != "none" for label in v.structures)
+    rates = []
+    if v.sampled or v.collision:
+        rates.append(("sampled_rate_hz", v.sampled_rate_hz))
+    if confirm and v.confirm_cases > 0:
+        rates.append(("confirm_sample_rate_hz", v.confirm_sample_rate_hz))
+    for name, fs in rates:
+        if dob and max(v.f_dob_hz) >= fs / 2:
+            raise SpecError(f"{pre}{name}: {fs:g} Hz: the Q cutoff {pre}f_dob_hz = "
+                            f"{max(v.f_dob_hz):g} Hz is at or above its Nyquist frequency")
+    if confirm and v.confirm_cases > 0:
+        for name, fs in rates:   # the confirmations run at the confirm rate (and the sampled)
+            check_run(sim, fs, "collision", duration_field=pre + "confirm_duration_s",
+                      rate_field=pre + name, substeps_field="1 substep", substeps=1,
+                      duration_s=v.confirm_duration_s, event=(0.0, "the contact at t = 0"),
+                      disturbance=False)
+    if v.collision:
+        check_run(sim, v.sampled_rate_hz, "collision", duration_field=pre + "collision_duration_s",
+                  rate_field=pre + "sampled_rate_hz", duration_s=v.collision_duration_s)
 
 
 def _pick(cases, k):

@@ -1,0 +1,28 @@
+# tests/corpus/sim: the torque step exactly at the end.
+# A copy of problems/rfsea_icra2020.yaml with this simulation: mapping.
+name: rfsea-icra2020
+plant:
+  J_m: 6.4e-6        # motor inertia [kg m^2]
+  B_m: 6.0e-5        # motor damping [N m s/rad]
+  J_l: 7.0           # load inertia [kg]
+  B_l: 100.0         # load damping [N s/m]
+  K: 141350.0        # spring stiffness [N/m]
+  N: 1.2732366e-4    # inverse gear ratio, 1/7854 [m/rad]
+controller:
+  architecture: [none, dobm, dobt]
+  feedforward: [zero, original, proposed]
+  gain_convention: normalized   # C = N (K_p + K_d s)
+  q_damping: 1.0
+  K_p: [0.1, 10]
+  K_d: [0.01, 0.1]
+  f_dob_hz: [10, 100]
+  B_imp: 0.0
+  K_imp: [0.0, 1.0e7]
+safety:
+  port: load
+  margin: 0.0
+objective: rendered_stiffness
+simulation:
+  duration_s: 0.5
+  fixed_load: {step_time_s: 0.5}
+  scenario: fixed_load
