@@ -440,3 +440,29 @@ def test_lyapunov_warning_is_handled_where_it_arises():
         warnings.simplefilter("error")
         lyapunov(A, -np.eye(2))
         gramian_balanced(A, np.ones((2, 1)), np.ones((1, 2)))
+
+
+def test_synthesize_never_writes_a_gain_file_through_a_link(tmp_path):
+    """Class 3: a gain file target that is a symbolic link is refused with --force too
+    (before, --force replaced the link itself; the one writer now refuses every link), and a
+    dangling link's target is never created."""
+    from synth.deploy.gainfile import gain_file_name
+    from synth.spec.problem import load_spec
+
+    spec = _one_structure_spec(tmp_path)
+    ps = load_spec(spec)
+    out = tmp_path / "gains"
+    out.mkdir()
+    link = out / gain_file_name(ps, ps.controller.structures()[0])
+    victim = _victim(tmp_path)
+    link.symlink_to(victim)
+    def one_error_line(r):   # (the progress display leaves a blank line on stderr)
+        assert r.returncode == 2, r.stderr
+        lines = [x for x in r.stderr.splitlines() if x.strip()]
+        assert len(lines) == 1 and str(link) in lines[0] and "symbolic link" in lines[0], r.stderr
+
+    one_error_line(synth("synthesize", spec, "-o", out, "--force", cwd=tmp_path))
+    assert victim.read_text() == "a file outside the output directory\n"
+    victim.unlink()
+    one_error_line(synth("synthesize", spec, "-o", out, cwd=tmp_path))
+    assert not victim.exists() and sorted(p.name for p in out.iterdir()) == [link.name]
