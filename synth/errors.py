@@ -24,3 +24,8 @@ class OutputExistsError(SynthError):
 class NotCertifiedError(SynthError):
     """A design is not certified where it would run (its rate and delay), so no deployable
     artefact is written for it (exit code 1 at the command line)."""
+
+
+class OutputError(SynthError):
+    """An output cannot be written (a link or directory at the target, a missing or
+    read-only directory, a full disk, a file-size limit); the message names the path."""

@@ -42,7 +42,9 @@ def test_every_problem_runs_through_the_cli(path, tmp_path):
         for x in doc["results"]:
             if x["exact_sampled"] is not None:
                 for q in ("spring", "load"):
-                    assert x["exact_sampled"][q]["margin"] <= x["sampled"][q]["margin"] + 1e-9
+                    # up to the two grids' resolution (rel. 1e-5 of the margin)
+                    m1 = x["sampled"][q]["margin"]
+                    assert x["exact_sampled"][q]["margin"] <= m1 + 1e-5 * abs(m1) + 1e-9
         assert r.returncode == (1 if bad else 0), r.stderr
         assert all((x["sampled"] is not None) == ps.export.sampled for x in doc["results"])
         for res in doc["results"]:
@@ -86,13 +88,15 @@ def test_every_problem_runs_through_the_cli(path, tmp_path):
 
 
 def test_check_text_output_names_both_ports():
-    # rfsea_fixed.yaml: 9 of its 18 load-port verdicts (continuous and at 1 kHz) are not
-    # passive, so check exits 1 and says so on stderr (it can gate a CI job)
+    # rfsea_fixed.yaml: 12 of its 18 load-port verdicts (continuous, and exact sampled-data
+    # at 1 kHz: passive only when proved) are not passive, so check exits 1 and says so on
+    # stderr (it can gate a CI job)
     r = synth("check", ROOT / "problems" / "rfsea_fixed.yaml")
     assert r.returncode == 1
     assert "spring" in r.stdout and "load" in r.stdout and "dobt/proposed" in r.stdout
     assert "sampled" in r.stdout and "1000 Hz" in r.stdout
-    assert "NOT PASSIVE: 9 of 18 verdicts asked for (load port)" in r.stderr
+    assert "NOT PASSIVE: 12 of 18 verdicts asked for (load port)" in r.stderr
+    assert "(exact sampled-data)" in r.stderr
 
 
 def test_check_exit_code_follows_the_port_asked(tmp_path):

@@ -195,11 +195,16 @@ def export(file: Path = typer.Argument(..., help="gain file written by synth syn
     1 the design is not certified at the file's own rate and delay (load port, continuous
     and sampled-data), nothing written unless --allow-uncertified; 2 bad input.
     """
-    from ..deploy.gainfile import read_gain_file, write_atomic
+    from ..deploy.gainfile import read_gain_file
+    from ..deploy.writer import check_output, write_atomic
 
     if fmt not in FORMATS:
         fail(f"--format: unknown value {fmt!r}; expected one of {', '.join(FORMATS)}")
     try:
+        if output is not None:   # bad output paths are refused before the proof's seconds
+            if not output.parent.is_dir():
+                fail(f"--output: {output.parent}: no such directory")
+            check_output(output, force)
         gf = read_gain_file(file)
         text = (render_c_header(gf, prefix, allow_uncertified) if fmt == "c-header"
                 else render_ros2(gf, node, allow_uncertified))

@@ -1,7 +1,6 @@
 """``synth synthesize``: the main job (thin wrapper over :func:`synth.synthesis.synthesize.synthesize`)."""
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from pathlib import Path
@@ -11,7 +10,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, err, fail, fmt_omega, out, sigint_stops_solves
+from .app import app, dump_json, err, fail, fmt_omega, out, sigint_stops_solves
 from ..errors import NotCertifiedError, SynthError
 
 
@@ -55,6 +54,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     targets = {}
     if outdir is not None:
         from ..deploy.gainfile import gain_file_name
+        from ..deploy.writer import check_output
 
         if not ps.export.sampled:
             fail(f"--outdir: {spec}: export.sample_rate_hz is not set, so this is a "
@@ -65,8 +65,11 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
             fail(f"--outdir: {outdir} exists and is not a directory")
         for s in structures:
             target = outdir / gain_file_name(ps, s)
-            if target.exists() and not force:
-                fail(f"--outdir: {target} exists (use --force to overwrite)")
+            if outdir.is_dir():   # refused before the solve: a link, a directory, an existing file
+                try:
+                    check_output(target, force)
+                except SynthError as e:
+                    fail(f"--outdir: {e}")
             targets[s.label] = target
 
     done: list[StructureResult] = []
@@ -114,7 +117,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     except SynthError as e:
         fail(str(e))
     if as_json:
-        print(json.dumps(result.to_dict(), indent=2))
+        print(dump_json(result.to_dict()))
     else:
         _print_table(result, ps)
         for p in written:
