@@ -131,7 +131,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
 
 def _print_table(result, ps) -> None:
     t = Table(title=f"synth synthesize: {ps.name}  port={result.port}  objective={result.objective}"
-                    f"  (K = {ps.plant.K:g} N/m); certified {ps.export.where}")
+                    f"  (K = {ps.plant.K:g} N/m); certified {ps.export.certified_where}")
     for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", "K_imp [N/m]", "K_imp/K",
                 "rendered [N/m]", "rendered/K", "margin [N s/m]", "worst w [rad/s]",
                 *(["sampled margin"] if ps.export.sampled else []), "starts", "time [s]"):

@@ -389,6 +389,16 @@ class ExportSpec(_StrictTypes):
             return "continuous time"
         return f"at {self.sample_rate_hz:g} Hz with {self.delay_samples} sample(s) delay"
 
+    @property
+    def certified_where(self) -> str:
+        """What synthesis certifies: :attr:`where` when the sampled-data condition is
+        enforced, else the continuous loop (and, with a rate, that it was not enforced)."""
+        if self.sampled and self.enforce_discrete:
+            return self.where
+        if self.sampled:
+            return f"in continuous time (sampled-data condition {self.where} not enforced)"
+        return "in continuous time"
+
     @field_validator("sample_rate_hz")
     @classmethod
     def _fs(cls, v):
