@@ -53,46 +53,43 @@ class InfeasibilityProof:
                 "reason": self.reason}
 
 
-def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
-                     max_boxes: int | None = None, time_limit: float | None = 30.0
-                     ) -> InfeasibilityProof:
-    """Try to prove that no design with gains in ``box`` is passive at ``port``.
+class _BoxProver:
+    """Interval tests of one (plant, structure, port) over boxes of gains: the real part's
+    numerator P(x = w^2) enclosed by mpmath intervals (outward rounded)."""
 
-    ``box`` maps each of K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping to ``(lo, hi)``
-    (lo == hi for a fixed value), in physical units.  At most ``max_boxes`` boxes
-    (default ``MAX_BOXES``) and ``time_limit`` seconds are spent.
-    """
-    from mpmath import iv
+    NAMES = ("K_p", "K_d", "f_dob_hz", "q_damping", "K_imp", "B_imp")
 
-    t0 = time.perf_counter()
-    max_boxes = MAX_BOXES if max_boxes is None else max_boxes
-    shift = plant.B_l if port == "load" else 0.0
-    c = iv.mpf(shift) - iv.mpf(margin)  # exact enclosure (a float difference rounds)
-    c_f = shift - margin  # for the numeric scan only
-    fn = gen.COEFFS[structure.key]
-    consts = [iv.mpf(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
-                                  plant.N, c_scale(plant, structure))]
-    names = ("K_p", "K_d", "f_dob_hz", "q_damping", "K_imp", "B_imp")
-    box0 = {n: (float(box[n][0]), float(box[n][1])) for n in names}
-    free = [n for n in names if box0[n][0] < box0[n][1]]
-    if structure.architecture == "none":  # no Q: f_dob and q_damping do not enter
-        free = [n for n in free if n not in ("f_dob_hz", "q_damping")]
+    def __init__(self, plant: Plant, structure: Structure, box0: dict, port: str, margin: float):
+        from mpmath import iv
 
-    def width(n, b):
+        self.iv = iv
+        self.plant, self.structure, self.box0 = plant, structure, box0
+        shift = plant.B_l if port == "load" else 0.0
+        self.c = iv.mpf(shift) - iv.mpf(margin)  # exact enclosure (a float difference rounds)
+        self.c_f = shift - margin  # for the numeric scan only
+        self.fn = gen.COEFFS[structure.key]
+        self.consts = [iv.mpf(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
+                                           plant.N, c_scale(plant, structure))]
+
+    def width(self, n, b) -> float:
+        """Relative width of gain ``n`` in box ``b`` (log scale for a positive range)."""
         lo, hi = b[n]
-        LO, HI = box0[n]
+        LO, HI = self.box0[n]
         if LO > 0:
             return math.log(hi / lo) / math.log(HI / LO)
         return (hi - lo) / (HI - LO)
 
-    def enclosure(b):
+    def enclosure(self, b):
         """Interval forms over box b (coefficient tuples of mpmath intervals)."""
-        I = {n: iv.mpf([b[n][0], b[n][1]]) for n in names}
+        iv = self.iv
+        I = {n: iv.mpf([b[n][0], b[n][1]]) for n in self.NAMES}
         w_q = 2 * iv.pi * I["f_dob_hz"]
-        f = fn(*consts, I["K_p"], I["K_d"], w_q, I["q_damping"])
+        f = self.fn(*self.consts, I["K_p"], I["K_d"], w_q, I["q_damping"])
         return f, I
 
-    def p_negative(f, I, x) -> bool:
+    def p_negative(self, f, I, x) -> bool:
+        """P(x) < 0 for every gain in the box."""
+        iv = self.iv
         xi = iv.mpf(x)
 
         def ev(cs):
@@ -101,13 +98,13 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
                 acc = acc * xi + v
             return acc
 
-        P = ev(f["R_0"]) + I["K_imp"] * ev(f["R_K"]) + I["B_imp"] * ev(f["R_B"]) + c * ev(f["D"])
+        P = ev(f["R_0"]) + I["K_imp"] * ev(f["R_K"]) + I["B_imp"] * ev(f["R_B"]) + self.c * ev(f["D"])
         return bool(P.b < 0)  # the upper end of the outward-rounded enclosure
 
-    def end_negative(f, I) -> bool:
+    def end_negative(self, f, I) -> bool:
         """P < 0 near x = 0+ or for x large: its lowest or highest coefficient that is not
         structurally zero has a negative enclosure (then it is non-zero for every g)."""
-        cs = _poly_coeffs(f, I, c, iv)
+        cs = _poly_coeffs(f, I, self.c, self.iv)
         for seq in (cs, cs[::-1]):
             for v in seq:
                 if v.a == 0 and v.b == 0:
@@ -117,12 +114,12 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
                 break
         return False
 
-    def candidates(b) -> list[float]:
+    def candidates(self, b) -> list[float]:
         """x = w^2 where the centre's most favourable corner is most negative."""
         mid = {n: (math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)) for n, (lo, hi) in b.items()}
         g = Gains(K_p=mid["K_p"], K_d=mid["K_d"], f_dob_hz=mid["f_dob_hz"], K_imp=0.0, B_imp=0.0,
                   q_damping=mid["q_damping"])
-        pm = PortModel.from_design(Design(plant, structure, g))
+        pm = PortModel.from_design(Design(self.plant, self.structure, g))
         f = pm.forms
         x = _SCAN_W ** 2
         with np.errstate(all="ignore"):
@@ -130,40 +127,58 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
             worst = np.full_like(x, -np.inf)
             for k in b["K_imp"]:
                 for bi in b["B_imp"]:
-                    worst = np.maximum(worst, (r0 + k * rk + bi * rb + c_f * d) / np.maximum(d, 1e-300))
+                    worst = np.maximum(worst, (r0 + k * rk + bi * rb + self.c_f * d) / np.maximum(d, 1e-300))
         worst = np.where(np.isfinite(worst), worst, np.inf)
         order = np.argsort(worst)[:3]
         return [float(x[i]) for i in order if worst[i] < 0]
+
+
+def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
+                     max_boxes: int | None = None, time_limit: float | None = 30.0
+                     ) -> InfeasibilityProof:
+    """Try to prove that no design with gains in ``box`` is passive at ``port``.
+
+    ``box`` maps each of K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping to ``(lo, hi)``
+    (lo == hi for a fixed value), in physical units.  At most ``max_boxes`` boxes
+    (default ``MAX_BOXES``) and ``time_limit`` seconds are spent.
+    """
+    t0 = time.perf_counter()
+    max_boxes = MAX_BOXES if max_boxes is None else max_boxes
+    names = _BoxProver.NAMES
+    box0 = {n: (float(box[n][0]), float(box[n][1])) for n in names}
+    bp = _BoxProver(plant, structure, box0, port, margin)
+    free = [n for n in names if box0[n][0] < box0[n][1]]
+    if structure.architecture == "none":  # no Q: f_dob and q_damping do not enter
+        free = [n for n in free if n not in ("f_dob_hz", "q_damping")]
+
+    def stop(why: str) -> InfeasibilityProof:
+        return InfeasibilityProof(False, n_boxes, time.perf_counter() - t0, why)
 
     stack = [(box0, [])]
     n_boxes = 0
     while stack:
         if n_boxes >= max_boxes:
-            return InfeasibilityProof(False, n_boxes, time.perf_counter() - t0,
-                                      f"not proven: budget of {max_boxes} boxes spent")
+            return stop(f"not proven: budget of {max_boxes} boxes spent")
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            return InfeasibilityProof(False, n_boxes, time.perf_counter() - t0,
-                                      f"not proven: time limit {time_limit:g} s")
+            return stop(f"not proven: time limit {time_limit:g} s")
         b, inherited = stack.pop()
         n_boxes += 1
-        f, I = enclosure(b)
+        f, I = bp.enclosure(b)
         xs = list(inherited)
-        proven = end_negative(f, I) or any(p_negative(f, I, x) for x in xs)
+        proven = bp.end_negative(f, I) or any(bp.p_negative(f, I, x) for x in xs)
         if not proven:
-            new = [x for x in candidates(b) if x not in xs]
-            proven = any(p_negative(f, I, x) for x in new)
+            new = [x for x in bp.candidates(b) if x not in xs]
+            proven = any(bp.p_negative(f, I, x) for x in new)
             xs = (new + xs)[:6]
         if proven:
             continue
         if not free:
-            return InfeasibilityProof(False, n_boxes, time.perf_counter() - t0,
-                                      "not proven: no frequency shows a violation at the fixed gains")
-        n = max(free, key=lambda k: width(k, b))
+            return stop("not proven: no frequency shows a violation at the fixed gains")
+        n = max(free, key=lambda k: bp.width(k, b))
         lo, hi = b[n]
         m = math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
         if not lo < m < hi:
-            return InfeasibilityProof(False, n_boxes, time.perf_counter() - t0,
-                                      f"not proven: {n} box too small to split at [{lo!r}, {hi!r}]")
+            return stop(f"not proven: {n} box too small to split at [{lo!r}, {hi!r}]")
         stack.append(({**b, n: (m, hi)}, xs))
         stack.append(({**b, n: (lo, m)}, xs))
     return InfeasibilityProof(True, n_boxes, time.perf_counter() - t0,

@@ -191,7 +191,7 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
     from ..deploy.writer import write_atomic
     from ..spec.simulation import parse_simulation
     from ..spec.problem import load_spec
-    from ..sim.validate import PAPER_COUNTS, PAPER_MAX_STIFFNESS, validate as run
+    from ..sim.validate import validate as run
 
     _check_outputs([output], force)
     try:
@@ -208,62 +208,29 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
     if as_json:
         print(text)
         return
-    v = res.spec
-    by = res.counts
-    arch_cols = [s for s in v.structures]
-    t = Table(title=f"synth validate: {ps.name}: coupled stability vs port passivity "
-                    f"(ours, paper in brackets; per case = setting x environment)")
+    _print_validation(ps, res)
+
+
+def _fpfn_table(title: str, arch_cols, counts, paper=None) -> Table:
+    """FP/FN per structure and port; ``paper`` counts in brackets where given."""
+    t = Table(title=title)
     t.add_column("")
     for s in arch_cols:
-        a = s.split("/")[0]
-        paper = "(paper)" if a in PAPER_COUNTS else ""
-        t.add_column(f"{s}\n# FP {paper}", justify="right")
-        t.add_column(f"{s}\n# FN {paper}", justify="right")
+        mark = " (paper)" if paper is not None and s.split("/")[0] in paper else ""
+        t.add_column(f"{s}\n# FP{mark}", justify="right")
+        t.add_column(f"{s}\n# FN{mark}", justify="right")
     for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
         row = [name]
         for s in arch_cols:
-            a = s.split("/")[0]
-            c = by[s][port]
-            pc = PAPER_COUNTS.get(a, {}).get(port)
+            c = counts[s][port]
+            pc = (paper or {}).get(s.split("/")[0], {}).get(port)
             row.append(f"{c.false_positive} ({pc['false_positive']})" if pc else f"{c.false_positive}")
             row.append(f"{c.false_negative} ({pc['false_negative']})" if pc else f"{c.false_negative}")
         t.add_row(*row)
-    out.print(t)
-    if res.counts_sampled:
-        ts = Table(title=f"same, ground truth = the sampled-data loop (runtime controller at "
-                         f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, ZOH)")
-        ts.add_column("")
-        for s in arch_cols:
-            ts.add_column(f"{s}\n# FP", justify="right")
-            ts.add_column(f"{s}\n# FN", justify="right")
-        for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
-            row = [name]
-            for s in arch_cols:
-                c = res.counts_sampled[s][port]
-                row += [str(c.false_positive), str(c.false_negative)]
-            ts.add_row(*row)
-        out.print(ts)
-    if res.counts_collision:
-        tcol = Table(title=f"same, ground truth = a simulated unilateral collision (runtime controller at "
-                           f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, detector verdict)")
-        tcol.add_column("")
-        for s in arch_cols:
-            tcol.add_column(f"{s}\n# FP", justify="right")
-            tcol.add_column(f"{s}\n# FN", justify="right")
-        for port, name in (("spring", "Spring Port Passivity"), ("load", "Load Port Passivity")):
-            row = [name]
-            for s in arch_cols:
-                c = res.counts_collision[s][port]
-                row += [str(c.false_positive), str(c.false_negative)]
-            tcol.add_row(*row)
-        out.print(tcol)
-    n_set = len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)
-    envs = ", ".join(f"{e.stiffness_N_per_m:g} N/m" + (f" + {e.damping_Ns_per_m:g} N s/m" if e.damping_Ns_per_m else "")
-                     for e in v.environments)
-    out.print(f"  {n_set} settings per structure (K_p {list(v.K_p)}, K_d {list(v.K_d)}, f_dob "
-              f"{list(v.f_dob_hz)} Hz; K_imp = {v.K_imp:g} N/m, B_imp = {v.B_imp:g} N s/m) x "
-              f"environments [{envs}]; n = {by[arch_cols[0]]['spring'].n} cases per structure. "
-              f"Ground truth: exact Routh test of the continuous coupled polynomial.", markup=False)
+    return t
+
+
+def _per_environment_table(res, arch_cols) -> Table:
     t2 = Table(title="per environment: unstable cases / spring-passive / load-passive")
     t2.add_column("structure")
     t2.add_column(escape("K_e [N/m]"), justify="right")
@@ -271,7 +238,7 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
               "load FP/FN"):
         t2.add_column(c, justify="right")
     for s in arch_cols:
-        for e in v.environments:
+        for e in res.spec.environments:
             cs = [c for c in res.cases if c.structure == s and c.stiffness == e.stiffness_N_per_m
                   and c.damping == e.damping_Ns_per_m]
             uns = sum(not c.stable for c in cs)
@@ -285,7 +252,53 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
             t2.add_row(s, f"{e.stiffness_N_per_m:g}", f"{uns}/{len(cs)}",
                        f"{uns_s}/{len(cs)}" if res.counts_sampled else "-", str(sp), str(lp),
                        f"{sfp}/{sfn}", f"{lfp}/{lfn}")
-    out.print(t2)
+    return t2
+
+
+def _max_stiffness_table(res, paper_max) -> Table:
+    t3 = Table(title="maximum K_imp / K (K_p = 1, K_d = 0.01 s, f_dob = 25 Hz, B_imp = 0); paper in brackets")
+    for c in ("structure", "spring pass.", "load pass.", "eigenvalues (configured envs)",
+              "eigenvalues (+ worst lossless env)"):
+        t3.add_column(c, justify="right")
+
+    def r(x):
+        return "infeasible" if x is None or (isinstance(x, float) and math.isnan(x)) else (
+            ">20" if math.isinf(x) else f"{x:.4g}")
+    for m in res.max_stiffness:
+        pp = paper_max.get(m["structure"].split("/")[0], {})
+        t3.add_row(m["structure"], f"{r(m['spring_max_ratio'])} ({pp.get('spring', '-')})",
+                   f"{r(m['load_max_ratio'])} ({pp.get('load', '-')})",
+                   f"{r(m['eigen_max_ratio'])}",
+                   f"{r(m['worst_env_max_ratio'])} ({pp.get('simulation', '-')})")
+    return t3
+
+
+def _print_validation(ps, res) -> None:
+    """The tables of ``synth validate``."""
+    from ..sim.validate import PAPER_COUNTS, PAPER_MAX_STIFFNESS
+
+    v = res.spec
+    by = res.counts
+    arch_cols = list(v.structures)
+    out.print(_fpfn_table(f"synth validate: {ps.name}: coupled stability vs port passivity "
+                          f"(ours, paper in brackets; per case = setting x environment)",
+                          arch_cols, by, PAPER_COUNTS))
+    if res.counts_sampled:
+        out.print(_fpfn_table(f"same, ground truth = the sampled-data loop (runtime controller at "
+                              f"{v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay, ZOH)",
+                              arch_cols, res.counts_sampled))
+    if res.counts_collision:
+        out.print(_fpfn_table(f"same, ground truth = a simulated unilateral collision (runtime "
+                              f"controller at {v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} "
+                              f"sample delay, detector verdict)", arch_cols, res.counts_collision))
+    n_set = len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)
+    envs = ", ".join(f"{e.stiffness_N_per_m:g} N/m" + (f" + {e.damping_Ns_per_m:g} N s/m" if e.damping_Ns_per_m else "")
+                     for e in v.environments)
+    out.print(f"  {n_set} settings per structure (K_p {list(v.K_p)}, K_d {list(v.K_d)}, f_dob "
+              f"{list(v.f_dob_hz)} Hz; K_imp = {v.K_imp:g} N/m, B_imp = {v.B_imp:g} N s/m) x "
+              f"environments [{envs}]; n = {by[arch_cols[0]]['spring'].n} cases per structure. "
+              f"Ground truth: exact Routh test of the continuous coupled polynomial.", markup=False)
+    out.print(_per_environment_table(res, arch_cols))
     if res.confirmations:
         agree = sum(c["agree"] for c in res.confirmations)
         out.print(f"  simulation confirms {agree}/{len(res.confirmations)} sampled cases "
@@ -297,22 +310,7 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
                       f"(simulated at {v.sampled_rate_hz:g} Hz, {v.sampled_delay_samples} sample delay)",
                       markup=False)
     if res.max_stiffness:
-        t3 = Table(title="maximum K_imp / K (K_p = 1, K_d = 0.01 s, f_dob = 25 Hz, B_imp = 0); paper in brackets")
-        for c in ("structure", "spring pass.", "load pass.", "eigenvalues (configured envs)",
-                  "eigenvalues (+ worst lossless env)"):
-            t3.add_column(c, justify="right")
-        for m in res.max_stiffness:
-            a = m["structure"].split("/")[0]
-            pp = PAPER_MAX_STIFFNESS.get(a, {})
-
-            def r(x):
-                return "infeasible" if x is None or (isinstance(x, float) and math.isnan(x)) else (
-                    ">20" if math.isinf(x) else f"{x:.4g}")
-            t3.add_row(m["structure"], f"{r(m['spring_max_ratio'])} ({pp.get('spring', '-')})",
-                       f"{r(m['load_max_ratio'])} ({pp.get('load', '-')})",
-                       f"{r(m['eigen_max_ratio'])}",
-                       f"{r(m['worst_env_max_ratio'])} ({pp.get('simulation', '-')})")
-        out.print(t3)
+        out.print(_max_stiffness_table(res, PAPER_MAX_STIFFNESS))
     for n in res.notes:
         out.print(f"  NOTE: {n}", markup=False)
     out.print(f"  {res.seconds:.1f} s", markup=False)

@@ -682,48 +682,29 @@ class Reproduction:
     results: dict = field(default_factory=dict)
 
 
-def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
-              progress: Optional[Callable[[str, int, int], None]] = None,
-              use_synthesis: Optional[bool] = None, force: bool = False) -> Reproduction:
-    """Regenerate the paper's tables and figures into ``out_dir``.
-
-    ``progress(stage, done, total)`` is called as work completes.  ``use_synthesis``
-    None uses :func:`synth.synthesis.synthesize.synthesize` for the table when it is importable and
-    the run is not ``quick`` (the quick run uses the exact box grid only, and the end
-    points of the paper's validation grid).  Every file goes through
-    :func:`synth.deploy.writer.write_atomic`: an existing file in ``out_dir`` is refused
-    before any work unless ``force`` (:func:`check_out_dir`), a link never followed.
-    """
-    from ..deploy.writer import write_atomic
-    from ..errors import OutputError
-
-    t0 = time.perf_counter()
-    spec = load_spec(spec_path)
-    res = Resolution.make(quick)
-    out = check_out_dir(out_dir, force)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputError(f"{out}: cannot create the directory: {e.strerror}") from None
-    if use_synthesis is None:  # the quick (CI) run uses the exact grid only
-        use_synthesis = (not quick) and _synthesis_available()
-    K = spec.plant.K
-
+def _stage_totals(spec: ProblemSpec, res: Resolution, use_synthesis: bool) -> dict:
+    """Progress totals per stage of :func:`reproduce`."""
     nbox = 0
     kps, kds, fs = box_axes(spec, res)
     for a, _f in TABLE_STRUCTURES:
         nbox += 2 * len(kps) * len(kds) * (1 if a == "none" else len(fs))
     n_table = nbox + (len(TABLE_STRUCTURES) * 2 * 2 if use_synthesis else 0)
-    totals = {"table stiff_results": n_table,
-              "fig max_stiff_no_cff": 4 * 2 * res.sweep,
-              "fig max_stiff_compare": 5 * res.sweep,
-              "fig z-region_cff_comparison": 5 * (res.sweep + 1),
-              "simulation column": 3, "fig PO_results": 3 * len(PO_FACTORS),
-              "sensitivity": 3 * len(READINGS)}
-    state = {"stage": "", "done": 0}
+    return {"table stiff_results": n_table,
+            "fig max_stiff_no_cff": 4 * 2 * res.sweep,
+            "fig max_stiff_compare": 5 * res.sweep,
+            "fig z-region_cff_comparison": 5 * (res.sweep + 1),
+            "simulation column": 3, "fig PO_results": 3 * len(PO_FACTORS),
+            "sensitivity": 3 * len(READINGS)}
+
+
+def _run_stages(spec: ProblemSpec, res: Resolution, quick: bool, use_synthesis: bool,
+                progress) -> dict:
+    """Compute every table and figure of :func:`reproduce`, timed per stage."""
+    totals = _stage_totals(spec, res, use_synthesis)
+    state = {"done": 0}
 
     def ticker(stage):
-        state["stage"], state["done"] = stage, 0
+        state["done"] = 0
         if progress:
             progress(stage, 0, totals[stage])
 
@@ -734,38 +715,32 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
         return tick
 
     timings = {}
-    t = time.perf_counter()
-    table = stiff_table(spec, res, use_synthesis, ticker("table stiff_results"))
-    timings["table stiff_results"] = time.perf_counter() - t
-    t = time.perf_counter()
-    sens = sensitivity(spec, res, use_synthesis, ticker("sensitivity"), table)
-    timings["sensitivity"] = time.perf_counter() - t
-    t = time.perf_counter()
-    no_cff = fig_max_stiff_no_cff(spec, res, ticker("fig max_stiff_no_cff"))
-    timings["fig max_stiff_no_cff"] = time.perf_counter() - t
-    t = time.perf_counter()
-    cmp_ = fig_max_stiff_compare(spec, res, ticker("fig max_stiff_compare"))
-    timings["fig max_stiff_compare"] = time.perf_counter() - t
-    t = time.perf_counter()
-    zr = fig_z_region(spec, res, ticker("fig z-region_cff_comparison"))
-    timings["fig z-region_cff_comparison"] = time.perf_counter() - t
-    t = time.perf_counter()
-    sim_col = simulation_column(spec, table, ticker("simulation column"))
-    timings["simulation column"] = time.perf_counter() - t
-    t = time.perf_counter()
-    coupled = coupled_stability_table(spec, quick)
-    timings["table coupled_stab_table"] = time.perf_counter() - t
-    t = time.perf_counter()
-    po = po_results(spec, table, quick, ticker("fig PO_results"))
-    timings["fig PO_results"] = time.perf_counter() - t
+    out = {"timings": timings}
 
-    files = []
+    def run(key, stage, fn, *args):
+        t = time.perf_counter()
+        out[key] = fn(*args)
+        timings[stage] = time.perf_counter() - t
 
-    def _write(name: str, data) -> None:
-        write_atomic(out / name, data, force)
-        files.append(name)
+    run("table", "table stiff_results", stiff_table, spec, res, use_synthesis,
+        ticker("table stiff_results"))
+    run("sens", "sensitivity", sensitivity, spec, res, use_synthesis, ticker("sensitivity"),
+        out["table"])
+    run("no_cff", "fig max_stiff_no_cff", fig_max_stiff_no_cff, spec, res,
+        ticker("fig max_stiff_no_cff"))
+    run("cmp", "fig max_stiff_compare", fig_max_stiff_compare, spec, res,
+        ticker("fig max_stiff_compare"))
+    run("zr", "fig z-region_cff_comparison", fig_z_region, spec, res,
+        ticker("fig z-region_cff_comparison"))
+    run("sim_col", "simulation column", simulation_column, spec, out["table"],
+        ticker("simulation column"))
+    run("coupled", "table coupled_stab_table", coupled_stability_table, spec, quick)
+    run("po", "fig PO_results", po_results, spec, out["table"], quick, ticker("fig PO_results"))
+    return out
 
-    # ---- CSVs
+
+def _write_tables(_write, table, sens, no_cff, cmp_, zr, K) -> None:
+    """The CSV files of the table, the sensitivity and the three swept figures."""
     rows = []
     for r in table:
         for port in ("spring", "load"):
@@ -811,7 +786,10 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     _write("z-region_cff_comparison_bode.csv", _csv(["structure", "omega_rad_s", "abs_z_l_N_s_per_m",
                                                      "abs_z_u_N_s_per_m"], rows))
 
-    # ---- figures (rendered in memory, written by the one writer)
+
+def _write_figures(_write, st: dict, K: float) -> None:
+    """The figures, and the simulation files when those stages ran."""
+    no_cff, cmp_, zr, po, coupled = st["no_cff"], st["cmp"], st["zr"], st["po"], st["coupled"]
     _write("max_stiff_no_cff.png", _plot_no_cff(no_cff, K))
     _write("max_stiff_compare.png", _plot_compare(cmp_, K))
     _write("z-region_cff_comparison.png", _plot_z_region(zr))
@@ -829,7 +807,48 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                 for st, per in coupled["by_setting"].items() for port, c in per.items()]
         _write("coupled_stab_table.csv", _csv(["structure", "port", "FP", "FN", "TP", "TN", "n",
                                                "paper_FP", "paper_FN"], rows))
-    sim = {"column": sim_col, "coupled": coupled,
+
+
+def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
+              progress: Optional[Callable[[str, int, int], None]] = None,
+              use_synthesis: Optional[bool] = None, force: bool = False) -> Reproduction:
+    """Regenerate the paper's tables and figures into ``out_dir``.
+
+    ``progress(stage, done, total)`` is called as work completes.  ``use_synthesis``
+    None uses :func:`synth.synthesis.synthesize.synthesize` for the table when it is importable and
+    the run is not ``quick`` (the quick run uses the exact box grid only, and the end
+    points of the paper's validation grid).  Every file goes through
+    :func:`synth.deploy.writer.write_atomic`: an existing file in ``out_dir`` is refused
+    before any work unless ``force`` (:func:`check_out_dir`), a link never followed.
+    """
+    from ..deploy.writer import write_atomic
+    from ..errors import OutputError
+
+    t0 = time.perf_counter()
+    spec = load_spec(spec_path)
+    res = Resolution.make(quick)
+    out = check_out_dir(out_dir, force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"{out}: cannot create the directory: {e.strerror}") from None
+    if use_synthesis is None:  # the quick (CI) run uses the exact grid only
+        use_synthesis = (not quick) and _synthesis_available()
+    K = spec.plant.K
+
+    st = _run_stages(spec, res, quick, use_synthesis, progress)
+    table, sens, zr, po = st["table"], st["sens"], st["zr"], st["po"]
+
+    files = []
+
+    def _write(name: str, data) -> None:
+        write_atomic(out / name, data, force)
+        files.append(name)
+
+    _write_tables(_write, table, sens, st["no_cff"], st["cmp"], zr, K)
+
+    _write_figures(_write, st, K)
+    sim = {"column": st["sim_col"], "coupled": st["coupled"],
            "po": {k: v for k, v in po.items() if k != "series"} | (
                {"summary": {key: [{kk: run[kk] for kk in ("factor", "K_imp", "E_min", "violated", "verdict")}
                                   for run in sr["runs"]] for key, sr in po["series"].items()}}
@@ -838,7 +857,7 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
     results = {
         "spec": spec.name, "spec_sha256": spec.source_hash, "quick": quick,
         "resolution": res.__dict__, "used_synthesize": use_synthesis,
-        "seconds": seconds, "timings": timings, "python": platform.python_version(),
+        "seconds": seconds, "timings": st["timings"], "python": platform.python_version(),
         "fixed_gains_fig_no_cff_and_z_region": FIXED, "fixed_gains_fig_compare": COMPARE,
         "stiff_results": table,
         "sensitivity": sens,
@@ -910,9 +929,7 @@ def _sens_markdown(sens) -> str:
     return "\n".join(lines)
 
 
-def report_markdown(results: dict, table, zr, K, po=None) -> str:
-    sim = results["simulation"]
-    col = sim["column"]
+def _zregion_rows(zr, K) -> list[str]:
     zrows = []
     for key, v in zr["series"].items():
         a, f = key.split("/")
@@ -920,40 +937,53 @@ def report_markdown(results: dict, table, zr, K, po=None) -> str:
         zrows.append(f"| {label(a, f)} | {_fmt(v['k_imp_fixed'] / K if math.isfinite(v['k_imp_fixed']) else math.nan)} "
                      f"| {_fmt(z['value'], 6) if z else 'no passive K_imp'} | "
                      f"{_fmt(z['error_bound'], 2) if z else '-'} | {_fmt(v['bandwidth_fixed_hz'])} |")
+    return zrows
+
+
+def _simulation_markdown(col) -> str:
+    if not col["available"]:
+        return ("Simulation column not reported: " + col["reason"] + ".  The paper reports "
+                "1.93 / 1.93 / 1.85 (simulation) and ~1.7 / ~1.8 / ~1.65 (experiment).")
+    simtab = ["| row | ours: max coupled-stable K_imp/K | paper simulation | paper experiment |",
+              "|---|---|---|---|"]
+    for a, v in col["rows"].items():
+        simtab.append(f"| {ARCH_LABEL[a]} | {_fmt(v['eigen_max_ratio'])} | "
+                      f"{PAPER_STIFF[a]['simulation']:g} | ~{PAPER_STIFF[a]['experiment']:g} |")
+    envs = next(iter(col["rows"].values()))["environments"] if col["rows"] else []
+    return ("\n".join(simtab) + "\n\nOurs: the largest K_imp such that every K_imp' in [0, K_imp] "
+            "is coupled-stable (exact Routh test of the coupled characteristic polynomial) with "
+            "each linear environment (K_e [N/m], B_e [N s/m]) in " + str(envs) + ", at the gains of "
+            "the load-port optimum of the row.  The paper does not state its simulation's "
+            "environment.")
+
+
+def _po_markdown(po) -> str:
+    if not (po and po.get("available")):
+        return "Not reproduced: " + (po or {}).get("reason", "simulator not available") + "."
+    lines = ["| structure | K_imp / load max | min E_load [J] | min E_spring [J] | load violated | detector |",
+             "|---|---|---|---|---|---|"]
+    for key, sr in po["series"].items():
+        for run in sr["runs"]:
+            lines.append(f"| {key} | {run['factor']:g} | {run['E_min']['load']:.3g} | "
+                         f"{run['E_min']['spring']:.3g} | {run['violated']['load']} | {run['verdict']} |")
+    return ("![passivity observer](PO_results.png)\n\nData: `PO_results.csv`.  Hammer strike "
+            f"(scenario `hammer`, defaults of `synth.spec.simulation.HammerSpec`), {po['config']['controller']} "
+            f"controller, {po['config']['duration_s']} s, at the load-port optimum gains of each row, "
+            f"K_imp = {', '.join(f'{f:g}' for f in PO_FACTORS)} x its load-port maximum.  Passivity "
+            f"observer E(t) = integral of force x load velocity; E < -{sr['runs'][0]['tolerance_J']:g} J "
+            "counts as a violation.\n\n" + "\n".join(lines))
+
+
+def report_markdown(results: dict, table, zr, K, po=None) -> str:
+    """REPORT.md of a reproduction: every table and figure, ours beside the paper's."""
+    sim = results["simulation"]
+    zrows = _zregion_rows(zr, K)
     method = ("`synthesize` (CasADi/IPOPT, certified) and an exact grid over the box; the larger "
               "certified value is reported" if results["used_synthesize"] else
               "an exact grid over the box (`synthesize` was not available): a certified lower "
               "bound on the box optimum")
-    if col["available"]:
-        simtab = ["| row | ours: max coupled-stable K_imp/K | paper simulation | paper experiment |",
-                  "|---|---|---|---|"]
-        for a, v in col["rows"].items():
-            simtab.append(f"| {ARCH_LABEL[a]} | {_fmt(v['eigen_max_ratio'])} | "
-                          f"{PAPER_STIFF[a]['simulation']:g} | ~{PAPER_STIFF[a]['experiment']:g} |")
-        envs = next(iter(col["rows"].values()))["environments"] if col["rows"] else []
-        simtxt = ("\n".join(simtab) + "\n\nOurs: the largest K_imp such that every K_imp' in [0, K_imp] "
-                  "is coupled-stable (exact Routh test of the coupled characteristic polynomial) with "
-                  "each linear environment (K_e [N/m], B_e [N s/m]) in " + str(envs) + ", at the gains of "
-                  "the load-port optimum of the row.  The paper does not state its simulation's "
-                  "environment.")
-    else:
-        simtxt = ("Simulation column not reported: " + col["reason"] + ".  The paper reports "
-                  "1.93 / 1.93 / 1.85 (simulation) and ~1.7 / ~1.8 / ~1.65 (experiment).")
-    if po and po.get("available"):
-        lines = ["| structure | K_imp / load max | min E_load [J] | min E_spring [J] | load violated | detector |",
-                 "|---|---|---|---|---|---|"]
-        for key, sr in po["series"].items():
-            for run in sr["runs"]:
-                lines.append(f"| {key} | {run['factor']:g} | {run['E_min']['load']:.3g} | "
-                             f"{run['E_min']['spring']:.3g} | {run['violated']['load']} | {run['verdict']} |")
-        potxt = ("![passivity observer](PO_results.png)\n\nData: `PO_results.csv`.  Hammer strike "
-                 f"(scenario `hammer`, defaults of `synth.spec.simulation.HammerSpec`), {po['config']['controller']} "
-                 f"controller, {po['config']['duration_s']} s, at the load-port optimum gains of each row, "
-                 f"K_imp = {', '.join(f'{f:g}' for f in PO_FACTORS)} x its load-port maximum.  Passivity "
-                 f"observer E(t) = integral of force x load velocity; E < -{sr['runs'][0]['tolerance_J']:g} J "
-                 "counts as a violation.\n\n" + "\n".join(lines))
-    else:
-        potxt = "Not reproduced: " + (po or {}).get("reason", "simulator not available") + "."
+    simtxt = _simulation_markdown(sim["column"])
+    potxt = _po_markdown(po)
     return f"""# Reproduction of Haninger, Asignacion & Oh (ICRA 2020)
 
 Generated by `synth reproduce` from `{results['spec']}` (sha256 `{results['spec_sha256'][:12]}`),

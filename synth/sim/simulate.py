@@ -297,6 +297,19 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     """
     sim = parse_simulation(sim)
     sc = build_scenario(design, sim, scenario)
+    mode_name, controller, fs, delay = _controller_for(
+        design, sim, sc, controller, sample_rate_hz, delay_samples, rate_field)
+    h = 1.0 / fs / sim.substeps
+    modes, jump = _modes(design, sc, sim.disturbance.viscous_Nms_per_rad, mode_name, h)
+    if controller not in (None, False):
+        controller.reset()
+    t, rec, en, diverged = _integrate(design, sc, sim, modes, jump, controller, mode_name,
+                                      fs, delay)
+    return _result(design, sc, sim, mode_name, fs, delay, t, rec, en, diverged)
+
+
+def _controller_for(design, sim, sc, controller, sample_rate_hz, delay_samples, rate_field):
+    """(mode, controller, rate, delay) of a run, the run checked (:func:`check_run`)."""
     fs = sample_rate_hz or sim.sample_rate_hz or getattr(controller, "sample_rate_hz", None) or 1000.0
     delay = delay_samples if delay_samples is not None else (
         sim.delay_samples if sim.delay_samples is not None else 1)
@@ -310,41 +323,48 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     if mode_name == "runtime":
         fs = float(getattr(controller, "sample_rate_hz", fs))
         check_run(sim, fs, sc.name, rate_field=rate_field)
-    T = 1.0 / fs
-    nsub = sim.substeps
-    h = T / nsub
-    n_samples = int(round(sim.duration_s * fs))
-    dist = sim.disturbance
-    p = design.plant
+    return mode_name, controller, fs, delay
 
-    envs = {False: sc.free, True: sc.contact}
+
+def _modes(design, sc, viscous, mode_name, h):
+    """The exactly discretised linear dynamics of each contact mode, and the state jump of
+    a reference step (continuous controller only)."""
     modes = {}
     jump = None
-    for contact, env in envs.items():
+    for contact, env in {False: sc.free, True: sc.contact}.items():
         if env is None:
             continue
         if mode_name == "continuous":
-            A, B, out = closed_loop(design, env, dist.viscous_Nms_per_rad)
+            A, B, out = closed_loop(design, env, viscous)
             # inputs [d, 1, x_ref]
             O = np.vstack([out["tau_s"][0], out["tau_e"][0], out["u"][0]])
             Ow = np.vstack([out["tau_s"][1], out["tau_e"][1], out["u"][1]])
             jump = out["u_impulse"] * out["ref_impulse"]
         else:
-            A, B, out = plant_matrices(p, env, dist.viscous_Nms_per_rad)
+            A, B, out = plant_matrices(design.plant, env, viscous)
             # inputs [u, d, 1]
             O = np.vstack([out["tau_s"][0], out["tau_e"][0], np.zeros(A.shape[0])])
             Ow = np.vstack([out["tau_s"][1], out["tau_e"][1], [1.0, 0.0, 0.0]])
         Ad, Bd = _zoh(A, B, h)
         Ah, Bh = _zoh(A, B, 0.5 * h)
-        modes[contact] = _Mode(Ad, Bd, Ah, Bh, O, Ow)
-    nz = modes[False].Ad.shape[0]
-    z = np.zeros(nz)
-    z[:len(sc.x0)] = sc.x0
-    if controller not in (None, False):
-        controller.reset()
+        mo = _Mode(Ad, Bd, Ah, Bh, O, Ow)
+        # one matrix-vector product per substep gives z1, zm and the outputs at z0, zm, z1
+        mo.G = np.vstack([np.hstack([Ad, Bd]), np.hstack([Ah, Bh]), np.hstack([O, Ow]),
+                          np.hstack([O @ Ah, O @ Bh + Ow]), np.hstack([O @ Ad, O @ Bd + Ow])])
+        modes[contact] = mo
+    return modes, jump
 
+
+def _integrate(design, sc, sim, modes, jump, controller, mode_name, fs, delay):
+    """Run the sampled loop; returns (t, record columns, energy integrals, diverged)."""
+    p = design.plant
+    dist = sim.disturbance
+    T = 1.0 / fs
+    nsub = sim.substeps
+    h = T / nsub
+    n_samples = int(round(sim.duration_s * fs))
+    nz = modes[False].Ad.shape[0]
     n_t = n_samples * nsub + 1
-    t = np.arange(n_t) * h
     hammer = sc.contact is not None and sc.contact.kind == "hammer"
     # one row per grid point: theta_m w_m x_l w_l tau_s tau_e u d x_ref contact (x_h)
     cols = ["theta_m", "w_m", "x_l", "w_l", "tau_s", "tau_e", "u", "d", "x_ref", "contact"]
@@ -356,12 +376,6 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     en = np.zeros((n_t, 5))
     b_m_tot = p.B_m + dist.viscous_Nms_per_rad
     B_l = p.B_l
-    for mo in modes.values():
-        # one matrix-vector product per substep gives z1, zm and the outputs at z0, zm, z1
-        O, Ow = mo.O, mo.Ow
-        mo.G = np.vstack([np.hstack([mo.Ad, mo.Bd]), np.hstack([mo.Ah, mo.Bh]),
-                          np.hstack([O, Ow]), np.hstack([O @ mo.Ah, O @ mo.Bh + Ow]),
-                          np.hstack([O @ mo.Ad, O @ mo.Bd + Ow])])
     u_queue = [0.0] * delay
     diverged = False
     lim = sim.detector.divergence_factor * sc.force_scale
@@ -370,7 +384,7 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     kind = env.kind if env is not None else None
     unilateral = sc.unilateral
     xv = np.zeros(nz + 3)
-    xv[:nz] = z
+    xv[:len(sc.x0)] = sc.x0
     i = 0
     xr_prev = sc.x_ref_before
     u_apply = 0.0
@@ -435,14 +449,19 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
     if hammer:
         row[10] = xv[4]
     n_used = i + 1
-    t = t[:n_used]
     rec = {c: R[:n_used, q].copy() for q, c in enumerate(cols)}
-    en = en[:n_used].T
+    return np.arange(n_used) * h, rec, en[:n_used].T, diverged
+
+
+def _result(design, sc, sim, mode_name, fs, delay, t, rec, en, diverged) -> SimResult:
+    """The run's result: detector verdict, port energies, work terms and metrics."""
+    p = design.plant
+    nsub = sim.substeps
     verdict = detect(t[::nsub], rec["tau_s"][::nsub], sc.force_scale, sim.detector, diverged)
     res = SimResult(sc.name, design, mode_name, fs, delay, nsub, t, rec, verdict,
                     {"load": en[0], "spring": en[1]}, sim.energy_tolerance_J,
                     wall_position=sc.wall_position, wall_unilateral=sc.unilateral)
-    res.disturbance_source = dist.step_Nm != 0.0
+    res.disturbance_source = sim.disturbance.step_Nm != 0.0
     res.work = {"motor": en[2], "disturbance": en[3], "dissipated": en[4]}
     stored = 0.5 * (p.J_l * rec["w_l"] ** 2 + p.J_m * rec["w_m"] ** 2 + rec["tau_s"] ** 2 / p.K)
     # energy balance of the SEA: in at the load port + motor + disturbance work
