@@ -21,12 +21,15 @@ def _all_fixed(path):
 
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.name for p in PROBLEMS])
-def test_every_problem_runs_through_the_cli(path, tmp_path):
+def test_every_problem_runs_through_the_cli(path, tmp_path, request):
     from synth.spec.problem import load_spec
     ps = load_spec(path)
     if _all_fixed(path):
-        r = synth("check", path, "--json")
-        doc = json.loads(r.stdout)
+        if path.name == "rfsea_fixed.yaml":   # shared with test_lmi (one run per session)
+            r, doc = request.getfixturevalue("fixed_check")
+        else:
+            r = synth("check", path, "--json")
+            doc = json.loads(r.stdout)
         assert doc["results"]
         # exit 1 exactly when a verdict at the spec's port (continuous, and sampled-data
         # where the spec states a rate) is not passive

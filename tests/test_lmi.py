@@ -296,16 +296,8 @@ def test_lightly_damped_mode_uses_the_balanced_realisation():
 
 # --- synth check reports both certificates ---------------------------------------------
 
-def test_check_json_reports_both_certificates():
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    r = subprocess.run([sys.executable, "-m", "synth", "check", "problems/rfsea_fixed.yaml",
-                        "--json"], cwd=root, capture_output=True, text=True, timeout=120)
-    doc = json.loads(r.stdout)
+def test_check_json_reports_both_certificates(fixed_check):
+    r, doc = fixed_check
     assert r.returncode == (1 if doc["not_passive"] else 0), r.stderr  # 9 of 18 are not
     assert len(doc["results"]) == 9
     for res in doc["results"]:

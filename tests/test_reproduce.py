@@ -313,8 +313,18 @@ def test_kimp_decreases_with_kp_dobt_proposed():
 
 
 # --------------------------------------------------------------------------- end to end
-def test_reproduce_quick_cli(tmp_path):
-    """`synth reproduce --quick` regenerates every figure, CSV and the report."""
+def test_shipped_paper_spec_is_the_repository_one():
+    """The spec shipped as package data (reproduce's default) is problems/'s, byte for byte."""
+    from synth.paper.reproduce import PAPER_SPEC as SHIPPED
+    from tests.fixtures import PAPER_SPEC
+
+    assert SHIPPED.read_bytes() == PAPER_SPEC.read_bytes()
+
+
+def test_reproduce_quick_cli(tmp_path, monkeypatch):
+    """`synth reproduce --quick` regenerates every figure, CSV and the report, run from a
+    directory that has no problems/ folder (the paper spec ships with the package)."""
+    monkeypatch.chdir(tmp_path)
     out = tmp_path / "rep"
     r = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(out)])
     assert r.exit_code == 0, r.output

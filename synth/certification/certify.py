@@ -158,7 +158,32 @@ def min_real_part(R, D):
 
 
 def certify(design: Design, port: str = "load", required_margin: float = 0.0) -> Certificate:
-    """Exact passivity certificate of ``design`` at ``port`` (``spring`` or ``load``)."""
+    """Exact passivity certificate of ``design`` at ``port``, continuous time.
+
+    Parameters
+    ----------
+    design : Design
+        Plant, structure and gains (:class:`synth.model.core.Design`).
+    port : {"load", "spring"}
+        The spring port (``Re Z_s >= 0``) or the load port (``Re Z_s + B_l >= 0``, the
+        paper's ``Re{L/(1 + L Z_s)} >= 0`` of eq. load_pass with ``L = 1/(J_l s + B_l)``;
+        ``docs/model.md``).
+    required_margin : float
+        Required ``inf_w Re Z_s(jw) (+ B_l)`` [N s/m]; 0 for plain passivity.
+
+    Returns
+    -------
+    Certificate
+        ``passive`` is True only when proved in exact rational arithmetic: Delta Hurwitz
+        (Routh), residue and properness of Z_s, and the real-part polynomial non-negative
+        on ``x = w^2 >= 0`` (square-free factors, exact root counts); ``margin`` and
+        ``worst_omega`` from the exact stationary points.
+
+    References
+    ----------
+    Haninger, Asignacion & Oh, ICRA 2020: eq. load_pass (load port), Fig. port_dyn (Z_s of
+    the three architectures); docs/certification.md.
+    """
     if port not in PORTS:
         raise ValueError(f"port must be one of {PORTS}, got {port!r}")
     g = design.gains

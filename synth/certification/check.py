@@ -102,7 +102,23 @@ def fixed_gains(spec: ProblemSpec) -> Gains:
 
 
 def check_design(design: Design, required_margin: float = 0.0, lmi: bool = True) -> CheckResult:
-    """Both ports, exact certificate and (``lmi``) the KYP-LMI certificate beside it."""
+    """Both ports of one design: the exact certificate and, beside it, the KYP-LMI one.
+
+    Parameters
+    ----------
+    design : Design
+        The design to certify.
+    required_margin : float
+        Required real-part margin [N s/m] (:func:`synth.certification.certify.certify`).
+    lmi : bool
+        Also solve the KYP-LMI certificate (cvxpy/Clarabel) of both ports.
+
+    Returns
+    -------
+    CheckResult
+        Rendered stiffness (the paper's eq. 3: ``lim_{w->0} |w Z_s|``) and the
+        certificates of both ports.
+    """
     pm = PortModel.from_design(design)
     lm = lmi_certify_ports(design, ("spring", "load"), required_margin) if lmi else {}
     return CheckResult(design=design, rendered_stiffness=pm.rendered_stiffness,
@@ -112,9 +128,21 @@ def check_design(design: Design, required_margin: float = 0.0, lmi: bool = True)
 
 
 def check(spec: ProblemSpec) -> list[CheckResult]:
-    """Certify every listed structure of a fixed-gain spec at the spring and load ports
-    (continuous time; :func:`synth.deploy.checks.check_deployment` adds the sampled-data
-    certificates at the spec's rate)."""
+    """Certify every listed structure of a fixed-gain spec at the spring and load ports.
+
+    Parameters
+    ----------
+    spec : ProblemSpec
+        A spec whose controller gains are all fixed (a free gain raises
+        :class:`synth.errors.SpecError`).
+
+    Returns
+    -------
+    list of CheckResult
+        One per structure of the spec, continuous time, both ports
+        (:func:`check_design`); :func:`synth.deploy.checks.check_deployment` adds the
+        sampled-data certificates at the spec's rate.
+    """
     gains = fixed_gains(spec)
     plant = spec.plant_model
     return [check_design(Design(plant, s, gains), spec.safety.margin)

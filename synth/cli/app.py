@@ -15,20 +15,87 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from typer.core import TyperGroup
 from rich.console import Console
 from rich.table import Table
 
 from ..errors import SynthError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+#: the commands in the order of a design's workflow, as ``--help`` lists them
+WORKFLOW = ("synthesize", "check", "report", "simulate", "export", "validate", "reproduce")
+
+
+class _WorkflowOrder(TyperGroup):
+    def list_commands(self, ctx):
+        names = list(self.commands)
+        return sorted(names, key=lambda n: (WORKFLOW.index(n) if n in WORKFLOW else len(WORKFLOW), n))
+
+
+app = typer.Typer(cls=_WorkflowOrder, add_completion=False, no_args_is_help=True,
+                  pretty_exceptions_enable=False,
                   help="Synthesise and certify passive high-stiffness SEA controllers.")
-# Wide tables when piped (rich would wrap them at 80 columns); a terminal keeps its width.
-out = Console(width=None if sys.stdout.isatty() else 200)
+
+
+def output_width() -> int:
+    """Columns for stdout: ``COLUMNS`` when set (piped or not), else the terminal's width,
+    else 200 when piped (a log keeps whole rows)."""
+    cols = os.environ.get("COLUMNS", "").strip()
+    if cols.isdigit() and int(cols) > 0:
+        return int(cols)
+    if sys.stdout.isatty():
+        import shutil
+
+        return shutil.get_terminal_size().columns
+    return 200
+
+
+def stacked(table: Table) -> Table:
+    """``table`` as one block of ``column: value`` lines per row (for a narrow terminal)."""
+    grid = Table(title=table.title, title_justify="left", show_header=False, box=None,
+                 padding=(0, 1))
+    grid.add_column(style="bold", no_wrap=True)
+    grid.add_column(overflow="fold")
+    headers = [str(c.header).replace("\n", " ") for c in table.columns]
+    rows = list(zip(*(list(c.cells) for c in table.columns)))
+    for i, row in enumerate(rows):
+        if i:
+            grid.add_row("", "")
+        for h, cell in zip(headers, row):
+            grid.add_row(h, cell)
+    return grid
+
+
+class TerminalConsole(Console):
+    """stdout: sized by :func:`output_width` at every print; a table wider than that is
+    printed :func:`stacked`, so no cell is ever cut to an ellipsis."""
+
+    def print(self, *objects, **kw):  # noqa: D102 - Console.print
+        from rich.measure import Measurement
+
+        self.width = output_width()
+        if len(objects) == 1 and isinstance(objects[0], Table):
+            t = objects[0]
+            natural = Measurement.get(self, self.options.update_width(10 ** 5), t).maximum
+            if natural > self.width:
+                objects = (stacked(t),)
+        return super().print(*objects, **kw)
+
+
+out = TerminalConsole()
 err = Console(stderr=True)
 
 
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        print(f"synth {__version__}")
+        raise typer.Exit(0)
+
+
 @app.callback()
-def _root() -> None:
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print synth's version and exit")) -> None:
     """synth: safe, high-stiffness controller synthesis for series-elastic actuators."""
     use_file_backend()
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -10,12 +11,13 @@ from rich.table import Table
 from .app import app, err, fail, out, sigint_stops_solves
 from ..errors import SynthError
 
-DEFAULT_SPEC = Path("problems/rfsea_icra2020_continuous.yaml")
 
 
 @app.command()
 def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help="output directory"),
-              spec: Path = typer.Option(DEFAULT_SPEC, "--spec", help="problem spec of the paper"),
+              spec: Optional[Path] = typer.Option(
+                  None, "--spec", help="problem spec of the paper (default: the paper's "
+                  "continuous-time spec shipped with synth, problems/rfsea_icra2020_continuous.yaml)"),
               quick: bool = typer.Option(False, "--quick", help="reduced resolution (CI)"),
               no_synthesis: bool = typer.Option(False, "--no-synthesis",
                                                 help="table from the exact box grid only"),
@@ -26,7 +28,7 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
     A file of the run that already exists in DIR is refused before any work unless
     --force; a symbolic link there is refused even with --force (exit 2).
     """
-    from ..paper.reproduce import PAPER_STIFF, check_out_dir, reproduce as run
+    from ..paper.reproduce import PAPER_SPEC, PAPER_STIFF, check_out_dir, reproduce as run
 
     try:
         check_out_dir(out_dir, force)
@@ -44,7 +46,7 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
 
         try:
             with sigint_stops_solves():
-                r = run(spec, out_dir, quick=quick, progress=progress,
+                r = run(PAPER_SPEC if spec is None else spec, out_dir, quick=quick, progress=progress,
                         use_synthesis=False if no_synthesis else None, force=force)
         except SynthError as e:
             fail(str(e))

@@ -68,6 +68,7 @@ haptic interfaces", J. Robotic Systems 14(1), 1997.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+import functools
 import math
 
 import numpy as np
@@ -1044,6 +1045,7 @@ def _method(aliases, proof_aliases, points) -> str:
             f"relative {CONTROLLER_REL_RADIUS:g})")
 
 
+@functools.lru_cache(maxsize=512)
 def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: int,
                         port: str = "load", required_margin: float = 0.0, *,
                         prove: bool = True, aliases: int = NUMERIC_ALIASES,
@@ -1074,6 +1076,13 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     Returns
     -------
     SampledCertificate
+
+    Notes
+    -----
+    Memoised per process (:func:`functools.lru_cache`, 512 entries, keyed by every
+    argument; a design is a frozen dataclass): a design proved during synthesis is not
+    proved again when its gain file is written, read or checked in the same process.
+    ``sampled_certificate.cache_clear()`` empties the memo.
 
     References
     ----------

@@ -39,6 +39,10 @@ from ..spec.problem import ProblemSpec, load_spec
 # --------------------------------------------------------------------------- the paper
 #: Table stiff_results of the paper (maximum normalised stiffness).  "~" values are read
 #: from experiments.  Which normalisation the paper means is discussed in REPORT.md.
+#: the paper's continuous-time spec, shipped with the package (a copy of
+#: problems/rfsea_icra2020_continuous.yaml; tests/test_reproduce.py checks they are identical)
+PAPER_SPEC = Path(__file__).with_name("rfsea_icra2020_continuous.yaml")
+
 PAPER_STIFF = {
     "none": {"spring": 1.0, "load": 1.93, "simulation": 1.93, "experiment": 1.7},
     "dobm": {"spring": 1.0, "load": 1.93, "simulation": 1.93, "experiment": 1.8},

@@ -288,12 +288,36 @@ def simulate(design: Design, sim=None, *, scenario: str | None = None, controlle
              rate_field: str = "the sample rate") -> SimResult:
     """Simulate ``design`` in one scenario of the ``simulation:`` spec ``sim``.
 
-    ``controller``: an object with ``step(tau_s, omega_m, theta_l, omega_l) -> u`` and
-    ``reset()`` (e.g. :class:`synth.deploy.runtime.Controller`); default: built from ``design``
-    at ``sample_rate_hz`` (``sim.sample_rate_hz``, else 1 kHz) unless ``sim.controller`` is
-    ``continuous``.  ``controller=False`` simulates the bare mechanics (u = 0).
-    A vacuous or oversized run is refused first (:func:`check_run`; ``rate_field`` names
-    the sample rate in its messages): :class:`synth.errors.SpecError`.
+    Parameters
+    ----------
+    design : Design
+        The design (plant, structure, gains).
+    sim : SimulationSpec or dict, optional
+        The ``simulation:`` section (``docs/simulation.md``); None: its defaults.
+    scenario : str, optional
+        Overrides ``sim.scenario`` (``collision``, ``hammer`` or ``fixed_load``).
+    controller : object or False, optional
+        An object with ``step(tau_s, omega_m, theta_l, omega_l) -> u`` and ``reset()``
+        (e.g. :class:`synth.deploy.runtime.Controller`); default: built from ``design`` at
+        ``sample_rate_hz`` unless ``sim.controller`` is ``continuous``.  False simulates
+        the bare mechanics (u = 0).
+    sample_rate_hz : float, optional
+        Controller rate [Hz]; default ``sim.sample_rate_hz``, else 1 kHz.
+    delay_samples : int, optional
+        Computation delay [samples]; default ``sim.delay_samples``, else 1.
+    rate_field : str
+        How the sample rate is named in the messages of :func:`check_run`.
+
+    Returns
+    -------
+    SimResult
+        Time series, the detector's verdict and the passivity-observer energies of both
+        ports (Hannaford & Ryu 2002).
+
+    Raises
+    ------
+    SpecError
+        A vacuous or oversized run (:func:`check_run`).
     """
     sim = parse_simulation(sim)
     sc = build_scenario(design, sim, scenario)

@@ -18,6 +18,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import SpecError
+from .simulation import SimulationSpec
+from .validation import format_validation_error, loc_part, short_repr
 from ..model.core import ARCHITECTURES, FEEDFORWARDS, Plant, Structure
 
 FREE_PARAMS = ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")
@@ -61,18 +63,13 @@ def _number(v):
     if v is None:
         return v
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ValueError(f"must be a number, got {type(v).__name__} {_short(v)}")
+        raise ValueError(f"must be a number, got {type(v).__name__} {short_repr(v)}")
     if isinstance(v, int):
         try:
             float(v)
         except OverflowError:
             raise ValueError("is too large a number (check the units)") from None
     return v
-
-
-def _short(v) -> str:
-    r = repr(v)
-    return r if len(r) <= 60 else r[:57] + "..."
 
 
 class PlantSpec(_Strict):
@@ -141,7 +138,7 @@ class ControllerSpec(_Strict):
         out = []
         for item in v:
             if not isinstance(item, str) or item not in allowed:
-                raise ValueError(f"unknown value {_short(item)}; expected one of {', '.join(allowed)}")
+                raise ValueError(f"unknown value {short_repr(item)}; expected one of {', '.join(allowed)}")
             if item in out:
                 raise ValueError(f"{item!r} is listed twice")
             out.append(item)
@@ -171,7 +168,7 @@ class ControllerSpec(_Strict):
         elif _isnum(v):
             lo = hi = _finite(float(_number(v)))
         else:
-            raise ValueError(f"must be a number or [lo, hi], got {type(v).__name__} {_short(v)}")
+            raise ValueError(f"must be a number or [lo, hi], got {type(v).__name__} {short_repr(v)}")
         if lo > hi:
             raise ValueError(f"lo > hi ({lo:g} > {hi:g})")
         positive = name in ("f_dob_hz",)
@@ -229,7 +226,7 @@ def _isnum(v) -> bool:
 
 
 def _bad(e):
-    raise ValueError(f"range entries must be numbers, got {type(e).__name__} {_short(e)}")
+    raise ValueError(f"range entries must be numbers, got {type(e).__name__} {short_repr(e)}")
 
 
 class SafetySpec(_Strict):
@@ -312,7 +309,7 @@ SOLVER_FIXED_OPTIONS = {"ipopt.option_file_name": ""}
 
 def _check_solver_option(key, value):
     if not isinstance(key, str) or key not in SOLVER_OPTIONS:
-        raise ValueError(f"option {_short(key)} is not allowed; allowed: "
+        raise ValueError(f"option {short_repr(key)} is not allowed; allowed: "
                          + ", ".join(sorted(SOLVER_OPTIONS)))
     typ, ok, what = SOLVER_OPTIONS[key]
     good_type = (isinstance(value, bool) if typ is bool else
@@ -320,14 +317,14 @@ def _check_solver_option(key, value):
                  isinstance(value, int) and not isinstance(value, bool) if typ is int else
                  isinstance(value, (int, float)) and not isinstance(value, bool))
     if not good_type:
-        raise ValueError(f"option {key!r} must be {what}, got {type(value).__name__} {_short(value)}")
+        raise ValueError(f"option {key!r} must be {what}, got {type(value).__name__} {short_repr(value)}")
     if typ is float:
         try:
             value = float(value)
         except OverflowError:
             raise ValueError(f"option {key!r} must be {what}") from None
     if not ok(value):
-        raise ValueError(f"option {key!r} must be {what}, got {_short(value)}")
+        raise ValueError(f"option {key!r} must be {what}, got {short_repr(value)}")
     return value
 
 
@@ -425,7 +422,7 @@ class ProblemSpec(_Strict):
     objective: Literal["rendered_stiffness", "k_imp", "z_region"] = "rendered_stiffness"
     solver: SolverSpec = Field(default_factory=SolverSpec)
     export: ExportSpec = Field(default_factory=ExportSpec)
-    simulation: dict[str, Any] = Field(default_factory=dict)
+    simulation: SimulationSpec = Field(default_factory=SimulationSpec)
     source_hash: str = Field("", description="sha256 of the spec file (set by load_spec)")
 
     @field_validator("name")
@@ -500,7 +497,7 @@ def _construct_mapping(loader, node, deep=False):
                             f"at line {key_node.start_mark.line + 1}",
                             key_node.start_mark) from None
         if key in seen:
-            raise _KeyError(f"duplicate key {_short(key)} at line {key_node.start_mark.line + 1}",
+            raise _KeyError(f"duplicate key {short_repr(key)} at line {key_node.start_mark.line + 1}",
                             key_node.start_mark, key)
         seen.add(key)
     return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
@@ -538,37 +535,13 @@ _UniqueKeyLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def _loc_part(p) -> str:
-    """One component of an error location, escaped so the message stays one line."""
-    t = str(p)
-    if t.isprintable() and len(t) <= 60:
-        return t
-    return _short(t)
-
-
-def _format_error(err: ValidationError) -> str:
-    e = err.errors()[0]
-    loc = ".".join(_loc_part(p) for p in e["loc"])
-    msg = e["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
-    if e["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif e["type"] in ("model_type", "dict_type"):
-        msg = f"must be a mapping of keys to values, got {type(e.get('input')).__name__}"
-    elif e["type"] == "missing":
-        msg = "missing required key"
-    more = f" (and {len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
-    return f"{loc or '<root>'}: {msg}{more}"
-
-
 def parse_yaml_text(text: str, source: str = "<string>"):
     """Safe-load YAML text, with one-line errors (duplicate keys and tags rejected)."""
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except _KeyError as e:
         parent = _field_at(text, e.mark)
-        field = ".".join(p for p in (parent, None if e.key is None else _loc_part(e.key)) if p)
+        field = ".".join(p for p in (parent, None if e.key is None else loc_part(e.key)) if p)
         raise SpecError(f"{source}: {field + ': ' if field else ''}{e}") from None
     except SpecError as e:
         raise SpecError(f"{source}: {e}") from None
@@ -582,7 +555,7 @@ def parse_yaml_text(text: str, source: str = "<string>"):
             name = tag.group(1).replace("tag:yaml.org,2002:", "!!")
             field = _field_at(text, mark) if mark else None
             at = f"{field}: " if field else ""
-            raise SpecError(f"{source}: {at}YAML tag {_short(name)} is not allowed{where} "
+            raise SpecError(f"{source}: {at}YAML tag {short_repr(name)} is not allowed{where} "
                             "(YAML is loaded safely: no tags that construct objects)") from None
         if context and context not in problem:
             problem = f"{context}, {problem}"
@@ -603,7 +576,7 @@ def _field_at(text: str, mark) -> str | None:
             for k, v in node.value:
                 if v.start_mark.index <= mark.index <= max(v.end_mark.index, v.start_mark.index):
                     key = k.value if isinstance(k, yaml.ScalarNode) else "?"
-                    return walk(v, path + [_loc_part(key)])
+                    return walk(v, path + [loc_part(key)])
         elif isinstance(node, yaml.SequenceNode):
             for i, v in enumerate(node.value):
                 if v.start_mark.index <= mark.index <= v.end_mark.index:
@@ -622,7 +595,7 @@ def spec_from_dict(data: Any, source: str = "<dict>", source_hash: str = "") -> 
     try:
         return ProblemSpec.model_validate({**data, "source_hash": source_hash})
     except ValidationError as e:
-        raise SpecError(f"{source}: {_format_error(e)}") from None
+        raise SpecError(f"{source}: {format_validation_error(e, ProblemSpec)}") from None
 
 
 def read_input_file(path: Path, limit: int, what: str, error=SpecError) -> bytes:
@@ -665,7 +638,24 @@ def read_input_file(path: Path, limit: int, what: str, error=SpecError) -> bytes
 
 
 def load_spec(path: str | Path) -> ProblemSpec:
-    """Read and validate a YAML problem spec; raise :class:`SpecError` on any problem."""
+    """Read and validate a YAML problem spec.
+
+    Parameters
+    ----------
+    path : str or Path
+        A regular file of at most 1 MB of UTF-8 YAML (``docs/spec.md``); aliases,
+        nesting and integer sizes are limited.
+
+    Returns
+    -------
+    ProblemSpec
+        The validated spec, with ``source_hash`` the SHA-256 of the file's bytes.
+
+    Raises
+    ------
+    SpecError
+        On any problem, with one line naming the field.
+    """
     path = Path(path)
     raw = read_input_file(path, 1_000_000, "spec file")
     try:

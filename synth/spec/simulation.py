@@ -12,6 +12,7 @@ from typing import Literal, Optional
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import SpecError
+from .validation import format_validation_error
 
 SCENARIOS = ("collision", "hammer", "fixed_load")
 
@@ -296,19 +297,6 @@ class SimulationSpec(_Strict):
         return v
 
 
-def _format(err: ValidationError, prefix: str) -> str:
-    e = err.errors()[0]
-    loc = ".".join(str(p) for p in (prefix, *e["loc"]) if p != "")
-    msg = e["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
-    if e["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif e["type"] == "missing":
-        msg = "missing required key"
-    return f"{loc}: {msg}"
-
-
 def parse_simulation(data, source: str = "") -> SimulationSpec:
     """Validate the ``simulation:`` mapping of a spec (a dict, or a SimulationSpec)."""
     if isinstance(data, SimulationSpec):
@@ -321,4 +309,4 @@ def parse_simulation(data, source: str = "") -> SimulationSpec:
     try:
         return SimulationSpec.model_validate(data)
     except ValidationError as e:
-        raise SpecError(pre + _format(e, "simulation")) from None
+        raise SpecError(pre + format_validation_error(e, SimulationSpec, ("simulation",))) from None

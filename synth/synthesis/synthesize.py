@@ -842,10 +842,37 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
                on_result: Callable[[StructureResult], None] | None = None) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
-    ``port``/``objective`` override the spec; ``progress(label, i, n)`` is called before
-    each structure; ``time_limit`` [s] bounds the multi-start of each structure;
-    ``on_result(result)`` is called after each structure.  Installs no signal handler: for
-    Ctrl-C to stop a solve, install :func:`synth.synthesis.interrupts.handler` (the CLI does).
+    Parameters
+    ----------
+    spec : ProblemSpec
+        Plant, structures, gain box, port, objective, solver and export (rate, delay).
+    port : {"load", "spring"}, optional
+        Overrides ``spec.safety.port``.
+    objective : {"rendered_stiffness", "k_imp", "z_region"}, optional
+        Overrides ``spec.objective``.
+    progress : callable, optional
+        ``progress(label, i, n)``, called before each structure.
+    time_limit : float, optional
+        Bound [s] on the multi-start of each structure (each IPOPT solve too).
+    on_result : callable, optional
+        ``on_result(result)``, called with each :class:`StructureResult` when done.
+
+    Returns
+    -------
+    SynthesisResult
+        One result per structure: ``certified`` (proved passive where it runs: the
+        sampled-data loop when the spec states a rate, else continuous time),
+        ``infeasible`` (with a proof when one was found) or ``failed``.
+
+    Notes
+    -----
+    Installs no signal handler: for Ctrl-C to stop a solve, install
+    :func:`synth.synthesis.interrupts.handler` (the CLI does).
+
+    References
+    ----------
+    Haninger, Asignacion & Oh, ICRA 2020: the max-stiffness problem, eq. load_pass;
+    docs/synthesis.md.
     """
     port = port or spec.safety.port
     objective = objective or spec.objective

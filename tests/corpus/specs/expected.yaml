@@ -61,3 +61,6 @@ solver_negative_tol.yaml: "solver.options: option 'ipopt.tol' must be a positive
 solver_print_level.yaml: "solver.options: option 'ipopt.print_level' must be an integer in [0, 12], got 99"
 delay_too_large.yaml: "export.delay_samples: must be between 0 and 1000 samples"
 long_unicode_name.yaml: "name: is 150 characters long; at most 100"
+typo_key.yaml: "plant.B_L: unknown key; did you mean B_l?"
+simulation_typo.yaml: "simulation.scenaro: unknown key; did you mean scenario?"
+simulation_negative_duration.yaml: "simulation.duration_s: must be positive"
