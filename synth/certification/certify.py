@@ -25,6 +25,7 @@ import math
 
 import sympy as sp
 
+from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
 from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
 
@@ -170,13 +171,7 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
     # residue at s = 0 and properness: Z_s = n / (s Delta), n = s N_w + (K_imp + B_imp s) N_ref
     nref = list(f["N_ref"])
     nw = list(f["N_w"])
-    n = [Fraction(0)] * (max(len(nw), len(nref)) + 1)
-    for i, c in enumerate(nw):
-        n[i + 1] += c
-    for i, c in enumerate(nref):
-        n[i] += K_imp * c
-        n[i + 1] += B_imp * c
-    n = trim(n)
+    n = trim(port_numerator(nw, nref, K_imp, B_imp))
     residue_ok = bool(delta[0] != 0 and K_imp * nref[0] / delta[0] >= 0)
     deg_n, deg_d = len(n) - 1, len(delta)  # deg(s Delta) = len(delta)
     if deg_n <= deg_d:

@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from ..model.core import Design, Gains, Plant, PortModel, Structure, c_scale, polyval_asc
-from ..model import generated as gen
+from ..model.blocks import forms_function
 
 #: frequencies scanned at each box centre for candidate violations [rad/s] (and w = 0)
 _SCAN_W = np.concatenate([[0.0], np.geomspace(1e-3, 1e7, 241)])
@@ -69,7 +69,7 @@ def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, m
     shift = plant.B_l if port == "load" else 0.0
     c = iv.mpf(shift) - iv.mpf(margin)  # exact enclosure (a float difference rounds)
     c_f = shift - margin  # for the numeric scan only
-    fn = gen.COEFFS[structure.key]
+    fn = forms_function(structure.key)
     consts = [iv.mpf(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
                                   plant.N, c_scale(plant, structure))]
     names = ("K_p", "K_d", "f_dob_hz", "q_damping", "K_imp", "B_imp")

@@ -74,6 +74,7 @@ import scipy.linalg
 
 from .certify import PORTS, routh_hurwitz
 from ..errors import CertificationError
+from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
 from .polynomials import frac_polyval, trim
 
@@ -210,9 +211,7 @@ def port_polynomials(design: Design):
                           exact=True)
     K_imp, B_imp = Fraction(g.K_imp), Fraction(g.B_imp)
     nw, nref = list(f["N_w"]), list(f["N_ref"])
-    # n = s N_w + (K_imp + B_imp s) N_ref
-    n = _add(_add([Fraction(0)] + nw, [K_imp * c for c in nref]),
-             [Fraction(0)] + [B_imp * c for c in nref])
+    n = port_numerator(nw, nref, K_imp, B_imp)   # s N_w + (K_imp + B_imp s) N_ref
     return n, trim(f["Delta"]), nref
 
 

@@ -52,7 +52,8 @@ import warnings
 
 import numpy as np
 
-from ..model.core import Design, c_scale
+from ..model.blocks import ARCHITECTURE_TABLE, poly_add, poly_neg
+from ..model.core import Design, design_blocks, structure_blocks
 
 DEFAULT_SAMPLE_RATE_HZ = 1000.0
 DEFAULT_DELAY_SAMPLES = 1
@@ -88,50 +89,30 @@ def _polyval(c, z):
     return out
 
 
-def _q_den(w_q, zeta):
-    return (w_q**2, 2.0 * zeta * w_q, 1.0)
+def _tf(block):
+    return None if block is None else TF(tuple(block[0]), tuple(block[1]))
 
 
 def continuous_blocks(design: Design) -> dict:
     """The controller blocks of ``design`` as :class:`TF` (``None`` if not in the loop).
 
-    Keys: ``I`` (K_imp/s + B_imp), ``C`` (g (K_p + K_d s), ideal), ``C_ff`` (exactly
-    :func:`synth.model.derive.feedforward_polys`), ``Q``, ``P_inv`` (the improper nominal inverse,
-    for the record) and ``F`` (the proper ``Q P^-1`` that is implemented).
+    From the block table (:func:`synth.model.core.design_blocks`): ``I`` (K_imp/s + B_imp),
+    ``C`` (g (K_p + K_d s), ideal), ``C_ff``, ``Q``, ``P_inv`` (the improper nominal
+    inverse, for the record) and ``F`` (the proper ``Q P^-1`` that is implemented).
     """
-    p, g, st = design.plant, design.gains, design.structure
-    K, N, Jh, Bh = p.K, p.N, p.Jh_m, p.Bh_m
-    w_q, z = g.w_q, g.q_damping
-    qd = _q_den(w_q, z)
-    qn = (w_q**2,)
-    gc = c_scale(p, st)
-    out = {"I": TF((g.K_imp, g.B_imp), (0.0, 1.0)),
-           "C": TF((gc * g.K_p, gc * g.K_d), (1.0,))}
-    pt_num = (K * N**2, Bh, Jh)                      # s (Jh s + Bh) + K N^2
-    key = st.key
-    if key.endswith("_zero"):
-        cff = TF((0.0,), (1.0,))
-    elif key == "none_proposed":                   # N (1 - Q) as Q -> 0
-        cff = TF((N,), (1.0,))
-    elif key == "dobm_proposed":                   # N (1 - Q) = N (q_d - q_n) / q_d
-        cff = TF((0.0, N * qd[1], N * qd[2]), qd)
-    elif key == "dobt_original":                   # Pt^-1 Q
-        cff = TF(tuple(w_q**2 * c for c in pt_num), tuple(K * N * c for c in qd))
-    elif key == "dobt_proposed":                   # Pt^-1 Q + N (1 - Q)
-        num = tuple(w_q**2 * a + K * N**2 * b for a, b in zip(pt_num, (0.0, qd[1], qd[2])))
-        cff = TF(num, tuple(K * N * c for c in qd))
-    else:  # pragma: no cover - Structure validates its fields
-        raise ValueError(key)
-    out["C_ff"] = cff
-    if st.architecture == "none":
-        out.update(Q=None, P_inv=None, F=None)
-    elif st.architecture == "dobm":
-        out.update(Q=TF(qn, qd), P_inv=TF((Bh, Jh), (1.0,)),
-                   F=TF((w_q**2 * Bh, w_q**2 * Jh), qd))
-    else:  # dobt
-        out.update(Q=TF(qn, qd), P_inv=TF(pt_num, (K * N,)),
-                   F=TF(tuple(w_q**2 * c for c in pt_num), tuple(K * N * c for c in qd)))
+    g = design.gains
+    b = design_blocks(design)
+    out = {"I": TF((g.K_imp, g.B_imp), (0.0, 1.0))}
+    out.update({k: _tf(b[k]) for k in ("C", "C_ff", "Q", "P_inv", "F")})
     return out
+
+
+def rolloff(C: TF, w_d: float) -> TF:
+    """The implemented PD law ``g (K_p + K_d s / (1 + s/w_d))`` of ``C = g (K_p + K_d s)``."""
+    if len(C.num) != 2 or tuple(C.den) != (1,):
+        raise ValueError("the derivative roll-off needs a PD law C = g (K_p + K_d s)")
+    kp, kd = C.num                                     # g K_p, g K_d
+    return TF((kp, kp / w_d + kd), (1.0, 1.0 / w_d))
 
 
 # --- second-order sections ---------------------------------------------------------
@@ -235,10 +216,7 @@ def discretize(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ, *
     else:
         c_q, pw = 2.0 / T, None
     w_d = 2.0 * math.pi * fd
-    Cb = blocks["C"]
-    kp, kd = Cb.num                                    # g K_p, g K_d
-    c_impl = TF((kp, kp / w_d + kd), (1.0, 1.0 / w_d))   # g (K_p + K_d s/(1 + s/w_d))
-    sections = {"C": tustin(c_impl, 2.0 / T), "C_ff": tustin(blocks["C_ff"], c_q),
+    sections = {"C": tustin(rolloff(blocks["C"], w_d), 2.0 / T), "C_ff": tustin(blocks["C_ff"], c_q),
                 "Q": None if blocks["Q"] is None else tustin(blocks["Q"], c_q),
                 "F": None if blocks["F"] is None else tustin(blocks["F"], c_q)}
     return DiscreteBlocks(architecture=arch, sample_rate_hz=float(sample_rate_hz),
@@ -250,23 +228,29 @@ def discretize(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ, *
 CHANNELS = ("tau_s", "omega_m", "theta_l", "omega_l")
 
 
-def channel_gains(architecture, C, C_ff, Q, F, K_imp, B_imp) -> dict:
+def channel_gains(architecture, C, C_ff, Q, F, K_imp, B_imp, one_minus_q=None) -> dict:
     """Per-input responses to u from block values at one or many frequencies.
 
-    Solves the torque law and the DOB row of :func:`synth.model.derive.block_equations` for u:
-    ``u (1 - Q) = C (tau_ref - tau_s) + C_ff tau_ref - F y`` with y = w_m (DOBm) or tau_s
-    (DOBt), ``tau_ref = K_imp theta_l + B_imp omega_l``.
+    Solves the torque law and the DOB row of :func:`synth.model.blocks.loop_matrix` for u:
+    ``u (1 - Q) = C (tau_ref - tau_s) + C_ff tau_ref - F y`` with y the DOB's input
+    (:data:`synth.model.blocks.ARCHITECTURE_TABLE`: w_m for DOBm, tau_s for DOBt),
+    ``tau_ref = K_imp theta_l + B_imp omega_l``.  Block values are numpy (complex) or
+    :class:`Cx` (real arithmetic, CasADi); ``one_minus_q`` replaces ``1 - Q`` when given.
     """
-    one = np.ones_like(np.asarray(C), dtype=complex)
-    if architecture == "none":
-        den, f_m, f_t = one, 0 * one, 0 * one
-    elif architecture == "dobm":
-        den, f_m, f_t = 1.0 - Q, F, 0 * one
+    if isinstance(C, Cx):
+        one, zero = Cx(1.0), Cx(0.0)
     else:
-        den, f_m, f_t = 1.0 - Q, 0 * one, F
+        one = np.ones_like(np.asarray(C), dtype=complex)
+        zero = 0 * one
+    dob = ARCHITECTURE_TABLE[architecture]
+    if dob is None:
+        den, f_m, f_t = one, zero, zero
+    else:
+        den = 1.0 - Q if one_minus_q is None else one_minus_q
+        f_m, f_t = (F, zero) if dob[0] == "omega_m" else (zero, F)
     h_ref = (C + C_ff) / den
     return {"tau_s": -(C + f_t) / den, "omega_m": -f_m / den,
-            "theta_l": K_imp * h_ref, "omega_l": B_imp * h_ref}
+            "theta_l": h_ref * K_imp, "omega_l": h_ref * B_imp}
 
 
 def continuous_controller_response(design: Design, omega) -> dict:
@@ -518,7 +502,17 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
 
 
 # --- the same sampled-data Re Z_s in real arithmetic, for CasADi -----------------------
-class _Cx:
+def _cx_eval(num, den, s):
+    """num(s)/den(s) of ascending coefficient lists at a :class:`Cx` point (Horner)."""
+    def ev(c):
+        out = Cx.of(c[-1])
+        for a in reversed(c[:-1]):
+            out = out * s + a
+        return out
+    return ev(num) / ev(den)
+
+
+class Cx:
     """A complex number as a (re, im) pair of any real scalar type (float, CasADi SX/MX)."""
 
     __slots__ = ("re", "im")
@@ -528,41 +522,41 @@ class _Cx:
 
     @staticmethod
     def of(v):
-        if isinstance(v, _Cx):
+        if isinstance(v, Cx):
             return v
         if isinstance(v, complex):
-            return _Cx(v.real, v.imag)
-        return _Cx(v, 0.0)
+            return Cx(v.real, v.imag)
+        return Cx(v, 0.0)
 
     def __add__(self, o):
-        o = _Cx.of(o)
-        return _Cx(self.re + o.re, self.im + o.im)
+        o = Cx.of(o)
+        return Cx(self.re + o.re, self.im + o.im)
 
     __radd__ = __add__
 
     def __sub__(self, o):
-        o = _Cx.of(o)
-        return _Cx(self.re - o.re, self.im - o.im)
+        o = Cx.of(o)
+        return Cx(self.re - o.re, self.im - o.im)
 
     def __rsub__(self, o):
-        return _Cx.of(o) - self
+        return Cx.of(o) - self
 
     def __neg__(self):
-        return _Cx(-self.re, -self.im)
+        return Cx(-self.re, -self.im)
 
     def __mul__(self, o):
-        o = _Cx.of(o)
-        return _Cx(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
+        o = Cx.of(o)
+        return Cx(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
 
     __rmul__ = __mul__
 
     def __truediv__(self, o):
-        o = _Cx.of(o)
+        o = Cx.of(o)
         d = o.re * o.re + o.im * o.im
-        return _Cx((self.re * o.re + self.im * o.im) / d, (self.im * o.re - self.re * o.im) / d)
+        return Cx((self.re * o.re + self.im * o.im) / d, (self.im * o.re - self.re * o.im) / d)
 
     def __rtruediv__(self, o):
-        return _Cx.of(o) / self
+        return Cx.of(o) / self
 
 
 def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping,
@@ -592,40 +586,29 @@ def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
     fd = ROLLOFF_PER_SAMPLE_RATE * sample_rate_hz if derivative_rolloff_hz is None \
         else derivative_rolloff_hz
     w_d = 2.0 * math.pi * fd
-    g = c_scale(p, st)
-    K, N, Jh, Bh, zeta = p.K, p.N, p.Jh_m, p.Bh_m, q_damping
-    key, arch = st.key, st.architecture
+    bl = structure_blocks(p, st, K_p, K_d, w_q, q_damping)
+    c_impl = rolloff(TF(tuple(bl["C"][0]), tuple(bl["C"][1])), w_d)
+    arch = st.architecture
+    if bl["Q"] is not None:
+        qn, qd = bl["Q"]
+        q_rest = poly_add(qd, poly_neg(qn))                      # q_d - q_n: 1 - Q, no cancellation
     w_arr = np.asarray(omega, dtype=float)
     Phi, Gam = zoh_plant(p, sample_rate_hz)
+    K, N = p.K, p.N
     out = []
     for w in w_arr:
         t = math.tan(w * T / 2.0)
-        s_c = _Cx(0.0, 2.0 / T * t)
-        s_q = _Cx(0.0, c_q * t)
-        C = g * (K_p + K_d * s_c / (1.0 + s_c / w_d))
-        q_den = s_q * s_q + 2.0 * zeta * w_q * s_q + w_q * w_q
-        Q = w_q * w_q / q_den
-        one_m_q = s_q * (s_q + 2.0 * zeta * w_q) / q_den        # 1 - Q without cancellation
-        pt_inv = (s_q * (Jh * s_q + Bh) + K * N * N) / (K * N)
-        if key.endswith("_zero"):
-            cff = _Cx(0.0)
-        elif key == "none_proposed":
-            cff = _Cx(N)
-        elif key == "dobm_proposed":
-            cff = N * one_m_q
-        elif key == "dobt_original":
-            cff = pt_inv * Q
-        else:  # dobt_proposed
-            cff = pt_inv * Q + N * one_m_q
-        if arch == "none":
-            den, f_m, f_t = _Cx(1.0), _Cx(0.0), _Cx(0.0)
-        elif arch == "dobm":
-            den, f_m, f_t = one_m_q, Q * (Jh * s_q + Bh), _Cx(0.0)
+        s_c = Cx(0.0, 2.0 / T * t)
+        s_q = Cx(0.0, c_q * t)
+        C = _cx_eval(c_impl.num, c_impl.den, s_c)
+        cff = _cx_eval(*bl["C_ff"], s_q)
+        if bl["Q"] is None:
+            ch = channel_gains(arch, C, cff, None, None, K_imp, B_imp)
         else:
-            den, f_m, f_t = one_m_q, _Cx(0.0), Q * pt_inv
-        g_t = -(C + f_t) / den
-        g_m = -f_m / den
-        h_ref = (C + cff) / den
+            q_den = _cx_eval(qd, [1], s_q)
+            ch = channel_gains(arch, C, cff, _cx_eval(qn, [1], s_q) / q_den, _cx_eval(*bl["F"], s_q),
+                               K_imp, B_imp, one_minus_q=_cx_eval(q_rest, [1], s_q) / q_den)
+        g_t, g_m = ch["tau_s"], ch["omega_m"]
         # plant and hold: numeric complex numbers
         s = 1j * w
         pden = s * (p.J_m * s + p.B_m) + K * N**2
@@ -638,8 +621,9 @@ def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
         zd = z ** (-delay_samples)
         a_m = zd * ((z - d) * Gam[0] + b * Gam[1]) / det
         a_t = zd * (c * Gam[0] + (z - a) * Gam[1]) / det
-        kpw = g_t * complex(pw_t) + g_m * complex(pw_m) + h_ref * _Cx(B_imp, -K_imp / w)  # I(jw)
+        kpw = (g_t * complex(pw_t) + g_m * complex(pw_m) + ch["theta_l"] / complex(s)
+               + ch["omega_l"])
         ka = g_t * complex(a_t) + g_m * complex(a_m)
         zs = complex(pw_t) + complex(pu_t * h0) * kpw / (1.0 - ka)
-        out.append(_Cx.of(zs).re)
+        out.append(Cx.of(zs).re)
     return out

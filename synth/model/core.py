@@ -1,7 +1,9 @@
 """Port dynamics of an SEA under a torque-control architecture (numeric forms).
 
-The closed forms come from the sympy derivation in :mod:`synth.model.derive`, shipped as the
-generated module :mod:`synth.model.generated`.  Conventions (``docs/model.md``):
+The blocks are defined once, in the block table :mod:`synth.model.blocks`; the closed forms
+come from it through the sympy derivation in :mod:`synth.model.derive`, shipped as the
+generated module :mod:`synth.model.generated` (a feedforward registered at run time gets its
+forms from :func:`synth.model.blocks.port_forms`).  Conventions (``docs/model.md``):
 ``Z_s = tau_s / omega_l`` is the spring-port impedance, the load-port admittance is
 ``Y = L / (1 + L Z_s) = 1 / (J_l s + B_l + Z_s)``, ``omega`` is always rad/s.
 """
@@ -14,7 +16,7 @@ import math
 
 import numpy as np
 
-from . import generated as gen
+from . import blocks as blk
 from .structures import ARCHITECTURES, FEEDFORWARDS, structure_key
 
 GAIN_CONVENTIONS = ("normalized", "raw")
@@ -75,7 +77,8 @@ class Structure:
     def __post_init__(self):
         if self.architecture not in ARCHITECTURES:
             raise ValueError(f"unknown architecture {self.architecture!r}")
-        if self.feedforward not in FEEDFORWARDS:
+        if self.feedforward not in FEEDFORWARDS and not blk.has_structure(
+                self.architecture, self.feedforward):
             raise ValueError(f"unknown feedforward {self.feedforward!r}")
         if self.gain_convention not in GAIN_CONVENTIONS:
             raise ValueError(f"unknown gain convention {self.gain_convention!r}")
@@ -110,6 +113,26 @@ def c_scale(plant: Plant, structure: Structure, exact: bool = False):
     return one
 
 
+def block_params(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta) -> "blk.Params":
+    """The parameters of the block table for floats or symbols (gains may be CasADi)."""
+    return blk.Params(plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K, plant.N,
+                      c_scale(plant, structure), K_p, K_d, w_q, zeta)
+
+
+def structure_blocks(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta) -> dict:
+    """The blocks of ``structure`` from the block table (:func:`synth.model.blocks.blocks`),
+    evaluated on floats or symbols: ``C``, ``C_ff``, ``Q``, ``P_inv``, ``F`` as (num, den)
+    ascending coefficient lists (``None`` when not in the loop) and ``dob_input``."""
+    return blk.blocks(structure.architecture, structure.feedforward,
+                      block_params(plant, structure, K_p, K_d, w_q, zeta))
+
+
+def design_blocks(design: "Design") -> dict:
+    """:func:`structure_blocks` of a design (floats)."""
+    g = design.gains
+    return structure_blocks(design.plant, design.structure, g.K_p, g.K_d, g.w_q, g.q_damping)
+
+
 def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact=False):
     """The generated coefficient tuples, for floats, Fractions (``exact``) or CasADi symbols.
 
@@ -118,18 +141,18 @@ def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, e
     """
     if exact:
         return _exact_forms(plant, structure.key, structure.gain_convention, float(K_p),
-                            float(K_d), float(w_q), float(zeta))
+                            float(K_d), float(w_q), float(zeta), blk.revision())
     return _forms(plant, structure, K_p, K_d, w_q, zeta, False)
 
 
 @lru_cache(maxsize=512)
-def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta):
-    arch, ff = key.split("_")
+def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta, revision):
+    arch, ff = key.split("_", 1)
     return _forms(plant, Structure(arch, ff, convention), K_p, K_d, w_q, zeta, True)
 
 
 def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
-    fn = gen.COEFFS[structure.key]
+    fn = blk.forms_function(structure.key)
     if exact:
         args = (Fraction(plant.J_m), Fraction(plant.B_m), Fraction(plant.Jh_m),
                 Fraction(plant.Bh_m), Fraction(plant.K), Fraction(plant.N),
@@ -190,14 +213,10 @@ class PortModel:
     def numerator(self) -> np.ndarray:
         """n(s) of Z_s = n / (s Delta): n = s N_w + (K_imp + B_imp s) N_ref (ascending)."""
         g = self.design.gains
-        nw = np.array(self.forms["N_w"], dtype=float)
-        nr = np.array(self.forms["N_ref"], dtype=float)
-        size = max(len(nw), len(nr)) + 1
-        n = np.zeros(size)
-        n[1:1 + len(nw)] += nw
-        n[:len(nr)] += g.K_imp * nr
-        n[1:1 + len(nr)] += g.B_imp * nr
-        return np.array(_trim(n))
+        n = blk.port_numerator([float(c) for c in self.forms["N_w"]],
+                               [float(c) for c in self.forms["N_ref"]],
+                               float(g.K_imp), float(g.B_imp))
+        return np.array(_trim(n), dtype=float)
 
     @cached_property
     def denominator(self) -> np.ndarray:

@@ -1,6 +1,7 @@
 """Symbolic derivation of the SEA port dynamics from the block equations (sympy).
 
-This module is the single source of truth for the closed forms used by synth.  It is
+The blocks come from the block table :mod:`synth.model.blocks` (evaluated on sympy
+symbols); this module turns them into the closed forms used by synth.  It is
 slow (seconds to a minute per structure) and is *not* imported at run time: the
 script ``scripts/generate_model.py`` runs it once and writes the generated module
 ``synth/model/generated.py``; a test checks that regeneration reproduces it.
@@ -24,90 +25,47 @@ from __future__ import annotations
 
 import sympy as sp
 
+from . import blocks as blk
 from .structures import ARCHITECTURES, FEEDFORWARDS, STRUCTURE_KEYS, structure_key  # noqa: F401
 
 s = sp.Symbol("s")
 w = sp.Symbol("w", real=True)  # omega [rad/s]
 x = sp.Symbol("x", nonnegative=True)  # omega^2
 
-PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "K", "N", "g", "K_p", "K_d", "w_q", "zeta")
+PARAM_NAMES = blk.PARAM_NAMES
 P = {n: sp.Symbol(n, positive=True) for n in PARAM_NAMES}
 K_imp, B_imp = sp.symbols("K_imp B_imp", positive=True)
+PARAMS = blk.Params(**P)   # the block table evaluated on these symbols
 
 
-
-def _filters():
-    w_q, zeta = P["w_q"], P["zeta"]
-    q_n = w_q**2
-    q_d = s**2 + 2 * zeta * w_q * s + w_q**2
-    return q_n, q_d
+def _in_s(coeffs):
+    """An ascending coefficient list of the block table as a sympy expression in s."""
+    return sum((sp.sympify(c) * s**k for k, c in enumerate(coeffs)), sp.Integer(0))
 
 
 def pt_inv_num():
     """Numerator of the nominal torque-plant inverse, Pt^-1 = pt_inv_num / (K N)."""
-    return s * (P["Jh_m"] * s + P["Bh_m"]) + P["K"] * P["N"] ** 2
+    return _in_s(blk.ARCHITECTURE_TABLE["dobt"][1](PARAMS)[0])
 
 
 def feedforward_polys(architecture: str, feedforward: str):
-    """C_ff = c_n / c_d as polynomials in s (exact, no cancellation)."""
-    key = structure_key(architecture, feedforward)
-    K, N = P["K"], P["N"]
-    q_n, q_d = _filters()
-    if key.endswith("_zero"):
-        return sp.Integer(0), sp.Integer(1)
-    if key == "none_proposed":  # N (1 - Q) in the limit Q -> 0
-        return N, sp.Integer(1)
-    if key == "dobm_proposed":  # N (1 - Q)
-        return N * (q_d - q_n), q_d
-    if key == "dobt_original":  # Pt^-1 Q
-        return pt_inv_num() * q_n, K * N * q_d
-    if key == "dobt_proposed":  # Pt^-1 Q + N (1 - Q)
-        return pt_inv_num() * q_n + K * N**2 * (q_d - q_n), K * N * q_d
-    raise ValueError(key)
+    """C_ff = c_n / c_d as polynomials in s (exact, no cancellation), from the block table."""
+    num, den = blk.feedforward(architecture, feedforward, PARAMS)
+    return _in_s(num), _in_s(den)
 
 
 def block_equations(architecture: str, feedforward: str):
-    """Polynomial block equations ``A(s) X = b_w w_l + b_r tau_ref + b_d d``.
+    """Polynomial block equations ``A(s) X = b_w w_l + b_r tau_ref + b_d d`` in sympy.
 
-    Unknowns ``X = [w_m, tau_s, u, dhat, f]`` where ``f = C_ff tau_ref``.  Every row is
-    polynomial in ``s`` (each block is written as numerator/denominator, never reduced),
-    so ``det A`` is the unreduced characteristic polynomial of the loop with the load
-    velocity imposed.
+    :func:`synth.model.blocks.loop_matrix` (the block table) with every entry written as
+    a polynomial in ``s``.  Unknowns ``X = [w_m, tau_s, u, dhat, f]`` where
+    ``f = C_ff tau_ref``; ``det A`` is the unreduced characteristic polynomial of the loop
+    with the load velocity imposed.
     """
-    J_m, B_m, Jh, Bh = P["J_m"], P["B_m"], P["Jh_m"], P["Bh_m"]
-    K, N, g, K_p, K_d = P["K"], P["N"], P["g"], P["K_p"], P["K_d"]
-    q_n, q_d = _filters()
-    C = g * (K_p + K_d * s)
-    c_n, c_d = feedforward_polys(architecture, feedforward)
-    zero = sp.Integer(0)
-    one = sp.Integer(1)
-    rows = []
-    rhs = []
-    # motor:      (J_m s + B_m) w_m + N tau_s - u = d
-    rows.append([J_m * s + B_m, N, -one, zero, zero]); rhs.append((zero, zero, one))
-    # spring:     s tau_s - K N w_m = K w_l
-    rows.append([-K * N, s, zero, zero, zero]); rhs.append((K, zero, zero))
-    # torque law: u + C tau_s + dhat - f = C tau_ref
-    rows.append([zero, C, one, one, -one]); rhs.append((zero, C, zero))
-    # disturbance observer
-    if architecture == "none":
-        rows.append([zero, zero, zero, one, zero])
-    elif architecture == "dobm":
-        # q_d dhat = q_n ((Jh s + Bh) w_m - u)
-        rows.append([-q_n * (Jh * s + Bh), zero, q_n, q_d, zero])
-    elif architecture == "dobt":
-        # K N q_d dhat = q_n (pt_inv_num tau_s - K N u)
-        rows.append([zero, -q_n * pt_inv_num(), K * N * q_n, K * N * q_d, zero])
-    else:
-        raise ValueError(architecture)
-    rhs.append((zero, zero, zero))
-    # feedforward: c_d f = c_n tau_ref
-    rows.append([zero, zero, zero, zero, c_d]); rhs.append((zero, c_n, zero))
-    A = sp.Matrix(rows)
-    b_w = sp.Matrix([r[0] for r in rhs])
-    b_r = sp.Matrix([r[1] for r in rhs])
-    b_d = sp.Matrix([r[2] for r in rhs])
-    return A, b_w, b_r, b_d
+    A, b_w, b_r, b_d = blk.loop_matrix(architecture, feedforward, PARAMS)
+    return (sp.Matrix([[_in_s(e) for e in row] for row in A]),
+            sp.Matrix([_in_s(e) for e in b_w]), sp.Matrix([_in_s(e) for e in b_r]),
+            sp.Matrix([_in_s(e) for e in b_d]))
 
 
 def port_polynomials(architecture: str, feedforward: str):

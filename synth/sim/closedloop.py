@@ -37,7 +37,8 @@ from functools import lru_cache
 import numpy as np
 
 from ..certification.certify import routh_hurwitz
-from ..model.core import Design, Plant, PortModel, c_scale, coefficient_forms
+from ..model.blocks import port_numerator
+from ..model.core import Design, Plant, PortModel, coefficient_forms, design_blocks
 from ..model.plant_ss import CLAMP, FREE, Environment, plant_matrices  # noqa: F401 (re-exported)
 
 # signal indices of the measurement vector y used by the continuous controller
@@ -88,49 +89,37 @@ class LinearController:
 
 
 def linear_controller(design: Design) -> LinearController:
-    """State-space realisation of the controller of ``design`` (from the block equations)."""
-    p, g, st = design.plant, design.gains, design.structure
-    gs = c_scale(p, st)
-    w, z = g.w_q, g.q_damping
-    K, N, Jh, Bh = p.K, p.N, p.Jh_m, p.Bh_m
-    qd = [w * w, 2 * z * w, 1.0]
-    pt_num = [K * N * N, Bh, Jh]  # Pt^-1 = pt_num / (K N)
+    """State-space realisation of the controller of ``design`` from the block table
+    (:func:`synth.model.core.design_blocks`): C_ff and the DOB filter in observable
+    canonical form, the PD law on the exact torque-error rate."""
+    g = design.gains
+    b = design_blocks(design)
+    (kp, kd), cd = b["C"]                 # C = g K_p + g K_d s (a PD law, den 1)
+    if len(cd) != 1 or cd[0] != 1:
+        raise ValueError("the continuous controller realises a PD law C (denominator 1)")
     ny = 6
     # tau_ref and its rate as rows over y
     tref = np.zeros(ny); tref[Y_X_L] = g.K_imp; tref[Y_W_L] = g.B_imp
     dtref = np.zeros(ny); dtref[Y_W_L] = g.K_imp; dtref[Y_A_L] = g.B_imp
     e = tref.copy(); e[Y_TAU_S] -= 1.0
     de = dtref.copy(); de[Y_DTAU_S] -= 1.0
-    Dy = gs * (g.K_p * e + g.K_d * de)   # C (tau_ref - tau_s)
+    Dy = kp * e + kd * de                 # C (tau_ref - tau_s)
     blocks = []  # (A, By, Bu, Cu) contributions to u
-    key = st.key
     # feedforward f = C_ff tau_ref (added to u)
-    if key == "none_proposed":
-        Dy = Dy + N * tref
-    elif key == "dobm_proposed":        # N (1 - Q)
-        A, b, c, d = _obs_canonical([0.0, 2 * z * w * N, N], qd)
-        blocks.append((A, np.outer(b, tref), np.zeros(2), c)); Dy = Dy + d * tref
-    elif key in ("dobt_original", "dobt_proposed"):
-        num = np.polymul(pt_num[::-1], [w * w])[::-1] / (K * N)   # Pt^-1 Q numerator
-        if key == "dobt_proposed":      # + N (1 - Q) = N q_d - N w^2, over q_d
-            num = num + N * np.array(qd) - np.array([N * w * w, 0.0, 0.0])
-        A, b, c, d = _obs_canonical(num, qd)
-        blocks.append((A, np.outer(b, tref), np.zeros(2), c)); Dy = Dy + d * tref
-    elif not key.endswith("_zero"):
-        raise ValueError(key)
-    # disturbance observer dhat (subtracted from u): one filter over q_d with two inputs
-    if st.architecture == "dobm":       # Q (Jh s + Bh) w_m - Q u
-        A, b1, c, d1 = _obs_canonical([w * w * Bh, w * w * Jh], qd)
-        _, b2, _, _ = _obs_canonical([w * w], qd)
-        yin = np.zeros(ny); yin[Y_W_M] = 1.0
-        blocks.append((A, np.outer(b1, yin), -b2, -c))  # x' = A x + b1 w_m - b2 u; u -= c x + d1 w_m
-        Dy = Dy - d1 * yin
-    elif st.architecture == "dobt":     # Q Pt^-1 tau_s - Q u
-        num = np.array(pt_num) * w * w / (K * N)
-        A, b1, c, d1 = _obs_canonical(num, qd)
-        _, b2, _, _ = _obs_canonical([w * w], qd)
-        yin = np.zeros(ny); yin[Y_TAU_S] = 1.0
-        blocks.append((A, np.outer(b1, yin), -b2, -c))  # x' = A x + b1 tau_s - b2 u
+    num, den = b["C_ff"]
+    if len(den) == 1 and len(num) == 1:   # a static gain (zero included)
+        Dy = Dy + (num[0] / den[0]) * tref
+    else:
+        A, bb, c, d = _obs_canonical(num, den)
+        blocks.append((A, np.outer(bb, tref), np.zeros(A.shape[0]), c)); Dy = Dy + d * tref
+    # disturbance observer dhat = F y - Q u (subtracted from u): one filter, two inputs
+    if b["Q"] is not None:
+        A, b1, c, d1 = _obs_canonical(*b["F"])
+        Aq, b2, _, _ = _obs_canonical(*b["Q"])
+        if not np.allclose(A, Aq, rtol=1e-12, atol=0.0):
+            raise ValueError("F = Q P^-1 must share the denominator of Q")
+        yin = np.zeros(ny); yin[Y_W_M if b["dob_input"] == "omega_m" else Y_TAU_S] = 1.0
+        blocks.append((A, np.outer(b1, yin), -b2, -c))  # x' = A x + b1 y - b2 u; u -= c x + d1 y
         Dy = Dy - d1 * yin
     nc = sum(bl[0].shape[0] for bl in blocks)
     Ac = np.zeros((nc, nc)); By = np.zeros((nc, ny)); Bu = np.zeros(nc); Cu = np.zeros(nc)
@@ -193,7 +182,7 @@ def closed_loop(design: Design, env: Environment, extra_viscous: float = 0.0):
     # state jump per unit impulse of u (the PD derivative of a reference step is an impulse)
     out["u_impulse"] = np.concatenate([Bp[:, 0], ctrl.Bu])
     # impulse of u per unit step of x_ref: -(g K_d) * d tau_ref / d x_l
-    out["ref_impulse"] = -c_scale(design.plant, design.structure) * design.gains.K_d * design.gains.K_imp
+    out["ref_impulse"] = -design_blocks(design)["C"][0][1] * design.gains.K_imp
     return A, B, out
 
 
@@ -233,12 +222,7 @@ def coupled_polynomial(design: Design, stiffness: float, damping: float = 0.0,
     delta = list(f["Delta"])
     nw, nr = list(f["N_w"]), list(f["N_ref"])
     K_imp, B_imp = cv(g.K_imp), cv(g.B_imp)
-    n = [zero] * (max(len(nw), len(nr)) + 1)
-    for i, c in enumerate(nw):
-        n[i + 1] += c
-    for i, c in enumerate(nr):
-        n[i] += K_imp * c
-        n[i + 1] += B_imp * c
+    n = port_numerator(nw, nr, K_imp, B_imp)
     load = [cv(stiffness), cv(p.B_l) + cv(damping), cv(p.J_l) + cv(mass)]
     out = [zero] * (len(delta) + 2)
     for i, a in enumerate(load):
@@ -312,33 +296,17 @@ __all__ = ["Environment", "FREE", "CLAMP", "plant_matrices", "LinearController",
 def controller_state_space(ctrl):
     """Exact ``(Ac, Bc, Cc, Dc)`` of a linear runtime controller, by probing its step map.
 
-    ``ctrl`` is a :class:`synth.deploy.runtime.Controller` (state: the plain array
-    :attr:`~synth.deploy.runtime.Controller.state` of its sections).  Its update is linear in ``[state, measurements]``, so one call per basis
-    vector gives the matrices exactly (up to rounding): ``x+ = Ac x + Bc y``,
-    ``u = Cc x + Dc y`` with ``y = [tau_s, omega_m, theta_l, omega_l]``.  The controller
-    is reset afterwards.
+    ``ctrl`` is a :class:`synth.deploy.runtime.Controller`; its own
+    :meth:`~synth.deploy.runtime.Controller.state_space` probes the states of the sections
+    in use only (C and C_ff without a DOB: the unused Q and F states are not part of the
+    loop and would add spurious eigenvalues at z = 1).  ``x+ = Ac x + Bc y``,
+    ``u = Cc x + Dc y`` with ``y = [tau_s, omega_m, theta_l, omega_l]``; ``Cc`` and ``Dc``
+    are vectors.  The controller's state is restored.
     """
-    z = getattr(ctrl, "state", None)
-    if z is None:
-        raise TypeError("controller_state_space needs a synth.deploy.runtime.Controller (state array)")
-    n = len(z)
-    Ac, Bc = np.zeros((n, n)), np.zeros((n, 4))
-    Cc, Dc = np.zeros(n), np.zeros(4)
-    for j in range(n + 4):
-        ctrl.reset()
-        y = [0.0] * 4
-        if j < n:
-            ctrl.state[j] = 1.0
-        else:
-            y[j - n] = 1.0
-        u = ctrl.step(*y)
-        col = np.array(ctrl.state, dtype=float)
-        if j < n:
-            Ac[:, j], Cc[j] = col, u
-        else:
-            Bc[:, j - n], Dc[j - n] = col, u
-    ctrl.reset()
-    return Ac, Bc, Cc, Dc
+    if not callable(getattr(ctrl, "state_space", None)):
+        raise TypeError("controller_state_space needs a synth.deploy.runtime.Controller")
+    Ac, Bc, Cc, Dc = ctrl.state_space()
+    return Ac, Bc, Cc[0], Dc[0]
 
 
 @lru_cache(maxsize=64)
