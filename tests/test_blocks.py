@@ -40,6 +40,20 @@ def test_port_forms_from_the_table_equal_the_generated_module(key):
         assert list(ours[name]) == blk.poly_trim(coeffs), name
 
 
+def test_table_covers_every_builtin_structure_and_the_key_aliases():
+    """structure_key maps none/original and dobm/original onto the zero feedforward: the
+    table must give them the same C_ff (0), and every other pair its own entry."""
+    from synth.model.structures import ARCHITECTURES, FEEDFORWARDS, structure_key
+
+    p = _params(RFSEA, RFSEA.N, 1.0, 0.01, 100.0, 1.0, Fraction)
+    for arch in ARCHITECTURES:
+        for ff in FEEDFORWARDS:
+            assert blk.has_structure(arch, ff)
+            key_ff = structure_key(arch, ff).split("_")[1]
+            assert blk.feedforward(arch, ff, p) == blk.feedforward(arch, key_ff, p)
+    assert blk.feedforward("none", "original", p) == ([0], [1])
+
+
 def test_builtin_keys_use_the_generated_module_and_unknown_keys_fail():
     assert blk.forms_function("dobt_proposed") is gen.COEFFS["dobt_proposed"]
     with pytest.raises(ValueError, match="unknown structure"):

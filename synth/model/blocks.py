@@ -27,6 +27,9 @@ Conventions: ``docs/model.md`` ("Block equations").  Plain Python (no numpy, no 
 from __future__ import annotations
 
 from collections import namedtuple
+from fractions import Fraction
+
+from .structures import FEEDFORWARDS as BUILTIN_FEEDFORWARDS
 
 PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "K", "N", "g", "K_p", "K_d", "w_q", "zeta")
 
@@ -85,7 +88,6 @@ FEEDFORWARD_TABLE = {
     "original": {"none": _ff_zero, "dobm": _ff_zero, "dobt": _ff_pt_inv_q},
     "proposed": {"none": _ff_n, "dobm": _ff_n_one_minus_q, "dobt": _ff_pt_inv_q_plus_n},
 }
-BUILTIN_FEEDFORWARDS = ("zero", "original", "proposed")
 _revision = [0]
 
 
@@ -152,10 +154,7 @@ def blocks(architecture: str, feedforward_name: str, p: Params) -> dict:
 # --- polynomial arithmetic on ascending lists of any number type ------------------------
 def is_zero(c) -> bool:
     """True only for a coefficient that is a plain number equal to 0 (symbols never are)."""
-    try:
-        return isinstance(c, (int, float)) and c == 0 or type(c).__name__ == "Fraction" and c == 0
-    except Exception:  # pragma: no cover - exotic types
-        return False
+    return isinstance(c, (int, float, Fraction)) and c == 0
 
 
 def poly_add(a, b):

@@ -134,7 +134,9 @@ def design_blocks(design: "Design") -> dict:
 
 
 def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact=False):
-    """The generated coefficient tuples, for floats, Fractions (``exact``) or CasADi symbols.
+    """The port polynomials (Delta, N_w, N_ref, N_d; R_0, R_B, R_K, D) of the structure, for
+    floats, Fractions (``exact``) or CasADi symbols: the generated module for the built-in
+    structures, :func:`synth.model.blocks.port_forms` for a registered feedforward.
 
     Exact forms are cached (they do not depend on K_imp or B_imp, and the synthesis polish
     asks for the same ones from the interval and the certificate); treat them as read-only.
