@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from ..model.core import Design, Gains, Plant, PortModel, Structure, c_scale, polyval_asc
-from ..model import generated as gen
+from ..model.blocks import forms_function
 
 #: frequencies scanned at each box centre for candidate violations [rad/s] (and w = 0)
 _SCAN_W = np.concatenate([[0.0], np.geomspace(1e-3, 1e7, 241)])
@@ -67,7 +67,7 @@ class _BoxProver:
         shift = plant.B_l if port == "load" else 0.0
         self.c = iv.mpf(shift) - iv.mpf(margin)  # exact enclosure (a float difference rounds)
         self.c_f = shift - margin  # for the numeric scan only
-        self.fn = gen.COEFFS[structure.key]
+        self.fn = forms_function(structure.key)
         self.consts = [iv.mpf(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
                                            plant.N, c_scale(plant, structure))]
 
