@@ -7,14 +7,28 @@ theme:
 nav:
   - Getting started: index.md
   - Problem spec: spec.md
+  - Command line: cli.md
   - Model and conventions: model.md
   - Certification: certification.md
   - Sampled-data passivity: sampled-data.md
   - Synthesis: synthesis.md
   - Gain files: gain-file.md
+  - Deploying (C, ROS 2): deploy.md
   - Simulation: simulation.md
   - Reproduction of the paper: reproduction.md
+  - Python API: api.md
   - Developing synth: develop.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            heading_level: 3
 validation:
   nav:
     omitted_files: warn

@@ -36,17 +36,22 @@ def _fields(model, prefix=""):
 
 
 def test_spec_reference_lists_every_key():
-    """docs/spec.md names every key of ProblemSpec (``simulation`` is its own page)."""
+    """docs/spec.md names every key of ProblemSpec; docs/simulation.md every key of its
+    ``simulation`` section."""
     from synth.spec.problem import ProblemSpec
 
-    text = (ROOT / "docs" / "spec.md").read_text()
+    pages = {"spec": (ROOT / "docs" / "spec.md").read_text(),
+             "simulation": (ROOT / "docs" / "simulation.md").read_text()}
     missing = []
     for key in _fields(ProblemSpec):
         if key == "source_hash":
             continue
+        # the simulation section (typed, validated when the spec loads) has its own page
+        text = pages["simulation" if key.startswith("simulation.") else "spec"]
         leaf = key.split(".")[-1]
         # a key is documented as `leaf` in its section, or with its dotted sub-path
-        if f"`{leaf}`" not in text and f"`{key.split('.', 1)[-1]}`" not in text:
+        # (or as `.leaf` after its sibling in a table row: "`disturbance.a`, `.b`")
+        if all(f"`{form}`" not in text for form in (leaf, key.split(".", 1)[-1], "." + leaf)):
             missing.append(key)
     assert not missing, f"docs/spec.md does not document: {missing}"
 
@@ -64,3 +69,11 @@ def test_reproduction_page_quotes_the_benchmark():
     for fig in ("max_stiff_no_cff", "max_stiff_compare", "z-region_cff_comparison"):
         assert f"img/reproduction/{fig}.png" in text
         assert (ROOT / "docs" / "img" / "reproduction" / f"{fig}.png").exists()
+
+
+def test_cli_reference_matches_the_commands():
+    """docs/cli.md lists every command and option as the code defines them (regenerate with
+    ``python scripts/cli_reference.py``)."""
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "cli_reference.py"), "--check"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
