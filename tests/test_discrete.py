@@ -280,3 +280,33 @@ def test_real_arithmetic_expression_matches_numpy_and_casadi(arch, ff):
     val, jac = fn([g.K_p, g.K_d, g.f_dob_hz, g.K_imp, g.B_imp])
     assert_allclose(np.array(val).ravel(), got, rtol=1e-12, atol=1e-12)
     assert np.all(np.isfinite(np.array(jac)))
+
+
+def test_tustin_matches_scipy_bilinear_where_scipy_is_well_conditioned():
+    """A second method for the bilinear map: scipy.signal.bilinear (fs = c/2), on random
+    blocks of order <= 2 scaled so that scipy's normalisation keeps every coefficient."""
+    from scipy.signal import bilinear
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n = int(rng.integers(0, 3))
+        num = rng.normal(size=int(rng.integers(1, n + 2))) * 10.0 ** rng.uniform(-2, 2)
+        den = np.abs(rng.normal(size=n + 1)) + 0.1
+        c = 2.0 * 10.0 ** rng.uniform(2, 4)
+        got = tustin(TF(tuple(num), tuple(den)), c)
+        b, a = bilinear(num[::-1], den[::-1], fs=c / 2.0)
+        b = list(b) + [0.0] * (3 - len(b))
+        a = list(a) + [0.0] * (3 - len(a))
+        assert_allclose([got.b0, got.b1, got.b2], b, rtol=1e-10, atol=1e-12 * max(map(abs, b)))
+        assert_allclose([got.a1, got.a2], a[1:], rtol=1e-10, atol=1e-12)
+
+
+def test_tustin_keeps_coefficients_of_small_blocks():
+    """Where scipy's bilinear drops coefficients (below 1e-14), the map keeps them: the
+    derivative 1e-20 s / (1e-3 s + 1) at c = 2000 is b = 1e-20 c / (1e-3 c + 1) (1, -1),
+    a1 = (1 - 1e-3 c) / (1e-3 c + 1) (the map worked by hand)."""
+    c = 2000.0
+    got = tustin(TF((0.0, 1e-20), (1.0, 1e-3)), c)
+    k = 1e-20 * c / (1e-3 * c + 1.0)
+    assert_allclose([got.b0, got.b1, got.b2], [k, -k, 0.0], rtol=1e-12, atol=0)
+    assert_allclose([got.a1, got.a2], [(1.0 - 1e-3 * c) / (1e-3 * c + 1.0), 0.0], rtol=1e-12, atol=1e-300)

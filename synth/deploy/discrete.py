@@ -54,6 +54,7 @@ import numpy as np
 
 from ..model.blocks import ARCHITECTURE_TABLE, poly_add, poly_neg
 from ..model.core import Design, design_blocks, structure_blocks
+from ..model.plant_ss import zoh
 
 DEFAULT_SAMPLE_RATE_HZ = 1000.0
 DEFAULT_DELAY_SAMPLES = 1
@@ -147,6 +148,11 @@ def tustin(tf: TF, c: float) -> SOS:
     """Bilinear map ``s -> c (z-1)/(z+1)`` of a TF of order <= 2 (c = 2/T: plain Tustin).
 
     A first-order TF gives a first-order section (b2 = a2 = 0), never a pole at z = -1.
+    Not :func:`scipy.signal.bilinear`: its ``normalize`` drops numerator coefficients
+    below 1e-14 in absolute value (with a ``BadCoefficients`` warning), which is wrong
+    for blocks of small scale (``bilinear([1e-20, 0], [1e-3, 1], fs=1000)`` returns one
+    coefficient instead of two); ``tests/test_discrete.py`` checks this map against
+    scipy's where scipy's is well conditioned.
     """
     n = max(len(tf.num), len(tf.den)) - 1
     if n > 2:
@@ -296,13 +302,11 @@ def zoh_delay(omega, sample_rate_hz: float, delay_samples: int):
 
 def zoh_plant(plant, sample_rate_hz: float):
     """Exact zero-order-hold discretisation (Phi, Gamma) of the plant x = (w_m, tau_s), input u."""
-    from scipy.linalg import expm
-
     p = plant
     A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
     Bu = np.array([[1.0 / p.J_m], [0.0]])
-    E = expm(np.block([[A, Bu], [np.zeros((1, 3))]]) / sample_rate_hz)
-    return E[:2, :2], E[:2, 2]
+    Phi, Gamma = zoh(A, Bu, 1.0 / sample_rate_hz)
+    return Phi, Gamma[:, 0]
 
 
 def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_samples: int,

@@ -85,3 +85,17 @@ def plant_matrices(plant: Plant, env: Environment, extra_viscous: float = 0.0):
     return A, B, out
 
 
+
+
+def zoh(A, B, T: float):
+    """Exact zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` over ``T``
+    [s]: :func:`scipy.signal.cont2discrete` (``method="zoh"``: the exponential of the block
+    matrix ``[[A, B], [0, 0]] T``).  The one ZOH of synth: the simulation, the closed-loop
+    poles and the discrete checks all sample the plant through it."""
+    from scipy.signal import cont2discrete
+
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
+    n, m = B.shape
+    Ad, Bd, _, _, _ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), T, method="zoh")
+    return np.ascontiguousarray(Ad), np.ascontiguousarray(Bd)

@@ -39,7 +39,7 @@ import numpy as np
 from ..certification.certify import routh_hurwitz
 from ..model.blocks import port_numerator
 from ..model.core import Design, Plant, PortModel, coefficient_forms, design_blocks
-from ..model.plant_ss import CLAMP, FREE, Environment, plant_matrices  # noqa: F401 (re-exported)
+from ..model.plant_ss import CLAMP, FREE, Environment, plant_matrices, zoh  # noqa: F401 (re-exported)
 
 # signal indices of the measurement vector y used by the continuous controller
 Y_TAU_S, Y_DTAU_S, Y_W_M, Y_X_L, Y_W_L, Y_A_L = range(6)
@@ -312,19 +312,14 @@ def controller_state_space(ctrl):
 @lru_cache(maxsize=64)
 def _sampled_plant(plant: Plant, stiffness: float, damping: float, T: float):
     """ZOH sampling of SEA + bilateral wall (cached: a validation grid reuses few walls)."""
-    from scipy.linalg import expm
-
     env = Environment("wall", stiffness, damping, 0.0) if stiffness > 0 or damping > 0 else FREE
     Ap, Bp, out = plant_matrices(plant, env)
     n = Ap.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = Ap
-    M[:n, n] = Bp[:, 0]
-    E = expm(M * T)
+    Ad, Bd = zoh(Ap, Bp[:, :1], T)
     Cy = np.zeros((4, n))
     Cy[0] = out["tau_s"][0]
     Cy[1, 1] = Cy[2, 2] = Cy[3, 3] = 1.0
-    return E[:n, :n], E[:n, n], Cy
+    return Ad, Bd[:, 0], Cy
 
 
 def sampled_coupled_poles(design: Design, ctrl, stiffness: float, damping: float = 0.0,

@@ -37,12 +37,12 @@ import io
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 from .closedloop import Environment, FREE, CLAMP, closed_loop, plant_matrices
 from .detector import Verdict, detect
 from ..errors import SpecError, SynthError
 from ..model.core import Design
+from ..model.plant_ss import zoh
 from ..spec.simulation import SimulationSpec, parse_simulation
 
 
@@ -51,15 +51,6 @@ class SimulationError(SynthError):
 
 
 # --- exact discretisation per mode --------------------------------------------------
-
-def _zoh(A, B, h):
-    n, m = A.shape[0], B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = expm(M * h)
-    return E[:n, :n].copy(), E[:n, n:].copy()
-
 
 @dataclass
 class _Mode:
@@ -369,8 +360,8 @@ def _modes(design, sc, viscous, mode_name, h):
             # inputs [u, d, 1]
             O = np.vstack([out["tau_s"][0], out["tau_e"][0], np.zeros(A.shape[0])])
             Ow = np.vstack([out["tau_s"][1], out["tau_e"][1], [1.0, 0.0, 0.0]])
-        Ad, Bd = _zoh(A, B, h)
-        Ah, Bh = _zoh(A, B, 0.5 * h)
+        Ad, Bd = zoh(A, B, h)
+        Ah, Bh = zoh(A, B, 0.5 * h)
         mo = _Mode(Ad, Bd, Ah, Bh, O, Ow)
         # one matrix-vector product per substep gives z1, zm and the outputs at z0, zm, z1
         mo.G = np.vstack([np.hstack([Ad, Bd]), np.hstack([Ah, Bh]), np.hstack([O, Ow]),
