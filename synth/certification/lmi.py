@@ -76,6 +76,7 @@ from .certify import PORTS, routh_hurwitz
 from ..errors import CertificationError
 from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
+from ..status import SolverStatus, Verdict, from_cvxpy
 from .polynomials import frac_polyval, trim
 
 METHOD = "kyp-lmi (cvxpy/clarabel)"
@@ -93,11 +94,11 @@ class LmiCertificate:
     """KYP-LMI passivity certificate of one port of one design (never a bare bool)."""
 
     port: str
-    verdict: str            # 'passive' | 'not passive' | 'unknown'
+    verdict: Verdict        # passive | not passive | unknown
     passive: bool           # verdict == 'passive'
     nu: float               # input-feedforward index of Z': inf_w Re Z'(jw) [N s/m] (nan if not solved)
     margin: float           # nu + shift (shift = B_l at the load port) [N s/m]
-    solver_status: str
+    solver_status: str      # cvxpy's status text of each solve made (raw)
     method: str = METHOD
     tolerances: dict = field(default_factory=dict)
     required_margin: float = 0.0
@@ -105,8 +106,15 @@ class LmiCertificate:
     residue_ok: bool = False
     reason: str = ""
 
+    @property
+    def solver(self) -> SolverStatus:
+        """The translation of the last solve's status (:func:`synth.status.from_cvxpy`)."""
+        return from_cvxpy(self.solver_status.rsplit(": ", 1)[-1].split(" / ")[-1])
+
     def to_dict(self) -> dict:
         d = asdict(self)
+        d["verdict"] = str(self.verdict)
+        d["solver"] = str(self.solver)
         for k in ("nu", "margin"):
             if not math.isfinite(d[k]):
                 d[k] = None  # JSON has no nan
@@ -724,7 +732,8 @@ def lmi_certify_ports(design: Design, ports=PORTS, required_margin: float = 0.0,
 
     def cert(port, verdict, nu, status, reason, stable, residue_ok, tol):
         margin = nu + shifts[port] if math.isfinite(nu) else math.nan
-        return LmiCertificate(port=port, verdict=verdict, passive=verdict == "passive", nu=nu,
+        verdict = Verdict(verdict)
+        return LmiCertificate(port=port, verdict=verdict, passive=verdict is Verdict.PASSIVE, nu=nu,
                               margin=margin, solver_status=status, tolerances=tol,
                               required_margin=float(required_margin), stable=stable,
                               residue_ok=residue_ok, reason=reason)

@@ -1,0 +1,52 @@
+"""Statuses as enums, each solver's status translated in one place (synth.status)."""
+import json
+
+import yaml
+
+from synth.status import (CVXPY_STATUS, IPOPT_STATUS, SolverStatus, SynthesisStatus, Verdict,
+                          from_cvxpy, from_ipopt)
+
+
+def test_enums_are_their_text_in_files_and_json():
+    assert Verdict.NOT_PASSIVE == "not passive" and f"{Verdict.PASSIVE}" == "passive"
+    doc = {"v": Verdict.UNKNOWN, "s": SynthesisStatus.CERTIFIED}
+    assert json.loads(json.dumps(doc)) == {"v": "unknown", "s": "certified"}
+    assert yaml.safe_load(yaml.safe_dump({k: str(v) for k, v in doc.items()})) == \
+        {"v": "unknown", "s": "certified"}
+
+
+def test_ipopt_translation():
+    assert from_ipopt("Solve_Succeeded") is SolverStatus.OPTIMAL
+    assert from_ipopt("Maximum_WallTime_Exceeded") is SolverStatus.TIME_LIMIT
+    assert from_ipopt("Maximum_Iterations_Exceeded") is SolverStatus.ITERATION_LIMIT
+    assert from_ipopt("Infeasible_Problem_Detected") is SolverStatus.INFEASIBLE
+    # anything IPOPT may return that is not listed is an error, never a success
+    for s in ("Restoration_Failed", "Invalid_Number_Detected", "Internal_Error", "", "bogus"):
+        assert from_ipopt(s) is SolverStatus.ERROR
+    assert set(IPOPT_STATUS.values()) <= set(SolverStatus)
+
+
+def test_cvxpy_translation_matches_cvxpy_constants():
+    import cvxpy as cp
+
+    assert from_cvxpy(cp.OPTIMAL) is SolverStatus.OPTIMAL
+    assert from_cvxpy(cp.OPTIMAL_INACCURATE) is SolverStatus.INACCURATE
+    assert from_cvxpy(cp.INFEASIBLE) is SolverStatus.INFEASIBLE
+    assert from_cvxpy(cp.USER_LIMIT) is SolverStatus.ITERATION_LIMIT
+    for s in (cp.UNBOUNDED, cp.SOLVER_ERROR, None):
+        assert from_cvxpy(s) is SolverStatus.ERROR
+    assert set(CVXPY_STATUS) <= {cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE,
+                                 cp.INFEASIBLE_INACCURATE, cp.USER_LIMIT}
+
+
+def test_lmi_certificate_reports_its_translated_status():
+    from synth.certification.lmi import lmi_certify_ports
+    from tests.fixtures import make_design
+
+    certs = lmi_certify_ports(make_design("dobt", "proposed"), ("load",))
+    c = certs["load"]
+    assert isinstance(c.verdict, Verdict) and c.solver in set(SolverStatus)
+    d = c.to_dict()
+    assert d["verdict"] in {"passive", "not passive", "unknown"} and d["solver"] == str(c.solver)
+    if c.passive:   # a passive verdict needs a solve that finished
+        assert c.solver in (SolverStatus.OPTIMAL, SolverStatus.INACCURATE)
