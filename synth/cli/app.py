@@ -100,7 +100,11 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
           gains: Optional[Path] = typer.Option(None, "--gains", help="re-verify a gain file against SPEC"),
           port: Optional[str] = typer.Option(None, "--port",
                                              help="spring | load | both: the verdicts that set the "
-                                                  "exit code (default: the spec's safety.port)")):
+                                                  "exit code (default: the spec's safety.port)"),
+          plot: Optional[Path] = typer.Option(None, "--plot", help="draw Re Z_s with the worst "
+                                              "frequency marked, a panel per design and port "
+                                              "asked for (.png, .svg or .pdf)"),
+          force: bool = typer.Option(False, "--force", help="overwrite the --plot file")):
     """Certify the fixed design(s) of SPEC, or a gain file (--gains), at both ports.
 
     Exact continuous-time certificates and, where a rate is stated (the spec's
@@ -114,6 +118,9 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
     if port is not None and port not in ("spring", "load", "both"):
         fail(f"--port: must be spring, load or both, got {port!r}")
     try:
+        if plot is not None:
+            from ..plot.render import check_figure_path
+            check_figure_path(plot, force, "--plot")
         ps = load_spec(spec)
         if gains is not None:
             from ..deploy.gainfile import verify_gain_file
@@ -132,6 +139,13 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                          "results": [r.to_dict() for r in results]}))
     else:
         _check_table(ps, results)
+    if plot is not None:
+        from ..plot.design import re_z_figure
+        from ..plot.render import write_figure
+        try:
+            write_figure(re_z_figure(results, ports), plot, force)
+        except SynthError as e:
+            fail(str(e))
     for w in warnings:
         err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
     if failing:

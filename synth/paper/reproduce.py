@@ -474,10 +474,10 @@ def po_results(spec: ProblemSpec, table, quick: bool, tick) -> dict:
 
 
 def _plot_po(data) -> bytes:
-    import matplotlib.pyplot as plt
+    from ..plot.render import new_figure
 
     keys = list(data["series"])
-    fig, axs = plt.subplots(2, len(keys), figsize=(4.2 * len(keys), 6.5), constrained_layout=True,
+    fig, axs = new_figure(2, len(keys), width=4.2 * len(keys), height=6.5,
                             squeeze=False)
     for j, key in enumerate(keys):
         a, f = key.split("/")
@@ -497,7 +497,7 @@ def _plot_po(data) -> bytes:
             ax.legend(fontsize=7)
     fig.suptitle("Passivity observer, hammer strike on the load (continuous controller); "
                  "E < 0 = passivity violated", fontsize=10)
-    return _png(fig)
+    return fig
 
 
 # --------------------------------------------------------------------------- output
@@ -505,11 +505,12 @@ def _nan(v):
     return None if (isinstance(v, float) and not math.isfinite(v)) else v
 
 
-def _png(fig) -> bytes:
-    """The figure as PNG bytes (rendered in memory; the writer puts them in place)."""
-    from ..sim.plots import png_bytes
+def figure_files(stem: str, fig) -> dict:
+    """File name -> bytes of ``fig`` as PNG and, beside it, SVG (rendered in memory; the
+    writer puts them in place)."""
+    from ..plot.render import figure_bytes
 
-    return png_bytes(fig, dpi=120)
+    return {f"{stem}.{fmt}": figure_bytes(fig, fmt, dpi=120) for fmt in ("png", "svg")}
 
 
 def _csv(header, rows) -> str:
@@ -527,7 +528,8 @@ OUTPUT_FILES = ("sensitivity.csv", "stiff_results.csv", "max_stiff_no_cff.csv",
                 "max_stiff_compare.csv", "z-region_cff_comparison.csv",
                 "z-region_cff_comparison_bode.csv", "max_stiff_no_cff.png",
                 "max_stiff_compare.png", "z-region_cff_comparison.png", "PO_results.csv",
-                "PO_results.png", "coupled_stab_table.csv", "results.json", "REPORT.md")
+                "PO_results.png", "max_stiff_no_cff.svg", "max_stiff_compare.svg",
+                "z-region_cff_comparison.svg", "PO_results.svg", "coupled_stab_table.csv", "results.json", "REPORT.md")
 
 
 def check_out_dir(out_dir, force: bool = False) -> Path:
@@ -547,9 +549,9 @@ def check_out_dir(out_dir, force: bool = False) -> Path:
 
 
 def _plot_no_cff(data, K) -> bytes:
-    import matplotlib.pyplot as plt
+    from ..plot.render import new_figure
 
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, axs = new_figure(1, 2, width=11, height=4.2)
     styles = {"none/zero": "C0", "dobm/zero": "C1", "dobt/zero": "C2", "dobt/original": "C3"}
     for key, sr in data["series"].items():
         a, f = key.split("/")
@@ -569,13 +571,13 @@ def _plot_no_cff(data, K) -> bytes:
         ax.grid(True, which="both", alpha=0.3)
     axs[1].legend(fontsize=7, loc="best")
     fig.suptitle("Max stiffness, load-port passivity, B_imp = 0 (no point: no passive K_imp)")
-    return _png(fig)
+    return fig
 
 
 def _plot_compare(data, K) -> bytes:
-    import matplotlib.pyplot as plt
+    from ..plot.render import new_figure
 
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True, sharey=True)
+    fig, axs = new_figure(1, 2, width=11, height=4.2, sharey=True)
     colors = {"zero": "C0", "original": "C3", "proposed": "C2"}
     for key, ms in data["series"].items():
         a, f = key.split("/")
@@ -594,13 +596,13 @@ def _plot_compare(data, K) -> bytes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     axs[0].set_ylabel("max safe stiffness / K [-] (load port)")
-    return _png(fig)
+    return fig
 
 
 def _plot_z_region(data) -> bytes:
-    import matplotlib.pyplot as plt
+    from ..plot.render import new_figure
 
-    fig, axs = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
+    fig, axs = new_figure(2, 2, width=11, height=8)
     colors = {"zero": "C0", "original": "C3", "proposed": "C2"}
     w = np.array(data["omega"])
     for key, sr in data["series"].items():
@@ -632,7 +634,7 @@ def _plot_z_region(data) -> bytes:
                      fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    return _png(fig)
+    return fig
 
 
 def _fmt(v, nd=4):
@@ -812,9 +814,13 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                                                      "abs_z_u_N_s_per_m"], rows))
 
     # ---- figures (rendered in memory, written by the one writer)
-    _write("max_stiff_no_cff.png", _plot_no_cff(no_cff, K))
-    _write("max_stiff_compare.png", _plot_compare(cmp_, K))
-    _write("z-region_cff_comparison.png", _plot_z_region(zr))
+    def _write_figure(stem: str, fig) -> None:
+        for name, data in figure_files(stem, fig).items():
+            _write(name, data)
+
+    _write_figure("max_stiff_no_cff", _plot_no_cff(no_cff, K))
+    _write_figure("max_stiff_compare", _plot_compare(cmp_, K))
+    _write_figure("z-region_cff_comparison", _plot_z_region(zr))
 
     if po["available"]:
         rows = [[key, run["factor"], run["K_imp"], tt, el, es]
@@ -822,7 +828,7 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
                 for tt, el, es in zip(run["t"], run["E_load"], run["E_spring"])]
         _write("PO_results.csv", _csv(["structure", "k_imp_factor", "K_imp_N_per_m", "t_s",
                                        "E_load_J", "E_spring_J"], rows))
-        _write("PO_results.png", _plot_po(po))
+        _write_figure("PO_results", _plot_po(po))
     if coupled["available"]:
         rows = [[st, port, c["false_positive"], c["false_negative"], c["true_positive"],
                  c["true_negative"], c["n"], *PAPER_COUPLED[port].get(st.split("/")[0], ("", ""))]

@@ -1,0 +1,1 @@
+"""Figures of a design and of a run (matplotlib, rendered in memory without pyplot)."""
