@@ -66,7 +66,8 @@ def test_lazy_public_api():
 
 
 # docs/develop.md: a module imports only from its own subpackage and the layers above it.
-LAYERS = ["errors", "model", "spec", "certification", "deploy", "synthesis", "sim", "paper", "cli"]
+LAYERS = ["errors", "model", "spec", "certification", "deploy", "plot", "synthesis", "sim", "paper",
+          "report", "cli"]
 
 
 def test_imports_go_up_the_layers():

@@ -175,8 +175,10 @@ def test_collision_outputs_and_plot(tmp_path):
     r.save_npz(tmp_path / "c.npz")
     z = np.load(tmp_path / "c.npz")
     assert {"t", "tau_s", "tau_e", "x_l", "energy_load", "energy_spring"} <= set(z.files)
-    plot(r, tmp_path / "c.png")
+    assert plot(r, tmp_path / "c.png") == [tmp_path / "c.png", tmp_path / "c.svg"]
     assert (tmp_path / "c.png").stat().st_size > 10000
+    svg = (tmp_path / "c.svg").read_text()
+    assert svg.lstrip().startswith("<?xml") and svg.count("<path") > 10
 
 
 def test_detector_on_synthetic_signals():

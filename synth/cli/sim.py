@@ -69,7 +69,8 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
              gains: Path = typer.Option(..., "--gains", help="gain file to simulate"),
              scenario: Optional[str] = typer.Option(None, "--scenario",
                                                     help="collision | hammer | fixed_load (default: simulation.scenario)"),
-             plot: Optional[Path] = typer.Option(None, "--plot", help="write a PNG figure"),
+             plot: Optional[Path] = typer.Option(None, "--plot", help="write the figure (.png, "
+                                                 "with an .svg of it beside; or .svg, .pdf)"),
              series: Optional[Path] = typer.Option(None, "--out", help="write the time series (.npz or .csv)"),
              as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
              force: bool = typer.Option(False, "--force", help="overwrite existing outputs")):
@@ -92,9 +93,16 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
         fail(f"--scenario: unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
     if series is not None and series.suffix.lower() not in (".npz", ".csv"):
         fail(f"--out: {series.name}: the time series is written as .npz or .csv")
-    if plot is not None and plot.suffix.lower() != ".png":
-        fail(f"--plot: {plot.name}: the figure is written as .png")
-    _check_outputs([plot, series], force)
+    from ..plot.render import check_figure_path
+    from ..sim.plots import plot_paths
+
+    plots = plot_paths(plot) if plot is not None else []
+    try:
+        for p in plots:
+            check_figure_path(p, force, "--plot")
+    except SynthError as e:
+        fail(str(e))
+    _check_outputs([series], force)
     try:
         ps = load_spec(spec)
         sim = sim_spec_of(ps)

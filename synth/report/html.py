@@ -57,13 +57,15 @@ class Report:
 
 def gain_files(paths) -> list[Path]:
     """The gain files named by ``paths``: files as given, directories expanded to their
-    ``*.json`` files (sorted).  An empty directory is a :class:`SpecError` naming it."""
+    ``*.yaml``, ``*.yml`` and ``*.json`` files (sorted; what ``synth synthesize -o DIR``
+    writes).  A directory without one is a :class:`SpecError` naming it."""
     out = []
     for p in map(Path, paths):
         if p.is_dir():
-            found = sorted(q for q in p.glob("*.json") if q.is_file())
+            found = sorted(q for q in p.iterdir() if q.is_file() and not q.is_symlink()
+                           and q.suffix.lower() in (".yaml", ".yml", ".json"))
             if not found:
-                raise SpecError(f"--gains: {p}: no gain file (*.json) in the directory")
+                raise SpecError(f"--gains: {p}: no gain file (.yaml, .yml, .json) in the directory")
             out += found
         else:
             out.append(p)
