@@ -13,6 +13,7 @@ nav:
   - Synthesis: synthesis.md
   - Gain files: gain-file.md
   - Simulation: simulation.md
+  - HTML report and plots: report.md
   - Reproduction of the paper: reproduction.md
   - Developing synth: develop.md
 validation:

@@ -77,6 +77,8 @@ def _e(v) -> str:
 
 
 def _num(v, fmt=".6g") -> str:
+    if isinstance(v, str):
+        return v
     if v is None:
         return "inf"
     if isinstance(v, float) and not math.isfinite(v):
@@ -99,7 +101,7 @@ def certificate_rows(r: CheckResult) -> list[tuple]:
                      + ("passive" if c.passive else "not passive")))
         lm = getattr(r, f"lmi_{p}")
         if lm is not None:
-            rows.append((p, "continuous time, second certificate", lm.verdict, lm.margin, None,
+            rows.append((p, "continuous time, second certificate", lm.verdict, lm.margin, "-",
                          f"{lm.method}: numeric, independent check"))
         if r.exact is not None:
             d = r.exact[p]
