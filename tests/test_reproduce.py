@@ -321,6 +321,8 @@ def test_reproduce_quick_cli(tmp_path):
     for name in ("max_stiff_no_cff", "max_stiff_compare", "z-region_cff_comparison"):
         png = (out / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+        svg = (out / f"{name}.svg").read_text()       # the SVG beside the PNG
+        assert svg.startswith("<?xml") and "<svg" in svg and svg.count("<path") > 10
         assert (out / f"{name}.csv").stat().st_size > 200
     report = (out / "REPORT.md").read_text()
     for name in ("max_stiff_no_cff.png", "max_stiff_compare.png", "z-region_cff_comparison.png"):
@@ -329,6 +331,7 @@ def test_reproduce_quick_cli(tmp_path):
     sim = res["simulation"]
     if sim["po"]["available"]:  # the simulator has landed: its figure and table too
         assert (out / "PO_results.png").read_bytes()[:4] == b"\x89PNG"
+        assert "<svg" in (out / "PO_results.svg").read_text()
         assert "](PO_results.png)" in report
     if sim["coupled"]["available"]:
         assert (out / "coupled_stab_table.csv").stat().st_size > 50
