@@ -7,6 +7,7 @@ from typing import List, Optional
 import typer
 
 from .app import app, err, fail, out
+from .progress import stage_progress
 from ..errors import SynthError
 
 
@@ -33,8 +34,6 @@ def report(spec: Path = typer.Argument(..., help="YAML problem spec"),
     Exit codes: 0 every verdict asked for (--port) is proved passive; 1 any is not
     (the report is still written); 2 bad input or an output that cannot be written.
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from ..deploy.writer import check_output, write_atomic
     from ..report.html import build_report
     from ..spec.problem import load_spec
@@ -52,15 +51,7 @@ def report(spec: Path = typer.Argument(..., help="YAML problem spec"),
     except SynthError as e:
         fail(str(e))
     ports = ("spring", "load") if port == "both" else (port or ps.safety.port,)
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=err, transient=True) as prog:
-        tasks = {}
-
-        def progress(stage, done, total):
-            if stage not in tasks:
-                tasks[stage] = prog.add_task(stage, total=total)
-            prog.update(tasks[stage], completed=done, total=total)
-
+    with stage_progress(transient=True) as progress:
         try:
             r = build_report(ps, gains, ports=ports, scenario=scenario, progress=progress)
             write_atomic(output, r.html.encode("utf-8"), force)

@@ -4,10 +4,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, err, fail, out, sigint_stops_solves
+from .app import app, fail, out, sigint_stops_solves
+from .progress import stage_progress
 from ..errors import SynthError
 
 DEFAULT_SPEC = Path("problems/rfsea_icra2020_continuous.yaml")
@@ -33,15 +33,7 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
     except SynthError as e:
         fail(str(e))
 
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=err, transient=False) as prog:
-        tasks = {}
-
-        def progress(stage, done, total):
-            if stage not in tasks:
-                tasks[stage] = prog.add_task(stage, total=total)
-            prog.update(tasks[stage], completed=done, total=total)
-
+    with stage_progress() as progress:
         try:
             with sigint_stops_solves():
                 r = run(spec, out_dir, quick=quick, progress=progress,
