@@ -74,7 +74,7 @@ def main(argv=None) -> int:
         t.add_row(r["case"], str(r["designs"]), f"{s.get('certificates', 0):.1f}",
                   f"{s.get('simulations and figures', 0):.1f}", f"{r['total_s']:.1f}",
                   f"{r['html_kB']:.0f}", "yes" if r["passive"] else "no")
-    Console().print(t)
+    Console(width=160).print(t)
     doc = {"rows": rows, "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                                      "load_1min": os.getloadavg()[0]}}
     args.out.write_text(json.dumps(doc, indent=2) + "\n")
