@@ -1,7 +1,7 @@
 """`synth report`: one self-contained HTML file, rendered in a real browser (headless
-Chromium) for the main job's plant (rfsea_fixed.yaml, one structure: the nine-structure
-report takes minutes of exact sampled-data proofs) and for problems/rotary_example.yaml
-from a gain file, as after `synth synthesize -o DIR`."""
+Chromium) for the README's main job (one structure of problems/rfsea_icra2020.yaml,
+synthesized, then reported from its gain file: all nine take minutes of exact
+sampled-data proofs) and for problems/rotary_example.yaml (fixed gains)."""
 from __future__ import annotations
 
 import re
@@ -69,8 +69,10 @@ def fixed_one_structure(tmp_path) -> Path:
     return p
 
 
-@needs_chromium
-def test_report_of_the_main_jobs_plant_renders(tmp_path):
+def test_report_of_fixed_gains_follows_the_verdicts(tmp_path):
+    """rfsea_fixed.yaml's dobt/proposed (one structure, so the test stays short): the exit
+    code, the headline and the table's verdict follow the exact sampled-data load-port
+    certificate (today "unknown": not proved, so exit 1 and NOT PASSIVE)."""
     spec = fixed_one_structure(tmp_path)
     out = tmp_path / "r.html"
     r = CliRunner().invoke(app, ["report", str(spec), "-o", str(out)])
@@ -86,38 +88,48 @@ def test_report_of_the_main_jobs_plant_renders(tmp_path):
     assert ("NOT PASSIVE" in text) == (load != "passive")
     assert f"<td class='{ {'passive': 'ok', 'not passive': 'bad'}.get(load, 'unk') }'>{load}</td>" in text
     assert "sampled-data at 1000 Hz, 1 sample(s) delay" in text
-    rendered(out, tmp_path / "r.png")
     r = CliRunner().invoke(app, ["report", str(spec), "-o", str(out)])
     assert r.exit_code == 2 and "exists" in r.output
 
 
 @needs_chromium
-def test_report_of_a_rotary_gain_file_renders(tmp_path):
-    """problems/rotary_example.yaml's design (K_imp = K/2) is proved passive at the load
-    port at 1 kHz / 1 sample (the gain file is written only then), so the report exits 0."""
-    from synth.certification.check import check_design, fixed_gains
-    from synth.deploy.gainfile import write_gain_file
-    from synth.model.core import Design
-    from synth.spec.problem import load_spec
-
-    spec_path = ROOT / "problems" / "rotary_example.yaml"
-    ps = load_spec(spec_path)
-    (st,) = ps.controller.structures()
-    design = Design(ps.plant_model, st, fixed_gains(ps))
-    c = check_design(design, lmi=False)
-    gdir = tmp_path / "gains"
-    gdir.mkdir()
-    write_gain_file(gdir / "rotary.json", ps, design, {"spring": c.spring, "load": c.load},
-                    fmt="json", require_port="load")
+def test_report_of_the_rotary_example_renders(tmp_path):
+    """problems/rotary_example.yaml (fixed gains, K_imp = K/2) is proved passive at the
+    load port continuous and at 1 kHz / 1 sample, so the report exits 0."""
     out = tmp_path / "rotary.html"
-    r = CliRunner().invoke(app, ["report", str(spec_path), "--gains", str(gdir), "-o", str(out),
-                                 "--scenario", "hammer"])
+    r = CliRunner().invoke(app, ["report", str(ROOT / "problems" / "rotary_example.yaml"),
+                                 "-o", str(out), "--scenario", "hammer"])
     assert r.exit_code == 0, r.output
     text = out.read_text()
     offline(text)
     assert "every verdict asked for (load port) is proved passive" in text
-    assert "proved passive" in text and "gain files" in text and "hammer" in text
+    assert "ball arithmetic: proved passive" in text and "hammer" in text
     rendered(out, tmp_path / "rotary.png")
+
+
+@pytest.mark.slow
+@needs_chromium
+def test_report_of_the_main_job_renders(tmp_path):
+    """The README's main job, one structure (dobt/proposed) so that it stays about a
+    minute: `synth synthesize problems/rfsea_icra2020.yaml -o DIR` (a gain file is written
+    only for a design proved passive at 1 kHz / 1 sample), then `synth report --gains DIR`."""
+    d = yaml.safe_load((ROOT / "problems" / "rfsea_icra2020.yaml").read_text())
+    d["name"] = "rfsea-main-dobt-proposed"
+    d["controller"]["architecture"], d["controller"]["feedforward"] = ["dobt"], ["proposed"]
+    spec = tmp_path / "main.yaml"
+    spec.write_text(yaml.safe_dump(d))
+    gdir = tmp_path / "out"
+    runner = CliRunner()
+    r = runner.invoke(app, ["synthesize", str(spec), "-o", str(gdir)])
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "main.html"
+    r = runner.invoke(app, ["report", str(spec), "--gains", str(gdir), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    text = out.read_text()
+    offline(text)
+    assert "designs from gain files" in text and "dobt/proposed" in text
+    assert "every verdict asked for (load port) is proved passive" in text
+    rendered(out, tmp_path / "main.png")
 
 
 def test_report_bad_input_is_one_line(tmp_path):
