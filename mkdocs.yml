@@ -15,6 +15,7 @@ nav:
   - Gain files: gain-file.md
   - Deploying (C, ROS 2): deploy.md
   - Simulation: simulation.md
+  - HTML report and plots: report.md
   - Reproduction of the paper: reproduction.md
   - Python API: api.md
   - Developing synth: develop.md
