@@ -50,3 +50,21 @@ def test_lmi_certificate_reports_its_translated_status():
     assert d["verdict"] in {"passive", "not passive", "unknown"} and d["solver"] == str(c.solver)
     if c.passive:   # a passive verdict needs a solve that finished
         assert c.solver in (SolverStatus.OPTIMAL, SolverStatus.INACCURATE)
+
+
+def test_results_have_short_reprs_and_html_tables():
+    from synth.certification.certify import certify
+    from synth.certification.check import check_design
+    from tests.fixtures import make_design
+
+    d = make_design("dobt", "proposed")
+    c = certify(d, "load")
+    text = repr(c)
+    assert len(text) < 200 and text.startswith("Certificate(load port: ")
+    assert ("NOT passive" in text) == (not c.passive)
+    assert "<table>" in c._repr_html_() and "continuous time" in c._repr_html_()
+    r = check_design(d, lmi=False)
+    assert len(repr(r)) < 200 and "dobt/proposed" in repr(r)
+    h = r._repr_html_()
+    assert h.count("<tr>") == 3   # header + the two continuous verdicts (no rate)
+    assert ("every verdict passive" in repr(r)) == (r.spring.passive and r.load.passive)

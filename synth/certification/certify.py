@@ -25,6 +25,7 @@ import math
 
 import sympy as sp
 
+from ..display import fmt, html_table
 from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
 from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
@@ -49,6 +50,18 @@ class Certificate:
     method: str = METHOD
     tolerances: str = "verdict exact on the rational values of the inputs; margin to rel. 1e-12"
     reason: str = ""
+
+    def __repr__(self) -> str:
+        verdict = "passive" if self.passive else "NOT passive"
+        return (f"Certificate({self.port} port: {verdict}, margin {fmt(self.margin)} N s/m at "
+                f"w = {fmt(self.worst_omega)} rad/s, continuous time"
+                f"{'' if self.passive else '; ' + self.reason})")
+
+    def _repr_html_(self) -> str:
+        return html_table(f"{self.port} port, continuous time (exact)",
+                          ["passive", "margin [N s/m]", "worst w [rad/s]", "stable", "reason"],
+                          [[self.passive, self.margin, self.worst_omega, self.stable,
+                            self.reason or "-"]])
 
     def to_dict(self) -> dict:
         d = asdict(self)

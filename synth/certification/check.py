@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .certify import Certificate, certify
+from ..display import fmt, html_table
 from ..errors import SpecError
 from .lmi import LmiCertificate, lmi_certify_ports
 from ..model.core import Design, Gains, PortModel, Structure
@@ -51,6 +52,23 @@ class CheckResult:
     @property
     def k_imp_ratio(self) -> float:
         return self.design.gains.K_imp / self.design.plant.K
+
+    def _rows(self) -> list[list]:
+        rows = []
+        for what, passive, reason in self.verdicts():
+            rows.append([what.split(" ", 1)[1], passive, reason or "-"])
+        return rows
+
+    def __repr__(self) -> str:
+        bad = [w for w, ok, _ in self.verdicts() if not ok]
+        return (f"CheckResult({self.structure.label}: K_imp/K {fmt(self.k_imp_ratio, 4)}, "
+                f"rendered/K {fmt(self.rendered_ratio, 4)}; "
+                + (f"{len(bad)} verdict(s) NOT passive)" if bad else "every verdict passive)"))
+
+    def _repr_html_(self) -> str:
+        return html_table(f"{self.structure.label}: K_imp/K = {fmt(self.k_imp_ratio, 4)}, "
+                          f"rendered/K = {fmt(self.rendered_ratio, 4)}",
+                          ["verdict", "passive", "reason"], self._rows())
 
     def to_dict(self) -> dict:
         return {
