@@ -104,6 +104,10 @@ def test_report_of_the_rotary_example_renders(tmp_path):
     offline(text)
     assert "every verdict asked for (load port) is proved passive" in text
     assert "ball arithmetic: proved passive" in text and "hammer" in text
+    # units follow the actuator (plant.kind: rotary): the gains, the margins and the
+    # figures' labels are rotary, no linear unit is printed
+    assert "K_imp [N m/rad]" in text and "margin [N m s/rad]" in text and "rotary SEA" in text
+    assert "[N/m]" not in text and "N s/m" not in text.replace("N m s/rad", "")
     rendered(out, tmp_path / "rotary.png")
 
 

@@ -27,7 +27,8 @@ class Plant:
     """Two-mass SEA in spring coordinates (SI units).
 
     J_m [kg m^2], B_m [N m s/rad] motor; K [N/m] spring; N [m/rad] motor angle to
-    spring deflection (the inverse gear ratio); J_l [kg], B_l [N s/m] load.
+    spring deflection (the inverse gear ratio); J_l [kg], B_l [N s/m] load.  A rotary SEA
+    (``kind="rotary"``): K [N m/rad], N [rad/rad], J_l [kg m^2], B_l [N m s/rad].
     ``Jh_m``, ``Bh_m`` are the nominal motor parameters the DOB inverts.
     """
 
@@ -39,6 +40,9 @@ class Plant:
     N: float
     Jh_m: float | None = None
     Bh_m: float | None = None
+    #: ``linear`` (K in N/m, ...) or ``rotary`` (K in N m/rad, ...): names the units only,
+    #: the model is the same (:mod:`synth.units`)
+    kind: str = "linear"
 
     def __post_init__(self):
         if self.Jh_m is None:

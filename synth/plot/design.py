@@ -4,8 +4,8 @@ worst frequency and margin marked, Bode plots of Z_s and of torque tracking, the
 Every frequency response comes from :class:`synth.model.core.PortModel`; the worst
 frequency and the margin come from the certificate (:class:`synth.certification.certify.Certificate`,
 and the exact sampled-data certificate's dict where a rate is stated).  Nothing here
-re-derives the physics.  Units are the spec's spring coordinates (docs/spec.md): Z_s in
-N s/m, omega in rad/s.
+re-derives the physics.  Units follow the plant's kind (:mod:`synth.units`): Z_s in N s/m
+or N m s/rad, omega in rad/s.
 """
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import numpy as np
 
 from ..certification.certify import Certificate
 from ..model.core import Design, PortModel
+from ..units import units_of
 from .render import PAGE, new_figure, styled
 
 #: Default frequency span [rad/s] (widened to hold the certificate's worst frequency).
@@ -57,7 +58,8 @@ def draw_re_z(ax, design: Design, cert: Certificate, sampled: dict | None = None
     m = cert.margin
     ax.axhline(m, color=MARK, lw=0.8, ls="--")
     where = (rf"$\omega$ = {wst:.4g} rad/s" if math.isfinite(wst) else r"$\omega \to \infty$")
-    lab = f"margin {m:.4g} N s/m at {where}"
+    u = units_of(design.plant.kind)
+    lab = f"margin {m:.4g} {u.damping} at {where}"
     if math.isfinite(wst) and wst > 0:
         ax.plot([wst], [m], "o", color=MARK, ms=5, label=lab)
         ax.axvline(wst, color=MARK, lw=0.6, ls=":")
@@ -71,12 +73,12 @@ def draw_re_z(ax, design: Design, cert: Certificate, sampled: dict | None = None
         ax.axvline(math.pi * fs, color="0.4", lw=0.6, ls="-.")
         if ws is not None and math.isfinite(ws) and ws > 0 and math.isfinite(ms_):
             ax.plot([ws], [ms_], "s", color="C2", ms=5, mfc="none",
-                    label=(f"sampled {fs:g} Hz, delay {dl}: {ms_:.4g} N s/m (numeric; "
+                    label=(f"sampled {fs:g} Hz, delay {dl}: {ms_:.4g} {u.damping} (numeric; "
                            f"proof: {sampled['verdict']})"))
     if np.ptp(y) < 1e-9 * max(1.0, float(np.max(np.abs(y)))):   # flat up to round-off
         ax.set_ylim(m - max(1.0, abs(m)), m + max(1.0, abs(m)))
     ax.set_xlabel(r"$\omega$ [rad/s]")
-    ax.set_ylabel(_port_label(cert.port) + " [N s/m]")
+    ax.set_ylabel(_port_label(cert.port) + f" [{u.damping}]")
     verdict = "passive" if cert.passive else "NOT passive"
     ax.set_title(f"{design.structure.label}, {cert.port} port: {verdict} (exact, continuous)",
                  loc="left")
@@ -107,7 +109,7 @@ def bode_figure(design: Design, width: float = PAGE):
     w = omega_grid(design)
     fig, axs = new_figure(2, 2, width=width, height=4.2, sharex=True)
     for col, (h, name, unit) in enumerate((
-            (pm.z_spring(w), r"$Z_s(j\omega)$", "N s/m"),
+            (pm.z_spring(w), r"$Z_s(j\omega)$", units_of(design.plant.kind).damping),
             (pm.torque_tracking(w), r"$\tau_s/\tau_{ref}(j\omega)$, load fixed", "-"))):
         axs[0, col].loglog(w, np.abs(h), color="C0")
         axs[0, col].set_ylabel(f"|{name.split('(')[0]}$| [{unit}]".replace("$$", ""))
@@ -130,7 +132,8 @@ def z_region_figure(design: Design, width: float = PAGE):
     zu = np.abs(PortModel.from_design(design).z_spring(w))
     zl = np.abs(PortModel.from_design(design.with_gains(K_imp=0.0)).z_spring(w))
     fig, ax = new_figure(1, 1, width=width, height=2.8)
-    ax.loglog(w, zu, color="C0", label=rf"$|Z_u|$ ($K_{{imp}}$ = {design.gains.K_imp:.4g} N/m)")
+    u = units_of(design.plant.kind)
+    ax.loglog(w, zu, color="C0", label=rf"$|Z_u|$ ($K_{{imp}}$ = {design.gains.K_imp:.4g} {u.stiffness})")
     ax.loglog(w, zl, color="C1", ls="--", label=r"$|Z_l|$ ($K_{imp}$ = 0)")
     ax.fill_between(w, zl, zu, color="C0", alpha=0.12)
     try:
@@ -140,6 +143,6 @@ def z_region_figure(design: Design, width: float = PAGE):
         title = f"Z-region undefined: {e}"
     ax.set_title(f"{design.structure.label}: {title}", loc="left")
     ax.set_xlabel(r"$\omega$ [rad/s]")
-    ax.set_ylabel(r"$|Z_s(j\omega)|$ [N s/m]")
+    ax.set_ylabel(rf"$|Z_s(j\omega)|$ [{u.damping}]")
     ax.legend(loc="best")
     return fig

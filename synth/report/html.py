@@ -24,6 +24,7 @@ from typing import Callable, Optional
 from ..certification.check import CheckResult
 from ..errors import SpecError
 from ..spec.problem import ProblemSpec
+from ..units import units_of
 
 CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1100px;margin:2em auto;
@@ -120,18 +121,20 @@ def certificate_rows(r: CheckResult) -> list[tuple]:
 
 def _gains_table(r: CheckResult) -> str:
     g, s = r.design.gains, r.design.structure
+    u = units_of(r.design.plant.kind)
     rows = [("structure", s.label), ("gain convention", s.gain_convention),
             ("K_p [-]", _num(g.K_p)), ("K_d [s]", _num(g.K_d)), ("f_dob [Hz]", _num(g.f_dob_hz)),
-            ("Q damping [-]", _num(g.q_damping)), ("K_imp [N/m]", _num(g.K_imp)),
-            ("B_imp [N s/m]", _num(g.B_imp)), ("K_imp / K [-]", _num(r.k_imp_ratio, ".4g")),
-            ("rendered stiffness [N/m]", _num(r.rendered_stiffness)),
+            ("Q damping [-]", _num(g.q_damping)), (f"K_imp [{u.stiffness}]", _num(g.K_imp)),
+            (f"B_imp [{u.damping}]", _num(g.B_imp)), ("K_imp / K [-]", _num(r.k_imp_ratio, ".4g")),
+            (f"rendered stiffness [{u.stiffness}]", _num(r.rendered_stiffness)),
             ("rendered / K [-]", _num(r.rendered_ratio, ".4g"))]
     body = "".join(f"<tr><th>{_e(k)}</th><td class='num'>{_e(v)}</td></tr>" for k, v in rows)
     return f"<table class='gains'>{body}</table>"
 
 
 def _cert_table(r: CheckResult) -> str:
-    head = ("<tr><th>port</th><th>where</th><th>verdict</th><th>margin [N s/m]</th>"
+    head = ("<tr><th>port</th><th>where</th><th>verdict</th>"
+            f"<th>margin [{_e(units_of(r.design.plant.kind).damping)}]</th>"
             "<th>worst &omega; [rad/s]</th><th>how</th></tr>")
     body = "".join(
         f"<tr><td>{_e(p)}</td><td>{_e(w)}</td><td class='{_cls(v)}'>{_e(v)}</td>"
@@ -220,8 +223,10 @@ def _page(ps: ProblemSpec, sources: str, results, sections, ports, failing) -> s
     toc = "".join(f"<li><a href='#{_e(r.design.structure.label.replace('/', '-'))}'>"
                   f"{_e(r.design.structure.label)}</a></li>" for r in results)
     p = ps.plant
-    plant = (f"J_m {p.J_m:g} kg m^2, B_m {p.B_m:g} N m s/rad, J_l {p.J_l:g} kg, "
-             f"B_l {p.B_l:g} N s/m, K {p.K:g} N/m, N {p.N:g} m/rad (spring coordinates)")
+    u = units_of(p.kind)
+    plant = (f"{p.kind} SEA: J_m {p.J_m:g} kg m^2, B_m {p.B_m:g} N m s/rad, J_l {p.J_l:g} "
+             f"{u.inertia}, B_l {p.B_l:g} {u.damping}, K {p.K:g} {u.stiffness}, N {p.N:g} "
+             f"{u.ratio} (spring coordinates)")
     return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>synth report: {_e(ps.name)}</title><style>{CSS}</style></head><body>"
             f"<h1>synth report: {_e(ps.name)}</h1>"

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..plot.render import PAGE, new_figure, styled
+from ..units import units_of
 
 if TYPE_CHECKING:
     from .simulate import SimResult
@@ -54,11 +55,12 @@ def figure(res: SimResult):
         lo, hi = np.min(s["x_l"]), np.max(s["x_l"])
         pad = max(hi - lo, 1e-6)
         ax[0].set_ylim((lo - pad) * 1e3, (hi + pad) * 1e3)
-    ax[0].set_ylabel("position [mm]\n(+ into actuator)")
+    u = units_of(res.design.plant.kind)
+    ax[0].set_ylabel(f"position [{u.position_milli}]\n(+ into actuator)")
     ax[0].legend(loc="best")
     ax[1].plot(t, s["tau_s"], label=r"spring force $\tau_s$")
     ax[1].plot(t, s["tau_e"], label=r"environment force $\tau_e$", alpha=0.8)
-    ax[1].set_ylabel("force [N]")
+    ax[1].set_ylabel(f"force [{u.force}]")
     ax[1].legend(loc="best")
     ax[2].plot(t, s["u"] * 1e3, label="motor torque $u$ (applied)")
     if np.any(s["d"] != 0):
@@ -77,9 +79,10 @@ def figure(res: SimResult):
     em = res.energy_min
     fig.suptitle(
         f"{res.scenario}: {res.design.structure.label}, $K_p$={g.K_p:g}, $K_d$={g.K_d:g} s, "
-        f"$f_{{dob}}$={g.f_dob_hz:g} Hz, $K_{{imp}}$={g.K_imp:.4g} N/m, $B_{{imp}}$={g.B_imp:g} N s/m\n"
+        f"$f_{{dob}}$={g.f_dob_hz:g} Hz, $K_{{imp}}$={g.K_imp:.4g} {u.stiffness}, "
+        f"$B_{{imp}}$={g.B_imp:g} {u.damping}\n"
         f"{res.controller} controller at {res.sample_rate_hz:g} Hz, delay {res.delay_samples}  |  "
-        f"verdict: {v.kind.upper()}  |  peak force {res.metrics.get('peak_force', 0):.4g} N  |  "
+        f"verdict: {v.kind.upper()}  |  peak force {res.metrics.get('peak_force', 0):.4g} {u.force}  |  "
         f"min E: load {em['load']:.3g} J, spring {em['spring']:.3g} J", fontsize=8)
     return fig
 

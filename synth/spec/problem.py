@@ -73,6 +73,9 @@ def _number(v):
 
 
 class PlantSpec(_Strict):
+    kind: Literal["linear", "rotary"] = Field(
+        "linear", description="linear (load side in N/m, kg, N s/m, m/rad) or rotary "
+        "(N m/rad, kg m^2, N m s/rad, rad/rad); names the units of every output")
     J_m: float = Field(description="motor inertia [kg m^2]")
     B_m: float = Field(description="motor damping [N m s/rad]")
     J_l: float = Field(description="load inertia in spring coordinates [kg]")
@@ -96,7 +99,7 @@ class PlantSpec(_Strict):
 
     def to_plant(self) -> Plant:
         return Plant(J_m=self.J_m, B_m=self.B_m, J_l=self.J_l, B_l=self.B_l, K=self.K, N=self.N,
-                     Jh_m=self.nominal.J_m, Bh_m=self.nominal.B_m)
+                     Jh_m=self.nominal.J_m, Bh_m=self.nominal.B_m, kind=self.kind)
 
 
 Param = Union[float, tuple[float, float]]
