@@ -112,6 +112,7 @@ class SampledCertificate:
     delay_samples: int
     method: str
     tolerances: dict = field(default_factory=dict)
+    delay_fraction: float = 0.0     # extra delay tau = delay_fraction / sample_rate_hz
     proof_boxes: int = 0            # theta boxes in the proof (0: no proof attempted)
     reason: str = ""
 
@@ -204,7 +205,8 @@ class _SeriesOps(_ArbOps):
 class _Loop:
     """Everything of one design at one rate that does not depend on theta (floats)."""
 
-    def __init__(self, design: Design, sample_rate_hz: float, delay_samples: int, port: str):
+    def __init__(self, design: Design, sample_rate_hz: float, delay_samples: int, port: str,
+                 delay_fraction: float = 0.0):
         from .discrete import discretize, zoh_plant
 
         p = design.plant
@@ -212,6 +214,10 @@ class _Loop:
         self.h = 1.0 / float(sample_rate_hz)
         self.fs = float(sample_rate_hz)
         self.d = int(delay_samples)
+        # fractional extra delay tau = rho h, 0 <= rho < 1 (docs/sampled-data.md,
+        # "Fractional delay"): the held command switches at k h + tau
+        self.rho = _check_fraction(delay_fraction)
+        self.rho_v = self.rho          # rho in the back end's numbers (an exact arb in as_arb)
         self.shift = float(p.B_l) if port == "load" else 0.0
         self.blocks = discretize(design, sample_rate_hz)
         self.arch = self.blocks.architecture
@@ -221,9 +227,14 @@ class _Loop:
                         tuple(float(c) for c in (v.b0, v.b1, v.b2, v.a1, v.a2)))
                     for k, v in sec.items()}
         self.K_imp, self.B_imp = float(self.blocks.K_imp), float(self.blocks.B_imp)
-        Phi, Gam = zoh_plant(p, sample_rate_hz)
+        if self.rho == 0.0:
+            Phi, Gam = zoh_plant(p, sample_rate_hz)
+            Gam1 = None
+        else:
+            Phi, Gam, Gam1 = _modified_zoh_float(p, self.h, self.rho)
         self.Phi = tuple(tuple(float(x) for x in row) for row in Phi)
         self.Gam = tuple(float(x) for x in Gam)
+        self.Gam1 = None if Gam1 is None else tuple(float(x) for x in Gam1)
         self.J_m, self.B_m, self.K, self.N = (float(v) for v in (p.J_m, p.B_m, p.K, p.N))
         self.twopi = 2 * math.pi
 
@@ -240,9 +251,19 @@ class _Loop:
         c.shift = arb(self.shift)
         c.twopi = 2 * arb.pi()
         A = arb_mat([[-c.B_m / c.J_m, -c.N / c.J_m, 1 / c.J_m], [c.K * c.N, 0, 0], [0, 0, 0]])
-        E = (A * c.h).exp()
-        c.Phi = ((E[0, 0], E[0, 1]), (E[1, 0], E[1, 1]))
-        c.Gam = (E[0, 2], E[1, 2])
+        if self.rho == 0.0:
+            E = (A * c.h).exp()
+            c.Phi = ((E[0, 0], E[0, 1]), (E[1, 0], E[1, 1]))
+            c.Gam = (E[0, 2], E[1, 2])
+        else:
+            # modified z-transform: E0 over h - tau, E1 over tau (rho exact, tau = rho h)
+            rho = c.rho_v = arb(self.rho)
+            E0, E1 = (A * ((1 - rho) * c.h)).exp(), (A * (rho * c.h)).exp()
+            c.Phi = tuple(tuple(sum((E0[i, m] * E1[m, k] for m in range(2)), arb(0))
+                                for k in range(2)) for i in range(2))
+            c.Gam = (E0[0, 2], E0[1, 2])
+            c.Gam1 = tuple(sum((E0[i, m] * E1[m, 2] for m in range(2)), arb(0))
+                           for i in range(2))
         return c
 
     # plant at real frequency w (any back end)
@@ -263,7 +284,10 @@ class _Loop:
         """T = K/(1 - z^-d K G) at z = e^{j phi}, channels (tau_s, omega_m, theta_l, omega_l).
 
         Written without the DOB's 1/(1 - Q), which is singular at z = 1:
-        ``K = k~ Qd/(Qd - Qn)`` so ``T = k~ Qd / ((Qd - Qn) - z^-d Qd (k~ . G))``.
+        ``K = k~ Qd/(Qd - Qn)`` so ``T = k~ Qd / ((Qd - Qn) - z^-d Qd (k~ . G))``.  With a
+        fractional delay G is the modified z-transform ``C (zI - Phi)^-1 (Gam0 + Gam1 z^-1)``.
+        The fifth output is the hold phase ``z^-d e^{-j theta tau} = e^{-j phi (d + rho)}``
+        (the factor of a_n common to every alias).
         """
         zi = ops.exp(phi * (-ops.j))
         z = 1 / zi
@@ -285,6 +309,8 @@ class _Loop:
         kr = C + Cff
         (a, b), (c, d) = self.Phi
         g0, g1 = self.Gam
+        if self.rho != 0.0:
+            g0, g1 = g0 + zi * self.Gam1[0], g1 + zi * self.Gam1[1]
         det = (z - a) * (z - d) - b * c
         Gm = ((z - d) * g0 + b * g1) / det
         Gt = (c * g0 + (z - a) * g1) / det
@@ -293,6 +319,8 @@ class _Loop:
             zd = zd * zi
         tden = dq - zd * nq * (kt * Gt + km * Gm)
         f = nq / tden
+        if self.rho != 0.0:
+            zd = zd * ops.exp(phi * (-ops.j * self.rho_v))
         return kt * f, km * f, self.K_imp * kr * f, self.B_imp * kr * f, zd
 
     def n0_terms(self, phi, ops, T=None, imx_over_phi=None):
@@ -322,9 +350,29 @@ class _Loop:
         P11, Pwm, P12 = self.plant(w, ops)
         jw = ops.j * w
         A = P12 / jw
+        if self.rho != 0.0:        # the alias's own part of e^{-j w_n tau}: e^{-j 2 pi n rho}
+            A = A * ops.exp((-ops.j) * (self.twopi * (n * self.rho_v)))
         c = (Tt * P11 + Tm * Pwm + Tth / jw) / h
         Ac = A * c
         return (ops.real(A * ops.conj(A)), ops.real(c * ops.conj(c)), ops.conj(Ac), self.r(w))
+
+
+def _check_fraction(rho) -> float:
+    rho = float(rho)
+    if not 0.0 <= rho < 1.0:
+        raise ValueError(f"delay_fraction must be in [0, 1) (a fraction of a sample), got {rho!r}")
+    return rho
+
+
+def _modified_zoh_float(p, h: float, rho: float):
+    """(Phi, Gam0, Gam1) of the plant (w_m, tau_s) with the hold delayed by tau = rho h:
+    ``x_{k+1} = Phi x_k + Gam0 u_k + Gam1 u_{k-1}`` (modified z-transform, floats)."""
+    from scipy.linalg import expm
+
+    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m, 1.0 / p.J_m], [p.K * p.N, 0.0, 0.0],
+                  [0.0, 0.0, 0.0]])
+    E0, E1 = expm(A * ((1 - rho) * h)), expm(A * (rho * h))
+    return E0[:2, :2] @ E1[:2, :2], E0[:2, 2], E0[:2, :2] @ E1[:2, 2]
 
 
 def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
@@ -464,7 +512,7 @@ def _phi_grid(points: int) -> np.ndarray:
 
 def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, port: str = "load",
                    *, aliases: int = NUMERIC_ALIASES, points: int = THETA_POINTS,
-                   refine: int = 4, zoom: int = 3):
+                   refine: int = 4, zoom: int = 3, delay_fraction: float = 0.0):
     """Numeric ``min_theta inf spec(Herm M(theta) + shift)`` (floats, see the module docstring).
 
     Parameters
@@ -482,13 +530,15 @@ def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, po
     refine, zoom : int
         Around the ``refine`` lowest local minima of the grid the search zooms ``zoom``
         times on 32-point sub-grids.
+    delay_fraction : float
+        Extra delay tau = delay_fraction / f_s on top of the whole samples, in [0, 1).
 
     Returns
     -------
     (margin, worst_omega) : tuple of float
         [N s/m] and [rad/s].
     """
-    loop = _Loop(design, sample_rate_hz, delay_samples, port)
+    loop = _Loop(design, sample_rate_hz, delay_samples, port, delay_fraction)
     phi = _phi_grid(points)
     m = _NumericLifted(loop, phi, aliases).margins()
     k = len(phi)
@@ -514,12 +564,17 @@ def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, po
 
 # --- brute force (independent cross-check) --------------------------------------------------
 def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int, omega: float,
-                       aliases: int, port: str = "load") -> np.ndarray:
+                       aliases: int, port: str = "load", delay_fraction: float = 0.0) -> np.ndarray:
     """The (2N+1)x(2N+1) section of the lifted operator M(theta) + shift at theta = omega.
 
     Built entry by entry from its definition (no rank structure used):
     ``M_mn = delta_mn (P11(j w_m) + shift) + P12(j w_m) H0(j w_m) z^-d T(z) P21(j w_n) / h``,
     ``T`` from :func:`synth.deploy.discrete.discrete_controller_response` and the ZOH plant.
+    With ``delay_fraction`` rho the hold is delayed by tau = rho h more: ``H0(jw)`` becomes
+    ``H0(jw) e^{-j w tau}`` and the sampled plant is the z-transform of the sampled response
+    to one delayed held pulse (its first two samples by matrix exponentials, then the free
+    decay summed as a geometric series), built apart from the certificate's
+    ``Gam0 + Gam1 z^-1`` form.
 
     Parameters
     ----------
@@ -532,12 +587,16 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
     aliases : int
         N: rows and columns n = -N..N (alias frequencies ``omega + n w_s``).
     port : {"load", "spring"}
+    delay_fraction : float
+        Extra delay as a fraction of a sample, in [0, 1).
 
     Returns
     -------
     numpy.ndarray
         Complex (2N+1, 2N+1) [N s/m]; row/column N is the fundamental.
     """
+    from scipy.linalg import expm
+
     from .discrete import discrete_controller_response, discretize, zoh_plant
 
     p = design.plant
@@ -546,10 +605,25 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
     ch = discrete_controller_response(blocks, np.array([omega]))
     Kz = np.array([complex(ch[k][0]) for k in ("tau_s", "omega_m", "theta_l", "omega_l")])
     z = np.exp(1j * omega * h)
-    (a, b), (c, d) = zoh_plant(p, sample_rate_hz)[0]
-    g0, g1 = zoh_plant(p, sample_rate_hz)[1]
-    det = (z - a) * (z - d) - b * c
-    G = np.array([(c * g0 + (z - a) * g1) / det, ((z - d) * g0 + b * g1) / det, 0.0, 0.0])
+    rho = _check_fraction(delay_fraction)
+    if rho == 0.0:
+        (a, b), (c, d) = zoh_plant(p, sample_rate_hz)[0]
+        g0, g1 = zoh_plant(p, sample_rate_hz)[1]
+        det = (z - a) * (z - d) - b * c
+        G = np.array([(c * g0 + (z - a) * g1) / det, ((z - d) * g0 + b * g1) / det, 0.0, 0.0])
+    else:
+        # samples y_k (k >= 1) of the plant's response to one held pulse on [tau, h + tau):
+        # x(h) = int_tau^h e^{A (h - s)} B ds; x(2h) = e^{A h} x(h) + e^{A (h - tau)} int_0^tau
+        # e^{A s} B ds (the pulse's last tau), then free decay
+        Ap = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+        Mx = np.zeros((3, 3))
+        Mx[:2, :2], Mx[0, 2] = Ap, 1.0 / p.J_m
+        x = expm(Mx * (h - rho * h))[:2, 2]
+        x2 = expm(Ap * h) @ x + expm(Ap * (h - rho * h)) @ expm(Mx * (rho * h))[:2, 2]
+        Ph = expm(Ap * h)
+        # sum_k y_k z^-k = x z^-1 + sum_{k>=2} Ph^(k-2) x2 z^-k (geometric, summed exactly)
+        gv = x / z + np.linalg.solve(np.eye(2) - Ph / z, x2) / z**2
+        G = np.array([gv[1], gv[0], 0.0, 0.0])
     zd = z ** (-delay_samples)
     T = Kz / (1.0 - zd * (Kz @ G))
     n = np.arange(-aliases, aliases + 1)
@@ -559,7 +633,7 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
     P11 = p.K * (p.J_m * s + p.B_m) / den
     P12 = p.K * p.N / den
     P21 = np.vstack([P11, -p.K * p.N / den, 1.0 / s, np.ones_like(s)])
-    H0 = (1 - np.exp(-s * h)) / s
+    H0 = (1 - np.exp(-s * h)) / s * np.exp(-s * rho * h)
     a_ = P12 * H0 * zd
     c_ = (T @ P21) / h
     shift = p.B_l if port == "load" else 0.0
@@ -567,7 +641,8 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
 
 
 def brute_force_margin(design: Design, sample_rate_hz: float, delay_samples: int, aliases: int,
-                       port: str = "load", points: int = 400, omega=None) -> tuple:
+                       port: str = "load", points: int = 400, omega=None,
+                       delay_fraction: float = 0.0) -> tuple:
     """min over theta of lambda_min(Herm of :func:`truncated_operator`).
 
     A principal section of the lifted operator, so it decreases to the exact margin as
@@ -590,7 +665,8 @@ def brute_force_margin(design: Design, sample_rate_hz: float, delay_samples: int
     om = _phi_grid(points) / h if omega is None else np.atleast_1d(omega)
     best = (math.inf, math.nan)
     for w in om:
-        M = truncated_operator(design, sample_rate_hz, delay_samples, float(w), aliases, port)
+        M = truncated_operator(design, sample_rate_hz, delay_samples, float(w), aliases, port,
+                               delay_fraction)
         lam = float(np.linalg.eigvalsh(0.5 * (M + M.conj().T))[0])
         if lam < best[0]:
             best = (lam, float(w))
@@ -940,11 +1016,25 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
     hh = 1 / arb(loop.fs)
     for i in range(n):
         for k in range(n):
-            M[i, k] = arb(Aa[i][k]) * hh
-        M[i, n] = arb(Ba[i]) * hh
-    E = M.exp()
+            M[i, k] = arb(Aa[i][k])
+        M[i, n] = arb(Ba[i])
+    frac = loop.rho != 0.0
+    if not frac:
+        E = (M * hh).exp()
+        G1 = None
+    else:
+        # hold switching at tau = rho h: x+ = Phi x + Gam0 u_held + Gam1 u_held,previous
+        rho = arb(loop.rho)
+        E0, E1 = (M * ((1 - rho) * hh)).exp(), (M * (rho * hh)).exp()
+        E = arb_mat(n + 1, n + 1)
+        for i in range(n):
+            for k in range(n):
+                E[i, k] = sum((E0[i, m] * E1[m, k] for m in range(n)), arb(0))
+            E[i, n] = E0[i, n]
+        G1 = [sum((E0[i, m] * E1[m, n] for m in range(n)), arb(0)) for i in range(n)]
     nc, d = Ac.shape[0], loop.d
-    tot = n + nc + d
+    L = d + (1 if frac else 0)          # delay line: u_{k-1}, ..., u_{k-L}
+    tot = n + nc + L
 
     def ball(x):
         # probe rounding: a few hundred ulps of the entry (structural zeros stay exact zeros)
@@ -963,7 +1053,7 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
         Cya[0][1] = arb(1)
         Cya[1][0] = arb(1)
     u_row = ([sum((Dcb[j] * Cya[j][k] for j in range(4)), arb(0)) for k in range(n)]
-             + Ccb + [arb(0)] * d)
+             + Ccb + [arb(0)] * L)
     W = arb_mat(tot, tot)
     for i in range(n):
         for k in range(n):
@@ -973,17 +1063,21 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
             W[n + i, k] = sum((Bcb[i][j] * Cya[j][k] for j in range(4)), arb(0))
         for k in range(nc):
             W[n + i, n + k] = Acb[i][k]
-    if d == 0:
+    if d == 0:                          # the held command is u_k itself
         for i in range(n):
             for k in range(tot):
                 W[i, k] = W[i, k] + E[i, n] * u_row[k]
-    else:
+    else:                               # the held command is u_{k-d}
         for i in range(n):
             W[i, n + nc + d - 1] = E[i, n]
+    if L:
         for k in range(tot):
             W[n + nc, k] = u_row[k]
-        for i in range(1, d):
+        for i in range(1, L):
             W[n + nc + i, n + nc + i - 1] = arb(1)
+    if frac:                            # the previous held command, u_{k-d-1}
+        for i in range(n):
+            W[i, n + nc + L - 1] = W[i, n + nc + L - 1] + G1[i]
     Wf = np.array([[float(W[i, k].mid()) for k in range(tot)] for i in range(tot)])
     # exact power-of-two balancing (a similarity: same eigenvalues, tighter charpoly balls)
     from scipy.linalg import matrix_balance
@@ -996,7 +1090,8 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
     return W, Wf
 
 
-def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int, free: bool):
+def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int, free: bool,
+                      delay_fraction: float = 0.0):
     """Internal stability of the sampled loop with the load fixed or free.
 
     Parameters
@@ -1007,6 +1102,9 @@ def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int,
     free : bool
         True: the load free (zero environment impedance; states theta_m, omega_m, x_l,
         omega_l); False: the load fixed (omega_m, tau_s).
+    delay_fraction : float
+        Extra delay tau = delay_fraction / f_s on top of the whole samples, in [0, 1) (the
+        delay line then holds one more command).
 
     Returns
     -------
@@ -1016,7 +1114,7 @@ def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int,
     """
     from flint import ctx
 
-    loop = _Loop(design, sample_rate_hz, delay_samples, "load")
+    loop = _Loop(design, sample_rate_hz, delay_samples, "load", delay_fraction)
     old = ctx.prec
     ctx.prec = 256
     try:
@@ -1048,7 +1146,8 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
                         port: str = "load", required_margin: float = 0.0, *,
                         prove: bool = True, aliases: int = NUMERIC_ALIASES,
                         points: int = THETA_POINTS, proof_aliases: int = PROOF_ALIASES,
-                        max_boxes: int = PROOF_MAX_BOXES) -> SampledCertificate:
+                        max_boxes: int = PROOF_MAX_BOXES,
+                        delay_fraction: float = 0.0) -> SampledCertificate:
     """Exact sampled-data passivity of one port of ``design`` at ``sample_rate_hz``.
 
     Parameters
@@ -1070,6 +1169,10 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     aliases, points, proof_aliases, max_boxes : int
         Alias truncation of the numeric sums, theta grid size, alias truncation of the
         proven sums, and the proof's budget of theta boxes (beyond it: "unknown").
+    delay_fraction : float
+        Extra delay ``tau = delay_fraction / f_s`` on top of the whole samples, in [0, 1):
+        the hold switches at ``k h + d h + tau`` (docs/sampled-data.md, "Fractional delay").
+        The fraction is the exact input (tau in seconds is its float product with h).
 
     Returns
     -------
@@ -1084,19 +1187,22 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     if delay_samples < 0 or int(delay_samples) != delay_samples:
         raise ValueError("delay_samples must be a non-negative integer")
     delay_samples = int(delay_samples)
+    rho = _check_fraction(delay_fraction)
     tol = {"numeric_aliases": aliases, "theta_points": points, "proof_aliases": proof_aliases,
            "proof_prec_bits": PROOF_PREC, "taylor_order": TAYLOR_ORDER,
            "proof_max_boxes": max_boxes, "disproof_aliases": DISPROOF_ALIASES,
            "controller_rel_radius": CONTROLLER_REL_RADIUS,
            "bisection_iterations": BISECTION_ITERATIONS}
-    st_fixed, rho_fixed = sampled_stability(design, sample_rate_hz, delay_samples, free=False)
-    st_free, rho_free = sampled_stability(design, sample_rate_hz, delay_samples, free=True)
+    st_fixed, rho_fixed = sampled_stability(design, sample_rate_hz, delay_samples, free=False,
+                                            delay_fraction=rho)
+    st_free, rho_free = sampled_stability(design, sample_rate_hz, delay_samples, free=True,
+                                          delay_fraction=rho)
     method = _method(aliases, proof_aliases, points)
     common = dict(port=port, required_margin=float(required_margin),
                   stable_load_fixed=st_fixed, stable_load_free=st_free,
                   max_pole_modulus_fixed=rho_fixed, max_pole_modulus_free=rho_free,
                   sample_rate_hz=float(sample_rate_hz), delay_samples=delay_samples,
-                  method=method, tolerances=tol)
+                  delay_fraction=rho, method=method, tolerances=tol)
     if design.gains.B_imp != 0:
         return SampledCertificate(
             verdict="not passive", numeric_verdict="not passive", margin=-math.inf,
@@ -1104,9 +1210,9 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
                 "B_imp != 0: the runtime samples omega_l directly (no anti-alias filter), so "
                 "c_n does not decay and the lifted Hermitian part is unbounded below "
                 "(docs/sampled-data.md, 'Direct velocity sampling')"), **common)
-    loop = _Loop(design, sample_rate_hz, delay_samples, port)
+    loop = _Loop(design, sample_rate_hz, delay_samples, port, rho)
     margin, w_worst = numeric_margin(design, sample_rate_hz, delay_samples, port,
-                                         aliases=aliases, points=points)
+                                     aliases=aliases, points=points, delay_fraction=rho)
     reasons = []
     if st_fixed is False or st_free is False:
         which = [k for k, v in (("load fixed", st_fixed), ("load free", st_free)) if v is False]
@@ -1153,7 +1259,8 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
 # --- time-domain cross-check -----------------------------------------------------------------
 def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: int, omegas,
                         amplitudes, *, port: str = "load", window_s: float = 1.0,
-                        settle_s: float | None = None, nodes: int = 16) -> float:
+                        settle_s: float | None = None, nodes: int = 16,
+                        delay_fraction: float = 0.0) -> float:
     """Mean power [W] into the port for the imposed velocity ``v = Re sum_k V_k e^{j w_k t}``.
 
     An independent time-domain run: the runtime controller (:class:`synth.deploy.runtime.Controller`,
@@ -1182,7 +1289,11 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     settle_s : float, optional
         Time discarded first [s].
     nodes : int
-        Gauss-Legendre nodes per sample interval (more for tones far above Nyquist).
+        Gauss-Legendre nodes per sample interval (more for tones far above Nyquist); with a
+        fractional delay, per piece of the interval on either side of the switch at tau.
+    delay_fraction : float
+        Extra delay tau = delay_fraction / f_s, in [0, 1): the held command switches at
+        ``k h + tau`` (the previous command is held on ``[k h, k h + tau)``).
 
     Returns
     -------
@@ -1206,33 +1317,42 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     Xk = np.array([np.linalg.solve(1j * wk * np.eye(2) - A, ev) * Vk for wk, Vk in zip(w, V)])
 
     g, gw = np.polynomial.legendre.leggauss(nodes)
-    tau = 0.5 * h * (g + 1)
-    wq = 0.5 * h * gw
+    rho = _check_fraction(delay_fraction)
+    ts = rho * h                                        # the switch of the held command
 
     def flow(t):
         E = expm(np.block([[A, bu[:, None]], [np.zeros((1, 3))]]) * t)
         return E[:2, :2], E[:2, 2]
 
-    Phi, Gam = flow(h)
-    flows = [flow(t) for t in tau]
-    E_nodes = np.array([f[0] for f in flows])          # (nodes, 2, 2)
-    G_nodes = np.array([f[1] for f in flows])          # (nodes, 2)
+    pieces = [(0.0, ts), (ts, h)] if rho > 0 else [(0.0, h)]
+    tau = np.concatenate([a + 0.5 * (b - a) * (g + 1) for a, b in pieces])
+    wq = np.concatenate([0.5 * (b - a) * gw for a, b in pieces])
+    # x(t) = E(t) y + Gp(t) u_prev + Gc(t) u_held on one interval (t in [0, h))
+    E_nodes = np.array([flow(t)[0] for t in tau])       # (nodes, 2, 2)
+    _, G_ts = flow(ts)
+    Gp_nodes = np.array([flow(t)[1] if t < ts else flow(t - ts)[0] @ G_ts for t in tau])
+    Gc_nodes = np.array([np.zeros(2) if t < ts else flow(t - ts)[1] for t in tau])
+    Phi = flow(h)[0]
+    E_rest, Gam = flow(h - ts)
+    Gam_prev = E_rest @ G_ts
     rot_tau = np.exp(1j * np.outer(tau, w))            # e^{j w tau_i}, (nodes, tones)
     rot_h = np.exp(1j * w * h)                          # one sample of phase
     blocks = discretize(design, sample_rate_hz)
     ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
                       blocks.sample_rate_hz, delay_samples)
     if settle_s is None:
-        rho = sampled_stability(design, sample_rate_hz, delay_samples, free=False)[1]
-        if not rho < 1:
+        pm = sampled_stability(design, sample_rate_hz, delay_samples, free=False,
+                               delay_fraction=rho)[1]
+        if not pm < 1:
             raise ValueError("the sampled loop is not stable: no steady state to average")
-        settle_s = 14 * h / max(-math.log(rho), 1e-12)
+        settle_s = 14 * h / max(-math.log(pm), 1e-12)
     k0 = int(math.ceil(settle_s * sample_rate_hz))
     steps = k0 + max(1, int(round(window_s * sample_rate_hz)))
     shift = p.B_l if port == "load" else 0.0
     theta_off = -np.real(np.sum(V / (1j * w)))         # theta_l(0) = 0
     y = -np.real(Xk.sum(axis=0))                       # x = y + x_v, at rest at t = 0
     queue = [0.0] * delay_samples
+    ua = 0.0
     energy = 0.0
     ph = np.ones(len(w), dtype=complex)                # e^{j w t_k}, renormalised as we go
     for k in range(steps):
@@ -1242,12 +1362,13 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
         th = float(np.real(ph @ (V / (1j * w)))) + theta_off
         u = ctrl.step(float(x[1]), float(x[0]), th, float(np.real(ph @ V)))
         queue.append(u)
-        ua = queue.pop(0)
+        ua_prev, ua = ua, queue.pop(0)
         if k >= k0:
             rot = rot_tau * ph                          # (nodes, tones)
-            tau_s = E_nodes[:, 1, :] @ y + G_nodes[:, 1] * ua + np.real(rot @ Xk[:, 1])
+            tau_s = (E_nodes[:, 1, :] @ y + Gp_nodes[:, 1] * ua_prev + Gc_nodes[:, 1] * ua
+                     + np.real(rot @ Xk[:, 1]))
             v = np.real(rot @ V)
             energy += float(np.sum(wq * (shift * v + tau_s) * v))
-        y = Phi @ y + Gam * ua
+        y = Phi @ y + Gam * ua + Gam_prev * ua_prev
         ph = ph * rot_h
     return energy / ((steps - k0) * h)
