@@ -539,6 +539,12 @@ def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, po
         [N s/m] and [rad/s].
     """
     loop = _Loop(design, sample_rate_hz, delay_samples, port, delay_fraction)
+    return _loop_margin(loop, aliases, points, refine, zoom)
+
+
+def _loop_margin(loop: _Loop, aliases: int = NUMERIC_ALIASES, points: int = THETA_POINTS,
+                 refine: int = 4, zoom: int = 3):
+    """:func:`numeric_margin` of a loop already built."""
     phi = _phi_grid(points)
     m = _NumericLifted(loop, phi, aliases).margins()
     k = len(phi)
@@ -1128,6 +1134,23 @@ def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int,
     return ok, rho
 
 
+def _numeric_pole_modulus(loop: _Loop) -> float:
+    """Largest numeric pole modulus of the sampled loop, load fixed and free (the matrices of
+    :func:`_loop_matrix_arb` at 64 bits; floating-point eigenvalues, not a proof)."""
+    from flint import ctx
+
+    old = ctx.prec
+    ctx.prec = 64
+    try:
+        rho = 0.0
+        for free in (False, True):
+            Wf = _loop_matrix_arb(loop, free)[1]
+            rho = max(rho, float(np.max(np.abs(np.linalg.eigvals(Wf)))) if Wf.size else 0.0)
+    finally:
+        ctx.prec = old
+    return rho
+
+
 # --- the certificate ---------------------------------------------------------------------
 def _method(aliases, proof_aliases, points) -> str:
     return (f"exact lifted frequency response (Fardad-Bamieh), Herm M(theta) = diag + rank 2 "
@@ -1372,3 +1395,224 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
         y = Phi @ y + Gam * ua + Gam_prev * ua_prev
         ph = ph * rot_h
     return energy / ((steps - k0) * h)
+
+
+# --- delay and rate margins ------------------------------------------------------------------
+#: headroom above the required margin at which a margin candidate is proved, as a fraction
+#: of B_l, tried in this order (the proof does not close within about 1e-3 N s/m of the margin
+#: on the paper plant, docs/sampled-data.md; synth.synthesis.synthesize.EXACT_SLACK is 2e-4)
+MARGIN_SLACKS = (2e-4, 8e-4, 3.2e-3)
+MARGIN_MAX_DELAY = 64          # the whole-sample scan stops here (d0 + 64 samples)
+MARGIN_RATE_FLOOR = 1 / 64     # the rate search covers [f_s / 64, f_s]
+MARGIN_BISECTIONS = 10         # on the delay fraction (1/1024 sample) and on log f_s (0.4 %)
+MARGIN_MAX_BOXES = 3000        # proof budget per margin candidate ("not proved" beyond)
+
+
+@dataclass(frozen=True)
+class DelayRateMargins:
+    """Delay and rate margins of one design at its deployment point (load port).
+
+    Every reported value (``max_delay_samples``, ``extra_delay_s``, ``min_sample_rate_hz``)
+    was proved: the exact certificate (:func:`sampled_certificate`, ball arithmetic, both
+    loops proved stable) says "passive" at ``required_margin`` there.  It is a proved-safe
+    lower bound on the true margin (for the rate: an upper bound on the lowest safe rate);
+    the ``*_fail*`` fields are the numeric estimates of where it fails (floats, not proofs).
+    ``None``: not proved (``reasons`` says why)."""
+
+    port: str
+    sample_rate_hz: float
+    delay_samples: int
+    required_margin: float
+    max_delay_samples: int | None           # proved, at sample_rate_hz
+    max_delay_samples_fail: int | None      # first whole count that fails numerically
+                                            # (None: none up to the scan's end)
+    extra_delay_s: float | None             # proved, on top of delay_samples (may span
+                                            # whole samples: (D - d0) h + fraction h)
+    extra_delay_fraction: float | None      # the exact input of the proof: tau = (D - d0
+                                            # + fraction) h with D = max_delay_samples
+    extra_delay_fail_s: float | None        # numeric estimate where it fails
+    min_sample_rate_hz: float | None        # proved, at delay_samples
+    min_sample_rate_fail_hz: float | None   # numeric estimate where it fails (None: not
+                                            # below the search floor)
+    method: str
+    proofs: int = 0                         # exact certificates run
+    reasons: tuple = ()
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["reasons"] = list(self.reasons)
+        return d
+
+
+def _margins_method() -> str:
+    return (f"numeric search then proof: whole samples scanned upward from the spec's delay "
+            f"to the first count whose numeric margin (numeric_margin, floats) is below the "
+            f"required margin or whose sampled loop has a numeric pole |z| >= 1 (at most "
+            f"{MARGIN_MAX_DELAY} more); the continuous extra delay and the lowest rate by "
+            f"bisection ({MARGIN_BISECTIONS} steps, on the delay fraction at the largest whole "
+            f"count and on log f_s over [f_s/{round(1 / MARGIN_RATE_FLOOR)}, f_s]) on the numeric "
+            f"margin, assuming one crossing (monotone in delay and in rate; not proved); each "
+            f"candidate is the numeric boundary of margin >= required + s B_l for s in "
+            f"{MARGIN_SLACKS} in turn, proved by the exact sampled-data certificate "
+            f"(sampled_certificate: passive in ball arithmetic and both loops stable, at most "
+            f"{MARGIN_MAX_BOXES} theta boxes); a value is reported only where proved ('proved "
+            f"at'): a lower bound on the true margin; values between the spec point and the "
+            f"reported one are numeric only; '*_fail*' are numeric estimates")
+
+
+def delay_rate_margins(design: Design, sample_rate_hz: float, delay_samples: int,
+                       required_margin: float = 0.0, *, port: str = "load",
+                       max_boxes: int = MARGIN_MAX_BOXES) -> DelayRateMargins:
+    """Largest whole delay, largest continuous extra delay and lowest sample rate at which
+    ``design`` stays certified (exact sampled-data certificate, proved), see
+    :class:`DelayRateMargins` and docs/sampled-data.md, "Delay and rate margins".
+
+    Parameters
+    ----------
+    design : Design
+    sample_rate_hz : float
+        The deployment rate f_s [Hz]; the delay margins are taken at it.
+    delay_samples : int
+        The deployment delay d0 [samples]; the rate margin is taken at it.
+    required_margin : float
+        The spec's ``safety.margin`` [N s/m].
+    port : {"load"}
+        The port (the spring port is never certified by the exact certificate).
+    max_boxes : int
+        Proof budget per candidate.
+
+    Returns
+    -------
+    DelayRateMargins
+    """
+    if port != "load":
+        raise ValueError("delay and rate margins are taken at the load port only")
+    fs, d0, req = float(sample_rate_hz), int(delay_samples), float(required_margin)
+    h = 1.0 / fs
+    shift = float(design.plant.B_l)
+    reasons = []
+    proofs = [0]
+    cache = {}
+
+    def numeric(f, d, rho=0.0):
+        """Numeric margin at (f, d, rho), -inf when numerically unstable or the controller
+        cannot be discretised at f."""
+        key = (f, d, rho)
+        if key not in cache:
+            try:
+                loop = _Loop(design, f, d, port, rho)
+                m = (_loop_margin(loop)[0] if _numeric_pole_modulus(loop) < 1.0 - 1e-9
+                     else -math.inf)
+            except ValueError:
+                m = -math.inf
+            cache[key] = m
+        return cache[key]
+
+    done = set()                                  # the points proved passive so far
+
+    def proved(f, d, rho=0.0):
+        if (f, d, rho) in done:
+            return True, ""
+        proofs[0] += 1
+        try:
+            c = sampled_certificate(design, f, d, port, req, max_boxes=max_boxes,
+                                    delay_fraction=rho)
+        except ValueError as e:
+            return False, str(e)
+        if c.passive:
+            done.add((f, d, rho))
+        return c.passive, c.reason or c.verdict
+
+    targets = [req + s * shift for s in MARGIN_SLACKS]
+    # (1) whole samples at fs
+    d_fail = None
+    d = d0
+    while d <= d0 + MARGIN_MAX_DELAY:
+        if numeric(fs, d) < req:
+            d_fail = d
+            break
+        d += 1
+    passing = list(range(d0, d if d_fail is not None else d0 + MARGIN_MAX_DELAY + 1))
+    D, tried = None, set()
+    for t in targets:
+        cand = [k for k in passing if numeric(fs, k) >= t]
+        if not cand:
+            continue
+        k = max(cand)
+        if k in tried:
+            continue
+        tried.add(k)
+        ok, why = proved(fs, k)
+        if ok:
+            D = k
+            break
+        reasons.append(f"delay {k} samples not proved ({why})")
+    if D is None and not passing:
+        reasons.append(f"numeric margin below {req:g} N s/m at the spec's own rate and delay")
+    # (2) the continuous extra delay: a fraction of a sample on top of D whole samples
+    extra = frac = extra_fail = None
+    last = 1.0 - 2.0 ** -MARGIN_BISECTIONS
+
+    def boundary(k, t):
+        """Largest rho in [0, 1) with numeric margin >= t at (fs, k, rho) (bisection)."""
+        if numeric(fs, k) < t:
+            return None
+        if numeric(fs, k, last) >= t:
+            return last
+        lo, hi = 0.0, 1.0
+        for _ in range(MARGIN_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if numeric(fs, k, mid) >= t else (lo, mid)
+        return lo
+
+    if d_fail is not None and d_fail > d0:        # numeric failure within the last sample
+        rf = boundary(d_fail - 1, req)
+        extra_fail = (d_fail - 1 - d0 + min(rf + 2.0 ** -MARGIN_BISECTIONS, 1.0)) * h
+    if D is not None:
+        seen = set()
+        for t in targets:
+            rho = boundary(D, t)
+            if rho is None or rho in seen:
+                continue
+            seen.add(rho)
+            ok, why = proved(fs, D, rho)
+            if ok:
+                frac, extra = rho, (D - d0 + rho) * h
+                break
+            reasons.append(f"extra delay fraction {rho:.6g} at {D} samples not proved ({why})")
+    # (3) the lowest rate at d0
+    fmin = f_fail = None
+    lo_f = fs * MARGIN_RATE_FLOOR
+
+    def rate_boundary(t):
+        """Lowest f in [lo_f, fs] with numeric margin >= t (bisection on log f), or None."""
+        if numeric(fs, d0) < t:
+            return None
+        if numeric(lo_f, d0) >= t:
+            return lo_f
+        a, b = math.log(lo_f), math.log(fs)      # fails at a, passes at b
+        for _ in range(MARGIN_BISECTIONS):
+            mid = 0.5 * (a + b)
+            a, b = (a, mid) if numeric(math.exp(mid), d0) >= t else (mid, b)
+        return math.exp(b)
+
+    fb = rate_boundary(req)
+    if fb is not None and fb > lo_f:
+        f_fail = fb * math.exp(-(math.log(fs) - math.log(lo_f)) * 2.0 ** -MARGIN_BISECTIONS)
+    seen = set()
+    for t in targets:
+        f = rate_boundary(t)
+        if f is None or f in seen:
+            continue
+        seen.add(f)
+        ok, why = proved(f, d0)
+        if ok:
+            fmin = f
+            break
+        reasons.append(f"rate {f:.6g} Hz not proved ({why})")
+    return DelayRateMargins(
+        port=port, sample_rate_hz=fs, delay_samples=d0, required_margin=req,
+        max_delay_samples=D, max_delay_samples_fail=d_fail, extra_delay_s=extra,
+        extra_delay_fraction=frac, extra_delay_fail_s=extra_fail, min_sample_rate_hz=fmin,
+        min_sample_rate_fail_hz=f_fail, method=_margins_method(), proofs=proofs[0],
+        reasons=tuple(reasons))
