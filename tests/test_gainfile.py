@@ -62,7 +62,7 @@ def test_round_trip_identical_numbers(written, results, spec):
         r = results[label]
         assert gf.design == r.design                       # every gain and plant value, exactly
         assert gf.spec_sha256 == spec.source_hash and gf.spec_name == spec.name
-        assert gf.format_version == 1
+        assert gf.format_version == 2
         doc = gfm.gain_document(spec, r.design, {"spring": r.spring, "load": r.load}, warn=False)
         back = gf.data
         # generator may differ only if the package version changed mid-test: it does not
@@ -153,7 +153,7 @@ def test_failure_mid_write_leaves_nothing(tmp_path, spec, results, monkeypatch):
 
 
 @pytest.mark.parametrize("mutate,match", [
-    (lambda d: d.update(format_version=2), r"format_version: unsupported version 2"),
+    (lambda d: d.update(format_version=3), r"format_version: unsupported version 3"),
     (lambda d: d.update(format_version="1"), r"format_version: must be an integer"),
     (lambda d: d.pop("format_version"), r"format_version: missing key"),
     (lambda d: d["gains"].pop("K_d"), r"gains\.K_d: missing key"),

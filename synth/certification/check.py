@@ -24,6 +24,9 @@ class CheckResult:
     #: port -> the exact sampled-data certificate (a dict of
     #: synth.deploy.sampled_exact.SampledCertificate) where a rate is stated
     exact: dict | None = None
+    #: delay and rate margins (a dict of synth.deploy.sampled_exact.DelayRateMargins: every
+    #: value proved, or None where not proved) when asked for (``synth check --margins``)
+    margins: dict | None = None
 
     def verdicts(self, ports=("spring", "load")) -> list[tuple[str, bool, str]]:
         """(what, passive, reason) of every verdict at ``ports``: the continuous exact one
@@ -63,6 +66,7 @@ class CheckResult:
             "load": _cert_summary(self.load, self.lmi_load),
             "sampled": self.sampled,
             "exact_sampled": self.exact,
+            "margins": self.margins,
             "warnings": self.disagreements(),
         }
 

@@ -100,13 +100,22 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
           gains: Optional[Path] = typer.Option(None, "--gains", help="re-verify a gain file against SPEC"),
           port: Optional[str] = typer.Option(None, "--port",
                                              help="spring | load | both: the verdicts that set the "
-                                                  "exit code (default: the spec's safety.port)")):
+                                                  "exit code (default: the spec's safety.port)"),
+          margins: bool = typer.Option(False, "--margins",
+                                       help="also the delay and rate margins, each proved (tens "
+                                            "of seconds per design); with --gains, re-prove "
+                                            "the file's stored margins")):
     """Certify the fixed design(s) of SPEC, or a gain file (--gains), at both ports.
 
     Exact continuous-time certificates and, where a rate is stated (the spec's
     export.sample_rate_hz, or the gain file's own rate), the sampled-data certificates.
+    --margins adds the delay and rate margins of the load port (largest whole delay,
+    continuous extra delay, lowest rate), each value proved by the exact certificate;
+    margins do not set the exit code, except that with --gains a stored margin that is not
+    re-proved is exit 2.
     Exit codes: 0 every verdict asked for (--port) is passive; 1 any is not, or the two
-    continuous certificates disagree; 2 bad input.
+    continuous certificates disagree; 2 bad input (with --gains and --margins: a stored
+    margin not re-proved).
     """
     from ..deploy.checks import check_deployment
     from ..spec.problem import load_spec
@@ -115,11 +124,20 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         fail(f"--port: must be spring, load or both, got {port!r}")
     try:
         ps = load_spec(spec)
+        if margins and gains is None and not ps.export.sampled:
+            fail(f"--margins: {spec}: export.sample_rate_hz is not set (continuous time): "
+                 "delay and rate margins need a stated rate and delay")
         if gains is not None:
-            from ..deploy.gainfile import verify_gain_file
+            from ..deploy.checks import with_margins
+            from ..deploy.gainfile import read_gain_file, reprove_margins, verify_gain_file
             results = [verify_gain_file(ps, gains)]
+            if margins:
+                gf = read_gain_file(gains)
+                reprove_margins(gf)
+                results = [with_margins(results[0], gf.sample_rate_hz, gf.delay_samples,
+                                        ps.safety.margin)]
         else:
-            results = check_deployment(ps)
+            results = check_deployment(ps, margins=margins)
     except SynthError as e:
         fail(str(e))
     ports = ("spring", "load") if port == "both" else (port or ps.safety.port,)
@@ -132,6 +150,10 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                          "results": [r.to_dict() for r in results]}))
     else:
         _check_table(ps, results)
+        for r in results:
+            if r.margins is not None:
+                for line in margin_lines(r.structure.label, r.margins):
+                    out.print(line, markup=False, highlight=False)
     for w in warnings:
         err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
     if failing:
@@ -142,6 +164,32 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                   soft_wrap=True)
     if failing or warnings:
         raise typer.Exit(1)
+
+
+def margin_lines(label: str, m: dict) -> list[str]:
+    """The delay and rate margins of one design (a DelayRateMargins dict), for the tables."""
+    fs, d0 = m["sample_rate_hz"], m["delay_samples"]
+    nf = m["max_delay_samples_fail"]
+    ef, ff = m["extra_delay_fail_s"], m["min_sample_rate_fail_hz"]
+    D = m["max_delay_samples"]
+    parts = [
+        ("delay " + ("not proved" if D is None else f"{D} samples proved")
+         + f" at {fs:g} Hz ("
+         + (f"fails at {nf}" if nf is not None else "no numeric failure up to the scan's end")
+         + ")"),
+        ("extra delay " + ("not proved" if m["extra_delay_s"] is None else
+                           f"{m['extra_delay_s'] * 1e6:.4g} us proved")
+         + f" on {d0} sample(s) (" + ("numeric failure not found" if ef is None else
+                                      f"fails near {ef * 1e6:.4g} us") + ")"),
+        ("rate " + ("not proved" if m["min_sample_rate_hz"] is None else
+                    f"{m['min_sample_rate_hz']:.6g} Hz proved")
+         + f" at {d0} sample(s) (" + ("no numeric failure above the search floor"
+                                      if ff is None else f"fails near {ff:.6g} Hz") + ")"),
+    ]
+    out = [f"  {label} margins (load port, proved at; numeric failure estimate): "
+           + "; ".join(parts)]
+    out += [f"    not proved: {why}" for why in m["reasons"]]
+    return out
 
 
 def _check_table(ps, results) -> None:

@@ -10,7 +10,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, dump_json, err, fail, fmt_omega, out, sigint_stops_solves
+from .app import app, dump_json, err, fail, fmt_omega, margin_lines, out, sigint_stops_solves
 from ..errors import NotCertifiedError, SynthError
 
 
@@ -24,12 +24,19 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                                                        help="rendered_stiffness | k_imp | z_region (overrides the spec)"),
                time_limit: Optional[float] = typer.Option(None, "--time-limit",
                                                           help="seconds of multi-start per structure"),
-               force: bool = typer.Option(False, "--force", help="overwrite existing gain files")):
+               force: bool = typer.Option(False, "--force", help="overwrite existing gain files"),
+               margins: bool = typer.Option(False, "--margins",
+                                            help="also the delay and rate margins of each "
+                                                 "structure's winner, each proved (tens of "
+                                                 "seconds per structure); stored in the gain "
+                                                 "files")):
     """Find the gains of maximum safe stiffness for every structure of SPEC, and certify them.
 
     With export.sample_rate_hz in SPEC, synthesis enforces the sampled-data condition at
     that rate and delay, and a gain file is written only for a design certified there;
     without a rate it is a continuous-time analysis and writes no gain file.
+    --margins adds each winner's delay and rate margins (load port, each value proved by
+    the exact certificate) to the table, the JSON and the gain files' margins block.
 
     Exit codes: 0 every structure certified (where it runs) or proven infeasible; 1 a
     structure failed to certify, infeasibility was not proven, or a design certified in
@@ -48,6 +55,11 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
         ps = load_spec(spec)
     except SynthError as e:
         fail(str(e))
+    if margins and not ps.export.sampled:
+        fail(f"--margins: {spec}: export.sample_rate_hz is not set (continuous time): delay "
+             "and rate margins need a stated rate and delay")
+    if margins and (port or ps.safety.port) != "load":
+        fail("--margins: delay and rate margins are taken at the load port (--port load)")
     port = port or ps.safety.port
     objective = objective or ps.objective
     structures = ps.controller.structures()
@@ -87,7 +99,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                 progress.update(task, completed=i, description=f"{ps.name}: {label}")
 
             result = run(ps, port=port, objective=objective, progress=on_progress,
-                         time_limit=time_limit, on_result=done.append)
+                         time_limit=time_limit, on_result=done.append, margins=margins)
             progress.update(task, completed=len(structures))
         if outdir is not None:
             from ..deploy.discrete import DiscretePassivityWarning
@@ -102,7 +114,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                     try:
                         written.append(write_gain_file(targets[r.structure.label], ps, r.design,
                                                        {port: r.certificate}, force=force,
-                                                       require_port=port, proof=r.sampled))
+                                                       require_port=port, proof=r.sampled,
+                                                       margins=r.margins))
                     except NotCertifiedError as e:
                         refused.append(f"{r.structure.label}: certified in continuous time "
                                        f"only; {e}; no gain file written")
@@ -157,6 +170,10 @@ def _print_table(result, ps) -> None:
     for r in result.results:
         if r.message:
             out.print(f"  {r.structure.label}: {r.message}", markup=False, highlight=False)
+    for r in result.results:
+        if r.margins is not None:
+            for line in margin_lines(r.structure.label, r.margins.to_dict()):
+                out.print(line, markup=False, highlight=False)
     best = result.ranked()
     if best:
         b = best[0]

@@ -43,13 +43,28 @@ def with_sampled(result: CheckResult, sample_rate_hz: float, delay_samples: int,
                                             required_margin))
 
 
-def check_deployment(spec: ProblemSpec) -> list[CheckResult]:
+def with_margins(result: CheckResult, sample_rate_hz: float, delay_samples: int,
+                 required_margin: float = 0.0) -> CheckResult:
+    """``result`` with its delay and rate margins at the rate and delay (load port;
+    :func:`synth.deploy.sampled_exact.delay_rate_margins`: each value proved, seconds to a
+    minute per design)."""
+    from .sampled_exact import delay_rate_margins
+
+    m = delay_rate_margins(result.design, sample_rate_hz, delay_samples, required_margin)
+    return replace(result, margins=m.to_dict())
+
+
+def check_deployment(spec: ProblemSpec, margins: bool = False) -> list[CheckResult]:
     """:func:`synth.certification.check.check` and, when the spec states
     ``export.sample_rate_hz``, each result's ``sampled`` certificates at that rate and
-    ``export.delay_samples``."""
+    ``export.delay_samples`` (and with ``margins`` its delay and rate margins)."""
     results = continuous.check(spec)
     if not spec.export.sampled:
         return results
     ex = spec.export
-    return [with_sampled(r, ex.sample_rate_hz, ex.delay_samples, spec.safety.margin)
-            for r in results]
+    results = [with_sampled(r, ex.sample_rate_hz, ex.delay_samples, spec.safety.margin)
+               for r in results]
+    if margins:
+        results = [with_margins(r, ex.sample_rate_hz, ex.delay_samples, spec.safety.margin)
+                   for r in results]
+    return results

@@ -11,6 +11,8 @@ exact, :mod:`synth.certify`; discrete: sampled-data re-check, :mod:`synth.discre
 * :func:`read_gain_file` validates every field; any problem raises
   :class:`synth.errors.GainFileError` with one line naming the field.
 * :func:`verify_gain_file` re-certifies a gain file against a spec.
+* format_version 2 adds the ``margins`` block (delay and rate margins, or null); version 1
+  files (no such block) are still read and verified as before.
 """
 from __future__ import annotations
 
@@ -34,7 +36,8 @@ from ..spec.problem import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, SUPPORTED_MAX, SU
 from ..model.core import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READ_VERSIONS = (1, 2)     # a version-1 file is a version-2 file without ``margins``
 KIND = "synth-gain-file"
 GAIN_NAMES = ("K_imp", "B_imp", "K_p", "K_d", "f_dob_hz", "q_damping")
 PLANT_NAMES = ("J_m", "B_m", "J_l", "B_l", "K", "N")
@@ -45,6 +48,10 @@ PORTS = ("spring", "load")
 TOP_KEYS = ("format_version", "kind", "generator", "spec", "structure", "conventions", "gains",
             "plant", "rendered_stiffness_N_per_m", "rendered_ratio", "continuous", "discrete",
             "certificates")
+MARGIN_KEYS = ("port", "sample_rate_hz", "delay_samples", "required_margin",
+               "max_delay_samples", "max_delay_samples_fail", "extra_delay_s",
+               "extra_delay_fraction", "extra_delay_fail_s", "min_sample_rate_hz",
+               "min_sample_rate_fail_hz", "method", "proofs", "reasons")
 UNITS = {"K_imp": "N/m", "B_imp": "N s/m", "K_p": "1", "K_d": "s", "f_dob_hz": "Hz",
          "q_damping": "1", "J_m": "kg m^2", "B_m": "N m s/rad", "J_l": "kg", "B_l": "N s/m",
          "K": "N/m", "N": "m/rad", "tau_s": "N", "omega_m": "rad/s", "theta_l": "m",
@@ -93,7 +100,8 @@ def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
 
 
 def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = True,
-                  derivative_rolloff_hz: float | None = None, warn: bool = True) -> dict:
+                  derivative_rolloff_hz: float | None = None, warn: bool = True,
+                  margins=None) -> dict:
     """The gain-file document (plain dict) of one design; see :func:`write_gain_file`."""
     if _plant_dict(design.plant) != _plant_dict(spec.plant_model):
         raise GainFileError("plant: the design's plant differs from the spec's plant")
@@ -104,7 +112,7 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
         return derived_document(design, spec.name, spec.source_hash, spec.safety.margin,
                                 ex.sample_rate_hz, ex.delay_samples, certificates,
                                 prewarp=prewarp, derivative_rolloff_hz=derivative_rolloff_hz,
-                                warn=warn)
+                                warn=warn, margins=margins)
     except ValueError as e:
         raise SpecError(f"export.sample_rate_hz: {e}") from None
 
@@ -112,15 +120,20 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
 def derived_document(design: Design, spec_name: str, spec_sha256: str, required_margin: float,
                      sample_rate_hz: float, delay_samples: int, certificates: dict | None = None,
                      *, prewarp: bool = True, derivative_rolloff_hz: float | None = None,
-                     warn: bool = True) -> dict:
+                     warn: bool = True, margins=None, format_version: int = FORMAT_VERSION) -> dict:
     """Every field of a gain file, derived from its inputs: the design, where it came from
     (spec name and sha256), the required margin and the export settings.
 
     Written files are this document; :func:`read_gain_file` recomputes it from a file's
     inputs and compares every field, so a hand-edited certificate, filter or stiffness is
     caught.  ``certificates`` (port -> continuous :class:`synth.certify.Certificate`) may
-    supply certificates already computed; missing ports are certified here.  Raises
-    ValueError when the design cannot be discretised at ``sample_rate_hz``.
+    supply certificates already computed; missing ports are certified here.  ``margins``
+    (a :class:`synth.deploy.sampled_exact.DelayRateMargins` or its dict, computed for this
+    design at this rate and delay, or None) is the ``margins`` block: it is not recomputed
+    here (each value costs a proof); :func:`read_gain_file` checks it for schema, ranges and
+    consistency, and :func:`reprove_margins` proves its values again.  ``format_version`` 1
+    gives the old layout (no ``margins``).  Raises ValueError when the design cannot be
+    discretised at ``sample_rate_hz``.
     """
     margin = required_margin
     cont = {}
@@ -144,8 +157,10 @@ def derived_document(design: Design, spec_name: str, spec_sha256: str, required_
     pm = PortModel.from_design(design)
     g, st = design.gains, design.structure
     cb = continuous_blocks(design)
-    return {
-        "format_version": FORMAT_VERSION,
+    if margins is not None and not isinstance(margins, dict):
+        margins = margins.to_dict()
+    doc = {
+        "format_version": format_version,
         "kind": KIND,
         "generator": _generator(),
         "spec": {"name": spec_name, "sha256": spec_sha256},
@@ -186,6 +201,11 @@ def derived_document(design: Design, spec_name: str, spec_sha256: str, required_
             "discrete_warning": "; ".join(lost) if lost else None,
         },
     }
+    if format_version >= 2:
+        doc["margins"] = None if margins is None else dict(margins)
+    elif margins is not None:
+        raise ValueError("margins: a format_version 1 gain file has no margins block")
+    return doc
 
 
 def _serialise(doc: dict, fmt: str) -> str:
@@ -208,7 +228,7 @@ _Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,20
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
                     fmt: str = "yaml", prewarp: bool = True,
                     derivative_rolloff_hz: float | None = None,
-                    require_port: str | None = None, proof=None) -> Path:
+                    require_port: str | None = None, proof=None, margins=None) -> Path:
     """Write the gain file of ``design`` (made from ``spec``) to ``path``; return the path.
 
     ``certificates``: port -> continuous :class:`synth.certify.Certificate`; a missing port is
@@ -220,7 +240,9 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     in the sampled-data loop at the spec's rate and delay by the exact certificate
     (:func:`synth.deploy.sampled_exact.sampled_certificate`; ``proof``, one already
     computed for this design, is used when given), else raise
-    :class:`synth.errors.NotCertifiedError` and write nothing.
+    :class:`synth.errors.NotCertifiedError` and write nothing.  ``margins``: the delay and
+    rate margins of this design at the spec's rate and delay
+    (:func:`synth.deploy.sampled_exact.delay_rate_margins`), stored as the ``margins`` block.
     Atomic: a failure leaves no partial file and never touches an existing one.  Raises
     :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``, and
     :class:`synth.errors.SpecError` if the spec states no sample rate (a gain file is
@@ -237,7 +259,9 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     if not path.parent.is_dir():
         raise GainFileError(f"{path.parent}: no such directory")
     doc = gain_document(spec, design, certificates, prewarp=prewarp,
-                        derivative_rolloff_hz=derivative_rolloff_hz)
+                        derivative_rolloff_hz=derivative_rolloff_hz, margins=margins)
+    if doc["margins"] is not None:
+        _validate_margins(doc)        # the writer's own check of what the reader checks
     if require_port is not None:
         reason = not_proved_reason(design, spec.export.sample_rate_hz, spec.export.delay_samples,
                                    require_port, spec.safety.margin, proof)
@@ -403,9 +427,10 @@ def _validate(doc) -> dict:
     fv = doc["format_version"]
     if isinstance(fv, bool) or not isinstance(fv, int):
         _fail("format_version", f"must be an integer, got {fv!r}")
-    if fv != FORMAT_VERSION:
-        _fail("format_version", f"unsupported version {fv} (this synth reads {FORMAT_VERSION})")
-    _map(doc, "", TOP_KEYS)
+    if fv not in READ_VERSIONS:
+        _fail("format_version", f"unsupported version {fv} (this synth reads "
+                                f"{', '.join(map(str, READ_VERSIONS))})")
+    _map(doc, "", TOP_KEYS + (("margins",) if fv >= 2 else ()))
     if doc["kind"] != KIND:
         _fail("kind", f"must be {KIND!r}, got {doc['kind']!r}")
     _str(doc["generator"], "generator")
@@ -499,7 +524,110 @@ def _validate(doc) -> dict:
                                  "certificates.continuous.load.required_margin", nonneg=True,
                                  ranged=True)
     _consistent(doc)
+    if fv >= 2 and doc["margins"] is not None:
+        _validate_margins(doc)
     return _as_derived(doc)
+
+
+def _validate_margins(doc) -> None:
+    """The ``margins`` block: schema, types, ranges and consistency with the file's rate,
+    delay and required margin, and the method string of this synth (docs/gain-file.md,
+    "Margins").  Cheap: nothing here is a proof; :func:`reprove_margins` proves the values."""
+    from .sampled_exact import MARGIN_MAX_DELAY, MARGIN_RATE_FLOOR, margins_method
+
+    w = "margins"
+    m = _map(doc["margins"], w, MARGIN_KEYS)
+    fs, d0 = doc["discrete"]["sample_rate_hz"], doc["discrete"]["delay_samples"]
+    req = doc["certificates"]["continuous"]["load"]["required_margin"]
+    if m["port"] != "load":
+        _fail(f"{w}.port", f"must be 'load', got {_short(m['port'])}")
+    for k, ref in (("sample_rate_hz", fs), ("required_margin", req)):
+        v = _num(m[k], f"{w}.{k}")
+        if v != ref:
+            _fail(f"{w}.{k}", f"{_short(v)} differs from the file's {ref!r}")
+        m[k] = v
+
+    def whole(k, lo, hi, null=True):
+        v = m[k]
+        if v is None and null:
+            return None
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            _fail(f"{w}.{k}", f"must be an integer in [{lo}, {hi}]"
+                              + (" or null" if null else "") + f", got {_short(v)}")
+        return v
+
+    def opt(k, lo, hi):
+        if m[k] is None:
+            return None
+        v = m[k] = _num(m[k], f"{w}.{k}")
+        if not lo <= v <= hi:
+            _fail(f"{w}.{k}", f"must be in [{lo!r}, {hi!r}] or null, got {v!r}")
+        return v
+
+    if m["delay_samples"] != d0 or isinstance(m["delay_samples"], bool):
+        _fail(f"{w}.delay_samples", f"{_short(m['delay_samples'])} differs from the file's {d0}")
+    top = d0 + MARGIN_MAX_DELAY
+    D = whole("max_delay_samples", d0, top)
+    nf = whole("max_delay_samples_fail", d0, top)
+    if D is not None and nf is not None and nf <= D:
+        _fail(f"{w}.max_delay_samples_fail", f"{nf} must exceed max_delay_samples {D}")
+    frac = opt("extra_delay_fraction", 0.0, math.nextafter(1.0, 0.0))
+    ex = opt("extra_delay_s", 0.0, (top + 1 - d0) / fs)
+    if (ex is None) != (frac is None) or (frac is not None and D is None):
+        _fail(f"{w}.extra_delay_s", "extra_delay_s and extra_delay_fraction are both set "
+                                    "(with max_delay_samples) or both null")
+    if frac is not None and abs(ex - (D - d0 + frac) / fs) > 1e-12 * max(ex, 1 / fs):
+        _fail(f"{w}.extra_delay_s", f"{ex!r} is not (max_delay_samples - delay_samples + "
+                                    f"extra_delay_fraction) / sample_rate_hz")
+    ef = opt("extra_delay_fail_s", 0.0, (top + 1 - d0) / fs)
+    if ef is not None and ex is not None and ef < ex:
+        _fail(f"{w}.extra_delay_fail_s", f"{ef!r} is below the proved extra_delay_s {ex!r}")
+    fmin = opt("min_sample_rate_hz", fs * MARGIN_RATE_FLOOR, fs)
+    ff = opt("min_sample_rate_fail_hz", 0.0, fs)
+    if ff is not None and fmin is not None and ff > fmin:
+        _fail(f"{w}.min_sample_rate_fail_hz", f"{ff!r} is above the proved min_sample_rate_hz "
+                                              f"{fmin!r}")
+    if m["method"] != margins_method():
+        _fail(f"{w}.method", "is not the method of this synth's margins (edited, or written "
+                             "by another version)")
+    whole("proofs", 0, 10_000, null=False)
+    if not isinstance(m["reasons"], list) or not all(isinstance(r, str) for r in m["reasons"]):
+        _fail(f"{w}.reasons", "must be a list of strings")
+
+
+def reprove_margins(gf: "GainFile") -> int:
+    """Prove each value of the file's ``margins`` block again with the exact sampled-data
+    certificate (passive and both loops stable at the file's required margin); raise
+    :class:`GainFileError` naming the first value that is not proved.  Returns the number of
+    proofs run (0 when the file has no margins).  Seconds per proof."""
+    from .sampled_exact import sampled_certificate
+
+    m = gf.data.get("margins")
+    if m is None:
+        return 0
+    fs, d0, req = m["sample_rate_hz"], m["delay_samples"], m["required_margin"]
+    design = gf.design
+    points = []
+    if m["max_delay_samples"] is not None:
+        points.append(("margins.max_delay_samples", fs, m["max_delay_samples"], 0.0))
+    if m["extra_delay_fraction"] is not None:
+        points.append(("margins.extra_delay_s", fs, m["max_delay_samples"],
+                       m["extra_delay_fraction"]))
+    if m["min_sample_rate_hz"] is not None:
+        points.append(("margins.min_sample_rate_hz", m["min_sample_rate_hz"], d0, 0.0))
+    done = set()
+    for where, f, d, rho in points:
+        if (f, d, rho) in done:
+            continue
+        try:
+            c = sampled_certificate(design, f, d, "load", req, delay_fraction=rho)
+        except ValueError as e:
+            _fail(f"{gf.path}: {where}", str(e))
+        if not c.passive:
+            _fail(f"{gf.path}: {where}", f"not proved again at {f:g} Hz, {d} + {rho:g} "
+                                         f"sample(s) delay ({c.verdict}: {c.reason})")
+        done.add((f, d, rho))
+    return len(done)
 
 
 def _close(a, b, rtol=1e-9):
@@ -552,7 +680,9 @@ def _as_derived(doc: dict) -> dict:
                                doc["certificates"]["continuous"]["load"]["required_margin"],
                                di["sample_rate_hz"], di["delay_samples"],
                                prewarp=di["prewarp_hz"] is not None,
-                               derivative_rolloff_hz=di["derivative_rolloff_hz"], warn=False)
+                               derivative_rolloff_hz=di["derivative_rolloff_hz"], warn=False,
+                               margins=doc.get("margins"),
+                               format_version=doc["format_version"])
     except ValueError as e:
         _fail("discrete", str(e))
     ref["generator"] = doc["generator"]

@@ -1444,7 +1444,8 @@ class DelayRateMargins:
         return d
 
 
-def _margins_method() -> str:
+def margins_method() -> str:
+    """The method string of :func:`delay_rate_margins` (stored in gain files, checked on read)."""
     return (f"numeric search then proof: whole samples scanned upward from the spec's delay "
             f"to the first count whose numeric margin (numeric_margin, floats) is below the "
             f"required margin or whose sampled loop has a numeric pole |z| >= 1 (at most "
@@ -1614,5 +1615,5 @@ def delay_rate_margins(design: Design, sample_rate_hz: float, delay_samples: int
         port=port, sample_rate_hz=fs, delay_samples=d0, required_margin=req,
         max_delay_samples=D, max_delay_samples_fail=d_fail, extra_delay_s=extra,
         extra_delay_fraction=frac, extra_delay_fail_s=extra_fail, min_sample_rate_hz=fmin,
-        min_sample_rate_fail_hz=f_fail, method=_margins_method(), proofs=proofs[0],
+        min_sample_rate_fail_hz=f_fail, method=margins_method(), proofs=proofs[0],
         reasons=tuple(reasons))

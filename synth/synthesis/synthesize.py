@@ -136,6 +136,9 @@ class StructureResult:
     #: the exact sampled-data certificate of the port at the spec's rate and delay
     #: (synth.deploy.sampled_exact.SampledCertificate, proved), when enforced
     sampled: Optional[object] = None
+    #: delay and rate margins of the winner (synth.deploy.sampled_exact.DelayRateMargins,
+    #: every value proved) when asked for (``synthesize(..., margins=True)``)
+    margins: Optional[object] = None
 
     @property
     def rendered_ratio(self) -> float:
@@ -172,6 +175,7 @@ class StructureResult:
             "kimp_adjustment": self.kimp_adjustment,
             "sampled_data": self.sampled_data or None,
             "sampled": None if self.sampled is None else self.sampled.to_dict(),
+            "margins": None if self.margins is None else self.margins.to_dict(),
             "message": self.message,
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
@@ -839,20 +843,38 @@ def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_m
 def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None = None,
                progress: Callable[[str, int, int], None] | None = None,
                time_limit: float | None = None,
-               on_result: Callable[[StructureResult], None] | None = None) -> SynthesisResult:
+               on_result: Callable[[StructureResult], None] | None = None,
+               margins: bool = False) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
     ``port``/``objective`` override the spec; ``progress(label, i, n)`` is called before
     each structure; ``time_limit`` [s] bounds the multi-start of each structure;
-    ``on_result(result)`` is called after each structure.  Installs no signal handler: for
-    Ctrl-C to stop a solve, install :func:`synth.synthesis.interrupts.handler` (the CLI does).
+    ``on_result(result)`` is called after each structure.  ``margins``: also the delay and
+    rate margins (:func:`synth.deploy.sampled_exact.delay_rate_margins`) of each
+    structure's winner, where the load port was proved at the spec's rate (3 or more exact
+    proofs each: tens of seconds per structure, benchmarks/bench_margins.py).  Installs no
+    signal handler: for Ctrl-C to stop a solve, install
+    :func:`synth.synthesis.interrupts.handler` (the CLI does).
     """
     port = port or spec.safety.port
     objective = objective or spec.objective
-    return _synthesize(spec, port, objective, progress, time_limit, on_result)
+    return _synthesize(spec, port, objective, progress, time_limit, on_result, margins)
 
 
-def _synthesize(spec, port, objective, progress, time_limit, on_result) -> SynthesisResult:
+def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
+    """``r`` with the delay and rate margins of its design, when it was proved at the load
+    port at the spec's rate (else ``r`` unchanged)."""
+    from ..deploy.sampled_exact import delay_rate_margins
+
+    if r.status != "certified" or r.sampled is None or not r.sampled.passive or r.port != "load":
+        return r
+    ex = spec.export
+    return replace(r, margins=delay_rate_margins(r.design, ex.sample_rate_hz, ex.delay_samples,
+                                                 spec.safety.margin))
+
+
+def _synthesize(spec, port, objective, progress, time_limit, on_result,
+                margins=False) -> SynthesisResult:
     structures = spec.controller.structures()
     cache: dict[str, StructureResult] = {}
     out = []
@@ -868,6 +890,8 @@ def _synthesize(spec, port, objective, progress, time_limit, on_result) -> Synth
                 on_result(out[-1])
             continue
         r = synthesize_structure(spec, s, port, objective, time_limit)
+        if margins:
+            r = winner_margins(spec, r)
         cache[s.key] = r
         out.append(r)
         if on_result:
