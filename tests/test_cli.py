@@ -173,3 +173,45 @@ def test_ctrl_c_leaves_no_partial_file_and_reports_progress(tmp_path):
     assert p.returncode == 130, stderr
     assert "interrupted after" in stderr and "Traceback" not in stderr
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_margins_options_need_a_rate_and_the_load_port():
+    cont = ROOT / "problems" / "rfsea_icra2020_continuous.yaml"
+    r = synth("synthesize", cont, "--margins")
+    assert r.returncode == 2 and "--margins" in r.stderr and "Traceback" not in r.stderr
+    r = synth("synthesize", ROOT / "problems" / "rfsea_icra2020.yaml", "--margins", "--port",
+              "spring")
+    assert r.returncode == 2 and "load port" in r.stderr
+
+
+def test_synthesize_and_check_report_proved_margins(tmp_path):
+    """synthesize --margins (rfsea_1khz, DOBt only): the winner's margins in the JSON and in
+    the gain file; check --gains --margins re-proves them and reports them again."""
+    import yaml
+    d = yaml.safe_load((ROOT / "problems" / "rfsea_1khz.yaml").read_text())
+    d["controller"]["architecture"] = ["dobt"]
+    spec = tmp_path / "dobt.yaml"
+    spec.write_text(yaml.safe_dump(d, sort_keys=False))
+    out = tmp_path / "o"
+    r = synth("synthesize", spec, "--margins", "--json", "-o", out)
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)["results"][0]["margins"]
+    assert m["max_delay_samples"] >= 1 and m["max_delay_samples_fail"] > m["max_delay_samples"]
+    assert 0 <= m["extra_delay_s"] <= m["extra_delay_fail_s"]
+    assert m["min_sample_rate_hz"] <= 1000.0 and "proved" in m["method"]
+    (gfile,) = out.iterdir()
+    assert yaml.safe_load(gfile.read_text())["margins"] == m
+    r = synth("check", spec, "--gains", gfile, "--margins")
+    assert r.returncode == 0, r.stderr
+    assert "margins (load port, proved at" in r.stdout and "us proved" in r.stdout
+
+
+def test_check_margins_needs_a_rate(tmp_path):
+    import yaml
+    d = yaml.safe_load((ROOT / "problems" / "rfsea_fixed.yaml").read_text())
+    del d["export"]
+    p = tmp_path / "cont.yaml"
+    p.write_text(yaml.safe_dump(d))
+    r = synth("check", p, "--margins")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "--margins" in lines[0]

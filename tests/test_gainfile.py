@@ -375,3 +375,95 @@ def test_written_gain_file_has_ordinary_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert stat.S_IMODE(p.stat().st_mode) == 0o644
+
+
+# --- the margins block (format_version 2; docs/gain-file.md, "Margins") -------------------
+DOBT_1KHZ = {"architecture": ["dobt"], "feedforward": ["proposed"], "K_p": 0.10000000202352388,
+             "K_d": 0.031667824747780474, "f_dob_hz": 100.0, "K_imp": 168629.17919209198}
+
+
+def dobt_1khz_spec(path):
+    """rfsea_fixed.yaml with the rfsea_1khz DOBt design (tests/test_sampled_exact.py, KHZ):
+    proved passive at 1 kHz with one sample of delay (exact margin 0.774 N s/m)."""
+    d = yaml.safe_load(FIXED.read_text())
+    d["name"] = "dobt-1khz-fixed"
+    d["controller"].update(DOBT_1KHZ)
+    path.write_text(yaml.safe_dump(d, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def margins_file(tmp_path_factory):
+    from synth.deploy.sampled_exact import delay_rate_margins
+
+    d = tmp_path_factory.mktemp("margins")
+    sp = load_spec(dobt_1khz_spec(d / "dobt.yaml"))
+    r = check(sp)[0]
+    m = delay_rate_margins(r.design, 1000.0, 1, sp.safety.margin)
+    p = write_gain_file(d / "g.yaml", sp, r.design, {"spring": r.spring, "load": r.load},
+                        require_port="load", margins=m)
+    return sp, p, m
+
+
+def test_margins_block_round_trips(margins_file):
+    sp, p, m = margins_file
+    gf = read_gain_file(p)
+    assert gf.format_version == 2
+    assert gf.data["margins"] == m.to_dict()
+    assert m.max_delay_samples == 1 and m.extra_delay_s > 0 and m.min_sample_rate_hz < 1000
+
+
+@pytest.mark.parametrize("mutate,field", [
+    (lambda m: m.update(max_delay_samples=5), "margins.max_delay_samples_fail"),
+    (lambda m: m.update(max_delay_samples=0), "margins.max_delay_samples"),
+    (lambda m: m.update(max_delay_samples=1.5), "margins.max_delay_samples"),
+    (lambda m: m.update(extra_delay_s=2 * m["extra_delay_s"]), "margins.extra_delay_s"),
+    (lambda m: m.update(extra_delay_fraction=None), "margins.extra_delay_s"),
+    (lambda m: m.update(extra_delay_fraction=1.0), "margins.extra_delay_fraction"),
+    (lambda m: m.update(extra_delay_fail_s=1e-6), "margins.extra_delay_fail_s"),
+    (lambda m: m.update(min_sample_rate_hz=990.0, min_sample_rate_fail_hz=995.0),
+     "margins.min_sample_rate_fail_hz"),
+    (lambda m: m.update(min_sample_rate_hz=2000.0), "margins.min_sample_rate_hz"),
+    (lambda m: m.update(sample_rate_hz=500.0), "margins.sample_rate_hz"),
+    (lambda m: m.update(delay_samples=0), "margins.delay_samples"),
+    (lambda m: m.update(required_margin=1.0), "margins.required_margin"),
+    (lambda m: m.update(port="spring"), "margins.port"),
+    (lambda m: m.update(method=m["method"] + " (and more)"), "margins.method"),
+    (lambda m: m.update(proofs=-1), "margins.proofs"),
+    (lambda m: m.update(reasons="none"), "margins.reasons"),
+    (lambda m: m.update(extra=1), "margins.extra"),
+    (lambda m: m.pop("min_sample_rate_hz"), "margins.min_sample_rate_hz"),
+])
+def test_margins_block_is_checked_on_read(margins_file, tmp_path, mutate, field):
+    _, p, _ = margins_file
+    bad = _rewrite(p, tmp_path / "bad.yaml", lambda d: mutate(d["margins"]))
+    with pytest.raises(GainFileError, match=re.escape(field)):
+        read_gain_file(bad)
+
+
+def test_version_1_files_still_read_and_carry_no_margins(margins_file, tmp_path):
+    _, p, _ = margins_file
+
+    def v1(d):
+        d["format_version"] = 1
+        d.pop("margins")
+    gf = read_gain_file(_rewrite(p, tmp_path / "v1.yaml", v1))
+    assert gf.format_version == 1 and "margins" not in gf.data
+    bad = _rewrite(p, tmp_path / "v1m.yaml", lambda d: d.update(format_version=1))
+    with pytest.raises(GainFileError, match="margins: unknown key"):
+        read_gain_file(bad)
+    # a version-2 file must state its margins (null when not computed)
+    with pytest.raises(GainFileError, match="margins: missing key"):
+        read_gain_file(_rewrite(p, tmp_path / "v2.yaml", lambda d: d.pop("margins")))
+
+
+def test_reprove_margins_proves_the_stored_values_again(margins_file, tmp_path):
+    _, p, _ = margins_file
+    assert gfm.reprove_margins(read_gain_file(p)) == 3      # D, D + fraction, lowest rate
+    # consistent with every cheap rule, but not true: 900 Hz is provably not passive
+    # (numeric margin about -7 N s/m there)
+    lie = _rewrite(p, tmp_path / "lie.yaml", lambda d: d["margins"].update(
+        min_sample_rate_hz=900.0, min_sample_rate_fail_hz=None))
+    gf = read_gain_file(lie)
+    with pytest.raises(GainFileError, match=r"margins\.min_sample_rate_hz: not proved again"):
+        gfm.reprove_margins(gf)

@@ -182,3 +182,96 @@ def test_bad_arguments():
         se.sampled_certificate(d, FS, -1)
     with pytest.raises(ValueError):
         se.sampled_certificate(d, FS, 1, port="motor")
+
+
+# --- fractional delay (docs/sampled-data.md, "Fractional delay") ---------------------------
+def test_fractional_delay_limits_are_the_whole_sample_delays():
+    # tau -> 0 is d samples, tau -> h is d + 1 samples (the modified z-transform's limits)
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    m1, m2 = se.numeric_margin(d, FS, 1)[0], se.numeric_margin(d, FS, 2)[0]
+    assert se.numeric_margin(d, FS, 1, delay_fraction=0.0)[0] == m1
+    assert se.numeric_margin(d, FS, 1, delay_fraction=1e-9)[0] == pytest.approx(m1, rel=1e-6)
+    assert se.numeric_margin(d, FS, 1, delay_fraction=1 - 1e-9)[0] == pytest.approx(m2, rel=1e-6)
+    for free in (False, True):
+        r1 = se.sampled_stability(d, FS, 1, free)[1]
+        r2 = se.sampled_stability(d, FS, 2, free)[1]
+        assert se.sampled_stability(d, FS, 1, free, 1e-9)[1] == pytest.approx(r1, rel=1e-7)
+        assert se.sampled_stability(d, FS, 1, free, 1 - 1e-9)[1] == pytest.approx(r2, rel=1e-7)
+    # between the limits the margin falls (0.774 at 0, -69.3 at one more sample)
+    mids = [se.numeric_margin(d, FS, 1, delay_fraction=r)[0] for r in (0.02, 0.3)]
+    assert m1 > mids[0] > mids[1] > m2
+
+
+@pytest.mark.parametrize("rho", [0.02, 0.3])
+def test_fractional_delay_brute_force_converges_from_above(rho):
+    # (b) with tau: the truncated operator (its own sampled delayed-pulse response and
+    # H0 e^{-jw tau}) is a principal section, so it lies above the exact value and close to it
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    m, w = se.numeric_margin(d, FS, 1, delay_fraction=rho)
+    b20 = se.brute_force_margin(d, FS, 1, 20, omega=[w], delay_fraction=rho)[0]
+    b60 = se.brute_force_margin(d, FS, 1, 60, omega=[w], delay_fraction=rho)[0]
+    assert b20 >= b60 >= m - 1e-9
+    assert b60 - m < 0.01
+
+
+def test_fractional_delay_simulation_matches_the_lifted_operator():
+    # (c) with tau: the runtime controller against the exact plant, the held command switching
+    # at k h + d h + tau, reproduces the worst 17-alias input's power of the truncated operator
+    a = design("dobt/proposed", KHZ["dobt/proposed"])
+    rho = 0.37
+    w = 2 * math.pi * round(se.numeric_margin(a, FS, 1, delay_fraction=rho)[1] / (2 * math.pi))
+    M = se.truncated_operator(a, FS, 1, w, 8, delay_fraction=rho)
+    lam, vec = np.linalg.eigh(0.5 * (M + M.conj().T))
+    om = w + np.arange(-8, 9) * WS
+    p = se.simulate_port_power(a, FS, 1, om, vec[:, 0], nodes=48, delay_fraction=rho)
+    assert lam[0] < 0                                   # energy out at this delay
+    assert_allclose(p, 0.5 * lam[0], rtol=1e-6)
+
+
+def test_fractional_delay_proof_and_bad_fraction():
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    ok = se.sampled_certificate(d, FS, 1, delay_fraction=0.01)
+    assert ok.passive and ok.delay_fraction == 0.01
+    bad = se.sampled_certificate(d, FS, 1, delay_fraction=0.03, prove=False)
+    assert bad.verdict == "not passive" and bad.margin < 0
+    for rho in (-0.1, 1.0, 1.5):
+        with pytest.raises(ValueError, match="delay_fraction"):
+            se.numeric_margin(d, FS, 1, delay_fraction=rho)
+
+
+# --- delay and rate margins ------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def khz_margins():
+    return se.delay_rate_margins(design("dobt/proposed", KHZ["dobt/proposed"]), FS, 1)
+
+
+def test_margins_are_proved_and_bracket_the_failure(khz_margins):
+    m = khz_margins
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    h = 1 / FS
+    assert m.max_delay_samples == 1 and m.max_delay_samples_fail == 2
+    assert 0 < m.extra_delay_s < m.extra_delay_fail_s < h
+    assert m.extra_delay_s == pytest.approx(m.extra_delay_fraction * h, rel=1e-12)
+    assert 0.5 * FS < m.min_sample_rate_fail_hz < m.min_sample_rate_hz < FS
+    assert "proved" in m.method and "monotone" in m.method and m.proofs >= 3
+    # just past each numeric failure estimate the certificate proves NOT passive (a provably
+    # negative direction): the proved values are within the reported bracket of the truth
+    past = se.sampled_certificate(d, FS, 1, delay_fraction=m.extra_delay_fail_s / h + 2e-3,
+                                  prove=False)
+    assert past.verdict == "not passive"
+    slow = se.sampled_certificate(d, 0.995 * m.min_sample_rate_fail_hz, 1, prove=False)
+    assert slow.verdict == "not passive"
+    assert se.sampled_certificate(d, FS, 2, prove=False).verdict == "not passive"
+    # the bracket is tight: proved within 5 % of the failure estimate
+    assert m.extra_delay_s > 0.95 * m.extra_delay_fail_s
+    assert m.min_sample_rate_hz < 1.01 * m.min_sample_rate_fail_hz
+
+
+def test_margins_of_a_design_not_certified_at_its_rate():
+    d = design("dobt/proposed", KHZ["dobt/proposed"])
+    m = se.delay_rate_margins(d, FS, 3)        # numeric margin -362 N s/m at 3 samples
+    assert m.max_delay_samples is None and m.extra_delay_s is None
+    assert m.min_sample_rate_hz is None and m.proofs == 0
+    assert m.max_delay_samples_fail == 3
+    with pytest.raises(ValueError, match="load port"):
+        se.delay_rate_margins(d, FS, 1, port="spring")
