@@ -1,5 +1,5 @@
 # synth gain file (format_version 1); every field is documented in docs/gain-file.md
-format_version: 2
+format_version: 3
 kind: synth-gain-file
 generator: synth 0.1.0
 spec:

@@ -38,7 +38,7 @@ CASES = {
     "truncated_mapping.yaml": cut_after(K_IMP + "  B_imp: 0.0\n"),
     "empty.yaml": "",
     "non_mapping.yaml": "- " + "".join(BASE.splitlines(keepends=True)[1:4]).replace("\n", "\n  "),
-    "format_version.yaml": sub("format_version: 1\n", "format_version: 2\n"),
+    "format_version.yaml": sub("format_version: 1\n", "format_version: 3\n"),
     "missing_key.yaml": sub(K_P, ""),
     "string_number.yaml": sub(K_P, "  K_p: '1.8758469321782418'\n"),
     "nan.yaml": sub(K_P, "  K_p: .nan\n"),
