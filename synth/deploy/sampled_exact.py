@@ -1595,7 +1595,7 @@ def delay_rate_margins(design: Design, sample_rate_hz: float, delay_samples: int
         for _ in range(MARGIN_BISECTIONS):
             mid = 0.5 * (a + b)
             a, b = (a, mid) if numeric(math.exp(mid), d0) >= t else (mid, b)
-        return math.exp(b)
+        return fs if b == math.log(fs) else math.exp(b)     # exp(log(fs)) may differ from fs
 
     fb = rate_boundary(req)
     if fb is not None and fb > lo_f:
