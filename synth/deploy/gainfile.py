@@ -229,24 +229,58 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
                     fmt: str = "yaml", prewarp: bool = True,
                     derivative_rolloff_hz: float | None = None,
                     require_port: str | None = None, proof=None, margins=None) -> Path:
-    """Write the gain file of ``design`` (made from ``spec``) to ``path``; return the path.
+    """Write the gain file of ``design`` (made from ``spec``) to ``path``.
 
-    ``certificates``: port -> continuous :class:`synth.certify.Certificate`; a missing port is
-    certified here (at ``spec.safety.margin``).  The discrete certificates are computed at
-    ``spec.export`` (sample rate, delay); :class:`synth.discrete.DiscretePassivityWarning` is
-    emitted when the sampled-data loop loses a passivity the continuous design had.
-    ``prewarp`` and ``derivative_rolloff_hz`` go to :func:`synth.discrete.discretize`.
-    ``require_port`` (``"load"``/``"spring"``): write only if that port is proved passive
-    in the sampled-data loop at the spec's rate and delay by the exact certificate
-    (:func:`synth.deploy.sampled_exact.sampled_certificate`; ``proof``, one already
-    computed for this design, is used when given), else raise
-    :class:`synth.errors.NotCertifiedError` and write nothing.  ``margins``: the delay and
-    rate margins of this design at the spec's rate and delay
-    (:func:`synth.deploy.sampled_exact.delay_rate_margins`), stored as the ``margins`` block.
-    Atomic: a failure leaves no partial file and never touches an existing one.  Raises
-    :class:`synth.errors.OutputExistsError` if ``path`` exists and not ``force``, and
-    :class:`synth.errors.SpecError` if the spec states no sample rate (a gain file is
-    deployable only at a stated rate).
+    Parameters
+    ----------
+    path : str or Path
+        Target file; written atomically by :func:`synth.deploy.writer.write_atomic` (a
+        failure leaves no partial file, an existing file is never touched, a symbolic link
+        is refused).
+    spec : ProblemSpec
+        The spec the design was made from; it must state ``export.sample_rate_hz``.
+    design : Design
+        The design to deploy.
+    certificates : dict
+        Port -> continuous :class:`synth.certification.certify.Certificate`; a missing
+        port is certified here (at ``spec.safety.margin``).
+    force : bool
+        Overwrite an existing file.
+    fmt : {"yaml", "json"}
+        File format.
+    prewarp : bool
+        Prewarp the Tustin map (:func:`synth.deploy.discrete.discretize`).
+    derivative_rolloff_hz : float, optional
+        Roll-off of the derivative term (:func:`synth.deploy.discrete.discretize`).
+    require_port : {"load", "spring"}, optional
+        Write only if that port is proved passive in the sampled-data loop at the spec's
+        rate and delay by the exact certificate
+        (:func:`synth.deploy.sampled_exact.sampled_certificate`).
+    proof : SampledCertificate, optional
+        That certificate, when already computed for this design.
+    margins : dict, optional
+        The delay and rate margins of this design
+        (:func:`synth.deploy.sampled_exact.delay_rate_margins`), stored as ``margins``.
+
+    Returns
+    -------
+    Path
+        The path written.
+
+    Raises
+    ------
+    NotCertifiedError
+        ``require_port`` is not proved passive at the rate: nothing is written.
+    OutputExistsError
+        ``path`` exists and not ``force``.
+    SpecError
+        The spec states no sample rate (a gain file is deployable only at a rate).
+
+    Notes
+    -----
+    The discrete certificates are computed at ``spec.export``;
+    :class:`synth.deploy.discrete.DiscretePassivityWarning` is emitted when the
+    sampled-data loop loses a passivity the continuous design had.
     """
     path = Path(path)
     _ext(fmt)
@@ -748,7 +782,25 @@ def _json_int(text: str) -> int:
 
 
 def read_gain_file(path) -> GainFile:
-    """Read and validate a gain file (YAML, or JSON if the name ends in ``.json``)."""
+    """Read, validate and verify a gain file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A regular file (YAML, or JSON if the name ends in ``.json``) of at most 2 MB.
+
+    Returns
+    -------
+    GainFile
+        Its ``data`` is the document recomputed from the file's inputs (certificates,
+        discrete coefficients, rendered stiffness), compared field by field with what the
+        file says (docs/gain-file.md).
+
+    Raises
+    ------
+    GainFileError
+        A malformed file or any mismatch, with one line naming the field.
+    """
     from ..spec.problem import parse_yaml_text
 
     path = Path(path)
