@@ -66,7 +66,7 @@ def test_lazy_public_api():
 
 
 # docs/develop.md: a module imports only from its own subpackage and the layers above it.
-LAYERS = ["errors", "status", "display", "model", "spec", "certification", "deploy", "plot", "synthesis", "sim",
+LAYERS = ["errors", "status", "display", "units", "model", "spec", "certification", "deploy", "plot", "synthesis", "sim",
           "paper", "report", "cli"]
 
 

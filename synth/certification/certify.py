@@ -29,6 +29,7 @@ from ..display import fmt, html_table
 from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
 from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
+from ..units import units_of
 
 PORTS = ("spring", "load")
 METHOD = "exact-rational: Routh(Delta) + residue at 0 + Sturm nonnegativity of Re numerator in w^2"
@@ -53,7 +54,7 @@ class Certificate:
 
     def __repr__(self) -> str:
         verdict = "passive" if self.passive else "NOT passive"
-        return (f"Certificate({self.port} port: {verdict}, margin {fmt(self.margin)} N s/m at "
+        return (f"Certificate({self.port} port: {verdict}, margin {fmt(self.margin)} at "
                 f"w = {fmt(self.worst_omega)} rad/s, continuous time"
                 f"{'' if self.passive else '; ' + self.reason})")
 
@@ -236,7 +237,8 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
     if not properness_ok:
         reasons.append("Z_s improper")
     if not real_part_ok:
-        reasons.append(f"real part below required margin ({margin:.6g} < {required_margin:g} N s/m)")
+        reasons.append(f"real part below required margin ({margin:.6g} < {required_margin:g} "
+                       f"{units_of(p.kind).damping})")
     return Certificate(port=port, passive=passive, margin=margin, worst_omega=worst,
                        required_margin=float(required_margin), stable=stable,
                        residue_ok=residue_ok, properness_ok=properness_ok,

@@ -9,6 +9,7 @@ from ..errors import SpecError
 from .lmi import LmiCertificate, lmi_certify_ports
 from ..model.core import Design, Gains, PortModel, Structure
 from ..spec.problem import FREE_PARAMS, ProblemSpec
+from ..units import units_of
 
 
 @dataclass(frozen=True)
@@ -99,8 +100,8 @@ class CheckResult:
             if lm is not None and lm.verdict != "unknown" and lm.passive != c.passive:
                 out.append(f"{self.structure.label} {c.port} port: CERTIFICATES DISAGREE: "
                            f"exact says {'passive' if c.passive else 'not passive'} (margin "
-                           f"{c.margin:.6g} N s/m), KYP LMI says {lm.verdict} (margin "
-                           f"{lm.margin:.6g} N s/m); do not use this design until resolved")
+                           f"{c.margin:.6g} {units_of(self.design.plant.kind).damping}), KYP LMI says {lm.verdict} (margin "
+                           f"{lm.margin:.6g} {units_of(self.design.plant.kind).damping}); do not use this design until resolved")
         return out
 
 

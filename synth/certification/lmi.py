@@ -78,6 +78,7 @@ from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
 from ..status import SolverStatus, Verdict, from_cvxpy
 from .polynomials import frac_polyval, trim
+from ..units import units_of
 
 METHOD = "kyp-lmi (cvxpy/clarabel)"
 VERDICTS = ("passive", "not passive", "unknown")
@@ -777,7 +778,7 @@ def lmi_certify_ports(design: Design, ports=PORTS, required_margin: float = 0.0,
             out[port] = cert(port, "not passive", nu, sol.status,
                              f"real part below required margin (exact value "
                              f"{(sol.upper + float(cq)) * z0 + required_margin:.6g} < "
-                             f"{required_margin:g} N s/m at w = "
+                             f"{required_margin:g} {units_of(design.plant.kind).damping} at w = "
                              f"{sol.worst_sigma * float(sp.w0):.6g} rad/s)", True, True, tol)
         elif not math.isfinite(sol.nu):
             out[port] = cert(port, "unknown", nu, sol.status, f"solver status {sol.status}",

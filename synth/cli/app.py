@@ -20,6 +20,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..errors import SynthError
+from ..units import units_of
 
 #: the commands in the order of a design's workflow, as ``--help`` lists them
 WORKFLOW = ("synthesize", "check", "report", "simulate", "export", "validate", "reproduce")
@@ -278,12 +279,13 @@ def _check_table(ps, results) -> None:
     where = (f"; sampled-data at {sampled[0]['load']['sample_rate_hz']:g} Hz, "
              f"{sampled[0]['load']['delay_samples']} sample(s) delay (exact certificate; "
              "1-sine: the single-sinusoid check)" if sampled else "; continuous time")
-    t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} N/m){where}")
-    cols = ["structure", "K_imp/K", "rendered [N/m]", "rendered/K",
-            "spring", "margin [N s/m]", "worst w [rad/s]",
-            "load", "margin [N s/m]", "worst w [rad/s]"]
+    u = units_of(ps.plant.kind)
+    t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} {u.stiffness}){where}")
+    cols = ["structure", "K_imp/K", f"rendered [{u.stiffness}]", "rendered/K",
+            "spring", f"margin [{u.damping}]", "worst w [rad/s]",
+            "load", f"margin [{u.damping}]", "worst w [rad/s]"]
     if sampled:
-        cols += ["spring sampled", "margin [N s/m]", "load sampled", "margin [N s/m]"]
+        cols += ["spring sampled", f"margin [{u.damping}]", "load sampled", f"margin [{u.damping}]"]
     for col in cols:
         t.add_column(col, justify="right")
     for r in results:

@@ -12,6 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from .app import app, dump_json, err, fail, out
+from ..units import units_of
 from ..errors import SpecError, SynthError
 
 
@@ -142,19 +143,26 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
     t = Table(title=f"synth simulate: {res.scenario}, {design.structure.label}, {gains.name}")
     t.add_column("quantity")
     t.add_column("value", justify="right")
+    u = units_of(design.plant.kind)
     rows = [("controller", f"{res.controller} at {res.sample_rate_hz:g} Hz, delay {res.delay_samples}"),
-            ("verdict", f"{v.kind} (tail amplitude {v.tail_amplitude:.3g} N, ratio {v.amplitude_ratio:.3g})"),
+            ("verdict", f"{v.kind} (tail amplitude {v.tail_amplitude:.3g} {u.force}, "
+                        f"ratio {v.amplitude_ratio:.3g})"),
             ("oscillation [Hz]", _fmt(v.oscillation_hz)),
-            ("peak force [N]", _fmt(res.metrics.get("peak_force"))),
-            ("peak spring force [N]", _fmt(res.metrics.get("peak_spring_force"))),
+            (f"peak force [{u.force}]", _fmt(res.metrics.get("peak_force"))),
+            (f"peak spring force [{u.force}]", _fmt(res.metrics.get("peak_spring_force"))),
             ("settling time [s]", _fmt(res.metrics.get("settling_time_s"))),
             ("min E load port [J]", f"{res.energy_min['load']:.4g}"),
             ("min E spring port [J]", f"{res.energy_min['spring']:.4g}"),
             ("energy balance residual [J]", f"{res.metrics['energy_balance_residual_J']:.3g}")]
-    for k in ("rise_time_s", "overshoot_pct", "bandwidth_hz_measured", "bandwidth_hz_continuous",
-              "first_contact_s", "max_penetration_m", "impacts"):
+    # the optional metrics, labelled like the rows above ("name [unit]")
+    labels = {"rise_time_s": "rise time [s]", "overshoot_pct": "overshoot [%]",
+              "bandwidth_hz_measured": "bandwidth, measured [Hz]",
+              "bandwidth_hz_continuous": "bandwidth, continuous model [Hz]",
+              "first_contact_s": "first contact [s]",
+              "max_penetration_m": f"max penetration [{u.position}]", "impacts": "impacts"}
+    for k, label in labels.items():
         if k in res.metrics:
-            rows.append((k, _fmt(res.metrics[k])))
+            rows.append((label, _fmt(res.metrics[k])))
     for r in rows:
         t.add_row(*(escape(str(c)) for c in r))
     out.print(t)

@@ -11,6 +11,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from .app import app, dump_json, err, fail, fmt_omega, margin_lines, out, sigint_stops_solves
+from ..units import units_of
 from ..errors import NotCertifiedError, SynthError
 
 
@@ -143,10 +144,12 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
 
 
 def _print_table(result, ps) -> None:
+    u = units_of(ps.plant.kind)
     t = Table(title=f"synth synthesize: {ps.name}  port={result.port}  objective={result.objective}"
-                    f"  (K = {ps.plant.K:g} N/m); certified {ps.export.certified_where}")
-    for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", "K_imp [N/m]", "K_imp/K",
-                "rendered [N/m]", "rendered/K", "margin [N s/m]", "worst w [rad/s]",
+                    f"  (K = {ps.plant.K:g} {u.stiffness}); certified {ps.export.certified_where}")
+    for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", f"K_imp [{u.stiffness}]",
+                "K_imp/K", f"rendered [{u.stiffness}]", "rendered/K", f"margin [{u.damping}]",
+                "worst w [rad/s]",
                 *(["sampled margin"] if ps.export.sampled else []), "starts", "time [s]"):
         t.add_column(col, justify="right")
     for r in result.results:

@@ -55,6 +55,7 @@ import numpy as np
 from ..model.blocks import ARCHITECTURE_TABLE, poly_add, poly_neg
 from ..model.core import Design, design_blocks, structure_blocks
 from ..model.plant_ss import zoh
+from ..units import units_of
 
 DEFAULT_SAMPLE_RATE_HZ = 1000.0
 DEFAULT_DELAY_SAMPLES = 1
@@ -488,7 +489,7 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
             reasons.append(f"sampled closed loop unstable (max |pole| = {rho:.6g})")
         if not ok:
             reasons.append(f"sampled-data real part below required margin "
-                           f"({margin:.6g} < {required_margin:g} N s/m at {w_worst:.4g} rad/s)")
+                           f"({margin:.6g} < {required_margin:g} {units_of(design.plant.kind).damping} at {w_worst:.4g} rad/s)")
         cont = None if continuous is None or port not in continuous else bool(continuous[port].passive)
         passive = stable and ok
         lost = bool(cont) and not passive

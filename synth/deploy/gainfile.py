@@ -31,10 +31,12 @@ from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous
                        discrete_check, discretize)
 from ..errors import GainFileError, NotCertifiedError, OutputExistsError, SpecError
 from .writer import write_atomic  # the one writer (re-exported: gain files are written here)
+from ..spec.validation import is_number, short_repr
 from ..spec.problem import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, SUPPORTED_MAX, SUPPORTED_MIN,
                             check_name, read_input_file, supported_range_text)
 from ..model.core import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
+from ..units import units_of
 
 FORMAT_VERSION = 2
 READ_VERSIONS = (1, 2)     # a version-1 file is a version-2 file without ``margins``
@@ -82,6 +84,8 @@ def _ext(fmt):
 def _plant_dict(p: Plant) -> dict:
     d = {n: float(getattr(p, n)) for n in PLANT_NAMES}
     d["nominal"] = {"J_m": float(p.Jh_m), "B_m": float(p.Bh_m)}
+    if p.kind != "linear":   # written only for a rotary SEA: linear files stay as they were
+        d["kind"] = p.kind
     return d
 
 
@@ -96,6 +100,8 @@ def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
         if mine["nominal"][n] != theirs["nominal"][n]:
             return (f"plant.nominal.{n}: {mine['nominal'][n]!r} in the gain file, "
                     f"{theirs['nominal'][n]!r} in the spec")
+    if file_plant.kind != spec_plant.kind:
+        return f"plant.kind: {file_plant.kind!r} in the gain file, {spec_plant.kind!r} in the spec"
     return None
 
 
@@ -352,7 +358,7 @@ class GainFile:
     def plant(self) -> Plant:
         p = self.data["plant"]
         return Plant(**{n: p[n] for n in PLANT_NAMES}, Jh_m=p["nominal"]["J_m"],
-                     Bh_m=p["nominal"]["B_m"])
+                     Bh_m=p["nominal"]["B_m"], kind=p.get("kind", "linear"))
 
     @property
     def gains(self) -> Gains:
@@ -386,7 +392,8 @@ class GainFile:
         cont, disc = ce["continuous"]["load"], ce["discrete"]["load"]
         if not cont["passive"]:
             return (f"load port not passive in continuous time (margin {cont['margin']:.6g} "
-                    f"N s/m; {cont.get('reason') or 'see the certificate'})")
+                    f"{units_of(self.plant.kind).damping}; "
+                    f"{cont.get('reason') or 'see the certificate'})")
         if not disc["passive"]:
             return (f"load port not passive at {self.sample_rate_hz:g} Hz with "
                     f"{self.delay_samples} sample(s) delay: {disc.get('reason') or 'see the certificate'}")
@@ -487,7 +494,12 @@ def _validate(doc) -> dict:
     for n in GAIN_NAMES + ("g",):
         g[n] = _num(g[n], f"gains.{n}", positive=n in ("f_dob_hz", "q_damping", "g"),
                     nonneg=True, ranged=True)
-    p = _map(doc["plant"], "plant", PLANT_NAMES + ("nominal",))
+    p = _map(doc["plant"], "plant", PLANT_NAMES + ("nominal",), strict=False)
+    for k in p:
+        if k not in PLANT_NAMES + ("nominal", "kind"):
+            _fail(f"plant.{k}", "unknown key")
+    if "kind" in p and p["kind"] != "rotary":   # written only for a rotary SEA
+        _fail("plant.kind", f"must be 'rotary' (a linear SEA has no kind key), got {short_repr(p['kind'])}")
     for n in PLANT_NAMES:
         p[n] = _num(p[n], f"plant.{n}", positive=True, ranged=True)
     nom = _map(p["nominal"], "plant.nominal", ("J_m", "B_m"))
@@ -517,7 +529,7 @@ def _validate(doc) -> dict:
     ds = di["delay_samples"]
     if isinstance(ds, bool) or not isinstance(ds, int) or not 0 <= ds <= MAX_DELAY_SAMPLES:
         _fail("discrete.delay_samples", f"must be an integer in [0, {MAX_DELAY_SAMPLES}] "
-                                        f"(as the spec's export.delay_samples), got {_short(ds)}")
+                                        f"(as the spec's export.delay_samples), got {short_repr(ds)}")
     _str(di["method"], "discrete.method")
     if di["prewarp_hz"] is not None:
         di["prewarp_hz"] = _num(di["prewarp_hz"], "discrete.prewarp_hz", positive=True,
@@ -574,11 +586,11 @@ def _validate_margins(doc) -> None:
     fs, d0 = doc["discrete"]["sample_rate_hz"], doc["discrete"]["delay_samples"]
     req = doc["certificates"]["continuous"]["load"]["required_margin"]
     if m["port"] != "load":
-        _fail(f"{w}.port", f"must be 'load', got {_short(m['port'])}")
+        _fail(f"{w}.port", f"must be 'load', got {short_repr(m['port'])}")
     for k, ref in (("sample_rate_hz", fs), ("required_margin", req)):
         v = _num(m[k], f"{w}.{k}")
         if v != ref:
-            _fail(f"{w}.{k}", f"{_short(v)} differs from the file's {ref!r}")
+            _fail(f"{w}.{k}", f"{short_repr(v)} differs from the file's {ref!r}")
         m[k] = v
 
     def whole(k, lo, hi, null=True):
@@ -587,7 +599,7 @@ def _validate_margins(doc) -> None:
             return None
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
             _fail(f"{w}.{k}", f"must be an integer in [{lo}, {hi}]"
-                              + (" or null" if null else "") + f", got {_short(v)}")
+                              + (" or null" if null else "") + f", got {short_repr(v)}")
         return v
 
     def opt(k, lo, hi):
@@ -599,7 +611,7 @@ def _validate_margins(doc) -> None:
         return v
 
     if m["delay_samples"] != d0 or isinstance(m["delay_samples"], bool):
-        _fail(f"{w}.delay_samples", f"{_short(m['delay_samples'])} differs from the file's {d0}")
+        _fail(f"{w}.delay_samples", f"{short_repr(m['delay_samples'])} differs from the file's {d0}")
     top = d0 + MARGIN_MAX_DELAY
     D = whole("max_delay_samples", d0, top)
     nf = whole("max_delay_samples_fail", d0, top)
@@ -742,35 +754,26 @@ def _same(got, ref, where: str) -> None:
     if isinstance(ref, list):
         if not isinstance(got, list) or len(got) != len(ref):
             _fail(at, "does not match the gains (recomputed list differs in length)")
-        scale = max((abs(v) for v in ref if _isnum(v)), default=0.0)
+        scale = max((abs(v) for v in ref if is_number(v)), default=0.0)
         for i, (a, b) in enumerate(zip(got, ref)):
-            if _isnum(b) and _isnum(a) and abs(a - b) <= 1e-9 * scale:
+            if is_number(b) and is_number(a) and abs(a - b) <= 1e-9 * scale:
                 continue
             _same(a, b, f"{at}[{i}]")
         return
-    if _isnum(ref) and _isnum(got):
+    if is_number(ref) and is_number(got):
         if abs(got - ref) <= 1e-7 * max(abs(got), abs(ref)) or got == ref:
             return
     elif type(got) is type(ref) and got == ref:
         return
-    _fail(at, f"{_short(got)} in the file, {_short(ref)} recomputed from its gains, plant and "
+    _fail(at, f"{short_repr(got)} in the file, {short_repr(ref)} recomputed from its gains, plant and "
               "settings (the file was edited or is corrupt)")
-
-
-def _isnum(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _short(v) -> str:
-    r = repr(v)
-    return r if len(r) <= 80 else r[:77] + "..."
 
 
 def _unique_pairs(pairs):
     out = {}
     for k, v in pairs:
         if k in out:
-            raise GainFileError(f"duplicate key {_short(k)}")
+            raise GainFileError(f"duplicate key {short_repr(k)}")
         out[k] = v
     return out
 

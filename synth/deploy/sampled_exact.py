@@ -74,6 +74,7 @@ import math
 import numpy as np
 
 from ..model.core import Design
+from ..units import units_of
 
 PORTS = ("spring", "load")
 VERDICTS = ("passive", "not passive", "unknown")
@@ -1256,18 +1257,18 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     boxes = 0
     if verdict == "unknown":
         if required_margin >= loop.shift:
-            reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} N s/m, the "
+            reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} {units_of(design.plant.kind).damping}, the "
                            f"limit of the diagonal (inf spec <= shift): not decidable here")
             if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin):
                 verdict = "not passive"
         elif margin < required_margin:
             if _disprove(loop, w_worst * loop.h, required_margin):
                 verdict = "not passive"
-                reasons.append(f"margin {margin:.6g} < {required_margin:g} N s/m at "
+                reasons.append(f"margin {margin:.6g} < {required_margin:g} {units_of(design.plant.kind).damping} at "
                                f"{w_worst:.6g} rad/s (an input direction with a provably "
                                f"negative quadratic form there, tails included)")
             else:
-                reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} N s/m but "
+                reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} {units_of(design.plant.kind).damping} but "
                                f"no provably negative direction was found")
         elif prove and st_fixed and st_free:
             ok, boxes, bad = _prove(loop, required_margin, proof_aliases, max_boxes=max_boxes)
@@ -1558,7 +1559,8 @@ def delay_rate_margins(design: Design, sample_rate_hz: float, delay_samples: int
             break
         reasons.append(f"delay {k} samples not proved ({why})")
     if D is None and not passing:
-        reasons.append(f"numeric margin below {req:g} N s/m at the spec's own rate and delay")
+        reasons.append(f"numeric margin below {req:g} {units_of(design.plant.kind).damping} at the "
+                       "spec's own rate and delay")
     # (2) the continuous extra delay: a fraction of a sample on top of D whole samples
     extra = frac = extra_fail = None
     last = 1.0 - 2.0 ** -MARGIN_BISECTIONS

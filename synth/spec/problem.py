@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..errors import SpecError
 from .simulation import SimulationSpec
-from .validation import format_validation_error, loc_part, short_repr
+from .validation import format_validation_error, is_number, loc_part, short_repr
 from ..model.core import ARCHITECTURES, FEEDFORWARDS, Plant, Structure
 
 FREE_PARAMS = ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp")
@@ -167,8 +167,8 @@ class ControllerSpec(_Strict):
         if isinstance(v, (list, tuple)):
             if len(v) != 2:
                 raise ValueError("a range must be [lo, hi] with two numbers")
-            lo, hi = (_finite(float(_number(e))) if _isnum(e) else _bad(e) for e in v)
-        elif _isnum(v):
+            lo, hi = (_finite(float(_number(e))) if is_number(e) else _bad(e) for e in v)
+        elif is_number(v):
             lo = hi = _finite(float(_number(v)))
         else:
             raise ValueError(f"must be a number or [lo, hi], got {type(v).__name__} {short_repr(v)}")
@@ -222,10 +222,6 @@ def _supported(v: float) -> float:
         raise ValueError(f"is outside the supported range {supported_range_text()} "
                          "(check the units)")
     return v
-
-
-def _isnum(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _bad(e):

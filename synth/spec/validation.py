@@ -14,6 +14,11 @@ import typing
 from pydantic import BaseModel, ValidationError
 
 
+def is_number(v) -> bool:
+    """An int or float that is not a bool."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def short_repr(v) -> str:
     """``repr(v)``, cut to 60 characters (an error message stays one line)."""
     r = repr(v)

@@ -53,6 +53,7 @@ from ..certification.infeasibility import InfeasibilityProof, prove_infeasible
 from ..model.core import Design, Gains, Plant, PortModel, Structure, coefficient_forms
 from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
 from . import interrupts
+from ..units import units_of
 
 STATUSES = ("certified", "infeasible", "failed")
 
@@ -504,7 +505,8 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
             # the exact sampled-data certificate, for the winner only (a proof costs seconds)
             got = exact_backoff(prob, design, discrete[1])
             if got is None:
-                why.append(f"no K_imp in [{discrete[1]:.6g}, {design.gains.K_imp:.6g}] N/m was "
+                why.append(f"no K_imp in [{discrete[1]:.6g}, {design.gains.K_imp:.6g}] "
+                           f"{units_of(prob.plant.kind).stiffness} was "
                            f"proved passive by the exact sampled-data certificate at "
                            f"{prob.discrete[0]:g} Hz")
                 continue
@@ -557,7 +559,7 @@ def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
         got = _discrete_backoff(prob, design, lo)
         if got is None:
             why.append(f"the sampled-data condition at {prob.discrete[0]:g} Hz needs K_imp below "
-                       f"the continuous passive interval [{lo:.6g}, {hi:.6g}] N/m")
+                       f"the continuous passive interval [{lo:.6g}, {hi:.6g}] {units_of(prob.plant.kind).stiffness}")
             return None
         design, discrete = got
         discrete = (discrete, lo)   # the check, and the lowest K_imp the exact back-off may take
@@ -826,7 +828,8 @@ def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_m
                 proof = prove_infeasible(prob.plant, prob.structure, _box(prob), prob.port,
                                          spec.safety.margin)
             msg = (f"no design in these bounds {'is' if proof.proven else 'was found'} passive "
-                   f"at the {prob.port} port; best margin {best_margin:.4g} N s/m at "
+                   f"at the {prob.port} port; best margin {best_margin:.4g} "
+                   f"{units_of(prob.plant.kind).damping} at "
                    f"{best_w:.4g} rad/s; {proof.reason}")
         secs = time.perf_counter() - t0
         return StructureResult(prob.structure, status, None, math.nan, None, secs, prob.port,
