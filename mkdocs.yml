@@ -6,6 +6,7 @@ theme:
   name: mkdocs
 nav:
   - Getting started: index.md
+  - 'Tutorial: your own actuator': tutorial.md
   - Problem spec: spec.md
   - Command line: cli.md
   - Model and conventions: model.md
