@@ -499,7 +499,7 @@ def _validate(doc) -> dict:
         if k not in PLANT_NAMES + ("nominal", "kind"):
             _fail(f"plant.{k}", "unknown key")
     if "kind" in p and p["kind"] != "rotary":   # written only for a rotary SEA
-        _fail("plant.kind", f"must be 'rotary' (a linear SEA has no kind key), got {short_repr(p['kind'])}")
+        _fail("plant.kind", f"must be 'rotary' (a linear SEA has no kind key), got {_short(p['kind'])}")
     for n in PLANT_NAMES:
         p[n] = _num(p[n], f"plant.{n}", positive=True, ranged=True)
     nom = _map(p["nominal"], "plant.nominal", ("J_m", "B_m"))
@@ -529,7 +529,7 @@ def _validate(doc) -> dict:
     ds = di["delay_samples"]
     if isinstance(ds, bool) or not isinstance(ds, int) or not 0 <= ds <= MAX_DELAY_SAMPLES:
         _fail("discrete.delay_samples", f"must be an integer in [0, {MAX_DELAY_SAMPLES}] "
-                                        f"(as the spec's export.delay_samples), got {short_repr(ds)}")
+                                        f"(as the spec's export.delay_samples), got {_short(ds)}")
     _str(di["method"], "discrete.method")
     if di["prewarp_hz"] is not None:
         di["prewarp_hz"] = _num(di["prewarp_hz"], "discrete.prewarp_hz", positive=True,
@@ -586,11 +586,11 @@ def _validate_margins(doc) -> None:
     fs, d0 = doc["discrete"]["sample_rate_hz"], doc["discrete"]["delay_samples"]
     req = doc["certificates"]["continuous"]["load"]["required_margin"]
     if m["port"] != "load":
-        _fail(f"{w}.port", f"must be 'load', got {short_repr(m['port'])}")
+        _fail(f"{w}.port", f"must be 'load', got {_short(m['port'])}")
     for k, ref in (("sample_rate_hz", fs), ("required_margin", req)):
         v = _num(m[k], f"{w}.{k}")
         if v != ref:
-            _fail(f"{w}.{k}", f"{short_repr(v)} differs from the file's {ref!r}")
+            _fail(f"{w}.{k}", f"{_short(v)} differs from the file's {ref!r}")
         m[k] = v
 
     def whole(k, lo, hi, null=True):
@@ -599,7 +599,7 @@ def _validate_margins(doc) -> None:
             return None
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
             _fail(f"{w}.{k}", f"must be an integer in [{lo}, {hi}]"
-                              + (" or null" if null else "") + f", got {short_repr(v)}")
+                              + (" or null" if null else "") + f", got {_short(v)}")
         return v
 
     def opt(k, lo, hi):
@@ -611,7 +611,7 @@ def _validate_margins(doc) -> None:
         return v
 
     if m["delay_samples"] != d0 or isinstance(m["delay_samples"], bool):
-        _fail(f"{w}.delay_samples", f"{short_repr(m['delay_samples'])} differs from the file's {d0}")
+        _fail(f"{w}.delay_samples", f"{_short(m['delay_samples'])} differs from the file's {d0}")
     top = d0 + MARGIN_MAX_DELAY
     D = whole("max_delay_samples", d0, top)
     nf = whole("max_delay_samples_fail", d0, top)
@@ -765,15 +765,20 @@ def _same(got, ref, where: str) -> None:
             return
     elif type(got) is type(ref) and got == ref:
         return
-    _fail(at, f"{short_repr(got)} in the file, {short_repr(ref)} recomputed from its gains, plant and "
+    _fail(at, f"{_short(got)} in the file, {_short(ref)} recomputed from its gains, plant and "
               "settings (the file was edited or is corrupt)")
+
+
+def _short(v) -> str:
+    """A value in a gain-file message: :func:`synth.spec.validation.short_repr`, 80 characters."""
+    return short_repr(v, 80)
 
 
 def _unique_pairs(pairs):
     out = {}
     for k, v in pairs:
         if k in out:
-            raise GainFileError(f"duplicate key {short_repr(k)}")
+            raise GainFileError(f"duplicate key {_short(k)}")
         out[k] = v
     return out
 

@@ -19,10 +19,10 @@ def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def short_repr(v) -> str:
-    """``repr(v)``, cut to 60 characters (an error message stays one line)."""
+def short_repr(v, limit: int = 60) -> str:
+    """``repr(v)``, cut to ``limit`` characters (an error message stays one line)."""
     r = repr(v)
-    return r if len(r) <= 60 else r[:57] + "..."
+    return r if len(r) <= limit else r[:limit - 3] + "..."
 
 
 def loc_part(p) -> str:
