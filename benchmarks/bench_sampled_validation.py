@@ -1,7 +1,7 @@
 """Benchmark: the exact sampled-data certificate against simulation, near its boundary.
 
     python benchmarks/bench_sampled_validation.py [--per-plant 3] [--seed 5]
-        [--eps 0.001 0.01] [--out benchmarks/results/sampled_validation.json]
+        [--eps 1e-5 1e-4 1e-3 1e-2] [--out benchmarks/results/sampled_validation.json]
 
 Issue 11, item 5.  For each plant (the paper's RFSEA of problems/rfsea_icra2020.yaml at its
 1 kHz / 1 sample of delay, and two illustrative plants of other scales, below) and
@@ -91,7 +91,7 @@ def ok_at(d, fs, delay):
     return m >= 0, m, w
 
 
-def boundary(d0, fs, delay, rel=1e-6):
+def boundary(d0, fs, delay, rel=1e-7):
     """Largest K_imp (bisection, relative ``rel``) with ``ok_at``, above a passive grid
     point; None if no grid point is passive or all are.  Also says which test failed
     just above it ('margin' or 'stability')."""
@@ -186,11 +186,85 @@ def run_design(d, fs, delay, args, rng):
             "sims": sims, "energy_out": any(s["energy_out"] for s in sims)}
 
 
+def summarise(rows, plants, eps_list):
+    """FP/FN counts per plant and eps, with the range of exact margins on each side."""
+    out = []
+    for name in plants:
+        for eps in eps_list:
+            sel = [r for r in rows if r["plant"] == name and r["eps"] == eps]
+            passive = [r for r in sel if r["verdict"] == "passive"]
+            notp = [r for r in sel if r["verdict"] == "not passive"]
+            fns = [r for r in notp if not r["energy_out"]]
+
+            def span(side):
+                m = [r["exact_margin"] for r in sel if r["side"] == side]
+                return [min(m), max(m)] if m else None
+
+            out.append({
+                "plant": name, "eps": eps, "designs": len(sel),
+                "margin_inside": span("inside"), "margin_past": span("past"),
+                "proved_passive": len(passive),
+                "fp": sum(r["energy_out"] for r in passive),
+                "proved_not_passive": len(notp),
+                "energy_out_found": sum(r["energy_out"] for r in notp),
+                "fn": len(fns),
+                # FN whose worst input (the alias section at the theta a run resolves) has
+                # a nonnegative predicted mean power: the violation is outside what the
+                # finite input can show (too low a frequency or too few aliases)
+                "fn_section_nonnegative": sum(
+                    1 for r in fns
+                    if all(s["predicted_mean_power_W"] >= 0 for s in r["sims"]
+                           if s["input"] == "worst")),
+                "unknown": sum(r["verdict"] == "unknown" for r in sel)})
+    return out
+
+
+def report(con, rows, plants, eps_list):
+    """Print the per-design and the FP/FN tables; return (summary, FP, FN)."""
+    tab = Table(title="exact sampled-data certificate vs simulation (load port, from rest)")
+    for c in ("plant", "structure", "eps", "side", "verdict", "exact margin", "single-sin.",
+              "worst input: w [rad/s], tones, pred. [W]", "min E worst [J]",
+              "min E random [J]", "tol [J]", "energy out"):
+        tab.add_column(c)
+    for r in rows:
+        sw = [s for s in r["sims"] if s["input"] == "worst"]
+        sr = [s for s in r["sims"] if s["input"] == "random"]
+        w0 = sw[0]
+        tab.add_row(r["plant"], r["structure"], f"{r['eps']:g}", r["side"], r["verdict"],
+                    f"{r['exact_margin']:.3g}", f"{r['single_sinusoid_margin']:.3g}",
+                    f"{w0['omega_0']:.4g}, {w0['tones']}, {w0['predicted_mean_power_W']:.3g}",
+                    f"{min(s['min_energy_J'] for s in sw):.3g}",
+                    f"{min(s['min_energy_J'] for s in sr):.3g}" if sr else "-",
+                    f"{max(s['tolerance_J'] for s in r['sims']):.2g}", str(r["energy_out"]))
+    con.print(tab)
+    summary = summarise(rows, plants, eps_list)
+    tab = Table(title="FP/FN (FP: proved passive, energy out; FN: proved not passive, "
+                      "no energy out found)")
+    for c in ("plant", "eps", "designs", "exact margin inside", "exact margin past",
+              "proved passive", "FP", "proved not passive", "energy out", "FN",
+              "FN, section >= 0", "unknown"):
+        tab.add_column(c)
+
+    def rng_(m):
+        return "-" if m is None else f"{m[0]:.3g} .. {m[1]:.3g}"
+
+    for s in summary:
+        tab.add_row(s["plant"], f"{s['eps']:g}", str(s["designs"]), rng_(s["margin_inside"]),
+                    rng_(s["margin_past"]), str(s["proved_passive"]), str(s["fp"]),
+                    str(s["proved_not_passive"]), str(s["energy_out_found"]), str(s["fn"]),
+                    str(s["fn_section_nonnegative"]), str(s["unknown"]))
+    con.print(tab)
+    fp = sum(s["fp"] for s in summary)
+    fn = sum(s["fn"] for s in summary)
+    con.print(f"designs {len(rows)}: FP = {fp} (must be 0), FN = {fn}")
+    return summary, fp, fn
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--per-plant", type=int, default=3)
     ap.add_argument("--seed", type=int, default=5)
-    ap.add_argument("--eps", type=float, nargs="+", default=[0.001, 0.01])
+    ap.add_argument("--eps", type=float, nargs="+", default=[1e-5, 1e-4, 1e-3, 1e-2])
     ap.add_argument("--aliases", type=int, default=16, help="worst input: 2N+1 tones")
     ap.add_argument("--random-inputs", type=int, default=2)
     ap.add_argument("--duration", type=float, default=4.0, help="simulated run [s]")
@@ -199,9 +273,15 @@ def main() -> None:
     ap.add_argument("--plants", nargs="+", default=list(PLANTS))
     ap.add_argument("--out", type=Path,
                     default=ROOT / "benchmarks" / "results" / "sampled_validation.json")
+    ap.add_argument("--from-json", type=Path, default=None,
+                    help="print the tables of a results file and exit (no computation)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    con = Console(width=170)
+    con = Console(width=190)
+    if args.from_json is not None:
+        doc = json.loads(args.from_json.read_text())
+        report(con, doc["rows"], list(doc["plants"]), doc["eps"])
+        return
     rng = np.random.default_rng(args.seed)
     rows = []
     for name in args.plants:
@@ -232,49 +312,10 @@ def main() -> None:
                               f"minE {min(s['min_energy_J'] for s in r['sims']):+.3e} "
                               f"out {r['energy_out']}  ({r['certificate_s']:.1f} s cert, "
                               f"{r['simulation_s']:.1f} s sim)")
-    # the table
-    tab = Table(title="exact sampled-data certificate vs simulation (load port, from rest)")
-    for c in ("plant", "structure", "boundary", "eps", "side", "verdict", "exact margin",
-              "single-sin.", "min E worst [J]", "min E random [J]", "tol [J]", "energy out"):
-        tab.add_column(c)
-    for r in rows:
-        sw = [s for s in r["sims"] if s["input"] == "worst"]
-        sr = [s for s in r["sims"] if s["input"] == "random"]
-        tab.add_row(r["plant"], r["structure"], r["boundary_kind"], f"{r['eps']:g}", r["side"],
-                    r["verdict"], f"{r['exact_margin']:.3g}",
-                    f"{r['single_sinusoid_margin']:.3g}",
-                    f"{min(s['min_energy_J'] for s in sw):.3g}",
-                    f"{min(s['min_energy_J'] for s in sr):.3g}" if sr else "-",
-                    f"{max(s['tolerance_J'] for s in r['sims']):.2g}", str(r["energy_out"]))
-    con.print(tab)
-    summary = []
-    for name in args.plants:
-        for eps in args.eps:
-            sel = [r for r in rows if r["plant"] == name and r["eps"] == eps]
-            passive = [r for r in sel if r["verdict"] == "passive"]
-            notp = [r for r in sel if r["verdict"] == "not passive"]
-            summary.append({
-                "plant": name, "eps": eps, "designs": len(sel),
-                "proved_passive": len(passive),
-                "fp": sum(r["energy_out"] for r in passive),
-                "proved_not_passive": len(notp),
-                "fn": sum(not r["energy_out"] for r in notp),
-                "unknown": sum(r["verdict"] == "unknown" for r in sel)})
-    tab = Table(title="FP/FN (FP: proved passive, energy out; FN: proved not passive, "
-                      "no energy out found)")
-    for c in ("plant", "eps", "designs", "proved passive", "FP", "proved not passive", "FN",
-              "unknown"):
-        tab.add_column(c)
-    for s in summary:
-        tab.add_row(s["plant"], f"{s['eps']:g}", str(s["designs"]), str(s["proved_passive"]),
-                    str(s["fp"]), str(s["proved_not_passive"]), str(s["fn"]), str(s["unknown"]))
-    con.print(tab)
-    fp = sum(s["fp"] for s in summary)
-    fn = sum(s["fn"] for s in summary)
-    con.print(f"designs {len(rows)}: FP = {fp} (must be 0), FN = {fn}")
+    summary, fp, fn = report(con, rows, args.plants, args.eps)
     doc = {"command": "python benchmarks/bench_sampled_validation.py " + " ".join(
                f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
-               for k, v in vars(args).items() if k not in ("out", "plants")),
+               for k, v in vars(args).items() if k not in ("out", "plants", "from_json")),
            "plants": {k: PLANTS[k] for k in args.plants}, "structures": STRUCTURES,
            "tolerance_rel": TOLERANCE_REL, "duration_s": args.duration,
            "aliases": args.aliases, "seed": args.seed, "eps": args.eps,
