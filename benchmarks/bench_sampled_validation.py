@@ -14,19 +14,27 @@ for each eps in ``--eps`` two designs, K_imp = K_b (1 - eps) ("inside") and K_b 
 the deployed runtime controller (``controller_from_design``) against the exact continuous
 plant at the load port, from rest, energy in closed form (``synth.sim.port_energy``).
 
-Inputs (unit-norm alias vectors, [m/s]):
+Inputs (unit-norm alias vectors [m/s], the global phase chosen so that theta_l = int v
+has no constant part, ``no_offset``):
 
 * ``worst``: the eigenvector of lambda_min of the Hermitian part of the (2N+1)-alias section
-  of the lifted operator (``truncated_operator``) at the certificate's worst frequency
-  (N = ``--aliases``): tones w, w - w_s, w + w_s, ... (w_s - w is the alias n = -1 with
-  the opposite sign);
+  of the lifted operator (``truncated_operator``) at the theta, among the certificate's
+  worst frequency and a 40-point log grid, where the N = ``--aliases`` section is lowest,
+  with theta >= 16 pi / ``--max-duration`` (8 periods in the longest run); N raised x4,
+  x12 while the section is not negative.  Tones w + n w_s, |n| <= N (w_s - w is the alias
+  n = -1 with the opposite sign);
 * ``random``: ``--random-inputs`` multi-sines on the aliases |n| <= 2 of a random w in
-  (0, w_s/2), random complex Gaussian amplitudes (random phases), normalised.
+  (0.02, 0.48) w_s, complex Gaussian amplitudes (random phases).
+
+Each run lasts ``--duration`` s (at least 8 periods of theta); an input whose predicted
+mean power is negative but showed no energy out is run again 4x longer, up to
+``--max-duration``; if still none, ``extrapolated_energy_out_s`` is when the cycle minima
+of E, falling at the predicted rate, would reach 0.
 
 Verdicts: FP = proved passive but ``min_t E(t) < -tolerance`` under some input
 (must be 0); FN = proved not passive but no input gave net energy out (expected near the
-boundary: the finite section and the finite run resolve only margins below a few 1e-3 of
-B_l, see docs/sampled-data.md).  Prints the table and writes the JSON document.
+boundary, docs/sampled-data.md explains them).  ``--from-json FILE`` re-prints the tables
+of a results file (and recomputes its summary from its rows).  Prints the tables and writes the JSON document.
 """
 from __future__ import annotations
 
@@ -123,8 +131,8 @@ def section(d, fs, delay, omega, n_alias):
 
 
 def worst_input(d, fs, delay, omega_cert, n_alias, duration):
-    """The worst alias input a run of ``duration`` can show: theta searched over the
-    certificate's worst frequency and a log grid, both at least 8 periods per run
+    """The worst alias input a run of at most ``duration`` can show: theta searched over
+    the certificate's worst frequency and a log grid, both at least 8 periods per run
     (theta >= 16 pi / duration), with the (2N+1)-alias section; at the best theta, N is
     raised (x4, x12) until the section is negative (its lambda_min falls to the exact
     margin like 1/N).  Returns (tones, V, predicted mean power [W], N)."""
@@ -138,7 +146,17 @@ def worst_input(d, fs, delay, omega_cert, n_alias, duration):
         pred, om, V = section(d, fs, delay, best, n)
         if pred < 0:
             break
-    return om, V, pred, n
+    return om, no_offset(om, V), pred, n
+
+
+def no_offset(om, V):
+    """V times the unit phase that makes theta_l = int_0^t v have no constant part
+    (``Re sum V_k/(j w_k) = 0``): a run from rest then starts at the centre of the
+    rendered spring's swing instead of off it (the mean power, a quadratic form, is
+    unchanged).  Otherwise the stored energy K_imp theta_l^2/2 never returns to 0 and
+    hides a small net loss for minutes."""
+    S = np.sum(V / (1j * om))
+    return V if abs(S) == 0 else V * np.exp(1j * (0.5 * math.pi - np.angle(S)))
 
 
 def random_input(rng, fs):
@@ -146,7 +164,7 @@ def random_input(rng, fs):
     w = rng.uniform(0.02, 0.48) * ws
     n = np.arange(-2, 3)
     V = rng.normal(size=5) + 1j * rng.normal(size=5)
-    return w + n * ws, V / np.linalg.norm(V)
+    return w + n * ws, no_offset(w + n * ws, V / np.linalg.norm(V))
 
 
 def run_design(d, fs, delay, args, rng):
@@ -156,7 +174,7 @@ def run_design(d, fs, delay, args, rng):
     single = discrete_check(d, fs, delay, warn=False)["load"].margin
     inputs = []
     w = cert.worst_omega
-    om, V, pred, n_sec = worst_input(d, fs, delay, w, args.aliases, args.duration)
+    om, V, pred, n_sec = worst_input(d, fs, delay, w, args.aliases, args.max_duration)
     inputs.append(("worst", om, V, pred))
     for _ in range(args.random_inputs):
         om2, V2 = random_input(rng, fs)
@@ -164,17 +182,24 @@ def run_design(d, fs, delay, args, rng):
     sims = []
     t0 = time.perf_counter()
     for kind, om, V, pred in inputs:
-        T = args.duration
+        theta = abs(float(om[len(om) // 2]))
+        T = min(max(args.duration, 16 * math.pi / theta), args.max_duration)   # >= 8 periods
         r = port_energy(d, fs, delay, om, V, T, window_s=0.25 * T)
         # a negative predicted mean power outlasts the start-up energy only after a while
         while not r.energy_out and pred < 0 and T < args.max_duration:
             T = min(4 * T, args.max_duration)
             r = port_energy(d, fs, delay, om, V, T, window_s=0.25 * T)
+        t_out = math.nan
+        if not r.energy_out and pred < 0:
+            # the cycle minima of E fall at the predicted rate: time at which they reach 0
+            tail = r.energy[-max(2, len(r.energy) // 10):]
+            t_out = T + float(tail.min()) / -pred
         sims.append({"input": kind, "tones": len(om),
                      "section_aliases": n_sec if kind == "worst" else None, "omega_0": float(om[len(om) // 2]),
                      "predicted_mean_power_W": pred, "mean_power_last_W": r.mean_power_last,
                      "min_energy_J": r.min_energy, "t_min_s": r.t_min,
                      "tolerance_J": r.tolerance, "duration_s": T,
+                     "extrapolated_energy_out_s": t_out,
                      "energy_out": r.energy_out})
     t_sim = time.perf_counter() - t0
     return {"verdict": cert.verdict, "numeric_verdict": cert.numeric_verdict,
@@ -215,6 +240,15 @@ def summarise(rows, plants, eps_list):
                     1 for r in fns
                     if all(s["predicted_mean_power_W"] >= 0 for s in r["sims"]
                            if s["input"] == "worst")),
+                # FN whose worst input has a negative predicted mean power: the run was too
+                # short for the loss to outlast the start-up energy (extrapolated time)
+                "fn_run_too_short": sum(
+                    1 for r in fns
+                    if any(s["predicted_mean_power_W"] < 0 for s in r["sims"]
+                           if s["input"] == "worst")),
+                "fn_extrapolated_energy_out_s": [
+                    s.get("extrapolated_energy_out_s", math.nan) for r in fns for s in r["sims"]
+                    if s["input"] == "worst" and s["predicted_mean_power_W"] < 0],
                 "unknown": sum(r["verdict"] == "unknown" for r in sel)})
     return out
 
@@ -242,7 +276,7 @@ def report(con, rows, plants, eps_list):
                       "no energy out found)")
     for c in ("plant", "eps", "designs", "exact margin inside", "exact margin past",
               "proved passive", "FP", "proved not passive", "energy out", "FN",
-              "FN, section >= 0", "unknown"):
+              "FN, section >= 0", "FN, run too short (t_out [s])", "unknown"):
         tab.add_column(c)
 
     def rng_(m):
@@ -252,7 +286,11 @@ def report(con, rows, plants, eps_list):
         tab.add_row(s["plant"], f"{s['eps']:g}", str(s["designs"]), rng_(s["margin_inside"]),
                     rng_(s["margin_past"]), str(s["proved_passive"]), str(s["fp"]),
                     str(s["proved_not_passive"]), str(s["energy_out_found"]), str(s["fn"]),
-                    str(s["fn_section_nonnegative"]), str(s["unknown"]))
+                    str(s["fn_section_nonnegative"]),
+                    f"{s['fn_run_too_short']}" + (
+                        " (" + ", ".join(f"{t:.3g}" for t in s["fn_extrapolated_energy_out_s"])
+                        + ")" if s["fn_run_too_short"] else ""),
+                    str(s["unknown"]))
     con.print(tab)
     fp = sum(s["fp"] for s in summary)
     fn = sum(s["fn"] for s in summary)
@@ -268,7 +306,7 @@ def main() -> None:
     ap.add_argument("--aliases", type=int, default=16, help="worst input: 2N+1 tones")
     ap.add_argument("--random-inputs", type=int, default=2)
     ap.add_argument("--duration", type=float, default=4.0, help="simulated run [s]")
-    ap.add_argument("--max-duration", type=float, default=32.0,
+    ap.add_argument("--max-duration", type=float, default=128.0,
                     help="longest run [s] for an input of negative predicted power")
     ap.add_argument("--plants", nargs="+", default=list(PLANTS))
     ap.add_argument("--out", type=Path,
@@ -280,7 +318,9 @@ def main() -> None:
     con = Console(width=190)
     if args.from_json is not None:
         doc = json.loads(args.from_json.read_text())
-        report(con, doc["rows"], list(doc["plants"]), doc["eps"])
+        doc["summary"], doc["fp"], doc["fn"] = report(con, doc["rows"], list(doc["plants"]),
+                                                      doc["eps"])
+        args.from_json.write_text(json.dumps(doc, indent=1))   # the summary, from the rows
         return
     rng = np.random.default_rng(args.seed)
     rows = []
