@@ -12,7 +12,9 @@ independent of the certificate's lifted-operator algebra in :mod:`synth.deploy.s
 * at least as strict as the single-sinusoid check: the exact margin at its worst frequency
   is at most the single-sinusoid load-port margin there (``e_0`` is one direction), and a
   proved "passive" implies the single-sinusoid check passes;
-* the simulation's steady mean power equals the lifted operator's ``V^* H V / 2``.
+* the simulation's steady mean power equals the lifted operator's ``V^* H V / 2``;
+* (a fixed case) energy out is found just past the boundary, and the closed-form run agrees
+  with the quadrature run of ``simulate_port_power``.
 
 Example counts are small (the ball-arithmetic proof takes seconds);
 ``SYNTH_PROPERTY_EXAMPLES`` scales them for a soak run.
@@ -141,3 +143,27 @@ def test_simulated_mean_power_is_the_lifted_quadratic_form(case, seed):
     scale = 0.5 * float(np.abs(V) @ np.abs(M) @ np.abs(V))
     # start-up transient left: e^-40 of it; float rounding ~1e-12 of the scale
     assert abs(res.mean_power_last - pred) <= 1e-8 * scale, (res.mean_power_last, pred)
+
+
+def test_energy_out_just_past_the_boundary_and_agreement_with_the_quadrature_run():
+    # rfsea_1khz dobt/proposed (exact margin 0.774, proved passive in test_sampled_exact) and
+    # the same loop on a load with B_l lowered by 0.97 N s/m (exact margin about -0.2, the
+    # single-sinusoid check still passes): under the worst 17-tone alias input at 43 Hz,
+    # phased so that theta_l has no constant part, A never gives energy out, B does.
+    from tests.test_sampled_exact import KHZ, PLANT, design
+
+    fs, delay = 1000.0, 1
+    a = design("dobt/proposed", KHZ["dobt/proposed"])
+    b = replace(a, plant=replace(PLANT, B_l=PLANT.B_l - 0.97))
+    om, V, M = _section(a, fs, delay, 2 * math.pi * 43, 8)
+    V = V * np.exp(1j * (0.5 * math.pi - np.angle(np.sum(V / (1j * om)))))
+    pred = 0.5 * float(np.real(V.conj() @ (0.5 * (M + M.conj().T)) @ V))
+    ra = port_energy(a, fs, delay, om, V, 6.0, window_s=1.0)
+    rb = port_energy(b, fs, delay, om, V, 4.0)
+    assert not ra.energy_out and ra.min_energy >= 0
+    assert rb.energy_out                                  # measured -0.156 J within 4 s
+    # steady mean power: the lifted quadratic form (measured 8e-14 relative) and the
+    # Gauss-Legendre run of simulate_port_power (6e-10 relative: its quadrature)
+    assert abs(ra.mean_power_last - pred) <= 1e-9 * abs(pred)
+    q = se.simulate_port_power(a, fs, delay, om, V, nodes=48)
+    assert abs(ra.mean_power_last - q) <= 1e-7 * abs(pred)
