@@ -68,3 +68,22 @@ def test_results_have_short_reprs_and_html_tables():
     h = r._repr_html_()
     assert h.count("<tr>") == 3   # header + the two continuous verdicts (no rate)
     assert ("every verdict passive" in repr(r)) == (r.spring.passive and r.load.passive)
+
+
+def test_synthesis_status_and_ipopt_status_are_kept():
+    from synth.spec.problem import load_spec
+    from synth.synthesis.synthesize import synthesize
+    from tests.fixtures import PAPER_SPEC
+
+    ps = load_spec(PAPER_SPEC)
+    ps = ps.model_copy(update={
+        "controller": ps.controller.model_copy(update={"architecture": ("none",),
+                                                      "feedforward": ("zero",)}),
+        "solver": ps.solver.model_copy(update={"starts": 2})})
+    (r,) = synthesize(ps).results
+    assert isinstance(r.status, SynthesisStatus)
+    d = r.to_dict()
+    assert d["status"] == str(r.status) and d["solver_status"] == r.solver_status
+    assert r.solver is from_ipopt(r.solver_status)
+    if r.status is SynthesisStatus.CERTIFIED:   # a certified design came from a solve IPOPT finished
+        assert r.solver in (SolverStatus.OPTIMAL, SolverStatus.INACCURATE)

@@ -53,9 +53,10 @@ from ..certification.infeasibility import InfeasibilityProof, prove_infeasible
 from ..model.core import Design, Gains, Plant, PortModel, Structure, coefficient_forms
 from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
 from . import interrupts
+from ..status import SolverStatus, SynthesisStatus, from_ipopt
 from ..units import units_of
 
-STATUSES = ("certified", "infeasible", "failed")
+STATUSES = tuple(SynthesisStatus)
 
 
 # --------------------------------------------------------------------------- scaling
@@ -115,7 +116,7 @@ class Scaling:
 @dataclass(frozen=True)
 class StructureResult:
     structure: Structure
-    status: str                      # certified | infeasible | failed
+    status: SynthesisStatus          # certified | infeasible | failed
     design: Optional[Design]
     rendered_stiffness: float        # [N/m]
     certificate: Optional[Certificate]
@@ -137,6 +138,8 @@ class StructureResult:
     #: the exact sampled-data certificate of the port at the spec's rate and delay
     #: (synth.deploy.sampled_exact.SampledCertificate, proved), when enforced
     sampled: Optional[object] = None
+    #: IPOPT's return status of the last solve (the winner's refinement), as IPOPT says it
+    solver_status: str = ""
     #: delay and rate margins of the winner (synth.deploy.sampled_exact.DelayRateMargins,
     #: every value proved) when asked for (``synthesize(..., margins=True)``)
     margins: Optional[object] = None
@@ -144,6 +147,12 @@ class StructureResult:
     @property
     def rendered_ratio(self) -> float:
         return self.rendered_stiffness / self.design.plant.K if self.design else math.nan
+
+    @property
+    def solver(self) -> SolverStatus | None:
+        """:attr:`solver_status` translated (:func:`synth.status.from_ipopt`); None when no
+        solve ran (fixed K_imp, or the setup failed)."""
+        return from_ipopt(self.solver_status) if self.solver_status else None
 
     @property
     def k_imp_ratio(self) -> float:
@@ -163,7 +172,9 @@ class StructureResult:
         return {
             "architecture": self.structure.architecture,
             "feedforward": self.structure.feedforward,
-            "status": self.status,
+            "status": str(self.status),
+            "solver_status": self.solver_status or None,
+            "solver": None if self.solver is None else str(self.solver),
             "gains": gains,
             "rendered_stiffness": self.rendered_stiffness if self.design else None,
             "rendered_ratio": self.rendered_ratio if self.design else None,
@@ -238,6 +249,8 @@ class Problem:
     discrete: tuple | None = None          # (sample_rate_hz, delay_samples) when enforced
     discrete_omega: tuple = ()             # grid of the sampled-data constraints [rad/s]
     discrete_rebuilds: int = 0
+    #: IPOPT's return status of each solve, in order (the last: the winner's refinement)
+    solver_statuses: list = field(default_factory=list)
 
     def params(self, z) -> dict:
         vals = dict(self.fixed)
@@ -315,6 +328,7 @@ class Problem:
         interrupts.raise_if_interrupted()  # CasADi turns SIGINT inside IPOPT into a solver status
         st = solver.stats()
         zs = np.clip(np.array(sol["x"]).ravel(), zl, zu)
+        self.solver_statuses.append(str(st.get("return_status", "")))
         return float(sol["f"]), zs, st.get("return_status", ""), bool(st.get("success", False))
 
 
@@ -820,10 +834,11 @@ def _box(prob: Problem) -> dict:
 
 def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_margin, best_w,
             proof: InfeasibilityProof | None = None):
+    last = prob.solver_statuses[-1] if getattr(prob, "solver_statuses", None) else ""
     if best is None:
-        status = "infeasible" if (proof is not None and proof.proven) or (
-            math.isfinite(best_margin) and best_margin < spec.safety.margin) else "failed"
-        if status == "infeasible":
+        status = SynthesisStatus.INFEASIBLE if (proof is not None and proof.proven) or (
+            math.isfinite(best_margin) and best_margin < spec.safety.margin) else SynthesisStatus.FAILED
+        if status is SynthesisStatus.INFEASIBLE:
             if proof is None:
                 proof = prove_infeasible(prob.plant, prob.structure, _box(prob), prob.port,
                                          spec.safety.margin)
@@ -835,12 +850,14 @@ def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_m
         return StructureResult(prob.structure, status, None, math.nan, None, secs, prob.port,
                                prob.objective, starts, agreed, points_added, adj, msg,
                                best_margin, best_w,
-                               infeasibility=proof if status == "infeasible" else None)
+                               infeasibility=proof if status is SynthesisStatus.INFEASIBLE else None,
+                               solver_status=last)
     secs = time.perf_counter() - t0
     design, cert = best
     pm = PortModel.from_design(design)
-    return StructureResult(prob.structure, "certified", design, pm.rendered_stiffness, cert, secs,
-                           prob.port, prob.objective, starts, agreed, points_added, adj, msg)
+    return StructureResult(prob.structure, SynthesisStatus.CERTIFIED, design, pm.rendered_stiffness,
+                           cert, secs, prob.port, prob.objective, starts, agreed, points_added, adj,
+                           msg, solver_status=last)
 
 
 def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None = None,
