@@ -77,3 +77,11 @@ def test_cli_reference_matches_the_commands():
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "cli_reference.py"), "--check"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_develop_page_maps_every_module():
+    """docs/develop.md has a row for every module of synth/ (issue: one house for the physics)."""
+    text = (ROOT / "docs" / "develop.md").read_text()
+    missing = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "synth").rglob("*.py"))
+               if p.name != "__init__.py" and f"`{p.relative_to(ROOT)}`" not in text]
+    assert not missing, f"docs/develop.md does not map: {missing}"
