@@ -33,8 +33,11 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
     except SynthError as e:
         fail(str(e))
 
+    # Piped or logged (stderr not a terminal) the bars are transient, so that an error is
+    # the one line on stderr; on a terminal they stay, and an error comes after them.
+    failure = None
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=err, transient=False) as prog:
+                  TimeElapsedColumn(), console=err, transient=not err.is_terminal) as prog:
         tasks = {}
 
         def progress(stage, done, total):
@@ -47,7 +50,9 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
                 r = run(spec, out_dir, quick=quick, progress=progress,
                         use_synthesis=False if no_synthesis else None, force=force)
         except SynthError as e:
-            fail(str(e))
+            failure = str(e)
+    if failure is not None:
+        fail(failure)
     t = Table(title=f"Table stiff_results (max normalised stiffness), {'quick' if quick else 'full'} run")
     for col in ("structure", "port", "K_imp/K", "rendered/K", "paper", "ours/paper (K_imp)", "method"):
         t.add_column(col, justify="right")
