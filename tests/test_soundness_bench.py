@@ -75,3 +75,30 @@ def test_short_run_has_no_false_passive_and_counts_add_up(bench):
     assert 0 < s["synth_passive"] < 20
     assert {r["side"] for r in rows} == {"inside", "outside"}
     assert all(r["reference"]["degree"] in (2, 4, 6) for r in rows)   # docs/model.md
+
+
+def test_sampled_margin_sees_the_dc_damping():
+    """Found by ``bench_soundness.py --sampled`` (seed 1, design 10): a DOBm loop with a
+    3.4 Hz Q on a 52 kg load, at 1405 Hz.  Its load-port margin is lowest as theta -> 0 (the
+    DC damping): the brute-force 17-alias section (an upper bound of the exact margin) gives
+    lambda_min = -40.67 N s/m at 0.01 rad/s and the numeric lifted margin -87.5 N s/m at
+    theta h = 1e-12, while numeric_margin's grid, which began at theta h = 1e-5, reported
+    +0.034 (and a numeric verdict "passive"; the proof failed, so the verdict was "unknown").
+    """
+    from synth.deploy import sampled_exact as se
+    from synth.model.core import Design, Gains, Plant, Structure
+
+    d = Design(Plant(J_m=2.4498680539947405e-07, B_m=0.0008114386668128333,
+                     J_l=52.019365905343314, B_l=725.5582539984974, K=5467.316992828797,
+                     N=0.00012105198147444412),
+               Structure("dobm", "zero"),
+               Gains(K_p=0.41621606903611463, K_d=0.10107920222328502,
+                     f_dob_hz=3.408321568117623, K_imp=5469.975142901854, B_imp=0.0,
+                     q_damping=0.6111240219815863))
+    fs, delay = 1404.9302488832948, 0
+    bf, _ = se.brute_force_margin(d, fs, delay, 8, omega=[0.01])
+    assert bf < -40
+    m, w = se.numeric_margin(d, fs, delay)
+    assert m <= bf and w < 0.01
+    cert = se.sampled_certificate(d, fs, delay, "load")
+    assert cert.numeric_verdict == "not passive" and cert.verdict != "passive"

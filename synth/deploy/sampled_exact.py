@@ -455,11 +455,18 @@ class _NumericLifted:
         return np.where(top, top_v, lo)
 
 
+# theta h below the main grid, down to 1e-12: the margin near theta -> 0 is the DC damping
+# of the loop, which can be the minimum (a slow DOB on a heavy load: -87.5 N s/m at
+# theta h = 1e-12 while the main grid, from 1e-5, saw +0.034; benchmarks/bench_soundness.py
+# --sampled found it, tests/test_soundness_bench.py keeps it)
+LOW_PHI = np.geomspace(1e-12, 1e-5, 8, endpoint=False)
+
+
 def _phi_grid(points: int) -> np.ndarray:
-    """phi = theta h on (0, pi]: geometric near 0 and linear above."""
+    """phi = theta h on (0, pi]: ``LOW_PHI``, then geometric from 1e-5, linear above."""
     lin = np.linspace(0.0, math.pi, points // 2 + 1)[1:]
     geo = np.geomspace(1e-5, lin[0], points - len(lin), endpoint=False)
-    return np.concatenate([geo, lin])
+    return np.concatenate([LOW_PHI, geo, lin])
 
 
 def numeric_margin(design: Design, sample_rate_hz: float, delay_samples: int, port: str = "load",
