@@ -410,6 +410,14 @@ def summarize(rows):
     return out
 
 
+def _off_side(rows):
+    """Designs put inside the interval that synth finds not passive, or outside and passive
+    (a one-point interval has no inside; an end pulled inwards by the interval's
+    confirmation step has a thin outside that is passive)."""
+    return [r for r in rows if r["kind"] != "error"
+            and (r["side"] == "inside") != r["synth"]["passive"]]
+
+
 def run(n: int, seed: int, jobs: int = 1, progress=None, checkpoint=None):
     """Designs 0..n-1 of run ``seed``; every ``progress`` designs a line on stderr and
     ``checkpoint(rows)`` (the benchmark writes its JSON then, marked partial)."""
@@ -456,6 +464,8 @@ def run_sampled_one(seed: int, index: int) -> dict:
         d = d.with_gains(B_imp=0.0)
         fs = _logu(rng, 500.0, 5000.0)
         delay = int(rng.integers(0, 3))
+        if d.gains.f_dob_hz >= 0.4 * fs:   # the Q filter is pre-warped: well below Nyquist
+            continue
         rho = max(se.sampled_stability(d, fs, delay, free=False)[1],
                   se.sampled_stability(d, fs, delay, free=True)[1])
         if not rho < 1 - 1e-6:
@@ -575,7 +585,10 @@ def _continuous(args, con, Table, doc):
 
     def checkpoint(rows):
         part = {**doc, "partial": True, "designs_done": len(rows),
-                "wall_s": time.perf_counter() - t0, "summary": summarize(rows)}
+                "wall_s": time.perf_counter() - t0, "summary": summarize(rows),
+                "disagreements": [r for r in rows if r["kind"] not in ("agree", "error")],
+                "errors": [r for r in rows if r["kind"] == "error"],
+                "off_side": _off_side(rows)}
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(part, indent=1, default=float))
 
@@ -619,7 +632,7 @@ def _continuous(args, con, Table, doc):
                                       "minima": MINIMA, "golden_iters": GOLDEN_ITERS,
                                       "tol_rel": float(TOL_REL), "ranges": RANGES,
                                       "target_reference_s": TARGET_REF_S},
-           "disagreements": bad})
+           "disagreements": bad, "off_side": _off_side(rows)})
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(doc, indent=1, default=float))
     con.print(f"wrote {args.out} ({wall:.0f} s for the continuous run)")

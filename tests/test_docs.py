@@ -64,3 +64,27 @@ def test_reproduction_page_quotes_the_benchmark():
     for fig in ("max_stiff_no_cff", "max_stiff_compare", "z-region_cff_comparison"):
         assert f"img/reproduction/{fig}.png" in text
         assert (ROOT / "docs" / "img" / "reproduction" / f"{fig}.png").exists()
+
+
+def soundness_row(s) -> str:
+    """The summary row of docs/certification.md's soundness table, from the benchmark JSON."""
+    return (f"| {s['designs']} | {s['synth_passive']} | {s['reference_passive']} | {s['agree']} "
+            f"| {s['false_passive']} | {s['safe_disagreements']} "
+            f"| {s['safe_explained_by_witness']} | {s['stability_mismatch']} "
+            f"| {s['margin_overstated']} | {s['errors']} |")
+
+
+def test_soundness_section_quotes_the_benchmark():
+    """docs/certification.md's soundness table is the committed run of bench_soundness.py,
+    and that run found no false "passive"."""
+    bench = json.loads((ROOT / "benchmarks" / "results" / "soundness.json").read_text())
+    s = bench["summary"]
+    assert s["false_passive"] == 0
+    text = (ROOT / "docs" / "certification.md").read_text()
+    assert soundness_row(s) in text
+    sampled = json.loads((ROOT / "benchmarks" / "results" / "soundness_sampled.json").read_text())
+    ss = sampled["sampled"]["summary"]
+    assert ss["false_passive"] == 0
+    assert (f"| {ss['designs']} | {ss['passive']} | {ss['not_passive']} | {ss['unknown']} "
+            f"| {ss['false_passive']} | {ss['safe_disagreements']} |") in \
+        (ROOT / "docs" / "sampled-data.md").read_text()
