@@ -7,7 +7,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from .app import app, fail, out, sigint_stops_solves
+from .app import app, err, fail, out, sigint_stops_solves
 from .progress import stage_progress
 from ..errors import SynthError
 
@@ -35,13 +35,18 @@ def reproduce(out_dir: Path = typer.Option(Path("reproduce-out"), "--out", help=
     except SynthError as e:
         fail(str(e))
 
-    with stage_progress() as progress:
+    # Piped or logged (stderr not a terminal) the bars are transient, so that an error is
+    # the one line on stderr; on a terminal they stay, and an error comes after them.
+    failure = None
+    with stage_progress(transient=not err.is_terminal) as progress:
         try:
             with sigint_stops_solves():
                 r = run(PAPER_SPEC if spec is None else spec, out_dir, quick=quick, progress=progress,
                         use_synthesis=False if no_synthesis else None, force=force)
         except SynthError as e:
-            fail(str(e))
+            failure = str(e)
+    if failure is not None:
+        fail(failure)
     t = Table(title=f"Table stiff_results (max normalised stiffness), {'quick' if quick else 'full'} run")
     for col in ("structure", "port", "K_imp/K", "rendered/K", "paper", "ours/paper (K_imp)", "method"):
         t.add_column(col, justify="right")
