@@ -1505,133 +1505,153 @@ def delay_rate_margins(design: Design, sample_rate_hz: float, delay_samples: int
     """
     if port != "load":
         raise ValueError("delay and rate margins are taken at the load port only")
-    fs, d0, req = float(sample_rate_hz), int(delay_samples), float(required_margin)
-    h = 1.0 / fs
-    shift = float(design.plant.B_l)
-    reasons = []
-    proofs = [0]
-    cache = {}
+    ms = _MarginSearch(design, float(sample_rate_hz), int(delay_samples), float(required_margin),
+                       port, max_boxes)
+    D, d_fail = ms.whole_delay()
+    extra, frac, extra_fail = ms.extra_delay(D, d_fail)
+    fmin, f_fail = ms.lowest_rate()
+    return DelayRateMargins(
+        port=port, sample_rate_hz=ms.fs, delay_samples=ms.d0, required_margin=ms.req,
+        max_delay_samples=D, max_delay_samples_fail=d_fail, extra_delay_s=extra,
+        extra_delay_fraction=frac, extra_delay_fail_s=extra_fail, min_sample_rate_hz=fmin,
+        min_sample_rate_fail_hz=f_fail, method=margins_method(), proofs=ms.proofs,
+        reasons=tuple(ms.reasons))
 
-    def numeric(f, d, rho=0.0):
+
+class _MarginSearch:
+    """The three searches of :func:`delay_rate_margins`: numeric margins (cached) to find
+    each candidate, the exact certificate to prove it (a value is kept only when proved)."""
+
+    def __init__(self, design: Design, fs: float, d0: int, req: float, port: str, max_boxes: int):
+        self.design, self.fs, self.d0, self.req = design, fs, d0, req
+        self.port, self.max_boxes = port, max_boxes
+        self.h = 1.0 / fs
+        self.targets = [req + s * float(design.plant.B_l) for s in MARGIN_SLACKS]
+        self.reasons: list[str] = []
+        self.proofs = 0
+        self._cache: dict = {}
+        self._done: set = set()                    # the points proved passive so far
+        self.last = 1.0 - 2.0 ** -MARGIN_BISECTIONS
+
+    def numeric(self, f, d, rho=0.0) -> float:
         """Numeric margin at (f, d, rho), -inf when numerically unstable or the controller
         cannot be discretised at f."""
         key = (f, d, rho)
-        if key not in cache:
+        if key not in self._cache:
             try:
-                loop = _Loop(design, f, d, port, rho)
+                loop = _Loop(self.design, f, d, self.port, rho)
                 m = (_loop_margin(loop)[0] if _numeric_pole_modulus(loop) < 1.0 - 1e-9
                      else -math.inf)
             except ValueError:
                 m = -math.inf
-            cache[key] = m
-        return cache[key]
+            self._cache[key] = m
+        return self._cache[key]
 
-    done = set()                                  # the points proved passive so far
-
-    def proved(f, d, rho=0.0):
-        if (f, d, rho) in done:
+    def proved(self, f, d, rho=0.0):
+        """(proved passive, why not) of the exact certificate at (f, d, rho)."""
+        if (f, d, rho) in self._done:
             return True, ""
-        proofs[0] += 1
+        self.proofs += 1
         try:
-            c = sampled_certificate(design, f, d, port, req, max_boxes=max_boxes,
-                                    delay_fraction=rho)
+            c = sampled_certificate(self.design, f, d, self.port, self.req,
+                                    max_boxes=self.max_boxes, delay_fraction=rho)
         except ValueError as e:
             return False, str(e)
         if c.passive:
-            done.add((f, d, rho))
+            self._done.add((f, d, rho))
         return c.passive, c.reason or c.verdict
 
-    targets = [req + s * shift for s in MARGIN_SLACKS]
-    # (1) whole samples at fs
-    d_fail = None
-    d = d0
-    while d <= d0 + MARGIN_MAX_DELAY:
-        if numeric(fs, d) < req:
-            d_fail = d
-            break
-        d += 1
-    passing = list(range(d0, d if d_fail is not None else d0 + MARGIN_MAX_DELAY + 1))
-    D, tried = None, set()
-    for t in targets:
-        cand = [k for k in passing if numeric(fs, k) >= t]
-        if not cand:
-            continue
-        k = max(cand)
-        if k in tried:
-            continue
-        tried.add(k)
-        ok, why = proved(fs, k)
-        if ok:
-            D = k
-            break
-        reasons.append(f"delay {k} samples not proved ({why})")
-    if D is None and not passing:
-        reasons.append(f"numeric margin below {req:g} {units_of(design.plant.kind).damping} at the "
-                       "spec's own rate and delay")
-    # (2) the continuous extra delay: a fraction of a sample on top of D whole samples
-    extra = frac = extra_fail = None
-    last = 1.0 - 2.0 ** -MARGIN_BISECTIONS
+    def whole_delay(self):
+        """(largest whole delay proved or None, first whole delay that fails numerically)."""
+        fs, d0, req = self.fs, self.d0, self.req
+        d_fail = None
+        d = d0
+        while d <= d0 + MARGIN_MAX_DELAY:
+            if self.numeric(fs, d) < req:
+                d_fail = d
+                break
+            d += 1
+        passing = list(range(d0, d if d_fail is not None else d0 + MARGIN_MAX_DELAY + 1))
+        tried = set()
+        for t in self.targets:
+            cand = [k for k in passing if self.numeric(fs, k) >= t]
+            if not cand or max(cand) in tried:
+                continue
+            k = max(cand)
+            tried.add(k)
+            ok, why = self.proved(fs, k)
+            if ok:
+                return k, d_fail
+            self.reasons.append(f"delay {k} samples not proved ({why})")
+        if not passing:
+            self.reasons.append(f"numeric margin below {req:g} "
+                                f"{units_of(self.design.plant.kind).damping} at the spec's own "
+                                "rate and delay")
+        return None, d_fail
 
-    def boundary(k, t):
+    def _boundary(self, k, t):
         """Largest rho in [0, 1) with numeric margin >= t at (fs, k, rho) (bisection)."""
-        if numeric(fs, k) < t:
+        fs = self.fs
+        if self.numeric(fs, k) < t:
             return None
-        if numeric(fs, k, last) >= t:
-            return last
+        if self.numeric(fs, k, self.last) >= t:
+            return self.last
         lo, hi = 0.0, 1.0
         for _ in range(MARGIN_BISECTIONS):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if numeric(fs, k, mid) >= t else (lo, mid)
+            lo, hi = (mid, hi) if self.numeric(fs, k, mid) >= t else (lo, mid)
         return lo
 
-    if d_fail is not None and d_fail > d0:        # numeric failure within the last sample
-        rf = boundary(d_fail - 1, req)
-        extra_fail = (d_fail - 1 - d0 + min(rf + 2.0 ** -MARGIN_BISECTIONS, 1.0)) * h
-    if D is not None:
+    def extra_delay(self, D, d_fail):
+        """(extra delay proved [s] or None, its fraction of a sample, numeric failure [s]):
+        a fraction of a sample on top of D whole samples."""
+        extra = frac = extra_fail = None
+        if d_fail is not None and d_fail > self.d0:   # numeric failure within the last sample
+            rf = self._boundary(d_fail - 1, self.req)
+            extra_fail = (d_fail - 1 - self.d0 + min(rf + 2.0 ** -MARGIN_BISECTIONS, 1.0)) * self.h
+        if D is None:
+            return extra, frac, extra_fail
         seen = set()
-        for t in targets:
-            rho = boundary(D, t)
+        for t in self.targets:
+            rho = self._boundary(D, t)
             if rho is None or rho in seen:
                 continue
             seen.add(rho)
-            ok, why = proved(fs, D, rho)
+            ok, why = self.proved(self.fs, D, rho)
             if ok:
-                frac, extra = rho, (D - d0 + rho) * h
-                break
-            reasons.append(f"extra delay fraction {rho:.6g} at {D} samples not proved ({why})")
-    # (3) the lowest rate at d0
-    fmin = f_fail = None
-    lo_f = fs * MARGIN_RATE_FLOOR
+                return (D - self.d0 + rho) * self.h, rho, extra_fail
+            self.reasons.append(f"extra delay fraction {rho:.6g} at {D} samples not proved ({why})")
+        return extra, frac, extra_fail
 
-    def rate_boundary(t):
+    def _rate_boundary(self, t, lo_f):
         """Lowest f in [lo_f, fs] with numeric margin >= t (bisection on log f), or None."""
-        if numeric(fs, d0) < t:
+        fs, d0 = self.fs, self.d0
+        if self.numeric(fs, d0) < t:
             return None
-        if numeric(lo_f, d0) >= t:
+        if self.numeric(lo_f, d0) >= t:
             return lo_f
         a, b = math.log(lo_f), math.log(fs)      # fails at a, passes at b
         for _ in range(MARGIN_BISECTIONS):
             mid = 0.5 * (a + b)
-            a, b = (a, mid) if numeric(math.exp(mid), d0) >= t else (mid, b)
+            a, b = (a, mid) if self.numeric(math.exp(mid), d0) >= t else (mid, b)
         return fs if b == math.log(fs) else math.exp(b)     # exp(log(fs)) may differ from fs
 
-    fb = rate_boundary(req)
-    if fb is not None and fb > lo_f:
-        f_fail = fb * math.exp(-(math.log(fs) - math.log(lo_f)) * 2.0 ** -MARGIN_BISECTIONS)
-    seen = set()
-    for t in targets:
-        f = rate_boundary(t)
-        if f is None or f in seen:
-            continue
-        seen.add(f)
-        ok, why = proved(f, d0)
-        if ok:
-            fmin = f
-            break
-        reasons.append(f"rate {f:.6g} Hz not proved ({why})")
-    return DelayRateMargins(
-        port=port, sample_rate_hz=fs, delay_samples=d0, required_margin=req,
-        max_delay_samples=D, max_delay_samples_fail=d_fail, extra_delay_s=extra,
-        extra_delay_fraction=frac, extra_delay_fail_s=extra_fail, min_sample_rate_hz=fmin,
-        min_sample_rate_fail_hz=f_fail, method=margins_method(), proofs=proofs[0],
-        reasons=tuple(reasons))
+    def lowest_rate(self):
+        """(lowest rate proved [Hz] or None, numeric failure estimate [Hz]) at d0."""
+        fs = self.fs
+        lo_f = fs * MARGIN_RATE_FLOOR
+        f_fail = None
+        fb = self._rate_boundary(self.req, lo_f)
+        if fb is not None and fb > lo_f:
+            f_fail = fb * math.exp(-(math.log(fs) - math.log(lo_f)) * 2.0 ** -MARGIN_BISECTIONS)
+        seen = set()
+        for t in self.targets:
+            f = self._rate_boundary(t, lo_f)
+            if f is None or f in seen:
+                continue
+            seen.add(f)
+            ok, why = self.proved(f, self.d0)
+            if ok:
+                return f, f_fail
+            self.reasons.append(f"rate {f:.6g} Hz not proved ({why})")
+        return None, f_fail
