@@ -51,6 +51,7 @@ import numpy as np
 
 from ..deploy.controllers import controller_from_design
 from ..model.core import Design
+from ..model.plant_ss import zoh
 
 TOLERANCE_REL = 1e-8
 
@@ -84,6 +85,59 @@ def _residue(w, ws):
     return w - ws * np.round(w / ws)
 
 
+def _tones(omegas, amplitudes):
+    """The tone frequencies and amplitudes as 1-D arrays of one length (w nonzero)."""
+    w = np.atleast_1d(np.asarray(omegas, dtype=float))
+    V = np.atleast_1d(np.asarray(amplitudes, dtype=complex))
+    if w.shape != V.shape or w.ndim != 1:
+        raise ValueError("omegas and amplitudes must be 1-D arrays of one length")
+    if np.any(w == 0):
+        raise ValueError("omegas must be nonzero (theta_l = int v)")
+    return w, V
+
+
+def _intersample(W, A, b, taus):
+    """Per tone W_i and sub-point tau_j: the spring-force row R (2-vector) and g (scalar)
+    of the exponential of the tone-augmented plant (c R_i(tau), c g_i(tau))."""
+    from scipy.linalg import expm
+
+    nt = len(W)
+    R = np.zeros((len(taus), nt, 2), dtype=complex)
+    g = np.zeros((len(taus), nt), dtype=complex)
+    nb = float(np.linalg.norm(b))      # b scaled to unit norm in Z (a smaller expm norm)
+    for i, Wi in enumerate(W):
+        Z = np.zeros((5, 5), dtype=complex)
+        Z[0:2, 2:4] = np.eye(2)
+        Z[2:4, 2:4] = A + 1j * Wi * np.eye(2)
+        Z[2:4, 4] = b / nb
+        Z[4, 4] = 1j * Wi
+        for j, tau in enumerate(taus):
+            E = expm(Z * tau)
+            R[j, i] = E[1, 2:4]
+            g[j, i] = E[1, 4] * nb
+    return R, g
+
+
+def _pair_sums(W, a, X, th, shift, taus, ws):
+    """The tone-pair terms of the energy, grouped by the residue of W_i + W_l modulo w_s:
+    (S, |S|, rho) per sub-point and residue class."""
+    Om = W[:, None] + W[None, :]
+    Q = (shift * a + X[:, 1])[:, None] * a[None, :]
+    res = _residue(th[:, None] + th[None, :], ws)
+    key = np.round(res / ws * 2**40).astype(np.int64)
+    classes, inv = np.unique(key.ravel(), return_inverse=True)
+    rho = np.array([res.ravel()[inv == c][0] for c in range(len(classes))])
+    S = np.zeros((len(taus), len(classes)), dtype=complex)
+    S_abs = np.zeros((len(taus), len(classes)))
+    for j, tau in enumerate(taus):
+        Iw = tau * np.exp(0.5j * Om * tau) * np.sinc(Om * tau / (2 * math.pi))
+        terms = (Q * Iw).ravel()
+        S[j] = np.bincount(inv, weights=terms.real, minlength=len(classes)) + \
+            1j * np.bincount(inv, weights=terms.imag, minlength=len(classes))
+        S_abs[j] = np.bincount(inv, weights=np.abs(terms), minlength=len(classes))
+    return S, S_abs, rho
+
+
 def port_energy(design: Design, sample_rate_hz: float, delay_samples: int, omegas, amplitudes,
                 duration_s: float, *, port: str = "load", substeps: int = 4,
                 window_s: float | None = None) -> PortEnergy:
@@ -114,16 +168,9 @@ def port_energy(design: Design, sample_rate_hz: float, delay_samples: int, omega
     -------
     PortEnergy
     """
-    from scipy.linalg import expm
-
     if port not in ("load", "spring"):
         raise ValueError("port must be 'load' or 'spring'")
-    w = np.atleast_1d(np.asarray(omegas, dtype=float))
-    V = np.atleast_1d(np.asarray(amplitudes, dtype=complex))
-    if w.shape != V.shape or w.ndim != 1:
-        raise ValueError("omegas and amplitudes must be 1-D arrays of one length")
-    if np.any(w == 0):
-        raise ValueError("omegas must be nonzero (theta_l = int v)")
+    w, V = _tones(omegas, amplitudes)
     p = design.plant
     h = 1.0 / float(sample_rate_hz)
     ws = 2 * math.pi * float(sample_rate_hz)
@@ -139,35 +186,8 @@ def port_energy(design: Design, sample_rate_hz: float, delay_samples: int, omega
     X = np.array([np.linalg.solve(1j * Wi * np.eye(2) - A, e) * ai for Wi, ai in zip(W, a)])
     taus = h * np.arange(1, substeps + 1) / substeps
     nt = len(W)
-    # per tone and sub-point: c R_i(tau) (2-vector) and c g_i(tau) (scalar)
-    R = np.zeros((substeps, nt, 2), dtype=complex)
-    g = np.zeros((substeps, nt), dtype=complex)
-    nb = float(np.linalg.norm(b))      # b scaled to unit norm in Z (a smaller expm norm)
-    for i, Wi in enumerate(W):
-        Z = np.zeros((5, 5), dtype=complex)
-        Z[0:2, 2:4] = np.eye(2)
-        Z[2:4, 2:4] = A + 1j * Wi * np.eye(2)
-        Z[2:4, 4] = b / nb
-        Z[4, 4] = 1j * Wi
-        for j, tau in enumerate(taus):
-            E = expm(Z * tau)
-            R[j, i] = E[1, 2:4]
-            g[j, i] = E[1, 4] * nb
-    # tone pairs, grouped by the residue of W_i + W_l
-    Om = W[:, None] + W[None, :]
-    Q = (shift * a + X[:, 1])[:, None] * a[None, :]
-    res = _residue(th[:, None] + th[None, :], ws)
-    key = np.round(res / ws * 2**40).astype(np.int64)
-    classes, inv = np.unique(key.ravel(), return_inverse=True)
-    rho = np.array([res.ravel()[inv == c][0] for c in range(len(classes))])
-    S = np.zeros((substeps, len(classes)), dtype=complex)
-    S_abs = np.zeros((substeps, len(classes)))
-    for j, tau in enumerate(taus):
-        Iw = tau * np.exp(0.5j * Om * tau) * np.sinc(Om * tau / (2 * math.pi))
-        terms = (Q * Iw).ravel()
-        S[j] = np.bincount(inv, weights=terms.real, minlength=len(classes)) + \
-            1j * np.bincount(inv, weights=terms.imag, minlength=len(classes))
-        S_abs[j] = np.bincount(inv, weights=np.abs(terms), minlength=len(classes))
+    R, g = _intersample(W, A, b, taus)
+    S, S_abs, rho = _pair_sums(W, a, X, th, shift, taus, ws)
     # per-step linear maps of the phasors: rows (sub-point, y component) and (sub-point)
     M1 = (a[None, :, None] * R).transpose(0, 2, 1).reshape(2 * substeps, nt)
     M2 = a[None, :] * g
@@ -175,8 +195,8 @@ def port_energy(design: Design, sample_rate_hz: float, delay_samples: int, omega
     theta_off = -float(np.real(np.sum(theta_a)))
     # x_p (2 rows), theta_l, v at the sample instant: one product with the phasors
     M0 = np.vstack([X.T, theta_a[None, :], a[None, :]])
-    Phi = expm(np.block([[A, b[:, None]], [np.zeros((1, 3))]]) * h)
-    Ph, Gm = Phi[:2, :2], Phi[:2, 2]
+    Ph, Gm = zoh(A, b[:, None], h)
+    Gm = Gm[:, 0]
     ctrl = controller_from_design(design, sample_rate_hz, delay_samples)
     step = ctrl.step
     queue = [0.0] * int(delay_samples)
