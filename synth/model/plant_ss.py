@@ -95,7 +95,8 @@ def zoh(A, B, T: float):
     from scipy.signal import cont2discrete
 
     A = np.atleast_2d(np.asarray(A, dtype=float))
+    vector = np.ndim(B) == 1                 # one input given as a vector: Bd is a vector too
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     n, m = B.shape
     Ad, Bd, _, _, _ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), T, method="zoh")
-    return np.ascontiguousarray(Ad), np.ascontiguousarray(Bd)
+    return np.ascontiguousarray(Ad), np.ascontiguousarray(Bd[:, 0] if vector else Bd)

@@ -195,8 +195,7 @@ def port_energy(design: Design, sample_rate_hz: float, delay_samples: int, omega
     theta_off = -float(np.real(np.sum(theta_a)))
     # x_p (2 rows), theta_l, v at the sample instant: one product with the phasors
     M0 = np.vstack([X.T, theta_a[None, :], a[None, :]])
-    Ph, Gm = zoh(A, b[:, None], h)
-    Gm = Gm[:, 0]
+    Ph, Gm = zoh(A, b, h)
     ctrl = controller_from_design(design, sample_rate_hz, delay_samples)
     step = ctrl.step
     queue = [0.0] * int(delay_samples)
