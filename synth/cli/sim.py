@@ -139,6 +139,12 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
         print(dump_json(d))
         _verdict_exit(res)
         return
+    _print_simulation(res, design, gains)
+    _verdict_exit(res)
+
+
+def _print_simulation(res, design, gains) -> None:
+    """The table of ``synth simulate`` and its passivity-observer lines."""
     v = res.verdict
     t = Table(title=f"synth simulate: {res.scenario}, {design.structure.label}, {gains.name}")
     t.add_column("quantity")
@@ -174,7 +180,6 @@ def simulate(spec: Path = typer.Argument(..., help="YAML problem spec (its simul
     else:
         out.print("  (reference or disturbance step: the actuator is a source of energy, so E < 0 "
                   "is not a passivity violation in this scenario)", markup=False)
-    _verdict_exit(res)
 
 
 def _verdict_exit(res) -> None:

@@ -64,26 +64,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     port = port or ps.safety.port
     objective = objective or ps.objective
     structures = ps.controller.structures()
-    targets = {}
-    if outdir is not None:
-        from ..deploy.gainfile import gain_file_name
-        from ..deploy.writer import check_output
-
-        if not ps.export.sampled:
-            fail(f"--outdir: {spec}: export.sample_rate_hz is not set, so this is a "
-                 "continuous-time analysis; gain files are written only for a stated rate "
-                 "(add export.sample_rate_hz and export.delay_samples)")
-
-        if outdir.exists() and not outdir.is_dir():
-            fail(f"--outdir: {outdir} exists and is not a directory")
-        for s in structures:
-            target = outdir / gain_file_name(ps, s)
-            if outdir.is_dir():   # refused before the solve: a link, a directory, an existing file
-                try:
-                    check_output(target, force)
-                except SynthError as e:
-                    fail(f"--outdir: {e}")
-            targets[s.label] = target
+    targets = _targets(ps, spec, outdir, structures, force) if outdir is not None else {}
 
     done: list[StructureResult] = []
     written: list[Path] = []
@@ -103,25 +84,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                          time_limit=time_limit, on_result=done.append, margins=margins)
             progress.update(task, completed=len(structures))
         if outdir is not None:
-            from ..deploy.discrete import DiscretePassivityWarning
-            from ..deploy.gainfile import write_gain_file
-
-            outdir.mkdir(parents=True, exist_ok=True)
-            for r in result.results:
-                if r.status != "certified":
-                    continue
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    try:
-                        written.append(write_gain_file(targets[r.structure.label], ps, r.design,
-                                                       {port: r.certificate}, force=force,
-                                                       require_port=port, proof=r.sampled,
-                                                       margins=r.margins))
-                    except NotCertifiedError as e:
-                        refused.append(f"{r.structure.label}: certified in continuous time "
-                                       f"only; {e}; no gain file written")
-                notes.extend(str(w.message) for w in caught
-                             if not issubclass(w.category, DiscretePassivityWarning))
+            _write_gain_files(result, ps, outdir, targets, port, force, written, notes, refused)
     except KeyboardInterrupt:
         err.print(f"synth: interrupted after {len(done)} of {len(structures)} structures; "
                   f"gain files written: {len(written)}", markup=False)
@@ -141,6 +104,55 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     for line in refused:
         err.print(f"synth: NOT CERTIFIED: {line}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(0 if result.ok and not refused else 1)
+
+
+def _targets(ps, spec, outdir: Path, structures, force: bool) -> dict:
+    """The gain file of each structure in ``outdir``, each refused before the solve where it
+    cannot be written (no rate, a link, a directory, an existing file without --force)."""
+    from ..deploy.gainfile import gain_file_name
+    from ..deploy.writer import check_output
+
+    if not ps.export.sampled:
+        fail(f"--outdir: {spec}: export.sample_rate_hz is not set, so this is a "
+             "continuous-time analysis; gain files are written only for a stated rate "
+             "(add export.sample_rate_hz and export.delay_samples)")
+    if outdir.exists() and not outdir.is_dir():
+        fail(f"--outdir: {outdir} exists and is not a directory")
+    targets = {}
+    for s in structures:
+        target = outdir / gain_file_name(ps, s)
+        if outdir.is_dir():
+            try:
+                check_output(target, force)
+            except SynthError as e:
+                fail(f"--outdir: {e}")
+        targets[s.label] = target
+    return targets
+
+
+def _write_gain_files(result, ps, outdir: Path, targets: dict, port: str, force: bool,
+                      written: list, notes: list, refused: list) -> None:
+    """One gain file per structure proved where it runs (``written``); a structure
+    certified in continuous time only is ``refused``; other warnings go to ``notes``."""
+    from ..deploy.discrete import DiscretePassivityWarning
+    from ..deploy.gainfile import write_gain_file
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    for r in result.results:
+        if r.status != "certified":
+            continue
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                written.append(write_gain_file(targets[r.structure.label], ps, r.design,
+                                               {port: r.certificate}, force=force,
+                                               require_port=port, proof=r.sampled,
+                                               margins=r.margins))
+            except NotCertifiedError as e:
+                refused.append(f"{r.structure.label}: certified in continuous time "
+                               f"only; {e}; no gain file written")
+        notes.extend(str(w.message) for w in caught
+                     if not issubclass(w.category, DiscretePassivityWarning))
 
 
 def _print_table(result, ps) -> None:
