@@ -494,6 +494,20 @@ def _validate(doc) -> dict:
     for n in GAIN_NAMES + ("g",):
         g[n] = _num(g[n], f"gains.{n}", positive=n in ("f_dob_hz", "q_damping", "g"),
                     nonneg=True, ranged=True)
+    _validate_plant(doc)
+    dob = arch != "none"
+    _validate_blocks(doc, arch, dob)
+    _validate_discrete(doc, arch, dob)
+    _validate_certificates(doc)
+    _consistent(doc)
+    if fv >= 2 and doc["margins"] is not None:
+        _validate_margins(doc)
+    return _as_derived(doc)
+
+
+
+
+def _validate_plant(doc) -> None:
     p = _map(doc["plant"], "plant", PLANT_NAMES + ("nominal",), strict=False)
     for k in p:
         if k not in PLANT_NAMES + ("nominal", "kind"):
@@ -508,7 +522,9 @@ def _validate(doc) -> dict:
     doc["rendered_stiffness_N_per_m"] = _num(doc["rendered_stiffness_N_per_m"],
                                              "rendered_stiffness_N_per_m", nonneg=True)
     doc["rendered_ratio"] = _num(doc["rendered_ratio"], "rendered_ratio", nonneg=True)
-    dob = arch != "none"
+
+
+def _validate_blocks(doc, arch: str, dob: bool) -> None:
     cont = _map(doc["continuous"], "continuous", ("blocks",))
     cbl = _map(cont["blocks"], "continuous.blocks", CONT_BLOCKS)
     for k in CONT_BLOCKS:
@@ -522,6 +538,9 @@ def _validate(doc) -> dict:
             _fail(w, "must be null for architecture none")
         b = _map(cbl[k], w, ("num", "den"))
         b["num"], b["den"] = _coeffs(b["num"], f"{w}.num"), _coeffs(b["den"], f"{w}.den")
+
+
+def _validate_discrete(doc, arch: str, dob: bool) -> None:
     di = _map(doc["discrete"], "discrete", ("sample_rate_hz", "delay_samples", "method",
                                             "prewarp_hz", "derivative_rolloff_hz", "sections"))
     di["sample_rate_hz"] = _num(di["sample_rate_hz"], "discrete.sample_rate_hz", positive=True,
@@ -549,6 +568,9 @@ def _validate(doc) -> dict:
         s = _map(secs[k], w, SOS_KEYS)
         for c in SOS_KEYS:
             s[c] = _num(s[c], f"{w}.{c}")
+
+
+def _validate_certificates(doc) -> None:
     ce = _map(doc["certificates"], "certificates", ("continuous", "discrete", "discrete_warning"))
     for kind in ("continuous", "discrete"):
         m = _map(ce[kind], f"certificates.{kind}", PORTS)
@@ -569,10 +591,6 @@ def _validate(doc) -> dict:
     rm["required_margin"] = _num(rm["required_margin"],
                                  "certificates.continuous.load.required_margin", nonneg=True,
                                  ranged=True)
-    _consistent(doc)
-    if fv >= 2 and doc["margins"] is not None:
-        _validate_margins(doc)
-    return _as_derived(doc)
 
 
 def _validate_margins(doc) -> None:

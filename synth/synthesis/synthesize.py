@@ -415,6 +415,48 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
                          time_limit: float | None = None) -> StructureResult:
     """Solve, refine and certify one structure (see the module docstring)."""
     t0 = time.perf_counter()
+    prob = _problem(spec, structure, port, objective, time_limit)
+    scaling = prob.scaling
+    if "K_imp" not in scaling.names:
+        return _fixed_kimp(prob, spec, t0)
+    if objective == "z_region":
+        return _z_region_search(prob, spec, t0)
+    k_index = scaling.names.index("K_imp")
+    zl, zu = scaling.z_bounds()
+    x_grid = _grid(spec)
+    try:
+        prob.build(len(x_grid) + 64)
+    except RuntimeError as e:
+        return _finish(prob, spec, None, t0, 0, 0, 0, "", f"solver setup failed: {e}",
+                       math.nan, math.nan)
+    starts = _starts(scaling, spec.solver.starts, spec.solver.seed)
+    cands = _multistart(prob, spec, starts, k_index, x_grid, zl, zu, t0, time_limit)
+    n_done = len(cands)
+    agreed = 0
+    if cands:
+        best_f = cands[0][0]
+        agreed = sum(1 for f, _, _ in cands if abs(f - best_f) <= 1e-3 * max(abs(best_f), 1e-12))
+    # distinct solutions (starts that converged to the same point count once here)
+    distinct = []
+    for cnd in cands:
+        if all(np.max(np.abs(cnd[1] - o[1])) > 1e-4 for o in distinct):
+            distinct.append(cnd)
+    refined = [_refine(prob, spec, z, f_val, x_grid, zl, zu) for f_val, z, _ in distinct[:2]]
+    cands = sorted(refined + [(f, z, 0) for f, z, _ in distinct[2:]], key=lambda t: t[0])
+    why: list[str] = []
+    result = _certify_best(prob, spec, cands, why, t0, n_done, agreed)
+    if result is not None:
+        return result
+    best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
+    msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
+        else "every start failed in the solver"
+    return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
+
+
+def _problem(spec: ProblemSpec, structure: Structure, port: str, objective: str,
+             time_limit: float | None) -> Problem:
+    """The NLP of one structure: free and fixed gains, scaling, solver options, and the
+    sampled-data constraints when the spec enforces them."""
     plant = spec.plant_model
     c = spec.controller
     free = [n for n in FREE_PARAMS if not c.bound(n).fixed]
@@ -434,20 +476,15 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     if spec.export.sampled and spec.export.enforce_discrete:
         prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
         prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
-    if "K_imp" not in free:
-        return _fixed_kimp(prob, spec, t0)
-    if objective == "z_region":
-        return _z_region_search(prob, spec, t0)
-    k_index = scaling.names.index("K_imp")
-    zl, zu = scaling.z_bounds()
-    x_grid = _grid(spec)
-    try:
-        prob.build(len(x_grid) + 64)
-    except RuntimeError as e:
-        return _finish(prob, spec, None, t0, 0, 0, 0, "", f"solver setup failed: {e}",
-                       math.nan, math.nan)
-    cands = []  # (nlp objective, z, points added by refinement)
-    starts = _starts(scaling, spec.solver.starts, spec.solver.seed)
+    return prob
+
+
+def _multistart(prob: Problem, spec: ProblemSpec, starts, k_index: int, x_grid, zl, zu,
+                t0: float, time_limit: float | None) -> list:
+    """(NLP objective, z, None) of every start that solved, best first; each start's
+    K_imp begins at the numeric passivity limit of its other gains."""
+    c = spec.controller
+    cands = []
     for z0 in starts:
         if time_limit is not None and time.perf_counter() - t0 > time_limit and cands:
             break
@@ -455,57 +492,53 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         z0[k_index] = 0.0   # K_imp = its lower bound (log) or 0 (lin): k0 does not depend on it
         k0 = numeric_kimp_hi(prob, prob.design(prob.params(list(z0))))
         if not math.isfinite(k0):
-            k0 = plant.K if math.isnan(k0) else c.K_imp.hi
-        z0[k_index] = scaling.scale_one(k_index, min(max(k0, c.K_imp.lo), c.K_imp.hi))
+            k0 = prob.plant.K if math.isnan(k0) else c.K_imp.hi
+        z0[k_index] = prob.scaling.scale_one(k_index, min(max(k0, c.K_imp.lo), c.K_imp.hi))
         try:
             f_val, z, status, success = prob.solve(z0, x_grid, zl, zu)
         except RuntimeError:
             continue
         cands.append((f_val, z, None))
     cands.sort(key=lambda t: t[0])
-    n_done = len(cands)
-    agreed = 0
-    if cands:
-        best_f = cands[0][0]
-        agreed = sum(1 for f, _, _ in cands if abs(f - best_f) <= 1e-3 * max(abs(best_f), 1e-12))
-    # distinct solutions (starts that converged to the same point count once here)
-    distinct = []
-    for cnd in cands:
-        if all(np.max(np.abs(cnd[1] - o[1])) > 1e-4 for o in distinct):
-            distinct.append(cnd)
-    # refine the two best distinct solutions on the dense numeric check, restarted,
-    # until the K_imp back-off that the exact polish would need is below 1e-4 (relative)
-    refined = []
-    for f_val, z, _ in distinct[:2]:
-        grid = x_grid
-        for _ in range(spec.solver.max_rounds):
-            d = prob.design(prob.params(list(z)))
-            k_hi = numeric_kimp_hi(prob, d)
-            add_d = _discrete_violations(prob, d) if prob.discrete is not None else []
-            if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4) and not add_d:
-                break
-            add = np.array(_violations(prob, d, 0.0)) ** 2
-            add = add[~np.isin(add, grid)]
-            add_d = [w for w in add_d if w not in prob.discrete_omega]
-            if prob.discrete_rebuilds >= MAX_DISCRETE_REBUILDS:
-                add_d = []  # the final affine back-off (_discrete_backoff) takes the rest
-            if add.size == 0 and not add_d:
-                break
-            grid = np.concatenate([grid, add])
-            if add_d:  # the sampled-data constraints are built per frequency: rebuild
-                prob.discrete_omega = tuple(prob.discrete_omega) + tuple(add_d)
-                prob.discrete_rebuilds += 1
-                prob.build(prob._capacity)
-            try:
-                f_val, z, status, success = prob.solve(z, grid, zl, zu)
-            except RuntimeError:
-                break
-        refined.append((f_val, z, len(grid) - len(x_grid)))
-    cands = sorted(refined + [(f, z, 0) for f, z, _ in distinct[2:]], key=lambda t: t[0])
-    # exact polish / back-off of K_imp, best candidate first; keep the better of the
-    # first two that polish (passive K_imp interval in the box); the best is certified
+    return cands
+
+
+def _refine(prob: Problem, spec: ProblemSpec, z, f_val, x_grid, zl, zu):
+    """Refine one solution on the dense numeric check, restarted, until the K_imp back-off
+    that the exact polish would need is below 1e-4 (relative): (objective, z, points added)."""
+    grid = x_grid
+    for _ in range(spec.solver.max_rounds):
+        d = prob.design(prob.params(list(z)))
+        k_hi = numeric_kimp_hi(prob, d)
+        add_d = _discrete_violations(prob, d) if prob.discrete is not None else []
+        if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4) and not add_d:
+            break
+        add = np.array(_violations(prob, d, 0.0)) ** 2
+        add = add[~np.isin(add, grid)]
+        add_d = [w for w in add_d if w not in prob.discrete_omega]
+        if prob.discrete_rebuilds >= MAX_DISCRETE_REBUILDS:
+            add_d = []  # the final affine back-off (_discrete_backoff) takes the rest
+        if add.size == 0 and not add_d:
+            break
+        grid = np.concatenate([grid, add])
+        if add_d:  # the sampled-data constraints are built per frequency: rebuild
+            prob.discrete_omega = tuple(prob.discrete_omega) + tuple(add_d)
+            prob.discrete_rebuilds += 1
+            prob.build(prob._capacity)
+        try:
+            f_val, z, status, success = prob.solve(z, grid, zl, zu)
+        except RuntimeError:
+            break
+    return f_val, z, len(grid) - len(x_grid)
+
+
+def _certify_best(prob: Problem, spec: ProblemSpec, cands, why: list, t0: float,
+                  n_done: int, agreed: int) -> StructureResult | None:
+    """Exact polish / back-off of K_imp, best candidate first; keep the better of the first
+    two that polish (passive K_imp interval in the box); the best is certified (and, where
+    the sampled-data condition is enforced, proved by the exact certificate).  None (with
+    the reasons in ``why``) when no candidate certifies."""
     polished = []
-    why: list[str] = []
     for f_val, z, n_added in cands:
         if polished and f_val > polished[0][2] + 1e-3 * abs(polished[0][2]):
             break  # clearly worse than a polished candidate: no need to polish it
@@ -538,10 +571,7 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
         if exact is None:
             return result
         return replace(result, sampled_data=DISCRETE_METHOD, sampled=exact)
-    best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
-    msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
-        else "every start failed in the solver"
-    return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
+    return None
 
 
 def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
