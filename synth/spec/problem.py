@@ -37,6 +37,16 @@ def _finite(v: float, what: str = "value") -> float:
     return v
 
 
+def _positive_or_none(v):
+    """None (not given), or a finite positive number (else a ValueError saying why)."""
+    if v is None:
+        return v
+    _finite(v)
+    if v <= 0:
+        raise ValueError("must be positive")
+    return v
+
+
 class Nominal(_Strict):
     J_m: float | None = Field(None, description="nominal motor inertia [kg m^2]")
     B_m: float | None = Field(None, description="nominal motor damping [N m s/rad]")
@@ -49,12 +59,7 @@ class Nominal(_Strict):
     @field_validator("J_m", "B_m")
     @classmethod
     def _pos(cls, v):
-        if v is None:
-            return v
-        _finite(v)
-        if v <= 0:
-            raise ValueError("must be positive")
-        return v
+        return _positive_or_none(v)
 
 
 def _number(v):
@@ -398,12 +403,8 @@ class ExportSpec(_StrictTypes):
     @field_validator("sample_rate_hz")
     @classmethod
     def _fs(cls, v):
-        if v is None:
-            return v
-        _finite(v)
-        if v <= 0:
-            raise ValueError("must be positive")
-        return _supported(v)
+        v = _positive_or_none(v)
+        return v if v is None else _supported(v)
 
     @field_validator("delay_samples")
     @classmethod

@@ -252,6 +252,17 @@ class Problem:
     #: IPOPT's return status of each solve, in order (the last: the winner's refinement)
     solver_statuses: list = field(default_factory=list)
 
+    def real_part_forms(self, z):
+        """(parameters, forms, R, D) of the scaled point ``z`` (CasADi symbols): the forms of
+        :func:`synth.model.core.coefficient_forms`, and Re Z_s = R(x)/D(x) in x = w^2 with
+        R = R_0 + B_imp R_B + K_imp R_K."""
+        v = self.params([z[i] for i in range(z.shape[0])])
+        forms = coefficient_forms(self.plant, self.structure, v["K_p"], v["K_d"],
+                                  2 * math.pi * v["f_dob_hz"], v["q_damping"])
+        R = [a + v["B_imp"] * b + v["K_imp"] * c
+             for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
+        return v, forms, R, list(forms["D"])
+
     def params(self, z) -> dict:
         vals = dict(self.fixed)
         vals.update(zip(self.scaling.names, self.scaling.to_physical(z)))
@@ -277,12 +288,7 @@ class Problem:
         nz = len(self.scaling.names)
         z = ca.SX.sym("z", nz)
         xp = ca.SX.sym("x", capacity)
-        v = self.params([z[i] for i in range(nz)])
-        forms = coefficient_forms(self.plant, self.structure, v["K_p"], v["K_d"],
-                                  2 * math.pi * v["f_dob_hz"], v["q_damping"])
-        R = [a + v["B_imp"] * b + v["K_imp"] * c
-             for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
-        D = list(forms["D"])
+        v, forms, R, D = self.real_part_forms(z)
         g = (_horner(R, xp) / _horner(D, xp) + self.shift - self.margin) / self.b_ref
         if self.discrete is not None and self.discrete_omega:
             from ..deploy.discrete import sampled_re_z_spring_expr
@@ -730,12 +736,7 @@ def _max_margin(prob: Problem, spec: ProblemSpec, starts, k_index, zl, zu):
     nz = len(prob.scaling.names)
     z = ca.SX.sym("z", nz)
     tvar = ca.SX.sym("t")
-    v = prob.params([z[i] for i in range(nz)])
-    forms = coefficient_forms(prob.plant, prob.structure, v["K_p"], v["K_d"],
-                              2 * math.pi * v["f_dob_hz"], v["q_damping"])
-    R = [a + v["B_imp"] * b + v["K_imp"] * c
-         for a, b, c in _zip_pad(forms["R_0"], forms["R_B"], forms["R_K"])]
-    D = list(forms["D"])
+    v, _, R, D = prob.real_part_forms(z)
     x = _grid(spec)
     g = ca.vertcat(*[(_horner(R, xk) / _horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
                      for xk in x])
