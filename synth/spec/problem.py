@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..errors import SpecError
 from .simulation import SimulationSpec
+from .sweep import SweepSpec
 from .validation import format_validation_error, is_number, loc_part, short_repr
 from ..model.core import ARCHITECTURES, FEEDFORWARDS, Plant, Structure
 
@@ -423,12 +424,18 @@ class ProblemSpec(_Strict):
     solver: SolverSpec = Field(default_factory=SolverSpec)
     export: ExportSpec = Field(default_factory=ExportSpec)
     simulation: SimulationSpec = Field(default_factory=SimulationSpec)
+    sweep: Optional[SweepSpec] = Field(None, description="candidates of `synth sweep` (docs/sweep.md)")
     source_hash: str = Field("", description="sha256 of the spec file (set by load_spec)")
 
     @field_validator("name")
     @classmethod
     def _name(cls, v):
         return check_name(v)
+
+    @field_validator("sweep")
+    @classmethod
+    def _sweep(cls, v, info):
+        return v if v is None else v.check_plant(info.data.get("plant"))
 
     @property
     def plant_model(self) -> Plant:
