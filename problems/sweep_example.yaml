@@ -25,6 +25,8 @@ safety:
   port: load
   margin: 0.0
 objective: rendered_stiffness
+solver:
+  starts: 2          # fewer multi-starts than the default 6, to keep the example short
 sweep:
   plant:
     K: [70000.0, 141350.0, 280000.0]      # spring stiffness [N/m]

@@ -67,7 +67,7 @@ def test_lazy_public_api():
 
 # docs/develop.md: a module imports only from its own subpackage and the layers above it.
 LAYERS = ["errors", "status", "display", "units", "model", "spec", "certification", "deploy", "plot", "synthesis", "sim",
-          "paper", "report", "cli"]
+          "paper", "report", "sweep", "cli"]
 
 
 def test_imports_go_up_the_layers():

@@ -4,6 +4,6 @@ Importing this package registers every command on :data:`synth.cli.app.app.app`;
 modules import :mod:`.app` and never this package, so the arrows point one way.
 """
 from .app import app, main
-from . import export, report, reproduce, sim, synthesize  # noqa: F401  (register the commands)
+from . import export, report, reproduce, sim, sweep, synthesize  # noqa: F401  (register the commands)
 
 __all__ = ["app", "main"]

@@ -23,7 +23,7 @@ from ..errors import SynthError
 from ..units import units_of
 
 #: the commands in the order of a design's workflow, as ``--help`` lists them
-WORKFLOW = ("synthesize", "check", "report", "simulate", "export", "validate", "reproduce")
+WORKFLOW = ("synthesize", "check", "report", "simulate", "export", "validate", "sweep", "reproduce")
 
 
 class _WorkflowOrder(TyperGroup):
