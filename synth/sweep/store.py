@@ -44,6 +44,8 @@ class Store:
     def prepare(self, force: bool) -> None:
         """Refuse ``OUT`` before any work (exists without ``force``, a link, a directory, no
         writable parent) and create the parts directory."""
+        if not self.out.parent.exists() and not self.out.parent.is_symlink():
+            self.out.parent.mkdir(parents=True)
         check_output(self.out, force)
         if self.parts.is_symlink() or (self.parts.exists() and not self.parts.is_dir()):
             raise OutputError(f"{self.parts}: exists and is not a directory")
