@@ -286,3 +286,30 @@ def test_scheduler_sweep_survives_a_killed_worker(tmp_path, dask_cluster):
     assert r.returncode == 0, r.stderr
     assert "8 finished" in r.stderr and "0 to run" in r.stderr and "ran 0, reused 8" in r.stdout
     assert pq.read_table(out).num_rows == 8
+
+
+def test_ctrl_c_keeps_finished_parts_and_the_rerun_resumes(tmp_path):
+    spec = write_spec(tmp_path, {"plant": {"K": [8e4, 1e5]}, "motors": "motors.csv"})
+    out = tmp_path / "out.parquet"
+    parts = parts_dir(out)
+    cmd = [sys.executable, "-m", "synth", "sweep", str(spec), "-o", str(out), "--workers", "1"]
+    cli = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: parts.is_dir() and any(p.suffix == ".parquet" for p in parts.iterdir()),
+                  120, "the first finished part")
+        cli.send_signal(signal.SIGINT)
+        _, stderr = cli.communicate(timeout=60)
+    finally:
+        if cli.poll() is None:
+            cli.kill()
+    assert cli.returncode == 130, stderr
+    assert "run the same command again to resume" in stderr and "Traceback" not in stderr
+    assert not out.exists()
+    kept = [p for p in parts.iterdir() if p.suffix == ".parquet"]
+    assert 1 <= len(kept) < 4
+    for p in kept:   # finished parts are complete, readable Parquet files
+        assert pq.read_table(p).num_rows == 1
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"ran {4 - len(kept)}, reused {len(kept)}" in r.stdout
+    assert pq.read_table(out).num_rows == 4
