@@ -116,6 +116,17 @@ def test_cli_bad_input_is_one_line(tmp_path):
     assert not (tmp_path / "o.parquet").exists() and not parts_dir(tmp_path / "o.parquet").exists()
 
 
+def test_non_dominated_against_brute_force():
+    from synth.sweep.pareto import non_dominated
+
+    rng = random.Random(3)
+    for _ in range(50):
+        pts = [(rng.randint(0, 6), rng.randint(0, 6)) for _ in range(rng.randint(1, 25))]
+        brute = [i for i, (y, x) in enumerate(pts)
+                 if not any(b >= y and a >= x and (b, a) != (y, x) for b, a in pts)]
+        assert non_dominated(pts) == brute, pts
+
+
 # ------------------------------------------------------------------ in-process cluster
 @pytest.fixture(scope="module")
 def local_client():
@@ -180,6 +191,15 @@ def test_local_sweep_rows_resume_and_error_row(tmp_path, local_client):
         assert _close(row[k], doc[k]), k
     assert _close(row["margin"], doc["certificate"]["margin"])
     assert _close(row["worst_omega"], doc["certificate"]["worst_omega"])
+
+    # --report: figures per structure and across, and the non-dominated rows in a CSV
+    from synth.sweep.pareto import report_files, write_report
+
+    written = write_report(out, tmp_path / "report")
+    assert sorted(written) == sorted(report_files(tmp_path / "report", plan.structures))
+    assert all(p.stat().st_size > 0 for p in written)
+    listed = (tmp_path / "report" / "pareto.csv").read_text().splitlines()
+    assert listed[0].startswith("figure,versus,candidate") and len(listed) > 1
 
     # resume: two parts lost (and OUT gone) -> only those two run again; same rows
     store = Store(out)

@@ -43,7 +43,8 @@ def sweep(spec: Path = typer.Argument(..., help="YAML problem spec with a sweep:
     """
     from ..sweep.plan import load_plan
     from ..sweep.run import SweepInterrupted, run_sweep
-    from ..sweep.store import Store
+    from ..errors import OutputExistsError
+    from ..sweep.store import Store, parts_dir
 
     if workers is not None and scheduler is not None:
         fail("--workers: sets the size of the local cluster; with --scheduler the cluster's "
@@ -56,9 +57,12 @@ def sweep(spec: Path = typer.Argument(..., help="YAML problem spec with a sweep:
         fail(f"--output: must end in .parquet, got {str(output)!r}")
     try:
         plan = load_plan(spec)
-        Store(output).prepare(force)
         if report is not None:
-            _check_report_dir(report)
+            _check_report_dir(report, plan.structures, force)
+        Store(output).prepare(force)
+    except OutputExistsError:
+        fail(f"--output: {output} exists; --force writes it again from the finished "
+             f"candidates in {parts_dir(output)} (reused, not recomputed)")
     except SynthError as e:
         fail(str(e))
     store = Store(output)
@@ -100,13 +104,23 @@ def sweep(spec: Path = typer.Argument(..., help="YAML problem spec with a sweep:
     raise typer.Exit(1 if summary.errors else 0)
 
 
-def _check_report_dir(report: Path) -> None:
+def _check_report_dir(report: Path, structures, force: bool) -> None:
+    """Refuse --report before the sweep runs: not a directory, or a file it would write
+    that exists (without --force) or is a link."""
+    from ..deploy.writer import check_output
     from ..errors import OutputError
+    from ..sweep.pareto import report_files
 
     if report.is_symlink() or (report.exists() and not report.is_dir()):
         raise OutputError(f"--report: {report} exists and is not a directory")
     if not report.parent.is_dir():
         raise OutputError(f"--report: {report.parent}: no such directory")
+    if report.is_dir():
+        for p in report_files(report, structures):
+            try:
+                check_output(p, force)
+            except SynthError as e:
+                raise OutputError(f"--report: {e}") from None
 
 
 class _client:

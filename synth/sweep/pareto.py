@@ -95,6 +95,13 @@ def _slug(s: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "-" for c in s)
 
 
+def report_files(outdir: Path, structures) -> list[Path]:
+    """The files :func:`write_report` writes for ``structures`` ((architecture,
+    feedforward) pairs) into ``outdir``."""
+    names = ["pareto_all"] + [f"pareto_{_slug(f'{a}/{f}')}" for a, f in structures]
+    return [Path(outdir) / f"{n}.{e}" for n in names for e in ("png", "svg")] + [Path(outdir) / "pareto.csv"]
+
+
 def write_report(parquet: Path, outdir: Path, force: bool = True) -> list[Path]:
     """Figures (PNG, SVG) per structure and across structures, and ``pareto.csv``, into
     ``outdir`` (created); returns the paths written."""
