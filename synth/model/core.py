@@ -278,15 +278,17 @@ class PortModel:
 
     # --- LTI objects ----------------------------------------------------------
     def transfer_function(self, port: str = "spring"):
-        """``control.TransferFunction`` of Z_s (``spring``) or of Y (``load``)."""
+        """``control.TransferFunction`` of Z_s = tau_s / omega_l (``spring``: input
+        ``omega_l``, output ``tau_s``) or of Y = omega_l / tau_e (``load``: input ``tau_e``,
+        output ``omega_l``)."""
         import control
 
         num = self.numerator[::-1]
         den = self.denominator[::-1]
         if port == "spring":
-            return control.tf(num, den)
+            return control.tf(num, den, inputs="omega_l", outputs="tau_s", name="Z_s")
         p = self.design.plant
         # Y = s Delta / ((J_l s + B_l) s Delta + n)
         ld = np.polymul([p.J_l, p.B_l], den)
         ld = np.polyadd(ld, num)
-        return control.tf(den, ld)
+        return control.tf(den, ld, inputs="tau_e", outputs="omega_l", name="Y")

@@ -52,7 +52,7 @@ from ..certification.interval import kimp_interval
 from ..certification.infeasibility import InfeasibilityProof, prove_infeasible
 from ..model.core import Design, Gains, Plant, PortModel, Structure, coefficient_forms
 from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
-from . import interrupts
+from . import interrupts, present
 from ..status import SolverStatus, SynthesisStatus, from_ipopt
 from ..units import units_of
 
@@ -144,6 +144,8 @@ class StructureResult:
     #: every value proved) when asked for (``synthesize(..., margins=True)``)
     margins: Optional[object] = None
 
+    __repr__, _repr_html_ = present.structure_repr, present.structure_html
+
     @property
     def rendered_ratio(self) -> float:
         return self.rendered_stiffness / self.design.plant.K if self.design else math.nan
@@ -201,6 +203,8 @@ class SynthesisResult:
     port: str
     objective: str
     results: tuple[StructureResult, ...]
+
+    __repr__, _repr_html_ = present.synthesis_repr, present.synthesis_html
 
     @property
     def ok(self) -> bool:
