@@ -255,9 +255,12 @@ def _fsize_limit(nbytes: int):
 
 
 def _one_error_line(code, stderr):
-    """Exit 2 and one non-blank stderr line (rich's progress display may leave blank ones)."""
+    """Exit 2 and one non-blank stderr line besides the progress lines of the work done
+    before the failure (synth.cli.progress.PREFIX; rich's display may leave blank ones)."""
+    from synth.cli.progress import PREFIX
+
     assert code == 2, (code, stderr)
-    lines = [x for x in stderr.splitlines() if x.strip()]
+    lines = [x for x in stderr.splitlines() if x.strip() and not x.startswith(PREFIX)]
     assert len(lines) == 1 and lines[0].startswith("synth: error: "), stderr
     assert "Traceback" not in stderr
     return lines[0]

@@ -328,6 +328,14 @@ def test_reproduce_quick_cli(tmp_path, monkeypatch):
     out = tmp_path / "rep"
     r = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(out)])
     assert r.exit_code == 0, r.output
+    # progress on stderr for every stage, the coupled-stability one included (piped: lines)
+    from synth.cli.progress import PREFIX
+    from synth.sim.validate import STAGES
+
+    got = [ln[len(PREFIX):] for ln in r.stderr.splitlines() if ln.startswith(PREFIX)]
+    for stage in ("table stiff_results", "fig max_stiff_compare", "fig PO_results",
+                  f"table coupled_stab_table: {STAGES[0]}"):
+        assert any(ln.startswith(f"{stage} done (") for ln in got), (stage, got)
     for name in ("max_stiff_no_cff", "max_stiff_compare", "z-region_cff_comparison"):
         png = (out / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000

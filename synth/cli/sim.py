@@ -12,6 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from .app import app, dump_json, err, fail, out
+from .progress import stage_progress
 from ..units import units_of
 from ..errors import SpecError, SynthError
 
@@ -218,9 +219,10 @@ def validate(spec: Path = typer.Argument(..., help="YAML problem spec (its plant
     try:
         ps = load_spec(spec)
         sim = parse_simulation(ps.simulation, str(spec))
-        with _announced_warnings("the validation"), _named(spec):
+        with _announced_warnings("the validation"), _named(spec), \
+                stage_progress(transient=True) as progress:
             res = run(ps.plant_model, sim, ps.controller.gain_convention, ps.controller.q_damping,
-                      confirm=confirm)
+                      confirm=confirm, progress=progress)
         text = dump_json(res.to_dict())
         if output is not None:
             write_atomic(output, text + "\n", force)

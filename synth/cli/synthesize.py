@@ -7,10 +7,10 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from .app import app, dump_json, err, fail, fmt_omega, margin_lines, out, sigint_stops_solves
+from .progress import stage_progress
 from ..units import units_of
 from ..errors import NotCertifiedError, SynthError
 
@@ -70,19 +70,16 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     written: list[Path] = []
     notes: list[str] = []  # warnings raised while writing gain files
     refused: list[str] = []  # certified in continuous time, not where they run: not written
-    progress = Progress(TextColumn("[bold]synthesize[/] {task.description}"), BarColumn(),
-                        TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                        console=err, transient=True, disable=as_json and not err.is_terminal)
     try:
-        with sigint_stops_solves(), progress:
-            task = progress.add_task(ps.name, total=len(structures))
+        with sigint_stops_solves(), stage_progress(transient=True) as progress:
+            stage = f"synthesize {ps.name}"
 
             def on_progress(label, i, n):
-                progress.update(task, completed=i, description=f"{ps.name}: {label}")
+                progress(stage, i, n, detail=label)
 
             result = run(ps, port=port, objective=objective, progress=on_progress,
                          time_limit=time_limit, on_result=done.append, margins=margins)
-            progress.update(task, completed=len(structures))
+            progress(stage, len(structures), len(structures))
         if outdir is not None:
             _write_gain_files(result, ps, outdir, targets, port, force, written, notes, refused)
     except KeyboardInterrupt:
@@ -161,7 +158,7 @@ def _print_table(result, ps) -> None:
                     f"  (K = {ps.plant.K:g} {u.stiffness}); certified {ps.export.certified_where}")
     for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", f"K_imp [{u.stiffness}]",
                 "K_imp/K", f"rendered [{u.stiffness}]", "rendered/K", f"margin [{u.damping}]",
-                "worst w [rad/s]",
+                r"worst w \[rad/s]",
                 *(["sampled margin"] if ps.export.sampled else []), "starts", "time [s]"):
         t.add_column(col, justify="right")
     for r in result.results:

@@ -148,8 +148,13 @@ class ValidationResult:
 
 
 def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normalized",
-             q_damping: float = 1.0, confirm: bool = True, max_stiffness: bool = True) -> ValidationResult:
+             q_damping: float = 1.0, confirm: bool = True, max_stiffness: bool = True,
+             progress=None) -> ValidationResult:
     """Run the coupled-stability validation grid of ``sim.validation`` on ``plant``.
+
+    ``progress(stage, done, total)``, when given, is called as each controller setting of
+    the grid (stage :data:`STAGES` [0]), each confirming simulation ([1]) and each
+    maximum-stiffness search ([2]) completes, and once with ``done = 0`` before each stage.
 
     Raises :class:`synth.errors.SpecError` (one line naming the field) before any work if a
     rate of ``sim.validation`` cannot discretise its Q filters or one of its simulations
@@ -167,6 +172,8 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
         base = sim.model_dump()
         base.update(controller="runtime", sample_rate_hz=v.sampled_rate_hz,
                     delay_samples=v.sampled_delay_samples, duration_s=v.collision_duration_s)
+    n_set = len(v.structures) * len(v.K_p) * len(v.K_d) * len(v.f_dob_hz)
+    tick = _ticker(progress, STAGES[0], n_set)
     for label in v.structures:
         st = _structure(label, gain_convention)
         counts[label] = {"spring": Counts(), "load": Counts()}
@@ -210,15 +217,20 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
                 counts[label]["load"].add(cl_.passive, cst.stable)
             by_setting[label]["spring"].add(cs_.passive, all_stable)
             by_setting[label]["load"].add(cl_.passive, all_stable)
-    confirmations = confirm_by_simulation(plant, cases, sim, gain_convention, q_damping) if confirm else []
+            tick()
+    confirmations = (confirm_by_simulation(plant, cases, sim, gain_convention, q_damping,
+                                           progress=progress) if confirm else [])
     ms = []
     if max_stiffness:
-        for label in dict.fromkeys(["none/zero", *v.structures]):
+        labels = list(dict.fromkeys(["none/zero", *v.structures]))
+        tick = _ticker(progress, STAGES[2], len(labels))
+        for label in labels:
             st = _structure(label, gain_convention)
             d = Design(plant, st, Gains(K_p=1.0, K_d=0.01, f_dob_hz=25.0, K_imp=0.0, B_imp=0.0,
                                         q_damping=q_damping))
             ms.append(max_stable_stiffness(d, [(e.stiffness_N_per_m, e.damping_Ns_per_m, e.mass_kg)
                                                for e in v.environments]).to_dict())
+            tick()
     res = ValidationResult(plant, v, cases, counts, by_setting, confirmations, ms,
                            time.perf_counter() - t0, counts_sampled=sampled, counts_collision=coll)
     load_fp = [c for c in cases if c.load_passive and not c.stable]
@@ -227,6 +239,24 @@ def validate(plant: Plant, sim: SimulationSpec, gain_convention: str = "normaliz
                          f"coupled to a load-port passive SEA is unstable; this contradicts "
                          f"passivity theory and indicates a bug (see the cases)")
     return res
+
+
+#: The stages :func:`validate` reports to its ``progress`` callback.
+STAGES = ("coupled stability (controller settings)", "confirmation by simulation",
+          "max stable stiffness")
+
+
+def _ticker(progress, stage: str, total: int):
+    """``tick()`` reporting one more done of ``total`` in ``stage`` (announced at 0 now)."""
+    state = {"done": 0}
+    if progress:
+        progress(stage, 0, total)
+
+    def tick():
+        state["done"] += 1
+        if progress:
+            progress(stage, state["done"], total)
+    return tick
 
 
 def check_plan(sim: SimulationSpec, confirm: bool = True) -> None:
@@ -276,13 +306,16 @@ def _pick(cases, k):
 
 
 def confirm_by_simulation(plant: Plant, cases, sim: SimulationSpec, gain_convention="normalized",
-                          q_damping=1.0) -> list:
-    """Re-decide a sample of cases by simulation (collision with a bilateral wall)."""
+                          q_damping=1.0, progress=None) -> list:
+    """Re-decide a sample of cases by simulation (collision with a bilateral wall);
+    ``progress`` as in :func:`validate` (stage :data:`STAGES` [1])."""
     from .simulate import simulate
 
     v = sim.validation
     out = []
-    for c in _pick(cases, v.confirm_cases):
+    picked = _pick(cases, v.confirm_cases)
+    tick = _ticker(progress, STAGES[1], len(picked))
+    for c in picked:
         d = Design(plant, _structure(c.structure, gain_convention),
                    Gains(K_p=c.K_p, K_d=c.K_d, f_dob_hz=c.f_dob_hz, K_imp=v.K_imp, B_imp=v.B_imp,
                          q_damping=q_damping))
@@ -294,6 +327,7 @@ def confirm_by_simulation(plant: Plant, cases, sim: SimulationSpec, gain_convent
                             "gap_m": 0.0, "step_time_s": 0.0}
         cfg["disturbance"] = {}
         if c.mass:
+            tick()
             continue  # the simulator attaches no extra mass to the load
         r = simulate(d, cfg, scenario="collision")
         c.simulated = {"stable": r.verdict.stable, "kind": r.verdict.kind,
@@ -311,6 +345,7 @@ def confirm_by_simulation(plant: Plant, cases, sim: SimulationSpec, gain_convent
                        sim_sampled_stable=rs.verdict.stable, sim_sampled_kind=rs.verdict.kind,
                        agree_sampled=rs.verdict.stable == c.sampled_stable)
         out.append(row)
+        tick()
     return out
 
 
