@@ -111,7 +111,7 @@ def test_check_plot_writes_each_format_and_refuses_bad_paths(tmp_path):
         assert r.exit_code == 1, r.output      # dobt/zero: not passive at the load port
         assert out.read_bytes()[:len(magic)] == magic
     svg = (tmp_path / "re_z.svg").read_text()
-    assert "dobt/zero, load port: NOT passive" in svg      # svg.fonttype none: text kept
+    assert "dobt/zero, load port:" in svg and "NOT passive (exact, continuous)" in svg  # text kept
     r = runner.invoke(app, ["check", str(spec), "--plot", str(tmp_path / "re_z.png")])
     assert r.exit_code == 2 and "--plot:" in r.output and "exists" in r.output
     r = runner.invoke(app, ["check", str(spec), "--plot", str(tmp_path / "re_z.gif")])

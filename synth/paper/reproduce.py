@@ -34,7 +34,9 @@ import numpy as np
 from ..certification.interval import kimp_interval
 from ..certification.metrics import MetricError, torque_bandwidth, z_region_value
 from ..model.core import Design, Gains, Plant, PortModel, Structure
+from ..plot.render import PAGE, styled
 from ..spec.problem import ProblemSpec, load_spec
+from ..units import units_of
 
 # --------------------------------------------------------------------------- the paper
 #: Table stiff_results of the paper (maximum normalised stiffness).  "~" values are read
@@ -70,8 +72,18 @@ ARCH_LABEL = {"none": "no DOB", "dobm": "DOBm", "dobt": "DOBt"}
 FF_LABEL = {"zero": "C_ff = 0", "original": "C_ff = P_t^-1 Q", "proposed": "proposed C_ff"}
 
 
+#: The feedforward labels of the figures (mathtext).
+FF_MATH = {"zero": r"$C_{ff} = 0$", "original": r"$C_{ff} = P_t^{-1} Q$",
+           "proposed": r"proposed $C_{ff}$"}
+
+
 def label(a: str, f: str) -> str:
     return f"{ARCH_LABEL[a]}, {FF_LABEL[f]}"
+
+
+def math_label(a: str, f: str) -> str:
+    """:func:`label` in the figures' math style."""
+    return f"{ARCH_LABEL[a]}, {FF_MATH[f]}"
 
 
 @dataclass(frozen=True)
@@ -421,9 +433,10 @@ def simulation_column(spec: ProblemSpec, table, tick) -> dict:
     return {"available": True, "reason": "", "rows": rows}
 
 
-def coupled_stability_table(spec: ProblemSpec, quick: bool) -> dict:
+def coupled_stability_table(spec: ProblemSpec, quick: bool, progress=None) -> dict:
     """Table coupled_stab_table: FP/FN counts of the port conditions against coupled
-    stability (:func:`synth.sim.validate.validate`, the paper's grid of controller settings)."""
+    stability (:func:`synth.sim.validate.validate`, the paper's grid of controller settings);
+    ``progress(stage, done, total)`` reports its stages as "table coupled_stab_table: ..."."""
     mod, why = _validate_module()
     if mod is None:
         return {"available": False, "reason": why}
@@ -435,7 +448,10 @@ def coupled_stability_table(spec: ProblemSpec, quick: bool) -> dict:
         ends = {k: tuple(sorted({getattr(v, k)[0], getattr(v, k)[-1]})) for k in ("K_p", "K_d", "f_dob_hz")}
         sim = sim.model_copy(update={"validation": v.model_copy(update=ends)})
     res = mod.validate(spec.plant_model, sim, spec.controller.gain_convention,
-                       spec.controller.q_damping, confirm=not quick, max_stiffness=False)
+                       spec.controller.q_damping, confirm=not quick, max_stiffness=False,
+                       progress=None if progress is None else
+                       (lambda stage, done, total: progress(f"table coupled_stab_table: {stage}",
+                                                            done, total)))
     d = res.to_dict()
     return {"available": True, "reason": "", "by_structure": d["by_structure"],
             "by_setting": d["by_setting"], "settings": d["settings"],
@@ -477,30 +493,53 @@ def po_results(spec: ProblemSpec, table, quick: bool, tick) -> dict:
     return out
 
 
-def _plot_po(data) -> bytes:
+#: Line styles of the PO_FACTORS runs: colour, dashes and a marker each, so that curves
+#: that coincide stay distinguishable (their markers are staggered along the line).
+PO_STYLES = (("C2", "-", "o"), ("C1", "--", "s"), ("C3", ":", "^"))
+
+
+def _max_gap(runs, key) -> float:
+    """Largest |E_a(t) - E_b(t)| [J] between any two runs (on the first run's times)."""
+    t0 = np.asarray(runs[0]["t"])
+    ys = [np.interp(t0, r["t"], r[key]) for r in runs]
+    return max((float(np.max(np.abs(a - b))) for i, a in enumerate(ys) for b in ys[i + 1:]),
+               default=0.0)
+
+
+@styled
+def plot_po(data):
+    """Fig. PO_results: one column per paper row, load port above, spring port below; the
+    three K_imp runs drawn with distinct colours, dashes and staggered markers, and a note
+    in the panel where they coincide (largest gap under 1 % of the panel's range)."""
     from ..plot.render import new_figure
 
     keys = list(data["series"])
-    fig, axs = new_figure(2, len(keys), width=4.2 * len(keys), height=6.5,
-                            squeeze=False)
+    fig, axs = new_figure(2, len(keys), width=PAGE, height=5.0, squeeze=False)
     for j, key in enumerate(keys):
         a, f = key.split("/")
-        for run, col in zip(data["series"][key]["runs"], ("C2", "C1", "C3")):
-            lab = f"K_imp = {run['factor']:g} x load max ({run['verdict']})"
-            axs[0, j].plot(run["t"], run["E_load"], color=col, label=lab)
-            axs[1, j].plot(run["t"], run["E_spring"], color=col, label=lab)
-        axs[0, j].set_title(f"{label(a, f)}\nload port: E = int tau_e w_l dt", fontsize=9)
-        axs[1, j].set_title("spring port: E = int tau_s w_l dt", fontsize=9)
-        for i in range(2):
+        runs = data["series"][key]["runs"]
+        for k, (run, (col, ls, mk)) in enumerate(zip(runs, PO_STYLES)):
+            lab = rf"$K_{{imp}}$ = {run['factor']:g} $\times$ load max ({run['verdict']})"
+            n = max(1, len(run["t"]) // 8)
+            for i, ek in enumerate(("E_load", "E_spring")):
+                axs[i, j].plot(run["t"], run[ek], color=col, ls=ls, marker=mk, ms=3.5,
+                               markevery=(k * n // len(PO_STYLES), n), label=lab)
+        axs[0, j].set_title(f"{math_label(a, f)}\n" + r"load port: $E = \int \tau_e \omega_l\,dt$")
+        axs[1, j].set_title(r"spring port: $E = \int \tau_s \omega_l\,dt$")
+        for i, ek in enumerate(("E_load", "E_spring")):
             ax = axs[i, j]
-            ax.set_xlabel("t [s]")
+            gap = _max_gap(runs, ek) if len(runs) > 1 else math.inf
+            span = max((float(np.max(np.abs(r[ek]))) for r in runs), default=0.0)
+            if len(runs) > 1 and gap <= 0.01 * span:
+                ax.text(0.3, 0.45, f"the {len(runs)} curves coincide\n(largest gap {gap:.2g} J)",
+                        transform=ax.transAxes, fontsize=6.5, va="center")
+            ax.set_xlabel(r"$t$ [s]")
             ax.set_ylabel("energy into the SEA [J]")
             ax.set_yscale("symlog", linthresh=1e-3)
             ax.axhline(0.0, color="k", lw=0.6)
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=6)
     fig.suptitle("Passivity observer, hammer strike on the load (continuous controller); "
-                 "E < 0 = passivity violated", fontsize=10)
+                 "$E < 0$: passivity violated")
     return fig
 
 
@@ -552,61 +591,88 @@ def check_out_dir(out_dir, force: bool = False) -> Path:
     return out
 
 
-def _plot_no_cff(data, K) -> bytes:
+def _drawn(ax, x, y, *args, label: str, **kw) -> bool:
+    """``ax.plot`` with ``label`` only where ``y`` has a finite value (a legend lists only
+    what is drawn); False, drawing nothing, where it has none."""
+    y = np.asarray(y, dtype=float)
+    if not np.isfinite(y).any():
+        return False
+    ax.plot(x, y, *args, label=label, **kw)
+    return True
+
+
+@styled
+def plot_no_cff(data, K):
+    """Fig. max_stiff_no_cff: K_imp/K and rendered/K vs the DOB cutoff and vs K_p."""
     from ..plot.render import new_figure
 
-    fig, axs = new_figure(1, 2, width=11, height=4.2)
+    fig, axs = new_figure(1, 2, width=PAGE, height=3.2)
     styles = {"none/zero": "C0", "dobm/zero": "C1", "dobt/zero": "C2", "dobt/original": "C3"}
+    empty = []
     for key, sr in data["series"].items():
         a, f = key.split("/")
+        drawn = False
         for ax, xs, ms in ((axs[0], data["f_dob_hz"], sr["vs_f"]), (axs[1], data["K_p"], sr["vs_kp"])):
-            ax.plot(xs, [m.k_imp / K for m in ms], "-o", ms=3, color=styles[key],
-                    label=f"{label(a, f)}: K_imp/K")
-            ax.plot(xs, [m.rendered / K for m in ms], "--x", ms=4, color=styles[key],
-                    label=f"{label(a, f)}: rendered/K")
-    axs[0].set_xlabel("DOB cutoff f_dob [Hz]")
-    axs[0].set_title(f"(a) vs DOB cutoff (K_p = {FIXED['K_p']:g}, K_d = {FIXED['K_d']:g} s)")
-    axs[1].set_xlabel("K_p [-]")
-    axs[1].set_title(f"(b) vs K_p (K_d = {FIXED['K_d']:g} s, f_dob = {FIXED['f_dob_hz']:g} Hz)")
+            drawn |= _drawn(ax, xs, [m.k_imp / K for m in ms], "-o", ms=3, color=styles[key],
+                            label=f"{math_label(a, f)}: " + r"$K_{imp}/K$")
+            drawn |= _drawn(ax, xs, [m.rendered / K for m in ms], "--x", ms=4, color=styles[key],
+                            label=f"{math_label(a, f)}: rendered$/K$")
+        if not drawn:
+            empty.append(math_label(a, f))
+    axs[0].set_xlabel(r"DOB cutoff $f_{dob}$ [Hz]")
+    axs[0].set_title(f"(a) vs DOB cutoff ($K_p$ = {FIXED['K_p']:g}, $K_d$ = {FIXED['K_d']:g} s)")
+    axs[1].set_xlabel(r"$K_p$ [-]")
+    axs[1].set_title(f"(b) vs $K_p$ ($K_d$ = {FIXED['K_d']:g} s, $f_{{dob}}$ = {FIXED['f_dob_hz']:g} Hz)")
     for ax in axs:
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_ylabel("max safe stiffness / K [-] (load port)")
+        ax.set_ylabel("max safe stiffness / $K$ [-] (load port)")
         ax.grid(True, which="both", alpha=0.3)
-    axs[1].legend(fontsize=7, loc="best")
-    fig.suptitle("Max stiffness, load-port passivity, B_imp = 0 (no point: no passive K_imp)")
+    axs[1].legend(fontsize=6, loc="best")
+    note = f"; no passive $K_{{imp}}$ anywhere: {', '.join(empty)}" if empty else ""
+    fig.suptitle(r"Max stiffness, load-port passivity, $B_{imp}$ = 0 (no point: no passive "
+                 r"$K_{imp}$)" + note)
     return fig
 
 
-def _plot_compare(data, K) -> bytes:
+@styled
+def plot_compare(data, K):
+    """Fig. max_stiff_compare: DOBm and DOBt with each C_ff, vs K_p (a structure with no
+    passive K_imp at any K_p draws no line and is named in the panel instead)."""
     from ..plot.render import new_figure
 
-    fig, axs = new_figure(1, 2, width=11, height=4.2, sharey=True)
+    fig, axs = new_figure(1, 2, width=PAGE, height=3.2, sharey=True)
     colors = {"zero": "C0", "original": "C3", "proposed": "C2"}
     for key, ms in data["series"].items():
         a, f = key.split("/")
         ax = axs[0] if a == "dobm" else axs[1]
-        ax.plot(data["K_p"], [m.k_imp / K for m in ms], "-o", ms=3, color=colors[f],
-                label=f"{FF_LABEL[f]}: K_imp/K")
-        ax.plot(data["K_p"], [m.rendered / K for m in ms], "--x", ms=4, color=colors[f],
-                label=f"{FF_LABEL[f]}: rendered/K")
+        _drawn(ax, data["K_p"], [m.k_imp / K for m in ms], "-o", ms=3, color=colors[f],
+               label=f"{FF_MATH[f]}: " + r"$K_{imp}/K$")
+        _drawn(ax, data["K_p"], [m.rendered / K for m in ms], "--x", ms=4, color=colors[f],
+               label=f"{FF_MATH[f]}: rendered$/K$")
         if not any(m.feasible for m in ms):
-            ax.text(0.02, 0.04 + 0.06 * list(colors).index(f), f"{FF_LABEL[f]}: no passive K_imp at any K_p",
-                    transform=ax.transAxes, color=colors[f], fontsize=8)
+            ax.text(0.02, 0.04 + 0.06 * list(colors).index(f),
+                    f"{FF_MATH[f]}: no passive $K_{{imp}}$ at any $K_p$",
+                    transform=ax.transAxes, color=colors[f], fontsize=7)
     for ax, a in zip(axs, ("DOBm", "DOBt")):
         ax.set_xscale("log")
-        ax.set_xlabel("K_p [-]")
-        ax.set_title(f"{a} (K_d = {COMPARE['K_d']:g} s, f_dob = {COMPARE['f_dob_hz']:g} Hz, B_imp = 0)")
+        ax.set_xlabel(r"$K_p$ [-]")
+        ax.set_title(f"{a} ($K_d$ = {COMPARE['K_d']:g} s, $f_{{dob}}$ = {COMPARE['f_dob_hz']:g} Hz, "
+                     r"$B_{imp}$ = 0)")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    axs[0].set_ylabel("max safe stiffness / K [-] (load port)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    axs[0].set_ylabel("max safe stiffness / $K$ [-] (load port)")
     return fig
 
 
-def _plot_z_region(data) -> bytes:
+@styled
+def plot_z_region(data):
+    """Fig. z-region_cff_comparison: |Z_l|, |Z_u| at the fixed gains, and the Z-region vs
+    K_p (only what has data is drawn and labelled)."""
     from ..plot.render import new_figure
 
-    fig, axs = new_figure(2, 2, width=11, height=8)
+    fig, axs = new_figure(2, 2, width=PAGE, height=6.0)
     colors = {"zero": "C0", "original": "C3", "proposed": "C2"}
     w = np.array(data["omega"])
     for key, sr in data["series"].items():
@@ -614,30 +680,38 @@ def _plot_z_region(data) -> bytes:
         col = 0 if a == "dobm" else 1
         ax = axs[0, col]
         zr = sr["z_region_fixed"]
-        lab = f"{FF_LABEL[f]}: |Z_u|" + (f" (Z-region {zr['value']:.1f} rad/s)" if zr else " (no passive K_imp)")
-        ax.loglog(w, sr["abs_z_u"], "-", color=colors[f], label=lab)
-        ax.loglog(w, sr["abs_z_l"], ":", color=colors[f], lw=2, label=f"{FF_LABEL[f]}: |Z_l| (K_imp = 0)")
+        _drawn(ax, w, sr["abs_z_u"], "-", color=colors[f],
+               label=f"{FF_MATH[f]}: $|Z_u|$ (Z-region {zr['value']:.1f} rad/s)" if zr else "")
+        _drawn(ax, w, sr["abs_z_l"], ":", color=colors[f], lw=2,
+               label=f"{FF_MATH[f]}: $|Z_l|$ ($K_{{imp}}$ = 0)"
+                     + ("" if zr else r", no passive $K_{imp}$"))
         if zr:
             ax.fill_between(w, sr["abs_z_l"], sr["abs_z_u"], color=colors[f], alpha=0.12)
-        axs[1, col].semilogx(data["K_p"], sr["z_region"], "-o", ms=3, color=colors[f],
-                             label=FF_LABEL[f] + ("" if any(np.isfinite(sr["z_region"]))
-                                                  else " (no passive K_imp)"))
+        if not _drawn(axs[1, col], data["K_p"], sr["z_region"], "-o", ms=3, color=colors[f],
+                      label=FF_MATH[f]):
+            axs[1, col].text(0.02, 0.04 + 0.06 * list(colors).index(f),
+                             f"{FF_MATH[f]}: no passive $K_{{imp}}$ at any $K_p$",
+                             transform=axs[1, col].transAxes, color=colors[f], fontsize=7)
     for col, a in enumerate(("DOBm", "DOBt")):
         ax = axs[0, col]
-        ax.set_xlabel("omega [rad/s]")
-        ax.set_ylabel("|Z_s(j omega)| [N s/m]")
-        ax.set_title(f"{a}: |Z_l| (K_imp = 0) and |Z_u| (max K_imp, load port)\n"
-                     f"K_p = {FIXED['K_p']:g}, K_d = {FIXED['K_d']:g} s, f_dob = {FIXED['f_dob_hz']:g} Hz",
-                     fontsize=9)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(r"$\omega$ [rad/s]")
+        ax.set_ylabel(r"$|Z_s(j\omega)|$ [" + units_of("linear").damping + "]")
+        ax.set_title(f"{a}: $|Z_l|$ ($K_{{imp}}$ = 0) and $|Z_u|$ (max $K_{{imp}}$, load port)\n"
+                     f"$K_p$ = {FIXED['K_p']:g}, $K_d$ = {FIXED['K_d']:g} s, "
+                     f"$f_{{dob}}$ = {FIXED['f_dob_hz']:g} Hz")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6)
         ax = axs[1, col]
-        ax.set_xlabel("K_p [-]")
+        ax.set_xscale("log")
+        ax.set_xlabel(r"$K_p$ [-]")
         ax.set_ylabel("Z-region [rad/s]")
-        ax.set_title(f"{a}: Z-region vs K_p (K_d = {FIXED['K_d']:g} s, f_dob = {FIXED['f_dob_hz']:g} Hz)",
-                     fontsize=9)
+        ax.set_title(f"{a}: Z-region vs $K_p$ ($K_d$ = {FIXED['K_d']:g} s, "
+                     f"$f_{{dob}}$ = {FIXED['f_dob_hz']:g} Hz)")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     return fig
 
 
@@ -740,7 +814,7 @@ def _run_stages(spec: ProblemSpec, res: Resolution, quick: bool, use_synthesis: 
         ticker("fig z-region_cff_comparison"))
     run("sim_col", "simulation column", simulation_column, spec, out["table"],
         ticker("simulation column"))
-    run("coupled", "table coupled_stab_table", coupled_stability_table, spec, quick)
+    run("coupled", "table coupled_stab_table", coupled_stability_table, spec, quick, progress)
     run("po", "fig PO_results", po_results, spec, out["table"], quick, ticker("fig PO_results"))
     return out
 
@@ -793,17 +867,24 @@ def _write_tables(_write, table, sens, no_cff, cmp_, zr, K) -> None:
                                                      "abs_z_u_N_s_per_m"], rows))
 
 
-def _write_figures(_write, st: dict, K: float) -> None:
-    """The figures (PNG and SVG), and the simulation files when those stages ran."""
+def _write_figures(_write, st: dict, K: float, progress=None) -> None:
+    """The figures (PNG and SVG), and the simulation files when those stages ran;
+    ``progress`` as in :func:`reproduce` (stage "figures (PNG and SVG)")."""
     no_cff, cmp_, zr, po, coupled = st["no_cff"], st["cmp"], st["zr"], st["po"], st["coupled"]
+    stage, total, done = "figures (PNG and SVG)", 3 + bool(po["available"]), [0]
+    if progress:
+        progress(stage, 0, total)
 
     def _write_figure(stem: str, fig) -> None:
         for name, data in figure_files(stem, fig).items():
             _write(name, data)
+        done[0] += 1
+        if progress:
+            progress(stage, done[0], total)
 
-    _write_figure("max_stiff_no_cff", _plot_no_cff(no_cff, K))
-    _write_figure("max_stiff_compare", _plot_compare(cmp_, K))
-    _write_figure("z-region_cff_comparison", _plot_z_region(zr))
+    _write_figure("max_stiff_no_cff", plot_no_cff(no_cff, K))
+    _write_figure("max_stiff_compare", plot_compare(cmp_, K))
+    _write_figure("z-region_cff_comparison", plot_z_region(zr))
 
     if po["available"]:
         rows = [[key, run["factor"], run["K_imp"], tt, el, es]
@@ -811,7 +892,7 @@ def _write_figures(_write, st: dict, K: float) -> None:
                 for tt, el, es in zip(run["t"], run["E_load"], run["E_spring"])]
         _write("PO_results.csv", _csv(["structure", "k_imp_factor", "K_imp_N_per_m", "t_s",
                                        "E_load_J", "E_spring_J"], rows))
-        _write_figure("PO_results", _plot_po(po))
+        _write_figure("PO_results", plot_po(po))
     if coupled["available"]:
         rows = [[st, port, c["false_positive"], c["false_negative"], c["true_positive"],
                  c["true_negative"], c["n"], *PAPER_COUPLED[port].get(st.split("/")[0], ("", ""))]
@@ -858,7 +939,7 @@ def reproduce(spec_path: str | Path, out_dir: str | Path, quick: bool = False,
 
     _write_tables(_write, table, sens, st["no_cff"], st["cmp"], zr, K)
 
-    _write_figures(_write, st, K)
+    _write_figures(_write, st, K, progress)
     sim = {"column": st["sim_col"], "coupled": st["coupled"],
            "po": {k: v for k, v in po.items() if k != "series"} | (
                {"summary": {key: [{kk: run[kk] for kk in ("factor", "K_imp", "E_min", "violated", "verdict")}

@@ -44,6 +44,11 @@ def _port_label(port: str) -> str:
             else r"$\mathrm{Re}\,Z_s(j\omega)$")
 
 
+def _port_axis_label(port: str) -> str:
+    """The y label (short enough for a panel 2.6 in tall)."""
+    return r"$\mathrm{Re}\,Z_s + B_l$" if port == "load" else r"$\mathrm{Re}\,Z_s$"
+
+
 def draw_re_z(ax, design: Design, cert: Certificate, sampled: dict | None = None) -> None:
     """Re Z_s (+ B_l at the load port) of ``design`` over omega on ``ax``, with the
     certificate's worst frequency and margin marked (and, given ``sampled``, the exact
@@ -73,16 +78,16 @@ def draw_re_z(ax, design: Design, cert: Certificate, sampled: dict | None = None
         ax.axvline(math.pi * fs, color="0.4", lw=0.6, ls="-.")
         if ws is not None and math.isfinite(ws) and ws > 0 and math.isfinite(ms_):
             ax.plot([ws], [ms_], "s", color="C2", ms=5, mfc="none",
-                    label=(f"sampled {fs:g} Hz, delay {dl}: {ms_:.4g} {u.damping} (numeric; "
-                           f"proof: {sampled['verdict']})"))
+                    label=(f"sampled {fs:g} Hz, delay {dl}: {ms_:.4g} {u.damping}\n"
+                           f"(numeric; proof: {sampled['verdict']})"))
     if np.ptp(y) < 1e-9 * max(1.0, float(np.max(np.abs(y)))):   # flat up to round-off
         ax.set_ylim(m - max(1.0, abs(m)), m + max(1.0, abs(m)))
     ax.set_xlabel(r"$\omega$ [rad/s]")
-    ax.set_ylabel(_port_label(cert.port) + f" [{u.damping}]")
+    ax.set_ylabel(_port_axis_label(cert.port) + f" [{u.damping}]")
     verdict = "passive" if cert.passive else "NOT passive"
-    ax.set_title(f"{design.structure.label}, {cert.port} port: {verdict} (exact, continuous)",
+    ax.set_title(f"{design.structure.label}, {cert.port} port:\n{verdict} (exact, continuous)",
                  loc="left")
-    ax.legend(loc="best", fontsize=6)
+    ax.legend(loc="best", fontsize=6, framealpha=0.85)
 
 
 @styled
@@ -93,7 +98,7 @@ def re_z_figure(results, ports=("load",), width: float = PAGE):
     panels = [(r, p) for r in results for p in ports]
     ncols = len(ports) if len(ports) > 1 else (1 if len(panels) == 1 else 2)
     nrows = math.ceil(len(panels) / ncols)
-    fig, axs = new_figure(nrows, ncols, width=width, height=2.6 * nrows, squeeze=False)
+    fig, axs = new_figure(nrows, ncols, width=width, height=2.9 * nrows, squeeze=False)
     for ax, (r, p) in zip(axs.flat, panels):
         draw_re_z(ax, r.design, getattr(r, p), r.exact[p] if r.exact else None)
     for ax in list(axs.flat)[len(panels):]:

@@ -123,3 +123,37 @@ def write_figure(fig, path, force: bool = False, dpi: int = 200) -> Path:
     fmt = figure_format(path)
     write_atomic(path, figure_bytes(fig, fmt, dpi), force)
     return Path(path)
+
+
+#: SI prefixes a plotted quantity may take (:func:`si_scale`).
+PREFIXES = ((1e-9, "n"), (1e-6, "\N{MICRO SIGN}"), (1e-3, "m"), (1.0, ""), (1e3, "k"),
+            (1e6, "M"), (1e9, "G"), (1e12, "T"))
+
+
+def si_scale(values, unit: str) -> tuple[float, str]:
+    """``(factor, unit')``: the SI prefix that puts the largest finite ``|values|`` (in
+    ``unit``) in [1, 1000), e.g. 2.5e7 N m -> (1e-6, "MN m"); the prefix goes on the first
+    word of ``unit``.  So an axis needs no offset or x 1e7 multiplier.  All zero or none
+    finite: ``(1, unit)``."""
+    import numpy as np
+
+    v = np.abs(np.asarray(values, dtype=float))
+    v = v[np.isfinite(v)]
+    peak = float(v.max()) if v.size else 0.0
+    if peak == 0.0:
+        return 1.0, unit
+    scale, prefix = PREFIXES[0]
+    for s, p in PREFIXES:
+        if peak >= s:
+            scale, prefix = s, p
+    return 1.0 / scale, prefix + unit
+
+
+def plain_axis(ax, axis: str = "y") -> None:
+    """Tick labels as plain numbers: no offset and no ``x 1eN`` text beside the axis
+    (a linear axis; values scaled by :func:`si_scale` need none)."""
+    from matplotlib.ticker import ScalarFormatter
+
+    f = ScalarFormatter(useOffset=False)
+    f.set_scientific(False)
+    getattr(ax, f"{axis}axis").set_major_formatter(f)
