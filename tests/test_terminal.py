@@ -64,6 +64,9 @@ def test_check_output_fits_80_columns_when_piped(tmp_path):
         assert "…" not in r.stdout and max(map(len, lines)) <= int(columns)
         for label in ("none/zero", "dobm/proposed", "dobt/original"):
             assert label in r.stdout
+        # every header whole, units included (a lowercase "[rad/s]" is not taken as markup)
+        for header in ("K_imp/K", "rendered [N/m]", "margin [N s/m]", "worst w [rad/s]"):
+            assert header in r.stdout, (columns, header)
 
 
 def test_version():

@@ -282,8 +282,8 @@ def _check_table(ps, results) -> None:
     u = units_of(ps.plant.kind)
     t = Table(title=f"synth check: {ps.name}  (K = {ps.plant.K:g} {u.stiffness}){where}")
     cols = ["structure", "K_imp/K", f"rendered [{u.stiffness}]", "rendered/K",
-            "spring", f"margin [{u.damping}]", "worst w [rad/s]",
-            "load", f"margin [{u.damping}]", "worst w [rad/s]"]
+            "spring", f"margin [{u.damping}]", r"worst w \[rad/s]",
+            "load", f"margin [{u.damping}]", r"worst w \[rad/s]"]
     if sampled:
         cols += ["spring sampled", f"margin [{u.damping}]", "load sampled", f"margin [{u.damping}]"]
     for col in cols:
