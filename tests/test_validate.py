@@ -230,3 +230,32 @@ def test_collision_ground_truth_small_grid():
            and c.f_dob_hz == 10.0 and c.stiffness == 1e5]
     assert len(bad) == 1 and not bad[0].load_passive
     assert bad[0].collision_kind in ("growing", "sustained", "divergent")
+
+
+def test_cli_simulate_table_labels_are_name_and_unit(tmp_path, monkeypatch):
+    """Every row of the simulate table reads "name [unit]" (or is a plain name without a
+    unit: controller, verdict, impacts), fixed_load's optional metrics included."""
+    import re
+
+    from synth.certification.check import fixed_gains
+    from synth.deploy.gainfile import write_gain_file
+    from synth.spec.problem import load_spec
+
+    monkeypatch.setenv("COLUMNS", "200")
+    spec = tmp_path / "s.yaml"
+    spec.write_text(SPEC)
+    ps = load_spec(spec)
+    design = Design(ps.plant_model, ps.controller.structures()[0], fixed_gains(ps))
+    gains = tmp_path / "g.yaml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        write_gain_file(gains, ps, design, {})
+    r = CliRunner().invoke(app, ["simulate", str(spec), "--gains", str(gains), "--scenario",
+                                 "fixed_load"])
+    assert r.exit_code in (0, 1), r.output
+    rows = [ln.split("│")[1].strip() for ln in r.stdout.splitlines()
+            if ln.count("│") >= 3 and "quantity" not in ln]
+    assert len(rows) >= 12 and "rise time [s]" in rows and "overshoot [%]" in rows
+    for label in rows:
+        assert label in ("controller", "verdict", "impacts") or \
+            re.fullmatch(r"[a-zA-Z][a-zA-Z ,]* \[[^\]]+\]", label), label
