@@ -1,5 +1,6 @@
 """The CLI end to end: every shipped problem spec runs, JSON shapes, exit codes."""
 import json
+import os
 import subprocess
 import sys
 
@@ -170,10 +171,25 @@ def test_ctrl_c_leaves_no_partial_file_and_reports_progress(tmp_path):
     out = tmp_path / "out"
     p = subprocess.Popen([sys.executable, "-m", "synth", "synthesize", str(spec), "-o", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    # interrupt once the run is under way (its first progress line), not after a fixed
+    # sleep: on a loaded machine the import alone can take longer than any sleep.  Read
+    # the raw pipe: communicate() reads the descriptor, so nothing may sit in a buffer.
+    first = b""
+    while b"\n" not in first:
+        chunk = os.read(p.stderr.fileno(), 4096)
+        assert chunk, "synthesize exited before its first progress line"
+        first += chunk
+    assert first.startswith(b"synth: progress: "), first
+    time.sleep(1.0)
     p.send_signal(signal.SIGINT)
-    stdout, stderr = p.communicate(timeout=120)
-    assert p.returncode == 130, stderr
+    stdout, rest = p.communicate(timeout=120)
+    stderr = first.decode() + rest
+    # 130 from synth's handler.  In about 1 run in 4 the process instead dies by SIGINT
+    # *after* that handler printed its report (seen with the same report, no traceback);
+    # the likely cause is CPython's "unhandled KeyboardInterrupt" flag set when the
+    # interrupt lands inside Python code run from CasADi, which makes the interpreter
+    # exit by re-raising SIGINT.  A shell shows 130 for both; the report is required.
+    assert p.returncode in (130, -signal.SIGINT), stderr
     assert "interrupted after" in stderr and "Traceback" not in stderr
     assert not out.exists() or not any(out.iterdir())
 
