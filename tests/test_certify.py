@@ -140,16 +140,78 @@ def test_marginal_mode_at_dc_is_rejected_not_crashing():
     np.testing.assert_allclose(pm.rendered_stiffness, abs(1e-6 * pm.z_spring(1e-6)), rtol=1e-5)
 
 
-def test_positive_roots_with_a_double_root():
-    """A repeated positive root (possible for the stationary polynomial at a tangency)
-    is found once, to the requested relative width; sympy's refinement alone raises
-    RefinementFailed on a non-square-free polynomial."""
+def _asc(expr):
+    """Ascending Fraction coefficients of a sympy polynomial in x (sympy: an independent
+    construction of the test polynomials)."""
     import sympy as sp
     from fractions import Fraction
-    from synth.certification.certify import positive_roots
-    from synth.certification.polynomials import X
-    p = sp.Poly((X - sp.Rational(3, 7)) ** 2 * (X - 250) * (X + 1) * (X**2 + 2), X, domain="QQ")
-    roots = positive_roots(p)
+    x = sp.Symbol("x")
+    return [Fraction(int(c.p), int(c.q)) for c in reversed(sp.Poly(expr, x).all_coeffs())]
+
+
+def test_positive_roots_with_a_double_root():
+    """A repeated positive root (possible for the stationary polynomial at a tangency)
+    is found once, to the requested relative width."""
+    import sympy as sp
+    from fractions import Fraction
+    from synth.certification.polynomials import positive_roots
+    x = sp.Symbol("x")
+    roots = positive_roots(_asc((x - sp.Rational(3, 7)) ** 2 * (x - 250) * (x + 1) * (x**2 + 2)))
     assert len(roots) == 2
-    for got, want in zip(sorted(roots), [Fraction(3, 7), Fraction(250)]):
+    for got, want in zip(roots, [Fraction(3, 7), Fraction(250)]):
         assert abs(got - want) <= want * Fraction(1, 10**13)
+
+
+def test_roots_near_the_real_axis_and_clustered():
+    """Exact classification where floating root finders fail: a conjugate pair 1e-20 off
+    the real axis is not a real root (its box meets the axis at 64 bits; the precision is
+    raised until the exact sign test or the box decides), two real roots 1e-30 apart are
+    both isolated, and a root at exactly 0 is not positive."""
+    import sympy as sp
+    from fractions import Fraction
+    from synth.certification.polynomials import positive_roots
+    x = sp.Symbol("x")
+    eps = sp.Rational(1, 10**20)
+    pair = (x - 1) ** 2 + eps ** 2
+    assert positive_roots(_asc(pair)) == []
+    assert nonnegative_on_halfline(_asc(pair))
+    assert not nonnegative_on_halfline(_asc((x - 1) ** 2 - eps ** 2))  # real pair 1 +- 1e-20
+    close = (x - 1) * (x - 1 - sp.Rational(1, 10**30)) * (x + 3)
+    got = positive_roots(_asc(close), rel=1e-40)
+    assert len(got) == 2
+    assert abs(got[0] - 1) < Fraction(1, 10**38) and abs(got[1] - 1 - Fraction(1, 10**30)) < Fraction(1, 10**38)
+    assert positive_roots(_asc(x * (x + 2) * (x**2 + 1))) == []
+    assert nonnegative_on_halfline(_asc(x**3 * (x + 2)))
+    assert not nonnegative_on_halfline(_asc(x * (x - Fraction(1, 10**200)) * (x + 2)))
+
+
+def test_root_isolation_agrees_with_sympy_on_random_polynomials():
+    """Second method: sympy's Sturm root count on [0, inf) and its isolating intervals agree
+    with the flint isolation on 300 random integer polynomials (degrees 1-12, coefficients
+    up to 1e12, some with repeated or shared factors)."""
+    import random
+    import sympy as sp
+    from fractions import Fraction
+    from synth.certification.polynomials import positive_roots
+    x = sp.Symbol("x")
+    rng = random.Random(3)
+    for _ in range(300):
+        deg = rng.randint(1, 12)
+        e = sum(rng.randint(-10**12, 10**12) * x**k for k in range(deg + 1))
+        if rng.random() < 0.3:
+            e = e * (x - sp.Rational(rng.randint(1, 100), rng.randint(1, 100))) ** 2
+        p = sp.Poly(e, x, domain="QQ")
+        if p.degree() < 1:
+            continue
+        c = _asc(e)
+        sq = p.sqf_part()
+        got = positive_roots(c)
+        assert len(got) == sq.count_roots(0, None) - (1 if sq.eval(0) == 0 else 0)
+        assert got == sorted(set(got))
+        for g in got:  # each point within rel. 1e-12 of a root: sq changes sign around it
+            lo, hi = (sp.Rational(g.numerator, g.denominator) * (1 + d * sp.Rational(1, 10**12))
+                      for d in (-1, 1))
+            assert sp.sign(sq.eval(lo)) * sp.sign(sq.eval(hi)) < 0
+        odd = any(m % 2 and f.count_roots(0, None) - (f.eval(0) == 0) > 0
+                  for f, m in sp.sqf_list(p)[1])
+        assert nonnegative_on_halfline(c) == (p.LC() > 0 and not odd), e

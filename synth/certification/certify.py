@@ -12,7 +12,8 @@ arithmetic on the binary values of the parameters (every float is a rational).
    B_l (load port: Re{J_l s + B_l + Z_s} = Re Z_s + B_l and Y = 1/(J_l s + B_l + Z_s)
    is positive real iff its inverse is).  Written over D(x) = |Delta(j w)|^2 > 0 this is
    a polynomial P(x) = R(x) + (shift - margin) D(x) >= 0 on x = w^2 in [0, inf), decided
-   by an exact square-free decomposition and Sturm root counting (sympy over QQ).
+   by an exact square-free decomposition and exact real-root isolation (python-flint:
+   FLINT's root enclosures classified by exact sign tests, :mod:`.polynomials`).
 
 The reported ``margin`` (min_w Re Z_s + shift, N s/m) and its ``worst_omega`` come from
 the exactly isolated stationary points of Re Z_s(x), evaluated in rational arithmetic.
@@ -23,16 +24,16 @@ from dataclasses import dataclass, asdict
 from fractions import Fraction
 import math
 
-import sympy as sp
-
 from ..display import fmt, html_table
 from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
-from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
+from .polynomials import (from_flint, frac_polyval, has_positive_root, positive_roots,
+                          squarefree_factors, to_flint, trim, zip_pad)
 from ..units import units_of
 
 PORTS = ("spring", "load")
-METHOD = "exact-rational: Routh(Delta) + residue at 0 + Sturm nonnegativity of Re numerator in w^2"
+METHOD = ("exact-rational: Routh(Delta) + residue at 0 + nonnegativity of Re numerator in w^2 "
+          "(square-free factors, exactly isolated real roots)")
 
 
 @dataclass(frozen=True)
@@ -103,39 +104,11 @@ def nonnegative_on_halfline(coeffs_ascending) -> bool:
     c = trim([Fraction(v) for v in coeffs_ascending])
     if all(v == 0 for v in c):
         return True
-    p = sympy_poly(c)
-    if p.LC() < 0:
+    if c[-1] < 0:
         return False
     # P changes sign on (0, inf) only at a root of odd multiplicity there.
-    _, factors = sp.sqf_list(p)
-    for f, mult in factors:
-        if mult % 2 == 0 or f.degree() == 0:
-            continue
-        f = sp.Poly(f, X, domain="QQ")
-        n_closed = f.count_roots(0, None)
-        at_zero = 1 if f.eval(0) == 0 else 0
-        if n_closed - at_zero > 0:
-            return False
-    return True  # constant sign on (0, inf) equal to sign(LC) > 0, and P(0) >= 0 by continuity
-
-
-def positive_roots(poly, rel: float = 1e-13) -> list[Fraction]:
-    """Roots of ``poly`` (sympy Poly over QQ) in (0, inf): exactly isolated, each refined
-    to a relative width ``rel``; the midpoint of each isolating interval."""
-    out = []
-    rel_q = sp.Rational(rel)
-    poly = poly.sqf_part()  # refine_root needs a square-free poly (else RefinementFailed)
-    for (a, b), _ in poly.intervals(inf=0):
-        if b <= 0:
-            continue
-        if a != b:
-            a, b = poly.refine_root(a, b, eps=max(abs(b) * rel_q, sp.Rational(1, 10**300)))
-        xm = (Fraction(int(a.p), int(a.q)) + Fraction(int(b.p), int(b.q))) / 2
-        if xm > 0:
-            out.append(xm)
-    return out
-
-
+    return not any(m % 2 == 1 and has_positive_root(f) for f, m in squarefree_factors(c))
+    # else: constant sign on (0, inf) equal to sign(LC) > 0, and P(0) >= 0 by continuity
 
 
 def min_real_part(R, D):
@@ -159,10 +132,10 @@ def min_real_part(R, D):
         lim = Fraction(R[-1]) / D[-1]
     else:
         lim = None if R[-1] > 0 else Fraction(-10**300)
-    pR, pD = sympy_poly(R), sympy_poly(D)
-    stat = sp.Poly(pR.diff(X) * pD - pR * pD.diff(X), X, domain="QQ")
-    if not stat.is_zero and stat.degree() > 0:
-        for xm in positive_roots(stat):
+    pR, pD = to_flint(R), to_flint(D)
+    stat = pR.derivative() * pD - pR * pD.derivative()
+    if stat.degree() > 0:
+        for xm in positive_roots(from_flint(stat)):
             cands.append((frac_polyval(R, xm) / frac_polyval(D, xm), xm))
     if not cands:
         return (lim, math.inf) if lim is not None else (Fraction(10**300), math.inf)

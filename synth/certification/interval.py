@@ -14,10 +14,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 import math
 
-import sympy as sp
-
-from .certify import nonnegative_on_halfline, positive_roots, routh_hurwitz
-from .polynomials import X, frac_polyval, sympy_poly, trim, zip_pad
+from .certify import nonnegative_on_halfline, routh_hurwitz
+from .polynomials import from_flint, frac_polyval, positive_roots, to_flint, trim, zip_pad
 from ..model.core import Design, coefficient_forms
 
 
@@ -65,20 +63,19 @@ def kimp_interval(design: Design, port: str = "load", required_margin: float = 0
         if not nonnegative_on_halfline(A):
             return empty
         return KimpInterval(0.0, 0.0 if hi == 0 else math.inf, True, stable, math.nan, float(ratio))
-    pA, pR = sympy_poly(A), sympy_poly(RK)
-    gcd = sp.gcd(pA, pR)
+    pA, pR = to_flint(A), to_flint(RK)
+    gcd = pA.gcd(pR)
     cands = [Fraction(0)]
     if gcd.degree() > 0:
         # A common factor: divide it out of h = -A/R_K (h is continuous through its roots)
         # but keep classifying each x by the sign of the *original* R_K.  At a common
         # root both constraints apply.
-        cands += _positive_roots(gcd)
-        pA, pR = sp.div(pA, gcd)[0], sp.div(pR, gcd)[0]
-    stat = sp.Poly(pA.diff(X) * pR - pA * pR.diff(X), X, domain="QQ")
-    if not stat.is_zero and stat.degree() > 0:
-        cands += _positive_roots(stat)
-    Ac = [Fraction(int(c.p), int(c.q)) for c in reversed(pA.all_coeffs())]
-    Rc = [Fraction(int(c.p), int(c.q)) for c in reversed(pR.all_coeffs())]
+        cands += positive_roots(from_flint(gcd))
+        pA, pR = pA // gcd, pR // gcd  # exact: gcd divides both
+    stat = pA.derivative() * pR - pA * pR.derivative()
+    if stat.degree() > 0:
+        cands += positive_roots(from_flint(stat))
+    Ac, Rc = from_flint(pA), from_flint(pR)
     best_hi, best_lo = None, None
     for xv in cands:
         r_red = frac_polyval(Rc, xv)
@@ -132,11 +129,6 @@ def kimp_interval(design: Design, port: str = "load", required_margin: float = 0
         return empty
     w_hi = math.inf if x_hi == math.inf else (math.sqrt(float(x_hi)) if not _isnan(x_hi) else math.nan)
     return KimpInterval(lo_f, hi_f, True, stable, w_hi, float(ratio))
-
-
-def _positive_roots(poly) -> list:
-    """Midpoints of exact isolating intervals of the roots of ``poly`` in (0, inf)."""
-    return positive_roots(sp.Poly(poly, X, domain="QQ"))
 
 
 def _neighbours(k: float, n: int = 4):
