@@ -30,6 +30,7 @@ CASES = [("import numpy", [PY, "-c", "import numpy"]),
          ("synth --help", [PY, "-m", "synth", "--help"]),
          ("synth check --help", [PY, "-m", "synth", "check", "--help"])]
 HEAVY = ("sympy", "scipy.optimize", "cvxpy", "matplotlib", "casadi")
+TARGETS_S = {"import synth": 0.25, "synth --help": 0.5}   # issue 10, on a quiet machine
 
 
 def _time(cmd: list[str]) -> float:
@@ -58,12 +59,16 @@ def main(argv=None) -> int:
                      "max_s": max(ts), "runs": args.runs})
     ref = rows[0]["median_s"]
     t = Table(title=f"start-up time (median of {args.runs} runs, fresh interpreter each)")
-    for col in ("command", "median (s)", "min (s)", "max (s)", "x import numpy"):
+    for col in ("command", "median (s)", "min (s)", "max (s)", "x import numpy", "target (s)"):
         t.add_column(col, justify="right")
     for r in rows:
         r["ratio_to_numpy"] = r["median_s"] / ref
+        target = TARGETS_S.get(r["command"])
+        r["target_s"] = target
+        r["meets_target"] = None if target is None else r["median_s"] <= target
         t.add_row(r["command"], f"{r['median_s']:.3f}", f"{r['min_s']:.3f}", f"{r['max_s']:.3f}",
-                  f"{r['ratio_to_numpy']:.1f}")
+                  f"{r['ratio_to_numpy']:.1f}",
+                  "-" if target is None else f"{target:g} ({'met' if r['meets_target'] else 'NOT met'})")
     Console(width=120).print(t)
     heavy = heavy_loaded()
     print("heavy modules loaded by `import synth`: " + (", ".join(heavy) or "none"))

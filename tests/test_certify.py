@@ -188,10 +188,9 @@ def test_roots_near_the_real_axis_and_clustered():
 def test_root_isolation_agrees_with_sympy_on_random_polynomials():
     """Second method: sympy's Sturm root count on [0, inf) and its isolating intervals agree
     with the flint isolation on 300 random integer polynomials (degrees 1-12, coefficients
-    up to 1e12, some with repeated or shared factors)."""
+    up to 1e12, a third with a squared rational factor)."""
     import random
     import sympy as sp
-    from fractions import Fraction
     from synth.certification.polynomials import positive_roots
     x = sp.Symbol("x")
     rng = random.Random(3)

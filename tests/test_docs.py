@@ -1,6 +1,5 @@
 """The documentation site builds with warnings as errors, and its reference pages match the code."""
 import json
-import re
 import subprocess
 import sys
 from pathlib import Path

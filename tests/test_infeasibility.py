@@ -1,7 +1,6 @@
 """Proofs of infeasibility (synth.certification.infeasibility): sound on boxes that hold passive
 designs, confirmed pointwise by the exact certificate, and wired into synthesize's
 status and exit code."""
-import math
 
 import numpy as np
 import pytest

@@ -79,3 +79,32 @@ def test_imports_go_up_the_layers():
         if a in LAYERS and b in LAYERS and LAYERS.index(b) > LAYERS.index(a):
             wrong.append(line)
     assert not wrong, wrong
+
+
+MAX_FUNCTION_LINES = 100
+
+
+def long_functions(folder=ROOT / "synth", limit: int = MAX_FUNCTION_LINES) -> list[tuple[int, str]]:
+    """(lines, "path:line name") of every function or method under ``folder`` longer than
+    ``limit`` lines (decorators excluded, docstring included: from ``def`` to its last line)."""
+    out = []
+    for path in sorted(folder.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > limit:
+                    out.append((n, f"{path.relative_to(folder)}:{node.lineno} {node.name}"))
+    return sorted(out, reverse=True)
+
+
+def test_no_function_over_100_lines():
+    assert long_functions() == []
+
+
+def test_long_function_check_can_fail(tmp_path):
+    """A 101-line function (and a 101-line method) is reported, a 100-line one is not."""
+    (tmp_path / "m.py").write_text("def ok():\n" + "    x = 1\n" * 99 + "\n\ndef long():\n"
+                                   + "    x = 1\n" * 100 + "\n\nclass C:\n    def meth(self):\n"
+                                   + "        x = 1\n" * 100)
+    assert long_functions(tmp_path) == [(101, "m.py:207 meth"), (101, "m.py:103 long")]

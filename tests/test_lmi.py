@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 import pytest
 
 from synth.certification.certify import certify
-from synth.model.derive import STRUCTURE_KEYS
+from synth.model.structures import STRUCTURE_KEYS
 from tests.fixtures import RFSEA_PARAMS
 from synth.certification.lmi import (LmiCertificate, _weighted, certified_bracket, even_part_in_x,
                        exact_realisation, exact_schur_index, lmi_certify, lmi_certify_ports,

@@ -17,7 +17,7 @@ import numpy as np
 from hypothesis import HealthCheck, event, given, settings, strategies as st
 
 from synth.certification.certify import certify
-from synth.model.derive import STRUCTURE_KEYS
+from synth.model.structures import STRUCTURE_KEYS
 from synth.model.core import Design, Gains, Plant, PortModel, Structure
 
 EXAMPLES = int(os.environ.get("SYNTH_PROPERTY_EXAMPLES", "120"))

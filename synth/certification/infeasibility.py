@@ -92,11 +92,8 @@ class _BoxProver:
         iv = self.iv
         xi = iv.mpf(x)
 
-        def ev(cs):
-            acc = iv.mpf(0)
-            for v in reversed(cs):
-                acc = acc * xi + v
-            return acc
+        def ev(cs):  # Horner in interval arithmetic (outward rounding at every step)
+            return np.polynomial.polynomial.polyval(xi, np.array(list(cs), dtype=object))
 
         P = ev(f["R_0"]) + I["K_imp"] * ev(f["R_K"]) + I["B_imp"] * ev(f["R_B"]) + self.c * ev(f["D"])
         return bool(P.b < 0)  # the upper end of the outward-rounded enclosure

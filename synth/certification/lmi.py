@@ -1,7 +1,7 @@
 """Second, independent passivity certificate: the KYP (positive-real) LMI.
 
 The exact certificate (:mod:`synth.certification.certify`) decides Re Z_s(jw) + shift >= margin by
-Sturm root counting on the real-part polynomial.  This module answers the same question
+exact real-root isolation on the real-part polynomial.  This module answers the same question
 a different way: it builds a state-space realisation of the port from the polynomial
 forms, and solves the Kalman-Yakubovich-Popov LMI with cvxpy and Clarabel.  The two
 share only the block equations (:func:`synth.model.core.coefficient_forms`) and the exact

@@ -25,15 +25,9 @@ from fractions import Fraction
 import numpy as np
 from flint import ctx, fmpq, fmpq_poly, fmpz_poly
 
+from ..model.blocks import poly_trim as trim  # noqa: F401  (``c`` without trailing zeros)
+
 MAX_PREC = 1 << 14  # bits; the polynomials of a design need 64 (the stationary points 64-128)
-
-
-def trim(c) -> list:
-    """``c`` without its trailing zero coefficients (at least one coefficient is kept)."""
-    c = list(c)
-    while len(c) > 1 and c[-1] == 0:
-        c.pop()
-    return c
 
 
 def zip_pad(*lists):
@@ -119,6 +113,9 @@ def real_roots(f: fmpz_poly, rel=Fraction(1, 10**13)) -> list[tuple[Fraction, Fr
     """
     if f.degree() < 1:
         return []
+    if f.coeffs()[0] == 0:   # the root x = 0 exactly (once: f is square-free)
+        zero = Fraction(0)
+        return sorted([(zero, zero, zero)] + real_roots(f // fmpz_poly([0, 1]), rel))
     prec = 64
     while prec <= MAX_PREC:
         with ctx.workprec(prec):

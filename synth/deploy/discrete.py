@@ -85,10 +85,7 @@ class TF:
 
 
 def _polyval(c, z):
-    out = np.zeros_like(z, dtype=complex) + c[-1]
-    for a in reversed(c[:-1]):
-        out = out * z + a
-    return out
+    return np.polynomial.polynomial.polyval(np.asarray(z, dtype=complex), c)
 
 
 def _tf(block):
@@ -301,13 +298,32 @@ def zoh_delay(omega, sample_rate_hz: float, delay_samples: int):
     return zoh * np.exp(-1j * wT * delay_samples)
 
 
+def plant_input_matrices(plant):
+    """(A, b) of the plant x = (w_m, tau_s) driven by the motor command u: x' = A x + b u."""
+    p = plant
+    return (np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]]),
+            np.array([1.0 / p.J_m, 0.0]))
+
+
+def zoh_plant_span(plant, t: float):
+    """(Phi, Gamma) = (e^{A t}, int_0^t e^{A s} b ds) of the plant x = (w_m, tau_s), input u,
+    over a span t [s] (:func:`synth.model.plant_ss.zoh`; t may be a fraction of a sample)."""
+    A, b = plant_input_matrices(plant)
+    return zoh(A, b, t)
+
+
 def zoh_plant(plant, sample_rate_hz: float):
     """Exact zero-order-hold discretisation (Phi, Gamma) of the plant x = (w_m, tau_s), input u."""
-    p = plant
-    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
-    Bu = np.array([[1.0 / p.J_m], [0.0]])
-    Phi, Gamma = zoh(A, Bu, 1.0 / sample_rate_hz)
-    return Phi, Gamma[:, 0]
+    return zoh_plant_span(plant, 1.0 / sample_rate_hz)
+
+
+def sampled_plant(Phi, Gam, z, zd=1.0):
+    """(G_tau, G_m): the tau_s and w_m entries of ``zd (z I - Phi)^-1 Gam`` (the sampled plant
+    times the delay ``zd = z^-d``) in closed form for the 2x2 ``Phi``; ``z`` scalar or array."""
+    (a, b), (c, d) = Phi
+    det = (z - a) * (z - d) - b * c
+    return (zd * (c * Gam[0] + (z - a) * Gam[1]) / det,
+            zd * ((z - d) * Gam[0] + b * Gam[1]) / det)
 
 
 def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_samples: int,
@@ -331,11 +347,7 @@ def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_sam
     if aliasing:
         Phi, Gam = zoh_plant(design.plant, sample_rate_hz) if zoh is None else zoh
         z = np.exp(s / sample_rate_hz)
-        (a, b), (c, d) = Phi
-        det = (z - a) * (z - d) - b * c
-        zd = z ** (-delay_samples)
-        a_m = zd * ((z - d) * Gam[0] + b * Gam[1]) / det
-        a_t = zd * (c * Gam[0] + (z - a) * Gam[1]) / det
+        a_t, a_m = sampled_plant(Phi, Gam, z, z ** (-delay_samples))
     else:
         a_t, a_m = h0 * pu_t, h0 * pu_m
     kpw = ch["tau_s"] * pw_t + ch["omega_m"] * pw_m + ch["theta_l"] / s + ch["omega_l"]
@@ -385,7 +397,7 @@ def sampled_loop_poles(design: Design, blocks: DiscreteBlocks, delay_samples: in
     nc, d = Ac.shape[0], delay_samples
     n = 2 + nc + d
     M = np.zeros((n, n))
-    ip, ic, iq = slice(0, 2), slice(2, 2 + nc), slice(2 + nc, n)
+    ip, ic = slice(0, 2), slice(2, 2 + nc)
     # controller: x_c+ = Ac x_c + Bc Cy x_p ; u = Cc x_c + Dc Cy x_p
     M[ic, ip] = Bc @ Cy
     M[ic, ic] = Ac
@@ -621,11 +633,7 @@ def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
         pu_t = K * N / pden
         h0 = complex(zoh_delay(np.array([w]), sample_rate_hz, delay_samples)[0])
         z = complex(np.exp(s * T))
-        (a, b), (c, d) = Phi
-        det = (z - a) * (z - d) - b * c
-        zd = z ** (-delay_samples)
-        a_m = zd * ((z - d) * Gam[0] + b * Gam[1]) / det
-        a_t = zd * (c * Gam[0] + (z - a) * Gam[1]) / det
+        a_t, a_m = sampled_plant(Phi, Gam, z, z ** (-delay_samples))
         kpw = (g_t * complex(pw_t) + g_m * complex(pw_m) + ch["theta_l"] / complex(s)
                + ch["omega_l"])
         ka = g_t * complex(a_t) + g_m * complex(a_m)

@@ -369,12 +369,10 @@ def _check_fraction(rho) -> float:
 def _modified_zoh_float(p, h: float, rho: float):
     """(Phi, Gam0, Gam1) of the plant (w_m, tau_s) with the hold delayed by tau = rho h:
     ``x_{k+1} = Phi x_k + Gam0 u_k + Gam1 u_{k-1}`` (modified z-transform, floats)."""
-    from scipy.linalg import expm
+    from .discrete import zoh_plant_span
 
-    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m, 1.0 / p.J_m], [p.K * p.N, 0.0, 0.0],
-                  [0.0, 0.0, 0.0]])
-    E0, E1 = expm(A * ((1 - rho) * h)), expm(A * (rho * h))
-    return E0[:2, :2] @ E1[:2, :2], E0[:2, 2], E0[:2, :2] @ E1[:2, 2]
+    (P0, G0), (P1, G1) = zoh_plant_span(p, (1 - rho) * h), zoh_plant_span(p, rho * h)
+    return P0 @ P1, G0, P0 @ G1
 
 
 def _phi_matrix(g0, g11, g22, g12, a0, alpha, ac0, re_a0c0):
@@ -610,9 +608,8 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
     numpy.ndarray
         Complex (2N+1, 2N+1) [N s/m]; row/column N is the fundamental.
     """
-    from scipy.linalg import expm
-
-    from .discrete import discrete_controller_response, discretize, zoh_plant
+    from .discrete import (discrete_controller_response, discretize, sampled_plant, zoh_plant,
+                           zoh_plant_span)
 
     p = design.plant
     h = 1.0 / sample_rate_hz
@@ -622,20 +619,14 @@ def truncated_operator(design: Design, sample_rate_hz: float, delay_samples: int
     z = np.exp(1j * omega * h)
     rho = _check_fraction(delay_fraction)
     if rho == 0.0:
-        (a, b), (c, d) = zoh_plant(p, sample_rate_hz)[0]
-        g0, g1 = zoh_plant(p, sample_rate_hz)[1]
-        det = (z - a) * (z - d) - b * c
-        G = np.array([(c * g0 + (z - a) * g1) / det, ((z - d) * g0 + b * g1) / det, 0.0, 0.0])
+        G = np.array([*sampled_plant(*zoh_plant(p, sample_rate_hz), z), 0.0, 0.0])
     else:
         # samples y_k (k >= 1) of the plant's response to one held pulse on [tau, h + tau):
         # x(h) = int_tau^h e^{A (h - s)} B ds; x(2h) = e^{A h} x(h) + e^{A (h - tau)} int_0^tau
         # e^{A s} B ds (the pulse's last tau), then free decay
-        Ap = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
-        Mx = np.zeros((3, 3))
-        Mx[:2, :2], Mx[0, 2] = Ap, 1.0 / p.J_m
-        x = expm(Mx * (h - rho * h))[:2, 2]
-        x2 = expm(Ap * h) @ x + expm(Ap * (h - rho * h)) @ expm(Mx * (rho * h))[:2, 2]
-        Ph = expm(Ap * h)
+        Ph = zoh_plant_span(p, h)[0]
+        E_rest, x = zoh_plant_span(p, h - rho * h)
+        x2 = Ph @ x + E_rest @ zoh_plant_span(p, rho * h)[1]
         # sum_k y_k z^-k = x z^-1 + sum_{k>=2} Ph^(k-2) x2 z^-k (geometric, summed exactly)
         gv = x / z + np.linalg.solve(np.eye(2) - Ph / z, x2) / z**2
         G = np.array([gv[1], gv[0], 0.0, 0.0])
@@ -991,63 +982,83 @@ def _lyapunov_stability(W, Wf) -> bool | None:
 
 def _loop_matrix_arb(loop: _Loop, free: bool):
     """Closed sampled loop (arb_mat) with the load fixed or free, and its float copy."""
-    from dataclasses import replace as _replace
-
-    from flint import arb, arb_mat
-
-    from ..model.plant_ss import FREE, plant_matrices
     from .runtime import Controller
 
     b = loop.blocks
     ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, loop.d)
     Ac, Bc, Cc, Dc = ctrl.state_space()           # only the sections in use
-    Cc, Dc = Cc[0], Dc[0]
-    p = loop.design.plant
-    if free:
-        Ap, Bp, out = plant_matrices(p, FREE)
-        Bu = Bp[:, 0]
-        n = Ap.shape[0]
-        Cy = np.zeros((4, n))
-        Cy[0] = out["tau_s"][0]
-        Cy[1, 1] = Cy[2, 2] = Cy[3, 3] = 1.0
-    else:
-        Ap = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
-        Bu = np.array([1.0 / p.J_m, 0.0])
-        n = 2
-        Cy = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    Aa, Ba, Cya = _plant_arb(loop.design.plant, free)
+    E, G1 = _held_exponential_arb(loop, Aa, Ba)
+    W = _closed_loop_arb(loop, E, G1, Cya, (Ac, Bc, Cc[0], Dc[0]))
+    return _balanced(W)
+
+
+def _plant_arb(p, free: bool):
+    """The plant (A, b_u) with the load fixed (x = (w_m, tau_s)) or free (the state of
+    :func:`synth.model.plant_ss.plant_matrices`), its entries enclosed from the plant floats,
+    and the rows of (tau_s, w_m, theta_l, w_l) as arb lists; checked against the float model."""
+    from flint import arb
+
+    from ..model.plant_ss import FREE, plant_matrices
+    from .discrete import plant_input_matrices
+
+    Ap = plant_matrices(p, FREE)[0] if free else plant_input_matrices(p)[0]
+    n = Ap.shape[0]
     # exact-input plant: entries of Ap, Bu are sums/products of the plant floats; enclose them
     J, Bm, K, N, Jl, Bl = (arb(v) for v in (p.J_m, p.B_m, p.K, p.N, p.J_l, p.B_l))
+    Cya = [[arb(0)] * n for _ in range(4)]   # y = Cy x_p (exact 0/1 or K, K N entries)
     if free:
         Aa = [[0, 1, 0, 0], [-N * K * N / J, -Bm / J, -N * K / J, 0], [0, 0, 0, 1],
               [-K * N / Jl, 0, -K / Jl, -Bl / Jl]]
         Ba = [0, 1 / J, 0, 0]
+        Cya[0][0], Cya[0][2] = K * N, K
+        Cya[1][1] = Cya[2][2] = Cya[3][3] = arb(1)
     else:
         Aa = [[-Bm / J, -N / J], [K * N, 0]]
         Ba = [1 / J, 0]
+        Cya[0][1] = arb(1)
+        Cya[1][0] = arb(1)
     if not np.allclose(np.array([[float(arb(x).mid()) for x in r] for r in Aa]), Ap, rtol=1e-12,
                        atol=0):
         raise RuntimeError("internal: plant matrix of the stability test disagrees with closedloop")
+    return Aa, Ba, Cya
+
+
+def _held_exponential_arb(loop: _Loop, Aa, Ba):
+    """(E, G1): the ZOH of the plant over one sample as the arb exponential E of the block
+    matrix [[A, b], [0, 0]] h (E[:n, :n] = Phi, E[:n, n] = Gam0), and with a fractional
+    delay rho the previous command's column G1 (hold switching at tau = rho h:
+    x+ = Phi x + Gam0 u_held + G1 u_held,previous); G1 is None without."""
+    from flint import arb, arb_mat
+
+    n = len(Aa)
     M = arb_mat(n + 1, n + 1)
     hh = 1 / arb(loop.fs)
     for i in range(n):
         for k in range(n):
             M[i, k] = arb(Aa[i][k])
         M[i, n] = arb(Ba[i])
-    frac = loop.rho != 0.0
-    if not frac:
-        E = (M * hh).exp()
-        G1 = None
-    else:
-        # hold switching at tau = rho h: x+ = Phi x + Gam0 u_held + Gam1 u_held,previous
-        rho = arb(loop.rho)
-        E0, E1 = (M * ((1 - rho) * hh)).exp(), (M * (rho * hh)).exp()
-        E = arb_mat(n + 1, n + 1)
-        for i in range(n):
-            for k in range(n):
-                E[i, k] = sum((E0[i, m] * E1[m, k] for m in range(n)), arb(0))
-            E[i, n] = E0[i, n]
-        G1 = [sum((E0[i, m] * E1[m, n] for m in range(n)), arb(0)) for i in range(n)]
-    nc, d = Ac.shape[0], loop.d
+    if loop.rho == 0.0:
+        return (M * hh).exp(), None
+    rho = arb(loop.rho)
+    E0, E1 = (M * ((1 - rho) * hh)).exp(), (M * (rho * hh)).exp()
+    E = arb_mat(n + 1, n + 1)
+    for i in range(n):
+        for k in range(n):
+            E[i, k] = sum((E0[i, m] * E1[m, k] for m in range(n)), arb(0))
+        E[i, n] = E0[i, n]
+    G1 = [sum((E0[i, m] * E1[m, n] for m in range(n)), arb(0)) for i in range(n)]
+    return E, G1
+
+
+def _closed_loop_arb(loop: _Loop, E, G1, Cya, controller):
+    """The one-sample map of (plant, controller, delay line u_{k-1} .. u_{k-L}) as an arb_mat;
+    the controller's float state space (Ac, Bc, Cc, Dc) enclosed by ``CONTROLLER_REL_RADIUS``."""
+    from flint import arb, arb_mat
+
+    Ac, Bc, Cc, Dc = controller
+    n, nc, d = len(Cya[0]), Ac.shape[0], loop.d
+    frac = G1 is not None
     L = d + (1 if frac else 0)          # delay line: u_{k-1}, ..., u_{k-L}
     tot = n + nc + L
 
@@ -1059,14 +1070,6 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
     Bcb = [[ball(Bc[i, k]) for k in range(4)] for i in range(nc)]
     Ccb = [ball(v) for v in Cc]
     Dcb = [ball(v) for v in Dc]
-    # y = Cy x_p (exact 0/1 or K, K N entries)
-    Cya = [[arb(0)] * n for _ in range(4)]
-    if free:
-        Cya[0][0], Cya[0][2] = K * N, K
-        Cya[1][1] = Cya[2][2] = Cya[3][3] = arb(1)
-    else:
-        Cya[0][1] = arb(1)
-        Cya[1][0] = arb(1)
     u_row = ([sum((Dcb[j] * Cya[j][k] for j in range(4)), arb(0)) for k in range(n)]
              + Ccb + [arb(0)] * L)
     W = arb_mat(tot, tot)
@@ -1093,10 +1096,17 @@ def _loop_matrix_arb(loop: _Loop, free: bool):
     if frac:                            # the previous held command, u_{k-d-1}
         for i in range(n):
             W[i, n + nc + L - 1] = W[i, n + nc + L - 1] + G1[i]
-    Wf = np.array([[float(W[i, k].mid()) for k in range(tot)] for i in range(tot)])
-    # exact power-of-two balancing (a similarity: same eigenvalues, tighter charpoly balls)
+    return W
+
+
+def _balanced(W):
+    """(W balanced, its float copy): exact power-of-two balancing of the float midpoints
+    (a similarity: same eigenvalues, tighter charpoly balls)."""
+    from flint import arb
     from scipy.linalg import matrix_balance
 
+    tot = W.nrows()
+    Wf = np.array([[float(W[i, k].mid()) for k in range(tot)] for i in range(tot)])
     _, (sc, _perm) = matrix_balance(Wf, permute=False, separate=True)
     for i in range(tot):
         for k in range(tot):
@@ -1253,47 +1263,56 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
     loop = _Loop(design, sample_rate_hz, delay_samples, port, rho)
     margin, w_worst = numeric_margin(design, sample_rate_hz, delay_samples, port,
                                      aliases=aliases, points=points, delay_fraction=rho)
-    reasons = []
     if st_fixed is False or st_free is False:
         which = [k for k, v in (("load fixed", st_fixed), ("load free", st_free)) if v is False]
-        reasons.append(f"sampled loop unstable ({', '.join(which)}; max |pole| "
-                       f"{max(rho_fixed, rho_free):.6g})")
-        verdict = "not passive"
+        verdict, boxes = "not passive", 0
+        reasons = [f"sampled loop unstable ({', '.join(which)}; max |pole| "
+                   f"{max(rho_fixed, rho_free):.6g})"]
     else:
-        verdict = "unknown"
-    boxes = 0
-    if verdict == "unknown":
-        if required_margin >= loop.shift:
-            reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} {units_of(design.plant.kind).damping}, the "
-                           f"limit of the diagonal (inf spec <= shift): not decidable here")
-            if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin):
-                verdict = "not passive"
-        elif margin < required_margin:
-            if _disprove(loop, w_worst * loop.h, required_margin):
-                verdict = "not passive"
-                reasons.append(f"margin {margin:.6g} < {required_margin:g} {units_of(design.plant.kind).damping} at "
-                               f"{w_worst:.6g} rad/s (an input direction with a provably "
-                               f"negative quadratic form there, tails included)")
-            else:
-                reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} {units_of(design.plant.kind).damping} but "
-                               f"no provably negative direction was found")
-        elif prove and st_fixed and st_free:
-            ok, boxes, bad = _prove(loop, required_margin, proof_aliases, max_boxes=max_boxes)
-            if ok:
-                verdict = "passive"
-            else:
-                reasons.append(f"ball-arithmetic proof failed near {bad / loop.h:.6g} rad/s "
-                               f"after {boxes} boxes")
-        elif not prove:
-            reasons.append("proof not run (prove=False): numeric evidence only")
-        else:
-            reasons.append("stability undecided")
+        verdict, reasons, boxes = _decide(loop, margin, w_worst, required_margin,
+                                          prove and st_fixed and st_free, prove,
+                                          proof_aliases, max_boxes)
     stable_num = max(rho_fixed, rho_free) < 1.0 - 1e-9
     numeric_verdict = "passive" if (stable_num and margin >= required_margin) else "not passive"
     return SampledCertificate(verdict=verdict, numeric_verdict=numeric_verdict,
                               margin=float(margin), worst_omega=float(w_worst),
                               proof_boxes=boxes,
                               reason="; ".join(reasons), **common)
+
+
+def _decide(loop: _Loop, margin: float, w_worst: float, required_margin: float,
+            run_proof: bool, prove: bool, proof_aliases: int, max_boxes: int):
+    """(verdict, reasons, proof boxes) of a loop not shown unstable: disproof at the numeric
+    worst frequency, or the ball-arithmetic proof (``run_proof``: asked for, both loops
+    proved stable)."""
+    damping = units_of(loop.design.plant.kind).damping
+    verdict, reasons, boxes = "unknown", [], 0
+    if required_margin >= loop.shift:
+        reasons.append(f"required margin {required_margin:g} >= {loop.shift:g} {damping}, the "
+                       f"limit of the diagonal (inf spec <= shift): not decidable here")
+        if margin < required_margin and _disprove(loop, w_worst * loop.h, required_margin):
+            verdict = "not passive"
+    elif margin < required_margin:
+        if _disprove(loop, w_worst * loop.h, required_margin):
+            verdict = "not passive"
+            reasons.append(f"margin {margin:.6g} < {required_margin:g} {damping} at "
+                           f"{w_worst:.6g} rad/s (an input direction with a provably "
+                           f"negative quadratic form there, tails included)")
+        else:
+            reasons.append(f"numeric margin {margin:.6g} < {required_margin:g} {damping} but "
+                           f"no provably negative direction was found")
+    elif run_proof:
+        ok, boxes, bad = _prove(loop, required_margin, proof_aliases, max_boxes=max_boxes)
+        if ok:
+            verdict = "passive"
+        else:
+            reasons.append(f"ball-arithmetic proof failed near {bad / loop.h:.6g} rad/s "
+                           f"after {boxes} boxes")
+    elif not prove:
+        reasons.append("proof not run (prove=False): numeric evidence only")
+    else:
+        reasons.append("stability undecided")
+    return verdict, reasons, boxes
 
 
 # --- time-domain cross-check -----------------------------------------------------------------
@@ -1306,7 +1325,7 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     An independent time-domain run: the runtime controller (:class:`synth.deploy.runtime.Controller`,
     its own difference equations, ``delay_samples`` queue) at its sample instants, against the
     continuous plant (w_m, tau_s) solved exactly between samples (the response to each
-    exponential of v in closed form, the held command through ``expm``), the port power
+    exponential of v in closed form, the held command through the ZOH), the port power
     ``(B_l v + tau_s) v`` (load) or ``tau_s v`` (spring) integrated by ``nodes``-point
     Gauss-Legendre per sample interval and averaged over ``window_s`` (a whole number of
     samples; the mean is exact when every ``w_k`` is a multiple of ``2 pi / window_s``, e.g.
@@ -1341,42 +1360,19 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
         Mean power into the port [W]; with ``V`` the alias vector of one theta this is
         ``V^* Herm(M(theta) + shift) V / 2``.
     """
-    from scipy.linalg import expm
-
-    from .discrete import discretize
+    from .discrete import discretize, plant_input_matrices
     from .runtime import Controller
 
     p = design.plant
     h = 1.0 / sample_rate_hz
     w = np.asarray(omegas, dtype=float)
     V = np.asarray(amplitudes, dtype=complex)
-    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
-    bu = np.array([1.0 / p.J_m, 0.0])
+    A = plant_input_matrices(p)[0]
     ev = np.array([0.0, p.K])
     # particular solution of x' = A x + e v for each exponential: X_k e^{j w_k t}
     Xk = np.array([np.linalg.solve(1j * wk * np.eye(2) - A, ev) * Vk for wk, Vk in zip(w, V)])
-
-    g, gw = np.polynomial.legendre.leggauss(nodes)
     rho = _check_fraction(delay_fraction)
-    ts = rho * h                                        # the switch of the held command
-
-    def flow(t):
-        E = expm(np.block([[A, bu[:, None]], [np.zeros((1, 3))]]) * t)
-        return E[:2, :2], E[:2, 2]
-
-    pieces = [(0.0, ts), (ts, h)] if rho > 0 else [(0.0, h)]
-    tau = np.concatenate([a + 0.5 * (b - a) * (g + 1) for a, b in pieces])
-    wq = np.concatenate([0.5 * (b - a) * gw for a, b in pieces])
-    # x(t) = E(t) y + Gp(t) u_prev + Gc(t) u_held on one interval (t in [0, h))
-    E_nodes = np.array([flow(t)[0] for t in tau])       # (nodes, 2, 2)
-    _, G_ts = flow(ts)
-    Gp_nodes = np.array([flow(t)[1] if t < ts else flow(t - ts)[0] @ G_ts for t in tau])
-    Gc_nodes = np.array([np.zeros(2) if t < ts else flow(t - ts)[1] for t in tau])
-    Phi = flow(h)[0]
-    E_rest, Gam = flow(h - ts)
-    Gam_prev = E_rest @ G_ts
-    rot_tau = np.exp(1j * np.outer(tau, w))            # e^{j w tau_i}, (nodes, tones)
-    rot_h = np.exp(1j * w * h)                          # one sample of phase
+    hold = _HeldInterval(p, h, rho, nodes)
     blocks = discretize(design, sample_rate_hz)
     ctrl = Controller(blocks.architecture, blocks.sections, blocks.K_imp, blocks.B_imp,
                       blocks.sample_rate_hz, delay_samples)
@@ -1389,6 +1385,44 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
     k0 = int(math.ceil(settle_s * sample_rate_hz))
     steps = k0 + max(1, int(round(window_s * sample_rate_hz)))
     shift = p.B_l if port == "load" else 0.0
+    energy = _port_energy_run(hold, ctrl, w, V, Xk, delay_samples, k0, steps, shift)
+    return energy / ((steps - k0) * h)
+
+
+class _HeldInterval:
+    """The plant's flow over one sample interval [0, h) with the held command switching at
+    tau = rho h, at the Gauss-Legendre nodes of each piece: ``x(t) = E(t) y + Gp(t) u_prev +
+    Gc(t) u_held``; and the map of a whole interval, ``y+ = Phi y + Gam u + Gam_prev u_prev``.
+    Every exponential through :func:`synth.deploy.discrete.zoh_plant_span`."""
+
+    def __init__(self, plant, h: float, rho: float, nodes: int):
+        from .discrete import zoh_plant_span
+
+        def flow(t):
+            return zoh_plant_span(plant, t)
+
+        g, gw = np.polynomial.legendre.leggauss(nodes)
+        ts = rho * h                                        # the switch of the held command
+        pieces = [(0.0, ts), (ts, h)] if rho > 0 else [(0.0, h)]
+        self.tau = np.concatenate([a + 0.5 * (b - a) * (g + 1) for a, b in pieces])
+        self.wq = np.concatenate([0.5 * (b - a) * gw for a, b in pieces])
+        self.E_nodes = np.array([flow(t)[0] for t in self.tau])       # (nodes, 2, 2)
+        _, G_ts = flow(ts)
+        self.Gp_nodes = np.array([flow(t)[1] if t < ts else flow(t - ts)[0] @ G_ts
+                                  for t in self.tau])
+        self.Gc_nodes = np.array([np.zeros(2) if t < ts else flow(t - ts)[1] for t in self.tau])
+        self.Phi = flow(h)[0]
+        E_rest, self.Gam = flow(h - ts)
+        self.Gam_prev = E_rest @ G_ts
+        self.h = h
+
+
+def _port_energy_run(hold: _HeldInterval, ctrl, w, V, Xk, delay_samples: int, k0: int,
+                     steps: int, shift: float) -> float:
+    """Energy into the port over samples k0..steps-1 of the run from rest (quadrature)."""
+    h = hold.h
+    rot_tau = np.exp(1j * np.outer(hold.tau, w))       # e^{j w tau_i}, (nodes, tones)
+    rot_h = np.exp(1j * w * h)                          # one sample of phase
     theta_off = -np.real(np.sum(V / (1j * w)))         # theta_l(0) = 0
     y = -np.real(Xk.sum(axis=0))                       # x = y + x_v, at rest at t = 0
     queue = [0.0] * delay_samples
@@ -1405,13 +1439,13 @@ def simulate_port_power(design: Design, sample_rate_hz: float, delay_samples: in
         ua_prev, ua = ua, queue.pop(0)
         if k >= k0:
             rot = rot_tau * ph                          # (nodes, tones)
-            tau_s = (E_nodes[:, 1, :] @ y + Gp_nodes[:, 1] * ua_prev + Gc_nodes[:, 1] * ua
-                     + np.real(rot @ Xk[:, 1]))
+            tau_s = (hold.E_nodes[:, 1, :] @ y + hold.Gp_nodes[:, 1] * ua_prev
+                     + hold.Gc_nodes[:, 1] * ua + np.real(rot @ Xk[:, 1]))
             v = np.real(rot @ V)
-            energy += float(np.sum(wq * (shift * v + tau_s) * v))
-        y = Phi @ y + Gam * ua + Gam_prev * ua_prev
+            energy += float(np.sum(hold.wq * (shift * v + tau_s) * v))
+        y = hold.Phi @ y + hold.Gam * ua + hold.Gam_prev * ua_prev
         ph = ph * rot_h
-    return energy / ((steps - k0) * h)
+    return energy
 
 
 # --- delay and rate margins ------------------------------------------------------------------

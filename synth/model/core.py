@@ -170,14 +170,6 @@ def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
     return fn(*args)
 
 
-def _trim(c):
-    """Drop trailing (highest-power) exact zeros of an ascending coefficient list."""
-    c = list(c)
-    while len(c) > 1 and c[-1] == 0:
-        c.pop()
-    return c
-
-
 def dc_ratio(num, den) -> float:
     """lim_{s->0} num(s)/den(s) for ascending coefficient lists (inf for a pole at 0)."""
     for a, b in zip(list(num) + [0.0] * len(den), den):
@@ -189,11 +181,9 @@ def dc_ratio(num, den) -> float:
 
 
 def polyval_asc(c, z):
-    """Horner evaluation of an ascending coefficient list at z (array-friendly)."""
-    out = 0 * z + c[-1] if hasattr(z, "shape") else c[-1]
-    for a in reversed(c[:-1]):
-        out = out * z + a
-    return out
+    """An ascending coefficient list evaluated at z, scalar or array
+    (:func:`numpy.polynomial.polynomial.polyval`, Horner's scheme)."""
+    return np.polynomial.polynomial.polyval(z, c)
 
 
 @dataclass(frozen=True)
@@ -213,7 +203,7 @@ class PortModel:
     @cached_property
     def delta(self) -> np.ndarray:
         """Unreduced characteristic polynomial (ascending powers of s), load velocity imposed."""
-        return np.array(_trim(self.forms["Delta"]), dtype=float)
+        return np.array(blk.poly_trim(self.forms["Delta"]), dtype=float)
 
     @cached_property
     def numerator(self) -> np.ndarray:
@@ -222,7 +212,7 @@ class PortModel:
         n = blk.port_numerator([float(c) for c in self.forms["N_w"]],
                                [float(c) for c in self.forms["N_ref"]],
                                float(g.K_imp), float(g.B_imp))
-        return np.array(_trim(n), dtype=float)
+        return np.array(blk.poly_trim(n), dtype=float)
 
     @cached_property
     def denominator(self) -> np.ndarray:

@@ -26,7 +26,11 @@ from __future__ import annotations
 import sympy as sp
 
 from . import blocks as blk
-from .structures import ARCHITECTURES, FEEDFORWARDS, STRUCTURE_KEYS, structure_key  # noqa: F401
+from .structures import STRUCTURE_KEYS  # the structures derived (scripts/generate_model.py)
+
+__all__ = ["STRUCTURE_KEYS", "PARAM_NAMES", "P", "PARAMS", "K_imp", "B_imp", "s", "w", "x",
+           "pt_inv_num", "feedforward_polys", "block_equations", "port_polynomials",
+           "real_part_polynomials", "derive"]
 
 s = sp.Symbol("s")
 w = sp.Symbol("w", real=True)  # omega [rad/s]
