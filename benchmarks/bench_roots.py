@@ -99,7 +99,7 @@ def _polys(design, port, margin):
     return P, _stationary_numerator(R, D)
 
 
-def record(n: int, seed: int) -> dict:
+def record(n: int, seed: int, checkpoint=None) -> dict:
     from synth.certification.certify import certify, nonnegative_on_halfline
     from synth.certification.interval import kimp_interval
     sb = _soundness()
@@ -139,6 +139,12 @@ def record(n: int, seed: int) -> dict:
             row["interval"][port] = {"lo": iv.lo, "hi": iv.hi, "feasible": iv.feasible,
                                      "stable": iv.stable, "binding_omega_hi": iv.binding_omega_hi}
         rows.append(row)
+        if checkpoint is not None and len(rows) % 10 == 0:
+            checkpoint(_summary(rows, seed, t_sign, t_roots, t_cert, t_iv))
+    return _summary(rows, seed, t_sign, t_roots, t_cert, t_iv)
+
+
+def _summary(rows, seed, t_sign, t_roots, t_cert, t_iv) -> dict:
     med = lambda v: statistics.median(v) if v else math.nan  # noqa: E731
     return {"n": len(rows), "seed": seed, "rows": rows,
             "timing_s": {"nonnegative_on_halfline_median": med(t_sign),
@@ -158,16 +164,17 @@ def _rel(a, b) -> float:
 
 
 def compare(before: dict, after: dict) -> dict:
+    """Designs recorded in both (a record cut short by its time compares on what it holds)."""
     A = {r["i"]: r for r in after["rows"]}
+    B = {r["i"] for r in before["rows"]}
+    after = dict(after, rows=[r for r in after["rows"] if r["i"] in B])
+    before = dict(before, rows=[r for r in before["rows"] if r["i"] in A])
     n_verdicts = n_same = 0
     worst = {"margin": 0.0, "worst_omega": 0.0, "interval_end": 0.0, "binding_omega_hi": 0.0}
     bit_margin = n_margin = 0
     diffs = []
     for rb in before["rows"]:
-        ra = A.get(rb["i"])
-        if ra is None:
-            diffs.append(f"design {rb['i']} missing after")
-            continue
+        ra = A[rb["i"]]
         for key, cb in rb["cert"].items():
             ca = ra["cert"][key]
             n_verdicts += 1
@@ -212,7 +219,7 @@ def main(argv=None) -> int:
     c.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "roots.json")
     args = ap.parse_args(argv)
     if args.cmd == "record":
-        res = record(args.n, args.seed)
+        res = record(args.n, args.seed, checkpoint=lambda r: args.out.write_text(json.dumps(r)))
         args.out.write_text(json.dumps(res, indent=1))
         print(f"recorded {res['n']} designs to {args.out}; timing {res['timing_s']}")
         return 0

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-import numpy as np
 from flint import ctx, fmpq, fmpq_poly, fmpz_poly
 
 from ..model.blocks import poly_trim as trim  # noqa: F401  (``c`` without trailing zeros)
@@ -37,15 +36,18 @@ def zip_pad(*lists):
     return zip(*padded)
 
 
-def frac_polyval(c, x):
-    """Exact evaluation of the ascending coefficients ``c`` at ``x`` (Fractions in, a Fraction
-    out: :func:`numpy.polynomial.polynomial.polyval` on an object array)."""
-    return Fraction(np.polynomial.polynomial.polyval(x, np.array(list(c), dtype=object)))
+def frac_polyval(c, x) -> Fraction:
+    """Exact value at the rational ``x`` of the ascending rational coefficients ``c``
+    (python-flint's fmpq_poly evaluation)."""
+    x = Fraction(x)
+    v = to_flint(c)(fmpq(x.numerator, x.denominator))
+    return Fraction(int(v.p), int(v.q))
 
 
 def to_flint(c) -> fmpq_poly:
     """The fmpq_poly of ascending rational coefficients (Fraction, int or float values)."""
-    return fmpq_poly([fmpq(v.numerator, v.denominator) for v in map(Fraction, c)])
+    return fmpq_poly([fmpq(v.numerator, v.denominator) if isinstance(v, (Fraction, int))
+                      else fmpq(*Fraction(v).as_integer_ratio()) for v in c])
 
 
 def from_flint(p: fmpq_poly) -> list[Fraction]:

@@ -284,6 +284,13 @@ def port_forms(architecture: str, feedforward_name: str, p: Params) -> dict:
         ("R_0", R_0), ("R_B", R_B), ("R_K", R_K), ("D", D))}
 
 
+def is_generated(key: str) -> bool:
+    """True for a built-in structure key (its forms come from the generated module)."""
+    from . import generated
+
+    return key in generated.COEFFS
+
+
 def forms_function(key: str):
     """``fn(J_m, B_m, Jh_m, Bh_m, K, N, g, K_p, K_d, w_q, zeta) -> forms`` of a structure key.
 

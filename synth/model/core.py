@@ -151,6 +151,17 @@ def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, e
     return _forms(plant, structure, K_p, K_d, w_q, zeta, False)
 
 
+def _generated_exact(fn, args) -> dict:
+    """The generated polynomials of a built-in structure in exact rationals: evaluated in
+    python-flint's fmpq (the same exact values as with Fractions, faster), returned as
+    Fractions."""
+    from flint import fmpq
+
+    out = fn(*(fmpq(a.numerator, a.denominator) for a in args))
+    return {k: tuple(Fraction(int(c.p), int(c.q)) if isinstance(c, fmpq) else Fraction(c)
+                     for c in v) for k, v in out.items()}
+
+
 @lru_cache(maxsize=512)
 def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta, revision):
     arch, ff = key.split("_", 1)
@@ -164,6 +175,8 @@ def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
                 Fraction(plant.Bh_m), Fraction(plant.K), Fraction(plant.N),
                 c_scale(plant, structure, True), Fraction(K_p), Fraction(K_d),
                 Fraction(w_q), Fraction(zeta))
+        if blk.is_generated(structure.key):
+            return _generated_exact(fn, args)
     else:
         args = (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K, plant.N,
                 c_scale(plant, structure), K_p, K_d, w_q, zeta)
