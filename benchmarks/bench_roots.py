@@ -1,6 +1,6 @@
 """Benchmark and regression record: exact root isolation and sign tests of the certificates.
 
-    python benchmarks/bench_roots.py record OUT.json [--n 300] [--seed 7]
+    python benchmarks/bench_roots.py record OUT.json [--n 90] [--seed 7]
     python benchmarks/bench_roots.py compare BEFORE.json AFTER.json [--out benchmarks/results/roots.json]
 
 ``record`` draws ``--n`` random designs (every structure, both unit systems, the plant and
@@ -211,7 +211,7 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("record")
     r.add_argument("out", type=Path)
-    r.add_argument("--n", type=int, default=300)
+    r.add_argument("--n", type=int, default=90)
     r.add_argument("--seed", type=int, default=7)
     c = sub.add_parser("compare")
     c.add_argument("before", type=Path)

@@ -12,9 +12,10 @@ accuracy of at least the working precision).  A box is classified only by exact 
 * its real part [a, b] (exact dyadic rationals) has f(a) f(b) < 0 in fmpq arithmetic, or
   f(a) = 0 or f(b) = 0: the real segment [a, b], which lies in the box, holds a real root.
 
-When every box is classified, the boxes are pairwise disjoint and their number is n,
-each box holds exactly one root, so the real roots are exactly the classified real
-segments, each an isolating interval.  Otherwise (a non-real root whose box still meets
+Each box encloses a root (FLINT's guarantee).  When every box is classified, the boxes
+are pairwise disjoint (checked) and their number is n (checked), so each box holds
+exactly one root and the real roots are exactly the classified real segments, each an
+isolating interval.  An exact root at x = 0 is taken out first.  Otherwise (a non-real root whose box still meets
 the real axis, a box not yet narrow enough) the precision is doubled; past
 :data:`MAX_PREC` bits an :class:`ArithmeticError` is raised, never a guess.
 """
