@@ -275,3 +275,29 @@ def test_margins_of_a_design_not_certified_at_its_rate():
     assert m.max_delay_samples_fail == 3
     with pytest.raises(ValueError, match="load port"):
         se.delay_rate_margins(d, FS, 1, port="spring")
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.3, 0.71])
+def test_zoh_of_the_loop_equals_the_block_exponential(rho):
+    """The loop's ZOH (through synth.deploy.discrete.zoh_plant_span, scipy's cont2discrete)
+    against a second method: scipy.linalg.expm of the block matrix [[A, b], [0, 0]] over
+    (1 - rho) h and rho h, composed by hand (the modified z-transform of the delayed hold);
+    and the closed-form sampled plant against a linear solve of (z I - Phi) G = Gam."""
+    from scipy.linalg import expm
+    from synth.deploy.discrete import sampled_plant
+
+    p, h = PLANT, 1.0 / FS
+    loop = se._Loop(Design(p, Structure("dobt", "proposed"), Gains(**KHZ["dobt/proposed"])),
+                    FS, DELAY, "load", delay_fraction=rho)
+    M = np.array([[-p.B_m / p.J_m, -p.N / p.J_m, 1.0 / p.J_m], [p.K * p.N, 0.0, 0.0],
+                  [0.0, 0.0, 0.0]])
+    E0, E1 = expm(M * ((1 - rho) * h)), expm(M * (rho * h))
+    assert_allclose(np.array(loop.Phi), E0[:2, :2] @ E1[:2, :2], rtol=1e-12, atol=0)
+    assert_allclose(np.array(loop.Gam), E0[:2, 2], rtol=1e-12, atol=0)
+    if rho == 0.0:
+        assert loop.Gam1 is None
+    else:
+        assert_allclose(np.array(loop.Gam1), E0[:2, :2] @ E1[:2, 2], rtol=1e-12, atol=0)
+    z = np.exp(1j * 0.37 * WS * h)
+    G = np.linalg.solve(z * np.eye(2) - np.array(loop.Phi), np.array(loop.Gam))
+    assert_allclose(sampled_plant(loop.Phi, loop.Gam, z), [G[1], G[0]], rtol=1e-12)
