@@ -151,6 +151,17 @@ def coefficient_forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, e
     return _forms(plant, structure, K_p, K_d, w_q, zeta, False)
 
 
+def _generated_exact(fn, args) -> dict:
+    """The generated polynomials of a built-in structure in exact rationals: evaluated in
+    python-flint's fmpq (the same exact values as with Fractions, faster), returned as
+    Fractions."""
+    from flint import fmpq
+
+    out = fn(*(fmpq(a.numerator, a.denominator) for a in args))
+    return {k: tuple(Fraction(int(c.p), int(c.q)) if isinstance(c, fmpq) else Fraction(c)
+                     for c in v) for k, v in out.items()}
+
+
 @lru_cache(maxsize=512)
 def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta, revision):
     arch, ff = key.split("_", 1)
@@ -164,18 +175,12 @@ def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
                 Fraction(plant.Bh_m), Fraction(plant.K), Fraction(plant.N),
                 c_scale(plant, structure, True), Fraction(K_p), Fraction(K_d),
                 Fraction(w_q), Fraction(zeta))
+        if blk.is_generated(structure.key):
+            return _generated_exact(fn, args)
     else:
         args = (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K, plant.N,
                 c_scale(plant, structure), K_p, K_d, w_q, zeta)
     return fn(*args)
-
-
-def _trim(c):
-    """Drop trailing (highest-power) exact zeros of an ascending coefficient list."""
-    c = list(c)
-    while len(c) > 1 and c[-1] == 0:
-        c.pop()
-    return c
 
 
 def dc_ratio(num, den) -> float:
@@ -189,11 +194,9 @@ def dc_ratio(num, den) -> float:
 
 
 def polyval_asc(c, z):
-    """Horner evaluation of an ascending coefficient list at z (array-friendly)."""
-    out = 0 * z + c[-1] if hasattr(z, "shape") else c[-1]
-    for a in reversed(c[:-1]):
-        out = out * z + a
-    return out
+    """An ascending coefficient list evaluated at z, scalar or array
+    (:func:`numpy.polynomial.polynomial.polyval`, Horner's scheme)."""
+    return np.polynomial.polynomial.polyval(z, c)
 
 
 @dataclass(frozen=True)
@@ -213,7 +216,7 @@ class PortModel:
     @cached_property
     def delta(self) -> np.ndarray:
         """Unreduced characteristic polynomial (ascending powers of s), load velocity imposed."""
-        return np.array(_trim(self.forms["Delta"]), dtype=float)
+        return np.array(blk.poly_trim(self.forms["Delta"]), dtype=float)
 
     @cached_property
     def numerator(self) -> np.ndarray:
@@ -222,7 +225,7 @@ class PortModel:
         n = blk.port_numerator([float(c) for c in self.forms["N_w"]],
                                [float(c) for c in self.forms["N_ref"]],
                                float(g.K_imp), float(g.B_imp))
-        return np.array(_trim(n), dtype=float)
+        return np.array(blk.poly_trim(n), dtype=float)
 
     @cached_property
     def denominator(self) -> np.ndarray:
