@@ -98,7 +98,7 @@ def certificate_rows(r: CheckResult) -> list[tuple]:
     for p in ("spring", "load"):
         c = getattr(r, p)
         rows.append((p, "continuous time", "passive" if c.passive else "not passive",
-                     c.margin, c.worst_omega, "exact (rational Routh + Sturm): proved "
+                     c.margin, c.worst_omega, f"exact ({c.method}): proved "
                      + ("passive" if c.passive else "not passive")))
         lm = getattr(r, f"lmi_{p}")
         if lm is not None:
