@@ -157,8 +157,11 @@ SMALL_VALIDATION = ("\nsimulation:\n  duration_s: 0.5\n  validation:\n    K_p: [
 
 def _one_line(r, code, *fragments):
     assert r.returncode == code, (r.returncode, r.stderr)
-    lines = r.stderr.splitlines()
-    assert len(lines) == 1, r.stderr           # one line: no trace, no stray warning
+    from synth.cli.progress import PREFIX
+    # one line besides the progress lines of the work done before the failure (piped
+    # progress, synth.cli.progress.PREFIX): no trace, no stray warning
+    lines = [x for x in r.stderr.splitlines() if not x.startswith(PREFIX)]
+    assert len(lines) == 1, r.stderr
     for f in fragments:
         assert f in lines[0], lines[0]
     return lines[0]

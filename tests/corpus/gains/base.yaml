@@ -121,7 +121,7 @@ certificates:
       residue_ok: true
       properness_ok: true
       real_part_ok: false
-      method: 'exact-rational: Routh(Delta) + residue at 0 + Sturm nonnegativity of Re numerator in w^2'
+      method: 'exact-rational: Routh(Delta) + residue at 0 + nonnegativity of Re numerator in w^2 (square-free factors, exactly isolated real roots)'
       tolerances: verdict exact on the rational values of the inputs; margin to rel. 1e-12
       reason: real part below required margin (-100 < 0 N s/m)
     load:
@@ -134,7 +134,7 @@ certificates:
       residue_ok: true
       properness_ok: true
       real_part_ok: true
-      method: 'exact-rational: Routh(Delta) + residue at 0 + Sturm nonnegativity of Re numerator in w^2'
+      method: 'exact-rational: Routh(Delta) + residue at 0 + nonnegativity of Re numerator in w^2 (square-free factors, exactly isolated real roots)'
       tolerances: verdict exact on the rational values of the inputs; margin to rel. 1e-12
       reason: ''
   discrete:
