@@ -47,14 +47,76 @@ def _positive_or_none(v):
     return v
 
 
+#: plant parameters that may be an interval ``[lo, hi]`` (a set of plants, docs/robust.md)
+UNCERTAIN_PARAMS = ("J_m", "B_m", "J_l", "B_l", "K", "N")
+
+
+def _interval(v) -> tuple[float, float]:
+    """A validated plant interval ``[lo, hi]``: two finite numbers, 0 < lo <= hi, inside the
+    supported range (else a ValueError saying why)."""
+    if len(v) != 2:
+        raise ValueError(f"an interval must be [lo, hi] with two numbers, got {len(v)} entries")
+    lo, hi = (_finite(float(_number(e))) if is_number(e) else _bad(e) for e in v)
+    if lo <= 0:
+        raise ValueError(f"interval must be positive (lo = {lo:g} <= 0)")
+    if lo > hi:
+        raise ValueError(f"lo > hi ({lo:g} > {hi:g})")
+    return _supported(lo), _supported(hi)
+
+
+def _number_or_interval(v):
+    """A number, or a list ``[lo, hi]`` (validated, replaced by its midpoint: the nominal
+    plant; the interval itself is kept in ``intervals`` by :func:`_collect_intervals`)."""
+    if isinstance(v, (list, tuple)):
+        lo, hi = _interval(v)
+        return 0.5 * (lo + hi)
+    return _number(v)
+
+
+def _collect_intervals(data, names):
+    """Before field validation: copy the raw ``[lo, hi]`` lists of ``names`` into the
+    ``intervals`` key (the fields themselves become the midpoints)."""
+    if not isinstance(data, dict):
+        return data
+    if "intervals" in data:
+        raise ValueError("intervals: unknown key (write a parameter as [lo, hi] instead)")
+    found = {n: data[n] for n in names if isinstance(data.get(n), (list, tuple))}
+    return {**data, "intervals": found} if found else data
+
+
+def _valid_intervals(v) -> dict:
+    """The intervals that validate (a bad one is reported on its own field)."""
+    out = {}
+    for n, raw in dict(v).items():
+        try:
+            out[n] = _interval(raw)
+        except (ValueError, TypeError):
+            continue
+    return out
+
+
 class Nominal(_Strict):
-    J_m: float | None = Field(None, description="nominal motor inertia [kg m^2]")
-    B_m: float | None = Field(None, description="nominal motor damping [N m s/rad]")
+    J_m: float | None = Field(None, description="nominal motor inertia [kg m^2], or an "
+                              "interval [lo, hi] (the DOB's model is uncertain)")
+    B_m: float | None = Field(None, description="nominal motor damping [N m s/rad], or an "
+                              "interval [lo, hi]")
+    intervals: dict[str, tuple[float, float]] = Field(
+        default_factory=dict, description="(set from [lo, hi] entries; not a key of the spec)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _collect(cls, data):
+        return _collect_intervals(data, ("J_m", "B_m"))
+
+    @field_validator("intervals", mode="before")
+    @classmethod
+    def _iv(cls, v):
+        return _valid_intervals(v)
 
     @field_validator("J_m", "B_m", mode="before")
     @classmethod
     def _num(cls, v):
-        return _number(v)
+        return _number_or_interval(v)
 
     @field_validator("J_m", "B_m")
     @classmethod
@@ -88,11 +150,23 @@ class PlantSpec(_Strict):
     K: float = Field(description="spring stiffness [N/m]")
     N: float = Field(description="inverse gear ratio: spring deflection per motor angle [m/rad]")
     nominal: Nominal = Field(default_factory=Nominal)
+    intervals: dict[str, tuple[float, float]] = Field(
+        default_factory=dict, description="(set from [lo, hi] entries; not a key of the spec)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _collect(cls, data):
+        return _collect_intervals(data, UNCERTAIN_PARAMS)
+
+    @field_validator("intervals", mode="before")
+    @classmethod
+    def _iv(cls, v):
+        return _valid_intervals(v)
 
     @field_validator("J_m", "B_m", "J_l", "B_l", "K", "N", mode="before")
     @classmethod
     def _num(cls, v):
-        return _number(v)
+        return _number_or_interval(v)
 
     @field_validator("J_m", "B_m", "J_l", "B_l", "K", "N")
     @classmethod
@@ -103,8 +177,53 @@ class PlantSpec(_Strict):
         return _supported(v)
 
     def to_plant(self) -> Plant:
+        """The nominal plant: every interval at its midpoint (the DOB's model too)."""
         return Plant(J_m=self.J_m, B_m=self.B_m, J_l=self.J_l, B_l=self.B_l, K=self.K, N=self.N,
                      Jh_m=self.nominal.J_m, Bh_m=self.nominal.B_m, kind=self.kind)
+
+    @property
+    def uncertain(self) -> bool:
+        """True when any parameter (or the DOB's nominal model) is an interval."""
+        return bool(self.intervals or self.nominal.intervals)
+
+    def to_plant_set(self) -> "PlantSet":
+        """The box of plants: every parameter as ``(lo, hi)`` (a number as ``(v, v)``)."""
+        nominal = self.to_plant()
+        box = {n: self.intervals.get(n, (getattr(self, n),) * 2) for n in UNCERTAIN_PARAMS}
+        box["Jh_m"] = self.nominal.intervals.get("J_m", (nominal.Jh_m,) * 2)
+        box["Bh_m"] = self.nominal.intervals.get("B_m", (nominal.Bh_m,) * 2)
+        return PlantSet(box=box, nominal=nominal)
+
+
+#: the coordinates of a plant set, in the order of :class:`synth.model.core.Plant`
+PLANT_SET_PARAMS = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
+
+
+class PlantSet(BaseModel):
+    """A box of plants: ``box[name] = (lo, hi)`` for every name in ``PLANT_SET_PARAMS``
+    (``Jh_m``, ``Bh_m``: the DOB's nominal model), and the nominal plant (the midpoints).
+
+    A parameter given as a number is fixed (lo == hi); the DOB's nominal model, when not
+    given, is the nominal plant's J_m and B_m (fixed: the controller runs one model)."""
+
+    model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
+    box: dict[str, tuple[float, float]]
+    nominal: Plant
+
+    @property
+    def uncertain_names(self) -> list[str]:
+        return [n for n in PLANT_SET_PARAMS if self.box[n][0] < self.box[n][1]]
+
+    def plant(self, **values) -> Plant:
+        """The plant of the set at ``values`` (the others at the nominal plant's values)."""
+        from dataclasses import replace
+        return replace(self.nominal, **{k: float(v) for k, v in values.items()})
+
+    def contains(self, plant: Plant) -> bool:
+        return all(self.box[n][0] <= getattr(plant, n) <= self.box[n][1] for n in PLANT_SET_PARAMS)
+
+    def to_dict(self) -> dict:
+        return {n: [float(lo), float(hi)] for n, (lo, hi) in self.box.items()}
 
 
 Param = Union[float, tuple[float, float]]
@@ -376,7 +495,23 @@ class ExportSpec(_StrictTypes):
                                             "none: continuous-time analysis")
     enforce_discrete: bool = Field(True, description="synthesis enforces the sampled-data "
                                    "condition at sample_rate_hz")
-    delay_samples: int = Field(1, description="computation delay [samples]")
+    delay_samples: int = Field(1, description="computation delay [samples], or a range "
+                               "[lo, hi] of whole samples (then hi is the delay of every "
+                               "per-plant sampled-data check)")
+    delay_range: Optional[tuple[int, int]] = Field(
+        None, description="(set from a [lo, hi] delay_samples; not a key of the spec)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _collect_delay(cls, data):
+        if not isinstance(data, dict):
+            return data
+        if "delay_range" in data:
+            raise ValueError("delay_range: unknown key (write delay_samples: [lo, hi] instead)")
+        v = data.get("delay_samples")
+        if isinstance(v, (list, tuple)) and _delay_range_error(v) is None:
+            return {**data, "delay_range": tuple(v), "delay_samples": v[1]}
+        return data  # a bad range is reported on delay_samples by its validator
 
     @property
     def sampled(self) -> bool:
@@ -406,12 +541,57 @@ class ExportSpec(_StrictTypes):
         v = _positive_or_none(v)
         return v if v is None else _supported(v)
 
+    @field_validator("delay_samples", mode="before")
+    @classmethod
+    def _delay_range_shape(cls, v):
+        if isinstance(v, (list, tuple)):
+            raise ValueError(_delay_range_error(v) or "a delay range must be [lo, hi]")
+        return v
+
     @field_validator("delay_samples")
     @classmethod
     def _delay(cls, v):
         if not 0 <= v <= MAX_DELAY_SAMPLES:
             raise ValueError(f"must be between 0 and {MAX_DELAY_SAMPLES} samples")
         return v
+
+
+
+class RobustSpec(_StrictTypes):
+    """How a set of plants (interval parameters) is handled (docs/robust.md)."""
+
+    objective: Literal["worst_case", "nominal"] = Field(
+        "worst_case", description="robust synthesis maximises the worst-case rendered "
+        "stiffness over the set, or the nominal plant's, under robust passivity")
+    time_limit_s: float = Field(20.0, description="time limit of one robust certificate [s]; "
+                                "when spent the verdict is 'not proven'")
+    max_rounds: int = Field(8, description="scenario rounds of robust synthesis")
+
+    @field_validator("time_limit_s")
+    @classmethod
+    def _tl(cls, v):
+        if not math.isfinite(v) or not 0 < v <= 3600:
+            raise ValueError("must be in (0, 3600] seconds")
+        return v
+
+    @field_validator("max_rounds")
+    @classmethod
+    def _rounds(cls, v):
+        if not 1 <= v <= 100:
+            raise ValueError("must be between 1 and 100")
+        return v
+
+
+def _delay_range_error(v) -> str | None:
+    """Why ``v`` is not a valid delay range [lo, hi] of whole samples (None when it is)."""
+    if len(v) != 2 or not all(isinstance(e, int) and not isinstance(e, bool) for e in v):
+        return "a delay range must be [lo, hi] with two whole numbers of samples"
+    lo, hi = v
+    if not (0 <= lo <= MAX_DELAY_SAMPLES and 0 <= hi <= MAX_DELAY_SAMPLES):
+        return f"must be between 0 and {MAX_DELAY_SAMPLES} samples"
+    if lo > hi:
+        return f"lo > hi ({lo} > {hi})"
+    return None
 
 
 class ProblemSpec(_Strict):
@@ -422,6 +602,7 @@ class ProblemSpec(_Strict):
     objective: Literal["rendered_stiffness", "k_imp", "z_region"] = "rendered_stiffness"
     solver: SolverSpec = Field(default_factory=SolverSpec)
     export: ExportSpec = Field(default_factory=ExportSpec)
+    robust: RobustSpec = Field(default_factory=RobustSpec)
     simulation: SimulationSpec = Field(default_factory=SimulationSpec)
     source_hash: str = Field("", description="sha256 of the spec file (set by load_spec)")
 
@@ -432,7 +613,13 @@ class ProblemSpec(_Strict):
 
     @property
     def plant_model(self) -> Plant:
+        """The nominal plant (interval parameters at their midpoints)."""
         return self.plant.to_plant()
+
+    @property
+    def plant_set(self) -> PlantSet:
+        """The box of plants the spec describes (a single point for a number-only spec)."""
+        return self.plant.to_plant_set()
 
 
 def check_name(v: str) -> str:
