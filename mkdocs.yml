@@ -13,6 +13,7 @@ nav:
   - Certification: certification.md
   - Sampled-data passivity: sampled-data.md
   - Synthesis: synthesis.md
+  - Robust certification and synthesis: robust.md
   - Gain files: gain-file.md
   - Deploying (C, ROS 2): deploy.md
   - Simulation: simulation.md

@@ -1,0 +1,261 @@
+"""Robust certification and synthesis over a set of plants (docs/robust.md).
+
+Known answers come from the exact per-plant certificate (synth.certification.certify,
+rational arithmetic): a robust "passive" must never meet a sampled plant of the set that
+the exact certificate calls not passive, and a robust "not passive" must name a plant of
+the set that the exact certificate calls not passive.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from fractions import Fraction
+import inspect
+import math
+from pathlib import Path
+import subprocess
+import sys
+
+from hypothesis import HealthCheck, given, settings, strategies as st
+import numpy as np
+import pytest
+import yaml
+
+from synth.certification.certify import certify
+from synth.certification.interval import kimp_interval
+from synth.certification.robust import FORM_PARAMS, Iv, IvAD, robust_certify
+from synth.errors import SpecError
+from synth.model.blocks import forms_function
+from synth.model.core import Design, Gains, PortModel, Structure
+from synth.model.generated import COEFFS
+from synth.spec.problem import PLANT_SET_PARAMS, load_spec, spec_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "problems" / "robust_example.yaml"
+FIXED = ROOT / "problems" / "rfsea_fixed.yaml"
+
+
+def _example():
+    return load_spec(EXAMPLE)
+
+
+def _sample_plants(pset, n, seed):
+    """n plants drawn uniformly (log) from the box, every parameter of the set varied."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        kw = {}
+        for name in PLANT_SET_PARAMS:
+            lo, hi = pset.box[name]
+            kw[name] = float(lo if lo == hi else math.exp(rng.uniform(math.log(lo), math.log(hi))))
+        out.append(replace(pset.nominal, **kw))
+    return out
+
+
+# --------------------------------------------------------------------------- the spec
+def test_interval_spec_nominal_is_the_midpoint_and_the_set_is_the_box():
+    s = _example()
+    raw = yaml.safe_load(EXAMPLE.read_text())["plant"]
+    assert s.plant.uncertain
+    for name in ("B_m", "J_l", "B_l", "K"):
+        lo, hi = raw[name]
+        assert s.plant_set.box[name] == (lo, hi)
+        assert getattr(s.plant_model, name) == 0.5 * (lo + hi)
+        assert getattr(s.plant, name) == 0.5 * (lo + hi)  # consumers see a number
+    assert s.plant_set.box["Jh_m"] == tuple(raw["nominal"]["J_m"])
+    assert s.plant_model.Jh_m == 0.5 * sum(raw["nominal"]["J_m"])
+    # the DOB's B_m model: not given, so the nominal plant's B_m, fixed
+    assert s.plant_set.box["Bh_m"] == (s.plant_model.B_m, s.plant_model.B_m)
+    assert s.plant_set.contains(s.plant_model)
+
+
+def test_number_only_spec_is_unchanged_and_a_point_set():
+    s = load_spec(FIXED)
+    assert not s.plant.uncertain and s.plant.intervals == {}
+    assert s.plant_set.uncertain_names == []
+    assert s.plant_set.nominal == s.plant_model
+    assert s.plant.K == 141350.0 and s.export.delay_range is None
+
+
+def test_delay_range():
+    d = yaml.safe_load(FIXED.read_text())
+    d["export"] = {"sample_rate_hz": 1000.0, "delay_samples": [1, 3]}
+    s = spec_from_dict(d)
+    assert s.export.delay_range == (1, 3) and s.export.delay_samples == 3
+
+
+@pytest.mark.parametrize("value, fragment", [
+    ([2.0, 1.0], "plant.K: lo > hi"), ([1.0], "plant.K: an interval must be [lo, hi]"),
+    ([0.0, 1.0], "plant.K: interval must be positive"), ([1.0, "x"], "plant.K: range entries"),
+    ([1.0, float("nan")], "plant.K: must be finite"), ([1.0, 1e20], "plant.K: is outside"),
+    ([True, 2.0], "plant.K: range entries must be numbers")])
+def test_bad_intervals_one_line_naming_the_field(value, fragment):
+    d = yaml.safe_load(FIXED.read_text())
+    d["plant"]["K"] = value
+    with pytest.raises(SpecError) as e:
+        spec_from_dict(d)
+    assert fragment in str(e.value) and "\n" not in str(e.value)
+
+
+# ------------------------------------------------------------ J_l, B_l do not enter Z_s
+def test_generated_forms_do_not_depend_on_the_load():
+    """The proof that J_l and B_l are vertex cases (docs/robust.md): no generated form
+    takes them, and Z_s evaluated numerically does not change with them."""
+    for key, fn in COEFFS.items():
+        params = list(inspect.signature(fn).parameters)
+        assert "J_l" not in params and "B_l" not in params, key
+        assert params[:6] == ["J_m", "B_m", "Jh_m", "Bh_m", "K", "N"]
+    s = _example()
+    w = np.geomspace(1e-2, 1e5, 50)
+    for arch, ff in [("none", "zero"), ("dobm", "proposed"), ("dobt", "original")]:
+        d = Design(s.plant_model, Structure(arch, ff), Gains(2.0, 0.03, 40.0, 5e4))
+        z0 = PortModel.from_design(d).z_spring(w)
+        d2 = replace(d, plant=replace(d.plant, J_l=100.0, B_l=1.0))
+        assert np.array_equal(PortModel.from_design(d2).z_spring(w), z0)
+
+
+# ------------------------------------------------------------ interval arithmetic
+_finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(a=_finite, b=_finite, c=_finite, d=_finite, t=st.floats(0, 1), u=st.floats(0, 1),
+       n=st.integers(0, 5))
+def test_interval_operations_contain_the_exact_result(a, b, c, d, t, u, n):
+    x = Iv(np.array([min(a, b)]), np.array([max(a, b)]))
+    y = Iv(np.array([min(c, d)]), np.array([max(c, d)]))
+    px = Fraction(min(a, b)) + Fraction(t) * (Fraction(max(a, b)) - Fraction(min(a, b)))
+    py = Fraction(min(c, d)) + Fraction(u) * (Fraction(max(c, d)) - Fraction(min(c, d)))
+    for res, exact in ((x + y, px + py), (x - y, px - py), (x * y, px * py), (x ** n, px ** n),
+                       (3 * x - y * 2.5, 3 * px - py * Fraction(2.5))):
+        r = res if isinstance(res, Iv) else Iv(np.array([float(res)]))
+        assert Fraction(float(r.lo[0])) <= exact <= Fraction(float(r.hi[0]))
+
+
+@settings(max_examples=100, deadline=None)
+@given(a=st.floats(0.1, 10), w=st.floats(0, 1), t=st.floats(0, 1))
+def test_forward_gradient_encloses_the_derivative(a, w, t):
+    """d/dp of p^3 - 2 p^2 + 5 p over [a, a (1 + w)] contains 3 p^2 - 4 p + 5."""
+    lo, hi = a, a * (1 + w)
+    p = IvAD(Iv(np.array([lo]), np.array([hi])), [Iv(np.ones(1))])
+    f = p ** 3 - 2 * p ** 2 + 5 * p
+    q = lo + t * (hi - lo)
+    assert f.g[0].lo[0] <= 3 * q * q - 4 * q + 5 <= f.g[0].hi[0]
+    assert f.v.lo[0] <= q ** 3 - 2 * q * q + 5 * q <= f.v.hi[0]
+
+
+# ------------------------------------------------------------ the certificate
+def _vertex_kimp(pset, structure, gains, port="load"):
+    """The smallest exact passive K_imp upper end over the vertices of the box."""
+    his = []
+    names = [n for n in FORM_PARAMS if pset.box[n][0] < pset.box[n][1]]
+    import itertools
+    for v in itertools.product(*[pset.box[n] for n in names]):
+        p = replace(pset.nominal, B_l=pset.box["B_l"][0], **dict(zip(names, v)))
+        iv = kimp_interval(Design(p, structure, gains), port)
+        his.append(iv.hi if iv.feasible else 0.0)
+    return min(his)
+
+
+def _robust_design(structure, frac):
+    s = _example()
+    g = Gains(K_p=3.0, K_d=0.03, f_dob_hz=30.0, K_imp=0.0)
+    k = _vertex_kimp(s.plant_set, structure, g)
+    return s, Design(s.plant_model, structure, replace(g, K_imp=frac * k))
+
+
+@pytest.mark.slow
+def test_robust_passive_design_survives_1000_sampled_plants():
+    """1,000 plants of the set (every parameter varied, the load too), each through the
+    exact per-plant certificate: no violation of a design the robust certificate proves."""
+    s, d = _robust_design(Structure("none", "proposed"), 0.8)
+    rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=60)
+    assert rc.verdict == "passive", rc.reason
+    assert rc.stable and rc.margin_lower_bound is not None
+    assert rc.margin_lower_bound <= rc.worst_sampled_margin
+    bad = [p for p in _sample_plants(s.plant_set, 1000, 1)
+           if not certify(replace(d, plant=p), "load").passive]
+    assert not bad, bad[:3]
+
+
+@pytest.mark.slow
+def test_robust_passive_dob_design_survives_sampled_plants():
+    """The same for a DOB structure, where J_m, B_m, K and the nominal model enter Z_s."""
+    s, d = _robust_design(Structure("dobm", "proposed"), 0.8)
+    rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=60)
+    assert rc.verdict == "passive", rc.reason
+    bad = [p for p in _sample_plants(s.plant_set, 300, 2)
+           if not certify(replace(d, plant=p), "load").passive]
+    assert not bad, bad[:3]
+
+
+def test_nominal_only_design_fails_somewhere_in_the_set():
+    """Certified for the nominal plant (exact), shown not passive over the set: the robust
+    certificate names a plant of the set that the exact certificate calls not passive."""
+    s = _example()
+    for arch, ff in [("none", "zero"), ("dobm", "proposed")]:
+        d = Design(s.plant_model, Structure(arch, ff), Gains(3.0, 0.03, 30.0, 0.0))
+        k = kimp_interval(d, "load").hi
+        d = d.with_gains(K_imp=0.99 * k)
+        assert certify(d, "load").passive
+        rc = robust_certify(d, s.plant_set, "load", 0.0)
+        assert rc.verdict == "not passive" and not rc.passive
+        wp = replace(s.plant_model, **rc.worst_plant)
+        assert s.plant_set.contains(wp)
+        exact = certify(replace(d, plant=wp), "load")
+        assert not exact.passive and rc.worst_sampled_margin == exact.margin < 0
+
+
+def test_time_limit_is_not_proven_never_passive():
+    s, d = _robust_design(Structure("dobm", "proposed"), 0.8)
+    rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=1e-9)
+    assert rc.verdict == "not proven" and not rc.passive and rc.margin_lower_bound is None
+
+
+def test_spring_port_and_a_point_set_agree_with_the_exact_certificate():
+    """With no uncertain parameter the set is one plant: the robust verdict is the exact
+    one (passive proven, or the exact counterexample)."""
+    s = load_spec(FIXED)
+    for arch, ff in [("none", "zero"), ("dobm", "zero"), ("dobt", "proposed")]:
+        d = Design(s.plant_model, Structure(arch, ff), Gains(1.0, 0.05, 50.0, 0.5 * s.plant.K))
+        for port in ("spring", "load"):
+            exact = certify(d, port)
+            rc = robust_certify(d, s.plant_set, port, 0.0)
+            if exact.passive:
+                assert rc.verdict in ("passive", "not proven")
+            else:
+                assert rc.verdict == "not passive"
+
+
+_unit = st.floats(0.0, 1.0)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(wb=_unit, wk=_unit, wj=_unit, kp=st.floats(0.3, 8.0), kd=st.floats(0.01, 0.1),
+       frac=st.floats(0.2, 1.1), arch=st.sampled_from([("none", "zero"), ("dobm", "zero")]),
+       seed=st.integers(0, 1000))
+def test_property_robust_passive_implies_every_sampled_plant_passive(wb, wk, wj, kp, kd, frac,
+                                                                      arch, seed):
+    """Random sets (B_m within +-50 wb %, K within +-40 wk %, nominal J_m within +-40 wj %)
+    and random gains: "passive" => 25 random plants of the set exactly passive; "not
+    passive" => its worst plant is in the set and exactly not passive."""
+    d0 = yaml.safe_load(FIXED.read_text())
+    pl = d0["plant"]
+    pl["B_m"] = [pl["B_m"] * (1 - 0.5 * wb), pl["B_m"] * (1 + 0.5 * wb)]
+    pl["K"] = [pl["K"] * (1 - 0.4 * wk), pl["K"] * (1 + 0.4 * wk)]
+    pl["nominal"] = {"J_m": [pl["J_m"] * (1 - 0.4 * wj), pl["J_m"] * (1 + 0.4 * wj)]}
+    pl["B_l"] = [50.0, 200.0]
+    s = spec_from_dict(d0)
+    structure = Structure(*arch)
+    g = Gains(kp, kd, 30.0, 0.0)
+    k = kimp_interval(Design(s.plant_model, structure, g), "load")
+    if not k.feasible:
+        return
+    d = Design(s.plant_model, structure, replace(g, K_imp=frac * k.hi))
+    rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=10)
+    if rc.verdict == "passive":
+        for p in _sample_plants(s.plant_set, 25, seed):
+            assert certify(replace(d, plant=p), "load").passive, p
+    elif rc.verdict == "not passive":
+        wp = replace(s.plant_model, **rc.worst_plant)
+        assert s.plant_set.contains(wp)
+        assert not certify(replace(d, plant=wp), "load").passive
