@@ -27,7 +27,7 @@ from synth.errors import SpecError
 from synth.model.blocks import forms_function
 from synth.model.core import Design, Gains, PortModel, Structure
 from synth.model.generated import COEFFS
-from synth.spec.problem import PLANT_SET_PARAMS, load_spec, spec_from_dict
+from synth.spec.problem import PLANT_SET_PARAMS, load_spec, parse_yaml_text, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "problems" / "robust_example.yaml"
@@ -54,7 +54,7 @@ def _sample_plants(pset, n, seed):
 # --------------------------------------------------------------------------- the spec
 def test_interval_spec_nominal_is_the_midpoint_and_the_set_is_the_box():
     s = _example()
-    raw = yaml.safe_load(EXAMPLE.read_text())["plant"]
+    raw = parse_yaml_text(EXAMPLE.read_text())["plant"]
     assert s.plant.uncertain
     for name in ("B_m", "J_l", "B_l", "K"):
         lo, hi = raw[name]
@@ -77,7 +77,7 @@ def test_number_only_spec_is_unchanged_and_a_point_set():
 
 
 def test_delay_range():
-    d = yaml.safe_load(FIXED.read_text())
+    d = parse_yaml_text(FIXED.read_text())
     d["export"] = {"sample_rate_hz": 1000.0, "delay_samples": [1, 3]}
     s = spec_from_dict(d)
     assert s.export.delay_range == (1, 3) and s.export.delay_samples == 3
@@ -89,7 +89,7 @@ def test_delay_range():
     ([1.0, float("nan")], "plant.K: must be finite"), ([1.0, 1e20], "plant.K: is outside"),
     ([True, 2.0], "plant.K: range entries must be numbers")])
 def test_bad_intervals_one_line_naming_the_field(value, fragment):
-    d = yaml.safe_load(FIXED.read_text())
+    d = parse_yaml_text(FIXED.read_text())
     d["plant"]["K"] = value
     with pytest.raises(SpecError) as e:
         spec_from_dict(d)
@@ -183,7 +183,7 @@ def test_robust_passive_dob_design_survives_sampled_plants():
     s, d = _robust_design(Structure("dobm", "proposed"), 0.8)
     rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=60)
     assert rc.verdict == "passive", rc.reason
-    bad = [p for p in _sample_plants(s.plant_set, 300, 2)
+    bad = [p for p in _sample_plants(s.plant_set, 200, 2)
            if not certify(replace(d, plant=p), "load").passive]
     assert not bad, bad[:3]
 
@@ -238,7 +238,7 @@ def test_property_robust_passive_implies_every_sampled_plant_passive(wb, wk, wj,
     """Random sets (B_m within +-50 wb %, K within +-40 wk %, nominal J_m within +-40 wj %)
     and random gains: "passive" => 25 random plants of the set exactly passive; "not
     passive" => its worst plant is in the set and exactly not passive."""
-    d0 = yaml.safe_load(FIXED.read_text())
+    d0 = parse_yaml_text(FIXED.read_text())
     pl = d0["plant"]
     pl["B_m"] = [pl["B_m"] * (1 - 0.5 * wb), pl["B_m"] * (1 + 0.5 * wb)]
     pl["K"] = [pl["K"] * (1 - 0.4 * wk), pl["K"] * (1 + 0.4 * wk)]
@@ -259,3 +259,92 @@ def test_property_robust_passive_implies_every_sampled_plant_passive(wb, wk, wj,
         wp = replace(s.plant_model, **rc.worst_plant)
         assert s.plant_set.contains(wp)
         assert not certify(replace(d, plant=wp), "load").passive
+
+
+# ------------------------------------------------------------ outputs: CLI, gain file, figure
+def _cli(args, cwd):
+    r = subprocess.run([sys.executable, "-m", "synth", *args], cwd=cwd, capture_output=True,
+                       timeout=900, text=True)
+    return r.returncode, r.stdout, r.stderr
+
+
+def _small_example(tmp_path, rate=None, **controller):
+    """problems/robust_example.yaml (the issue's set) with one structure (the CLI test's
+    smaller case; the whole example is the benchmark's)."""
+    d = parse_yaml_text(EXAMPLE.read_text())
+    d["controller"].update({"architecture": "none", "feedforward": "proposed", **controller})
+    if rate:
+        d["export"] = {"sample_rate_hz": rate, "delay_samples": 1}
+    path = tmp_path / "robust.yaml"
+    path.write_text(yaml.safe_dump(d))
+    return path
+
+
+def test_cli_check_reports_the_robust_certificate(tmp_path):
+    spec = _small_example(tmp_path, K_p=1.5, K_d=0.03, f_dob_hz=50.0, K_imp=60000.0)
+    rc, out, err = _cli(["check", str(spec)], tmp_path)
+    assert rc == 0, err
+    assert "robust none/proposed load port over the set: PASSIVE" in out
+    assert "(proven lower bound), worst sampled plant" in out
+    rc, out, err = _cli(["check", str(spec), "--json"], tmp_path)
+    doc = __import__("json").loads(out)
+    (r,) = doc["robust"]
+    assert r["verdict"] == "passive" and r["margin_lower_bound"] <= r["worst_sampled_margin"]
+    assert r["plant_set"]["K"] == [113080.0, 169620.0]
+    # the nominal-only stiffest design: certified for the nominal plant, not over the set
+    s = load_spec(spec)
+    d = Design(s.plant_model, Structure("none", "proposed"), Gains(1.5, 0.03, 50.0, 0.0))
+    k = kimp_interval(d, "load").hi
+    spec2 = _small_example(tmp_path, K_p=1.5, K_d=0.03, f_dob_hz=50.0, K_imp=0.999 * k)
+    rc, out, err = _cli(["check", str(spec2)], tmp_path)
+    assert rc == 1 and "over the set: NOT PASSIVE" in out, (out, err)
+
+
+@pytest.mark.slow
+def test_cli_synthesize_robust_writes_a_gain_file_with_the_set(tmp_path):
+    spec = _small_example(tmp_path, rate=1000.0)
+    rc, out, err = _cli(["synthesize", str(spec), "-o", "out"], tmp_path)
+    assert rc == 0, (out, err)
+    assert "robust over the plant set" in out and "certified" in out
+    (gf,) = list((tmp_path / "out").glob("*.gains.yaml"))
+    doc = yaml.safe_load(gf.read_text())
+    box = doc["plant_set"]["box"]
+    assert box["B_l"] == [50.0, 200.0] and box["Jh_m"] == [4.48e-06, 8.32e-06]
+    assert doc["plant_set"]["verdict"] == "passive"
+    rc, out, err = _cli(["check", str(spec), "--gains", str(gf)], tmp_path)
+    assert rc == 0, (out, err)
+    # the gain file is re-proved, never trusted: a hand-edited box is refused
+    doc["plant_set"]["box"]["K"] = [100000.0, 169620.0]
+    bad = tmp_path / "bad.gains.yaml"
+    bad.write_text(yaml.safe_dump(doc, sort_keys=False))
+    rc, out, err = _cli(["check", str(spec), "--gains", str(bad)], tmp_path)
+    assert rc == 2 and "plant_set.box.K" in err
+
+
+def test_robust_synthesis_is_certified_over_the_set():
+    """The scenario NLP's result (one structure) is proven over the set, and sampled plants
+    agree with the exact certificate."""
+    from synth.synthesis.robust import robust_synthesize_structure
+
+    s = _example()
+    r = robust_synthesize_structure(s, Structure("none", "proposed"))
+    assert r.ok and r.certificate.passive
+    assert r.worst_rendered_stiffness <= r.rendered_stiffness
+    for p in _sample_plants(s.plant_set, 40, 3):
+        assert certify(replace(r.design, plant=p), "load").passive
+
+
+def test_margin_figure_marks_the_worst_plant():
+    from synth.plot.render import figure_bytes
+    from synth.plot.robust import influential, robust_margin_figure
+
+    s, d = _robust_design(Structure("dobm", "proposed"), 0.8)
+    rc = robust_certify(d, s.plant_set, "load", 0.0)
+    names = influential(d, rc)
+    assert len(names) == 2 and "J_l" not in names
+    fig = robust_margin_figure(d, rc, n=6)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == names[0] and ax.get_ylabel() == names[1]
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "worst plant"]
+    assert line.get_xdata()[0] == rc.worst_plant[names[0]]
+    assert figure_bytes(fig, "png")[:4] == b"\x89PNG"

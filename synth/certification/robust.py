@@ -311,6 +311,24 @@ class RobustCertificate:
                 f"[{lb}, {fmt(self.worst_sampled_margin)}] (lower bound proven, upper from the "
                 f"worst sampled plant) at w = {fmt(self.worst_omega)} rad/s)")
 
+    def verdict_line(self, label: str) -> tuple[str, bool, str]:
+        """(what, passive, reason), as :meth:`synth.certification.check.CheckResult.verdicts`."""
+        return (f"{label} {self.port} port over the plant set (robust, continuous time)",
+                self.passive, f"{self.verdict}: {self.reason}")
+
+    def summary(self, label: str) -> str:
+        """One line for ``synth check``: verdict, both margins (which is which), worst plant."""
+        lb = "-" if self.margin_lower_bound is None else f"{self.margin_lower_bound:.6g}"
+        unc = [n for n, (lo, hi) in self.plant_set.items() if lo < hi]
+        worst = ", ".join(f"{n}={self.worst_plant[n]:.4g}" for n in unc if n in self.worst_plant)
+        line = (f"  robust {label} {self.port} port over the set: {self.verdict.upper()}; "
+                f"margin >= {lb} (proven lower bound), worst sampled plant {self.worst_sampled_margin:.6g} "
+                f"at w = {self.worst_omega:.4g} rad/s ({worst}); {self.pieces} pieces, "
+                f"{self.seconds:.2f} s")
+        if self.verdict != "passive":
+            line += f"; {self.reason}"
+        return line + f"; {self.sampled}"
+
     def to_dict(self) -> dict:
         return {"port": self.port, "verdict": self.verdict,
                 "required_margin": self.required_margin,
@@ -644,7 +662,7 @@ class _Table:
 
 def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
                    required_margin: float = 0.0, time_limit: float = 20.0,
-                   max_pieces: int = MAX_PIECES) -> RobustCertificate:
+                   max_pieces: int = MAX_PIECES, tighten: int = 0) -> RobustCertificate:
     """Prove ``design``'s gains passive at ``port`` (with ``required_margin``) and its loop
     stable for every plant of ``plant_set``, continuous time.
 
@@ -658,6 +676,9 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
         As in :func:`synth.certification.certify.certify`.
     time_limit : float
         Seconds; when spent the verdict is ``not proven`` (never passive).
+    tighten : int
+        After a proof, up to this many further proofs at a margin halfway between the
+        proven lower bound and the worst sampled margin (each raising the lower bound).
 
     Returns
     -------
@@ -701,6 +722,7 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
     # 1. point plants first: the vertices and the centre (a counterexample ends the search)
     corners = [np.array(v) for v in itertools.product(*[(lo0[0, j], hi0[0, j]) for j in range(d)])]
     corners.append(np.sqrt(lo0[0] * hi0[0]))
+    corners.append(np.array([getattr(pset.nominal, n) for n in names], dtype=float))
     for v in corners:
         sampler.add(_plant_at(pset, names, v, port))
     cex = _counterexample(design, sampler, port, m)
@@ -844,9 +866,24 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
     lower_bound = m + (bound if math.isfinite(bound) else 0.0)
     where = {"load": f"B_l >= {pset.box['B_l'][0]:g} {unit} (the vertex B_l = lo), every J_l",
              "spring": "every J_l and B_l (they do not enter Z_s)"}[port]
+    proven_at = ""
+    # a tighter lower bound: prove again at a margin halfway to the worst sampled one
+    for _ in range(tighten):
+        ub = sampler.best[0]
+        left = time_limit - (time.perf_counter() - t0)
+        target = lower_bound + 0.5 * (ub - lower_bound)
+        if not (math.isfinite(ub) and target > lower_bound and left > 0):
+            break
+        sub = robust_certify(design, pset, port, target, time_limit=0.5 * left,
+                             max_pieces=max_pieces, tighten=0)
+        if not sub.passive:
+            break
+        lower_bound = max(lower_bound, sub.margin_lower_bound)
+        pieces += sub.pieces
+        proven_at = f"; the lower bound proven by a second branch-and-bound at {target:.6g} {unit}"
     return finish("passive", f"proven over the set: Delta Hurwitz (Kharitonov, {sboxes} "
                   f"box(es)), Re Z_s{' + B_l' if port == 'load' else ''} >= {m:g} {unit} "
-                  f"(interval branch-and-bound, {pieces} pieces); {where}",
+                  f"(interval branch-and-bound, {pieces} pieces); {where}{proven_at}",
                   lower=lower_bound, stable=True, pieces=pieces, sboxes=sboxes)
 
 
@@ -863,4 +900,4 @@ def _counterexample(design: Design, sampler: _Sampler, port: str, m: float):
 def robust_certify_spec(design: Design, spec, port: str | None = None) -> RobustCertificate:
     """:func:`robust_certify` with the spec's set, port, margin and time limit."""
     return robust_certify(design, spec.plant_set, port or spec.safety.port, spec.safety.margin,
-                          time_limit=spec.robust.time_limit_s)
+                          time_limit=spec.robust.time_limit_s, tighten=2)

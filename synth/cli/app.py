@@ -217,14 +217,24 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         fail(str(e))
     ports = ("spring", "load") if port == "both" else (port or ps.safety.port,)
     asked = [v for r in results for v in r.verdicts(ports)]
+    robust = []  # a set of plants: the robust certificate of every design and port asked
+    if ps.plant.uncertain:
+        from ..certification.robust import robust_certify_spec
+        robust = [(r.structure.label, robust_certify_spec(r.design, ps, p))
+                  for r in results for p in ports]
+        asked += [c.verdict_line(label) for label, c in robust]
     failing = [v for v in asked if not v[1]]
     warnings = [w for r in results for w in r.disagreements()]
     if as_json:
         print(dump_json({"spec": ps.name, "ports_asked": list(ports),
                          "verdicts_asked": len(asked), "not_passive": len(failing),
-                         "results": [r.to_dict() for r in results]}))
+                         "results": [r.to_dict() for r in results],
+                         **({"robust": [{"structure": label, **c.to_dict()} for label, c in robust]}
+                            if robust else {})}))
     else:
         _check_table(ps, results)
+        for label, c in robust:
+            out.print(c.summary(label), markup=False, highlight=False, soft_wrap=True)
         for r in results:
             if r.margins is not None:
                 for line in margin_lines(r.structure.label, r.margins):

@@ -65,6 +65,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     objective = objective or ps.objective
     structures = ps.controller.structures()
     targets = _targets(ps, spec, outdir, structures, force) if outdir is not None else {}
+    if ps.plant.uncertain:  # a set of plants: robust synthesis (docs/robust.md)
+        _robust(ps, port, outdir, targets, force, as_json)
 
     done: list[StructureResult] = []
     written: list[Path] = []
@@ -195,3 +197,78 @@ def _print_table(result, ps) -> None:
         zr = f", Z-region {b.objective_value:.6g} rad/s" if result.objective == "z_region" else ""
         out.print(f"best structure: {b.structure.label} (rendered {b.rendered_ratio:.4f} K, "
                   f"K_imp {b.k_imp_ratio:.4f} K{zr})", markup=False)
+
+
+def _robust(ps, port: str, outdir, targets: dict, force: bool, as_json: bool) -> None:
+    """Robust synthesis over the spec's plant set: a table (or JSON) and, with a rate, one
+    gain file per structure certified over the set (recording it); exits."""
+    from ..synthesis.robust import robust_synthesize
+
+    written, refused = [], []
+    try:
+        with sigint_stops_solves():
+            results = robust_synthesize(ps, port=port)
+        if outdir is not None:
+            _write_robust_gain_files(results, ps, outdir, targets, port, force, written, refused)
+    except KeyboardInterrupt:
+        err.print("synth: interrupted", markup=False)
+        raise typer.Exit(130)
+    except SynthError as e:
+        fail(str(e))
+    u = units_of(ps.plant.kind)
+    if as_json:
+        print(dump_json({"spec": ps.name, "robust": True, "port": port,
+                         "objective": ps.robust.objective, "plant_set": ps.plant_set.to_dict(),
+                         "results": [r.to_dict() for r in results]}))
+    else:
+        t = Table(title=f"synth synthesize (robust over the plant set): {ps.name}  port={port}  "
+                        f"objective={ps.robust.objective}  (nominal K = {ps.plant.K:g} "
+                        f"{u.stiffness}); certified over the set in continuous time")
+        for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]",
+                    f"K_imp [{u.stiffness}]", "rendered/K (nominal)", "rendered/K (worst)",
+                    f"margin >= [{u.damping}]", "scenarios", "time [s]"):
+            t.add_column(col, justify="right")
+        for r in results:
+            if r.design is None:
+                t.add_row(r.structure.label, r.status, *["-"] * 7, str(len(r.scenarios)),
+                          f"{r.seconds:.2f}")
+                continue
+            g, c = r.design.gains, r.certificate
+            t.add_row(r.structure.label, r.status, f"{g.K_p:.4g}", f"{g.K_d:.4g}",
+                      "-" if r.structure.architecture == "none" else f"{g.f_dob_hz:.4g}",
+                      f"{g.K_imp:.6g}", f"{r.rendered_stiffness / ps.plant.K:.4f}",
+                      f"{r.worst_rendered_stiffness / ps.plant.K:.4f}",
+                      f"{c.margin_lower_bound:.4g}", str(len(r.scenarios)), f"{r.seconds:.2f}")
+        out.print(t)
+        for r in results:
+            if r.message:
+                out.print(f"  {r.structure.label}: {r.message}", markup=False, highlight=False)
+            if r.certificate is not None:
+                out.print(r.certificate.summary(r.structure.label), markup=False,
+                          highlight=False, soft_wrap=True)
+        for p in written:
+            out.print(f"wrote {p}", markup=False, highlight=False)
+    for line in refused:
+        err.print(f"synth: NOT CERTIFIED: {line}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(0 if all(r.ok for r in results) and not refused else 1)
+
+
+def _write_robust_gain_files(results, ps, outdir: Path, targets: dict, port: str, force: bool,
+                             written: list, refused: list) -> None:
+    """One gain file per structure certified over the set, for the nominal plant at the
+    spec's rate (its own sampled-data proof), recording the set and the robust certificate."""
+    from ..deploy.gainfile import write_gain_file
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    for r in results:
+        if not r.ok:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                written.append(write_gain_file(targets[r.structure.label], ps, r.design, {},
+                                               force=force, require_port=port,
+                                               plant_set=r.certificate))
+            except NotCertifiedError as e:
+                refused.append(f"{r.structure.label}: certified over the set in continuous "
+                               f"time only; {e}; no gain file written")

@@ -54,6 +54,11 @@ MARGIN_KEYS = ("port", "sample_rate_hz", "delay_samples", "required_margin",
                "max_delay_samples", "max_delay_samples_fail", "extra_delay_s",
                "extra_delay_fraction", "extra_delay_fail_s", "min_sample_rate_hz",
                "min_sample_rate_fail_hz", "method", "proofs", "reasons")
+#: the optional ``plant_set`` block: the box of plants the design is certified over
+#: (docs/robust.md; written for a spec with interval parameters, re-proved by verify)
+PLANT_SET_KEYS = ("box", "port", "required_margin", "verdict", "margin_lower_bound",
+                  "worst_sampled_margin", "worst_omega", "worst_plant", "method", "sampled")
+PLANT_SET_BOX = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
 UNITS = {"K_imp": "N/m", "B_imp": "N s/m", "K_p": "1", "K_d": "s", "f_dob_hz": "Hz",
          "q_damping": "1", "J_m": "kg m^2", "B_m": "N m s/rad", "J_l": "kg", "B_l": "N s/m",
          "K": "N/m", "N": "m/rad", "tau_s": "N", "omega_m": "rad/s", "theta_l": "m",
@@ -107,7 +112,7 @@ def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
 
 def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = True,
                   derivative_rolloff_hz: float | None = None, warn: bool = True,
-                  margins=None) -> dict:
+                  margins=None, plant_set: dict | None = None) -> dict:
     """The gain-file document (plain dict) of one design; see :func:`write_gain_file`."""
     if _plant_dict(design.plant) != _plant_dict(spec.plant_model):
         raise GainFileError("plant: the design's plant differs from the spec's plant")
@@ -118,7 +123,7 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
         return derived_document(design, spec.name, spec.source_hash, spec.safety.margin,
                                 ex.sample_rate_hz, ex.delay_samples, certificates,
                                 prewarp=prewarp, derivative_rolloff_hz=derivative_rolloff_hz,
-                                warn=warn, margins=margins)
+                                warn=warn, margins=margins, plant_set=plant_set)
     except ValueError as e:
         raise SpecError(f"export.sample_rate_hz: {e}") from None
 
@@ -126,7 +131,8 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
 def derived_document(design: Design, spec_name: str, spec_sha256: str, required_margin: float,
                      sample_rate_hz: float, delay_samples: int, certificates: dict | None = None,
                      *, prewarp: bool = True, derivative_rolloff_hz: float | None = None,
-                     warn: bool = True, margins=None, format_version: int = FORMAT_VERSION) -> dict:
+                     warn: bool = True, margins=None, format_version: int = FORMAT_VERSION,
+                     plant_set: dict | None = None) -> dict:
     """Every field of a gain file, derived from its inputs: the design, where it came from
     (spec name and sha256), the required margin and the export settings.
 
@@ -211,7 +217,25 @@ def derived_document(design: Design, spec_name: str, spec_sha256: str, required_
         doc["margins"] = None if margins is None else dict(margins)
     elif margins is not None:
         raise ValueError("margins: a format_version 1 gain file has no margins block")
+    if plant_set is not None:  # as ``margins``: checked on read, re-proved by verify
+        doc["plant_set"] = dict(plant_set)
     return doc
+
+
+def plant_set_block(cert) -> dict:
+    """The ``plant_set`` block of a robust certificate proven passive
+    (:class:`synth.certification.robust.RobustCertificate`)."""
+    if not cert.passive:
+        raise NotCertifiedError(f"not certified over the plant set: {cert.verdict}: {cert.reason}")
+    return {"box": {n: [float(lo), float(hi)] for n, (lo, hi) in cert.plant_set.items()},
+            "port": cert.port, "required_margin": float(cert.required_margin),
+            "verdict": cert.verdict, "margin_lower_bound": float(cert.margin_lower_bound),
+            "worst_sampled_margin": float(cert.worst_sampled_margin),
+            "worst_omega": None if math.isinf(cert.worst_omega) else float(cert.worst_omega),
+            "worst_plant": {n: float(v) for n, v in cert.worst_plant.items()},
+            "method": "robust, continuous time: Kharitonov + interval branch-and-bound over "
+                      "(parameter box x frequency) (docs/robust.md)",
+            "sampled": cert.sampled}
 
 
 def _serialise(doc: dict, fmt: str) -> str:
@@ -234,7 +258,8 @@ _Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,20
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
                     fmt: str = "yaml", prewarp: bool = True,
                     derivative_rolloff_hz: float | None = None,
-                    require_port: str | None = None, proof=None, margins=None) -> Path:
+                    require_port: str | None = None, proof=None, margins=None,
+                    plant_set=None) -> Path:
     """Write the gain file of ``design`` (made from ``spec``) to ``path``.
 
     Parameters
@@ -267,6 +292,10 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     margins : dict, optional
         The delay and rate margins of this design
         (:func:`synth.deploy.sampled_exact.delay_rate_margins`), stored as ``margins``.
+    plant_set : RobustCertificate, optional
+        The design's robust certificate over the spec's plant set
+        (:func:`synth.certification.robust.robust_certify`), stored as ``plant_set``;
+        it must be passive (else NotCertifiedError, nothing written).
 
     Returns
     -------
@@ -298,8 +327,12 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
         raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
     if not path.parent.is_dir():
         raise GainFileError(f"{path.parent}: no such directory")
+    block = None if plant_set is None else plant_set_block(plant_set)
     doc = gain_document(spec, design, certificates, prewarp=prewarp,
-                        derivative_rolloff_hz=derivative_rolloff_hz, margins=margins)
+                        derivative_rolloff_hz=derivative_rolloff_hz, margins=margins,
+                        plant_set=block)
+    if block is not None:
+        _validate_plant_set(doc)
     if doc["margins"] is not None:
         _validate_margins(doc)        # the writer's own check of what the reader checks
     if require_port is not None:
@@ -471,7 +504,8 @@ def _validate(doc) -> dict:
     if fv not in READ_VERSIONS:
         _fail("format_version", f"unsupported version {fv} (this synth reads "
                                 f"{', '.join(map(str, READ_VERSIONS))})")
-    _map(doc, "", TOP_KEYS + (("margins",) if fv >= 2 else ()))
+    _map(doc, "", TOP_KEYS + (("margins",) if fv >= 2 else ())
+         + (("plant_set",) if "plant_set" in doc else ()))
     if doc["kind"] != KIND:
         _fail("kind", f"must be {KIND!r}, got {doc['kind']!r}")
     _str(doc["generator"], "generator")
@@ -502,7 +536,46 @@ def _validate(doc) -> dict:
     _consistent(doc)
     if fv >= 2 and doc["margins"] is not None:
         _validate_margins(doc)
+    if "plant_set" in doc:
+        _validate_plant_set(doc)
     return _as_derived(doc)
+
+
+def _validate_plant_set(doc) -> None:
+    """Schema and ranges of the optional ``plant_set`` block; the file's plant must lie in
+    the box (its nominal plant). The proof itself is re-run by :func:`verify_gain_file`."""
+    w = "plant_set"
+    ps = _map(doc["plant_set"], w, PLANT_SET_KEYS)
+    box = _map(ps["box"], f"{w}.box", PLANT_SET_BOX)
+    plant = doc["plant"]
+    for n in PLANT_SET_BOX:
+        v = box[n]
+        if not isinstance(v, list) or len(v) != 2:
+            _fail(f"{w}.box.{n}", "must be [lo, hi]")
+        lo = _num(v[0], f"{w}.box.{n}", positive=True, ranged=True)
+        hi = _num(v[1], f"{w}.box.{n}", positive=True, ranged=True)
+        if lo > hi:
+            _fail(f"{w}.box.{n}", f"lo > hi ({lo:g} > {hi:g})")
+        own = plant["nominal"][n[0] + "_m"] if n in ("Jh_m", "Bh_m") else plant[n]
+        if isinstance(own, (int, float)) and not lo <= own <= hi:
+            _fail(f"{w}.box.{n}", f"the gain file's plant value {own:g} is outside [{lo:g}, {hi:g}]")
+    _str(ps["port"], f"{w}.port", PORTS)
+    _str(ps["verdict"], f"{w}.verdict", ("passive",))
+    _num(ps["required_margin"], f"{w}.required_margin", nonneg=True)
+    lb = _num(ps["margin_lower_bound"], f"{w}.margin_lower_bound")
+    ub = _num(ps["worst_sampled_margin"], f"{w}.worst_sampled_margin")
+    if lb < ps["required_margin"] or lb > ub:
+        _fail(f"{w}.margin_lower_bound", f"{lb:g} must lie in [required_margin, "
+                                         f"worst_sampled_margin] = [{ps['required_margin']:g}, {ub:g}]")
+    if ps["worst_omega"] is not None:
+        _num(ps["worst_omega"], f"{w}.worst_omega", nonneg=True)
+    wp = _map(ps["worst_plant"], f"{w}.worst_plant", PLANT_SET_BOX)
+    for n in PLANT_SET_BOX:
+        v = _num(wp[n], f"{w}.worst_plant.{n}", positive=True, ranged=True)
+        if not box[n][0] <= v <= box[n][1]:
+            _fail(f"{w}.worst_plant.{n}", f"{v:g} is outside the box")
+    _str(ps["method"], f"{w}.method")
+    _str(ps["sampled"], f"{w}.sampled")
 
 
 
@@ -746,7 +819,8 @@ def _as_derived(doc: dict) -> dict:
                                prewarp=di["prewarp_hz"] is not None,
                                derivative_rolloff_hz=di["derivative_rolloff_hz"], warn=False,
                                margins=doc.get("margins"),
-                               format_version=doc["format_version"])
+                               format_version=doc["format_version"],
+                               plant_set=doc.get("plant_set"))
     except ValueError as e:
         _fail("discrete", str(e))
     ref["generator"] = doc["generator"]
@@ -853,6 +927,32 @@ def read_gain_file(path) -> GainFile:
 
 
 # --- verification against a spec ---------------------------------------------------
+def _verify_plant_set(gf: "GainFile", spec, where: str) -> None:
+    """A spec with a plant set needs a gain file certified over that very set, and the
+    robust certificate is proven again here (the file's claim is never trusted)."""
+    rec = gf.data.get("plant_set")
+    if not spec.plant.uncertain:
+        if rec is not None:
+            raise GainFileError(f"{where}: plant_set: the gain file is certified over a set "
+                                "of plants, the spec has none")
+        return
+    if rec is None:
+        raise GainFileError(f"{where}: plant_set: missing; the spec describes a set of plants "
+                            "and this gain file is not certified over it")
+    box = spec.plant_set.to_dict()
+    for n in PLANT_SET_BOX:
+        if [float(v) for v in rec["box"][n]] != box[n]:
+            raise GainFileError(f"{where}: plant_set.box.{n}: {rec['box'][n]} in the gain file, "
+                                f"{box[n]} in the spec")
+    from ..certification.robust import robust_certify
+
+    cert = robust_certify(gf.design, spec.plant_set, rec["port"], spec.safety.margin,
+                          time_limit=spec.robust.time_limit_s)
+    if not cert.passive:
+        raise GainFileError(f"{where}: plant_set: records passive over the set; the robust "
+                            f"certificate now says {cert.verdict}: {cert.reason}")
+
+
 def verify_gain_file(spec, path) -> CheckResult:
     """Re-certify the design of a gain file against ``spec`` (exact test, both ports).
 
@@ -881,6 +981,7 @@ def verify_gain_file(spec, path) -> CheckResult:
     mismatch = plant_mismatch(gf.plant, spec.plant_model)
     if mismatch:
         raise GainFileError(f"{where}: {mismatch}")
+    _verify_plant_set(gf, spec, where)
     g = gf.gains
     for n in ("K_p", "K_d", "f_dob_hz", "B_imp", "K_imp"):
         b, v = c.bound(n), getattr(g, n)

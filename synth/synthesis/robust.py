@@ -1,0 +1,310 @@
+"""Robust synthesis: the stiffest gains passive for every plant of a set (scenario NLP).
+
+Method (``docs/robust.md``, "Robust synthesis"): the scenarios start as the vertices of
+the box of the parameters that enter ``Z_s`` (``B_l`` at its lower end; ``J_l`` does not
+enter) and the nominal plant; one CasADi/IPOPT NLP over the spec's free gains (scaled as in
+:class:`synth.synthesis.synthesize.Scaling`) maximises the objective under the real-part
+constraints of every scenario on a frequency grid refined where a scenario is violated;
+the robust certificate (:func:`synth.certification.robust.robust_certify`) is run on the
+result; a plant it proves not passive becomes a new scenario, a result only "not proven"
+has its ``K_imp`` backed off, until the certificate proves it or the rounds run out.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import itertools
+import math
+import time
+
+import numpy as np
+
+from ..certification.interval import kimp_interval
+from ..certification.robust import FORM_PARAMS, RobustCertificate, robust_certify
+from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
+from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
+from ..status import SynthesisStatus
+from .synthesize import Problem, Scaling, nlpsol
+
+#: relative slack of the NLP's real-part constraints (of the reference damping): a design
+#: exactly at the margin (a tangency) cannot be proven by interval bounds
+SLACK = 2e-3
+#: K_imp factor of one back-off step when the certificate says "not proven"
+BACKOFF = 0.97
+MAX_BACKOFFS = 12
+GRID_CAPACITY = 160
+#: multi-starts at most (each a solve over every scenario)
+MAX_STARTS = 4
+_DENSE_W = np.concatenate([[0.0], np.geomspace(1e-3, 1e7, 2000)])
+
+
+@dataclass(frozen=True)
+class RobustResult:
+    """Robust synthesis of one structure over a plant set."""
+
+    structure: Structure
+    status: SynthesisStatus            # certified | failed (never certified without proof)
+    design: Design | None              # the nominal plant with the robust gains
+    rendered_stiffness: float          # nominal plant [N/m]
+    worst_rendered_stiffness: float    # smallest over the scenarios [N/m]
+    certificate: RobustCertificate | None
+    scenarios: list = field(default_factory=list)   # plants (dicts) the NLP saw
+    rounds: int = 0
+    backoffs: int = 0
+    seconds: float = 0.0
+    objective: str = "worst_case"
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SynthesisStatus.CERTIFIED
+
+    def to_dict(self) -> dict:
+        g = self.design.gains if self.design else None
+        return {"architecture": self.structure.architecture,
+                "feedforward": self.structure.feedforward, "status": self.status.value,
+                "gains": None if g is None else {"K_p": g.K_p, "K_d": g.K_d,
+                                                 "f_dob_hz": g.f_dob_hz, "K_imp": g.K_imp,
+                                                 "B_imp": g.B_imp, "q_damping": g.q_damping},
+                "rendered_stiffness": self.rendered_stiffness,
+                "worst_rendered_stiffness": self.worst_rendered_stiffness,
+                "certificate": None if self.certificate is None else self.certificate.to_dict(),
+                "scenarios": len(self.scenarios), "rounds": self.rounds,
+                "backoffs": self.backoffs, "seconds": self.seconds,
+                "objective": self.objective, "message": self.message}
+
+
+def initial_scenarios(pset: PlantSet, port: str) -> list[Plant]:
+    """The nominal plant and every vertex of the box of the parameters entering Z_s, each
+    with ``B_l`` at its lower end (the worst case, docs/robust.md) for the load port."""
+    names = [n for n in FORM_PARAMS if pset.box[n][0] < pset.box[n][1]]
+    b_l = pset.box["B_l"][0] if port == "load" else pset.nominal.B_l
+    out = [replace(pset.nominal, B_l=b_l)]
+    for v in itertools.product(*[pset.box[n] for n in names]):
+        out.append(replace(pset.nominal, B_l=b_l, **dict(zip(names, v))))
+    return out
+
+
+class _ScenarioNLP:
+    """One NLP over the free gains for a list of scenario plants."""
+
+    def __init__(self, spec: ProblemSpec, structure: Structure, port: str, objective: str):
+        c = spec.controller
+        self.spec, self.structure, self.port, self.objective = spec, structure, port, objective
+        free = [n for n in FREE_PARAMS if not c.bound(n).fixed]
+        if structure.architecture == "none" and "f_dob_hz" in free:
+            free.remove("f_dob_hz")
+        self.fixed = {n: c.bound(n).lo for n in FREE_PARAMS if n not in free}
+        self.fixed["q_damping"] = c.q_damping
+        self.nominal = spec.plant_model
+        self.scaling = Scaling.build(free, {n: (c.bound(n).lo, c.bound(n).hi) for n in free},
+                                     self.nominal)
+        self.margin = spec.safety.margin
+        self.b_ref = self.nominal.B_l
+        self.options = dict(spec.solver.options)
+
+    def params(self, z) -> dict:
+        vals = dict(self.fixed)
+        vals.update(zip(self.scaling.names, self.scaling.to_physical(z)))
+        return vals
+
+    def design(self, vals: dict, plant: Plant | None = None) -> Design:
+        return Design(plant or self.nominal, self.structure,
+                      Gains(K_p=float(vals["K_p"]), K_d=float(vals["K_d"]),
+                            f_dob_hz=float(vals["f_dob_hz"]), K_imp=float(vals["K_imp"]),
+                            B_imp=float(vals["B_imp"]), q_damping=float(vals["q_damping"])))
+
+    def shift(self, plant: Plant) -> float:
+        return plant.B_l if self.port == "load" else 0.0
+
+    def build(self, scenarios: list[Plant]):
+        import casadi as ca
+
+        nz = len(self.scaling.names)
+        z = ca.SX.sym("z", nz)
+        t = ca.SX.sym("t")
+        xp = ca.SX.sym("x", GRID_CAPACITY)
+        g, ratios = [], []
+        for p in scenarios:
+            # each scenario's real part through synthesis' own Problem (same forms, scaling)
+            prob = Problem(p, self.structure, self.fixed, self.scaling, self.port,
+                           self.objective, self.margin, self.spec.solver.name, self.options)
+            v, f, R, D = prob.real_part_forms(z)
+            g.append((polyval_asc(R, xp) / polyval_asc(D, xp) + self.shift(p) - self.margin
+                      - SLACK * self.b_ref) / self.b_ref)
+            ratios.append(f["N_ref"][0] / f["Delta"][0])
+        K = self.nominal.K
+        rendered = [v["K_imp"] * r / K for r in ratios]
+        if self.objective == "worst_case":
+            g += [t - r for r in rendered]   # t <= every scenario's rendered stiffness / K
+            J = -t
+        else:
+            J = -rendered[0]                 # scenario 0 is the nominal plant
+        nlp = {"x": ca.vertcat(z, t), "p": xp, "f": J, "g": ca.vertcat(*g)}
+        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 400,
+                "ipopt.mu_strategy": "adaptive",
+                # the Lagrangian's Hessian sums every scenario's grid constraints: a
+                # quasi-Newton one is far cheaper per iteration for these few variables
+                "ipopt.hessian_approximation": "exact"}
+        opts.update(self.options)
+        self.n_scen = len(scenarios)
+        self.n_obj = len(rendered) if self.objective == "worst_case" else 0
+        self.solver = nlpsol("robust_stiffness", self.spec.solver.name, nlp, opts)
+
+    def solve(self, z0, x_grid):
+        zl, zu = self.scaling.z_bounds()
+        cap = GRID_CAPACITY
+        x = np.zeros(cap)
+        n = min(len(x_grid), cap)
+        x[:n] = x_grid[:n]
+        lbg_one = np.full(cap, -np.inf)
+        lbg_one[:n] = 0.0
+        lbg = np.concatenate([np.tile(lbg_one, self.n_scen), np.zeros(self.n_obj)])
+        ubg = np.full(len(lbg), np.inf)
+        x0 = np.concatenate([z0, [0.0]])
+        r = self.solver(x0=x0, p=x, lbx=np.concatenate([zl, [-1e3]]),
+                        ubx=np.concatenate([zu, [1e3]]), lbg=lbg, ubg=ubg)
+        zs = np.clip(np.array(r["x"]).ravel()[:-1], zl, zu)
+        return zs, self.solver.stats().get("success", False)
+
+
+def _violated_w(nlp: _ScenarioNLP, design: Design, scenarios: list[Plant]) -> list[float]:
+    """Dense-grid frequencies where some scenario violates the NLP's constraint."""
+    out = set()
+    for p in scenarios:
+        d = replace(design, plant=p)
+        with np.errstate(all="ignore"):
+            re = PortModel.from_design(d).re_z_spring(_DENSE_W) + nlp.shift(p) - nlp.margin
+        bad = np.nonzero(~(re >= -1e-9 * nlp.b_ref))[0]
+        if bad.size:
+            i = int(bad[np.argmin(re[bad])]) if np.isfinite(re[bad]).any() else int(bad[0])
+            w0 = _DENSE_W[i]
+            out.update([0.0] if w0 == 0 else [w0 * f for f in (0.95, 1.0, 1.05)])
+    return sorted(out)
+
+
+def _push_kimp(nlp: _ScenarioNLP, design: Design, scenarios: list[Plant]) -> Design:
+    """The NLP's other gains with the largest K_imp passive at every scenario: the smallest
+    upper end of the exact passive K_imp intervals (synth.certification.interval), less the
+    NLP's slack (K_imp up to the tangency would not be provable by interval bounds)."""
+    if "K_imp" not in nlp.scaling.names:
+        return design
+    his = []
+    for p in scenarios:
+        iv = kimp_interval(replace(design, plant=p), nlp.port, nlp.margin)
+        if not iv.feasible:
+            return design
+        his.append(iv.hi)
+    i = nlp.scaling.names.index("K_imp")
+    k = min(min(his) * (1 - SLACK), nlp.scaling.hi[i])
+    return design.with_gains(K_imp=max(k, nlp.scaling.lo[i]))
+
+
+def _rendered(design: Design, plants: list[Plant]) -> tuple[float, float]:
+    """(nominal, worst over ``plants``) rendered stiffness [N/m] of the gains."""
+    vals = [PortModel.from_design(replace(design, plant=p)).rendered_stiffness for p in plants]
+    return vals[0], min(vals)
+
+
+def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
+                                port: str | None = None, objective: str | None = None,
+                                time_limit: float | None = None) -> RobustResult:
+    """Robust synthesis of one structure over ``spec.plant_set`` (module docstring)."""
+    t0 = time.perf_counter()
+    port = port or spec.safety.port
+    objective = objective or spec.robust.objective
+    pset = spec.plant_set
+    nlp = _ScenarioNLP(spec, structure, port, objective)
+    scenarios = initial_scenarios(pset, port)
+    g = spec.solver.grid
+    x_grid = list(np.concatenate([[0.0], np.geomspace(g.omega_min, g.omega_max, g.points)]) ** 2)
+    zl, zu = nlp.scaling.z_bounds()
+    starts = [0.5 * (zl + zu)]
+    rng = np.random.default_rng(spec.solver.seed)
+    starts += [zl + rng.random(len(zl)) * (zu - zl) for _ in range(min(spec.solver.starts, MAX_STARTS) - 1)]
+    k_i = nlp.scaling.names.index("K_imp") if "K_imp" in nlp.scaling.names else None
+    for s in starts:  # start K_imp low: a feasible region is near K_imp = 0
+        if k_i is not None:
+            s[k_i] = zl[k_i] + 0.05 * (zu[k_i] - zl[k_i])
+    cert, rounds, backoffs, best = None, 0, 0, None
+    msg = ""
+
+    def result(status, design, message):
+        rs = _rendered(design, scenarios) if design is not None else (math.nan, math.nan)
+        nom = replace(design, plant=spec.plant_model) if design is not None else None
+        return RobustResult(structure, status, nom, rs[0], rs[1], cert,
+                            [_pd(p) for p in scenarios], rounds, backoffs,
+                            time.perf_counter() - t0, objective, message)
+
+    for rounds in range(1, spec.robust.max_rounds + 1):
+        nlp.build(scenarios)
+        best = None
+        for z0 in starts:
+            z = np.array(z0, dtype=float)
+            for _ in range(6):  # grid refinement: add violated frequencies, re-solve
+                z, _ok = nlp.solve(z, np.array(x_grid))
+                d = nlp.design(nlp.params(z))
+                extra = [w * w for w in _violated_w(nlp, d, scenarios)]
+                new = [x for x in extra if x not in x_grid]
+                if not new or len(x_grid) + len(new) > GRID_CAPACITY:
+                    break
+                x_grid = sorted(set(x_grid) | set(new))
+            if _violated_w(nlp, d, scenarios):
+                continue
+            score = _rendered(d, scenarios)[1 if objective == "worst_case" else 0]
+            if best is None or score > best[0]:
+                best = (score, d)
+            if time_limit is not None and time.perf_counter() - t0 > time_limit:
+                break
+        if best is None:
+            msg = "no start gave gains that satisfy every scenario on the grid"
+            break
+        design = _push_kimp(nlp, best[1], scenarios)
+        for backoffs in range(MAX_BACKOFFS + 1):
+            cert = robust_certify(design, pset, port, spec.safety.margin,
+                                  time_limit=spec.robust.time_limit_s)
+            if cert.verdict != "not proven":
+                break
+            design = design.with_gains(K_imp=design.gains.K_imp * BACKOFF)
+        if cert.passive:
+            # the reported certificate: proven again with a tightened lower bound
+            final = robust_certify(design, pset, port, spec.safety.margin,
+                                   time_limit=spec.robust.time_limit_s, tighten=2)
+            cert = final if final.passive else cert
+            return result(SynthesisStatus.CERTIFIED, design,
+                          f"certified over the set after {rounds} round(s), {len(scenarios)} "
+                          f"scenarios, {backoffs} K_imp back-off(s)")
+        if cert.verdict == "not passive" and cert.worst_plant:
+            wp = replace(pset.nominal, **{k: v for k, v in cert.worst_plant.items()})
+            if wp in scenarios:
+                msg = "the certificate's worst plant is already a scenario"
+                break
+            scenarios.append(wp)
+            # warm start from the last gains (K_imp backed off so the new scenario holds)
+            z = nlp.scaling.to_scaled([getattr(design.gains, n) for n in nlp.scaling.names])
+            if k_i is not None:
+                z[k_i] = zl[k_i] + 0.5 * (z[k_i] - zl[k_i])
+            starts = [np.clip(z, zl, zu)]
+            if time_limit is not None and time.perf_counter() - t0 > time_limit:
+                msg = f"time limit {time_limit:g} s"
+                break
+            continue
+        msg = f"robust certificate {cert.verdict}: {cert.reason}"
+        break
+    return result(SynthesisStatus.FAILED, None, msg or f"not certified in {rounds} rounds")
+
+
+def _pd(p: Plant) -> dict:
+    return {n: float(getattr(p, n)) for n in ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")}
+
+
+def robust_synthesize(spec: ProblemSpec, port: str | None = None,
+                      objective: str | None = None) -> list[RobustResult]:
+    """:func:`robust_synthesize_structure` for every distinct structure of the spec."""
+    out, seen = [], set()
+    for s in spec.controller.structures():
+        if s.key in seen:
+            continue
+        seen.add(s.key)
+        out.append(robust_synthesize_structure(spec, s, port, objective))
+    return out
