@@ -263,8 +263,9 @@ def test_property_robust_passive_implies_every_sampled_plant_passive(wb, wk, wj,
 
 # ------------------------------------------------------------ outputs: CLI, gain file, figure
 def _cli(args, cwd):
+    env = {**__import__("os").environ, "COLUMNS": "250"}  # table titles on one line
     r = subprocess.run([sys.executable, "-m", "synth", *args], cwd=cwd, capture_output=True,
-                       timeout=900, text=True)
+                       timeout=900, text=True, env=env)
     return r.returncode, r.stdout, r.stderr
 
 
