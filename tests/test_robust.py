@@ -322,14 +322,15 @@ def test_cli_synthesize_robust_writes_a_gain_file_with_the_set(tmp_path):
     assert rc == 2 and "plant_set.box.K" in err
 
 
-def test_robust_synthesis_is_certified_over_the_set():
+@pytest.mark.parametrize("objective", ["worst_case", "nominal"])
+def test_robust_synthesis_is_certified_over_the_set(objective):
     """The scenario NLP's result (one structure) is proven over the set, and sampled plants
     agree with the exact certificate."""
     from synth.synthesis.robust import robust_synthesize_structure
 
     s = _example()
-    r = robust_synthesize_structure(s, Structure("none", "proposed"))
-    assert r.ok and r.certificate.passive
+    r = robust_synthesize_structure(s, Structure("none", "proposed"), objective=objective)
+    assert r.ok and r.certificate.passive and r.objective == objective
     assert r.worst_rendered_stiffness <= r.rendered_stiffness
     for p in _sample_plants(s.plant_set, 40, 3):
         assert certify(replace(r.design, plant=p), "load").passive
