@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from ..certification.certify import certify
 from ..certification.interval import kimp_interval
 from ..certification.robust import FORM_PARAMS, RobustCertificate, robust_certify
 from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
@@ -189,15 +190,18 @@ def _push_kimp(nlp: _ScenarioNLP, design: Design, scenarios: list[Plant]) -> Des
     NLP's slack (K_imp up to the tangency would not be provable by interval bounds)."""
     if "K_imp" not in nlp.scaling.names:
         return design
-    his = []
+    his, los = [], []
     for p in scenarios:
         iv = kimp_interval(replace(design, plant=p), nlp.port, nlp.margin)
         if not iv.feasible:
             return design
         his.append(iv.hi)
+        los.append(iv.lo)
     i = nlp.scaling.names.index("K_imp")
     k = min(min(his) * (1 - SLACK), nlp.scaling.hi[i])
-    return design.with_gains(K_imp=max(k, nlp.scaling.lo[i]))
+    if k < max(max(los), nlp.scaling.lo[i]):  # no common K_imp (a scenario needs more)
+        return design
+    return design.with_gains(K_imp=k)
 
 
 def _rendered(design: Design, plants: list[Plant]) -> tuple[float, float]:
@@ -260,6 +264,9 @@ def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
             msg = "no start gave gains that satisfy every scenario on the grid"
             break
         design = _push_kimp(nlp, best[1], scenarios)
+        if not all(certify(replace(design, plant=p), port, spec.safety.margin).passive
+                   for p in scenarios):  # the push (or the NLP) left a scenario not passive
+            design = best[1]
         for backoffs in range(MAX_BACKOFFS + 1):
             cert = robust_certify(design, pset, port, spec.safety.margin,
                                   time_limit=spec.robust.time_limit_s)
