@@ -899,5 +899,10 @@ def _counterexample(design: Design, sampler: _Sampler, port: str, m: float):
 
 def robust_certify_spec(design: Design, spec, port: str | None = None) -> RobustCertificate:
     """:func:`robust_certify` with the spec's set, port, margin and time limit."""
-    return robust_certify(design, spec.plant_set, port or spec.safety.port, spec.safety.margin,
+    cert = robust_certify(design, spec.plant_set, port or spec.safety.port, spec.safety.margin,
                           time_limit=spec.robust.time_limit_s, tighten=2)
+    if spec.export.sampled and spec.export.delay_range is not None:
+        lo, hi = spec.export.delay_range
+        cert = replace(cert, sampled=f"{cert.sampled}; nor is the delay range [{lo}, {hi}] "
+                                     f"samples (the per-plant checks use {hi})")
+    return cert
