@@ -14,6 +14,7 @@ nav:
   - Sampled-data passivity: sampled-data.md
   - Synthesis: synthesis.md
   - Co-design sweeps: sweep.md
+  - Robust certification and synthesis: robust.md
   - Gain files: gain-file.md
   - Deploying (C, ROS 2): deploy.md
   - Simulation: simulation.md
