@@ -26,6 +26,9 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                time_limit: Optional[float] = typer.Option(None, "--time-limit",
                                                           help="seconds of multi-start per structure"),
                force: bool = typer.Option(False, "--force", help="overwrite existing gain files"),
+               bound_time: float = typer.Option(2.0, "--bound-time",
+                                                help="seconds of the optimality bound per "
+                                                     "structure (0: no bound)"),
                margins: bool = typer.Option(False, "--margins",
                                             help="also the delay and rate margins of each "
                                                  "structure's winner, each proved (tens of "
@@ -52,6 +55,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
         fail(f"--objective: must be rendered_stiffness, k_imp or z_region, got {objective!r}")
     if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
         fail("--time-limit: must be a positive number of seconds")
+    if not (bound_time >= 0 and math.isfinite(bound_time)):
+        fail("--bound-time: must be a non-negative number of seconds")
     try:
         ps = load_spec(spec)
     except SynthError as e:
@@ -81,7 +86,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                 progress.update(task, completed=i, description=f"{ps.name}: {label}")
 
             result = run(ps, port=port, objective=objective, progress=on_progress,
-                         time_limit=time_limit, on_result=done.append, margins=margins)
+                         time_limit=time_limit, on_result=done.append, margins=margins,
+                         bound_time=bound_time or None)
             progress.update(task, completed=len(structures))
         if outdir is not None:
             _write_gain_files(result, ps, outdir, targets, port, force, written, notes, refused)
@@ -155,6 +161,13 @@ def _write_gain_files(result, ps, outdir: Path, targets: dict, port: str, force:
                      if not issubclass(w.category, DiscretePassivityWarning))
 
 
+def _bound_cells(r, K: float) -> list[str]:
+    """The optimality certificate's cells: the upper bound over K and the gap proved."""
+    if r.bound is None or not math.isfinite(r.upper_bound):
+        return ["-", "-"]
+    return [f"{r.upper_bound / K:.4f}", f"{r.gap:.1e}"]
+
+
 def _print_table(result, ps) -> None:
     u = units_of(ps.plant.kind)
     t = Table(title=f"synth synthesize: {ps.name}  port={result.port}  objective={result.objective}"
@@ -162,7 +175,8 @@ def _print_table(result, ps) -> None:
     for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]", f"K_imp [{u.stiffness}]",
                 "K_imp/K", f"rendered [{u.stiffness}]", "rendered/K", f"margin [{u.damping}]",
                 "worst w [rad/s]",
-                *(["sampled margin"] if ps.export.sampled else []), "starts", "time [s]"):
+                *(["sampled margin"] if ps.export.sampled else []), "bound/K", "gap",
+                "starts", "time [s]"):
         t.add_column(col, justify="right")
     for r in result.results:
         if r.design is not None:
@@ -179,6 +193,7 @@ def _print_table(result, ps) -> None:
         if ps.export.sampled:
             row.append("-" if r.sampled is None else
                        f"{r.sampled.margin:.4g} ({'proved' if r.sampled.passive else r.sampled.verdict})")
+        row += _bound_cells(r, ps.plant.K)
         row += [f"{r.starts_agreed}/{r.starts}", f"{r.seconds:.2f}"]
         t.add_row(*row)
     out.print(t)

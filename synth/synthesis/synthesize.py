@@ -39,6 +39,7 @@ designs, so an unstable NLP solution is simply not certified.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+import itertools
 import math
 import time
 from typing import Callable, Optional
@@ -143,6 +144,21 @@ class StructureResult:
     #: delay and rate margins of the winner (synth.deploy.sampled_exact.DelayRateMargins,
     #: every value proved) when asked for (``synthesize(..., margins=True)``)
     margins: Optional[object] = None
+    #: the optimality certificate (synth.certification.bound.OptimalityBound): a rigorous
+    #: upper bound on the objective over the whole gain box; None when not computed
+    #: (objective z_region, fixed K_imp, no certified design, or bound=False)
+    bound: Optional[object] = None
+
+    @property
+    def upper_bound(self) -> float:
+        """Rigorous upper bound U on the objective (rendered stiffness [N/m] or K_imp) over
+        every passive design in the gain box; nan when not computed."""
+        return self.bound.upper if self.bound is not None else math.nan
+
+    @property
+    def gap(self) -> float:
+        """(U - value) / U, the relative optimality gap proved; nan when not computed."""
+        return self.bound.gap if self.bound is not None else math.nan
 
     @property
     def rendered_ratio(self) -> float:
@@ -192,7 +208,14 @@ class StructureResult:
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
             "infeasibility_proof": self.infeasibility.to_dict() if self.infeasibility else None,
+            "upper_bound": _finite_or_none(self.upper_bound),
+            "gap": _finite_or_none(self.gap),
+            "optimality_bound": None if self.bound is None else self.bound.to_dict(),
         }
+
+
+def _finite_or_none(v: float):
+    return v if math.isfinite(v) else None
 
 
 @dataclass(frozen=True)
@@ -417,9 +440,47 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
     return out
 
 
+#: default wall-clock budget [s] of the optimality bound's branch-and-bound per structure
+BOUND_TIME = 2.0
+#: the gap at which the branch-and-bound stops
+GAP_TARGET = 1e-3
+
+
 def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
-                         time_limit: float | None = None) -> StructureResult:
-    """Solve, refine and certify one structure (see the module docstring)."""
+                         time_limit: float | None = None, *,
+                         bound_time: float | None = BOUND_TIME) -> StructureResult:
+    """Solve, refine and certify one structure (see the module docstring); with
+    ``bound_time`` (seconds, None or 0: no bound) the certified optimum gets its
+    optimality certificate (:func:`with_bound`)."""
+    r = _synthesize_structure(spec, structure, port, objective, time_limit)
+    if bound_time and r.status == "certified" and objective in ("rendered_stiffness", "k_imp"):
+        r = with_bound(spec, r, bound_time)
+    return r
+
+
+def objective_of(r: StructureResult) -> float:
+    """The objective value of a certified result (rendered stiffness or K_imp)."""
+    return r.rendered_stiffness if r.objective == "rendered_stiffness" else r.design.gains.K_imp
+
+
+def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
+               gap_target: float = GAP_TARGET) -> StructureResult:
+    """``r`` with its optimality certificate: a rigorous upper bound on the objective over
+    the spec's whole gain box (:func:`synth.certification.bound.optimality_bound`), the
+    branch-and-bound stopped at ``gap_target`` or after ``time_limit`` seconds."""
+    from ..certification.bound import optimality_bound
+
+    prob = _problem(spec, r.structure, r.port, r.objective, None)
+    w = r.certificate.worst_omega if r.certificate is not None else math.nan
+    seeds = [w * w] if w is not None and math.isfinite(w) else []
+    b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
+                         r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
+                         time_limit=time_limit)
+    return replace(r, bound=b, seconds=r.seconds + b.seconds)
+
+
+def _synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
+                          time_limit: float | None = None) -> StructureResult:
     t0 = time.perf_counter()
     prob = _problem(spec, structure, port, objective, time_limit)
     scaling = prob.scaling
@@ -453,10 +514,71 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     result = _certify_best(prob, spec, cands, why, t0, n_done, agreed)
     if result is not None:
         return result
+    if prob.objective in ("rendered_stiffness", "k_imp"):
+        result = _seed_from_bound(prob, spec, k_index, x_grid, zl, zu, t0, n_done, why)
+        if result is not None:
+            return result
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
     msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
         else "every start failed in the solver"
     return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
+
+
+#: the search that goes on when no start certifies: seconds of branch-and-bound whose
+#: boxes seed it, and how many box centres are tried as starts
+SEED_TIME = 5.0
+SEED_STARTS = 12
+
+
+def _seed_from_bound(prob: Problem, spec: ProblemSpec, k_index: int, x_grid, zl, zu,
+                     t0: float, n_done: int, why: list) -> StructureResult | None:
+    """No start gave a certified design: run the optimality bound's branch-and-bound with
+    no incumbent, rank the centres of the boxes it kept (best bound first) by the numeric
+    passive K_imp interval there (non-empty first), and solve the NLP from the best
+    ``SEED_STARTS`` of them, refined and certified like any start.  None if none certifies."""
+    from ..certification.bound import optimality_bound
+
+    kept: list = []
+    optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
+                     prob.objective, 0.0, time_limit=SEED_TIME,
+                     on_box=lambda b, ub: kept.append((ub, b)))
+    names = prob.scaling.names
+    free = [n for n in names if n != "K_imp"]
+    ranked = []
+    # best bound first, then the later (smaller) boxes first; the centre and the corners
+    order = sorted(range(len(kept)), key=lambda i: (-kept[i][0], -i))[:200]
+    for i in order:
+        ub, b = kept[i]
+        mid = {n: (math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)) for n, (lo, hi) in b.items()}
+        points = [mid]
+        if len(free) <= 3:
+            for corner in itertools.product(*[b[n] for n in free]):
+                points.append({**mid, **dict(zip(free, corner))})
+        for vals in points:
+            vals = {**vals, "K_imp": prob.scaling.lo[k_index]}
+            k0 = numeric_kimp_hi(prob, prob.design({**prob.fixed, **vals}))
+            if math.isfinite(k0):
+                ranked.append((ub, vals, k0))
+        if len(ranked) >= SEED_STARTS:
+            break
+    cands = []
+    for ub, vals, k0 in ranked[:SEED_STARTS]:
+        vals["K_imp"] = min(max(k0, prob.scaling.lo[k_index]), prob.scaling.hi[k_index])
+        z0 = np.clip(prob.scaling.to_scaled([vals[n] for n in names]), zl, zu)
+        try:
+            f_val, z, _, _ = prob.solve(z0, x_grid, zl, zu)
+            cands.append(_refine(prob, spec, z, f_val, x_grid, zl, zu))
+        except RuntimeError:
+            pass
+        # the seed itself too: the NLP's grid may lead it out of a narrow passive region
+        cands.append((math.inf, z0, 0))
+        res = _certify_best(prob, spec, sorted(cands, key=lambda t: t[0]), why, t0,
+                            n_done + len(cands), 0)
+        if res is not None:
+            return replace(res, message=(res.message + " " if res.message else "") +
+                           f"(no start certified; found from a box of the branch-and-bound, "
+                           f"{len(cands)} seeded solve(s))")
+    return None
 
 
 def _problem(spec: ProblemSpec, structure: Structure, port: str, objective: str,
@@ -805,7 +927,7 @@ def _z_region_search(prob: Problem, spec: ProblemSpec, t0: float) -> StructureRe
     starts = [s[others] for s in _starts(prob.scaling, spec.solver.starts, spec.solver.seed)]
     starts = starts[:Z_REGION_STARTS]
     rs = synthesize_structure(spec.model_copy(update={"objective": "rendered_stiffness"}),
-                              prob.structure, prob.port, "rendered_stiffness")
+                              prob.structure, prob.port, "rendered_stiffness", bound_time=None)
     if rs.design is not None:
         g = rs.design.gains
         vals = {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp,
@@ -895,7 +1017,7 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
                progress: Callable[[str, int, int], None] | None = None,
                time_limit: float | None = None,
                on_result: Callable[[StructureResult], None] | None = None,
-               margins: bool = False) -> SynthesisResult:
+               margins: bool = False, *, bound_time: float | None = BOUND_TIME) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
     Parameters
@@ -916,6 +1038,10 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
         Also the delay and rate margins (:func:`synth.deploy.sampled_exact.delay_rate_margins`)
         of each structure's winner, where the load port was proved at the spec's rate (3 or
         more exact proofs each: tens of seconds per structure, benchmarks/bench_margins.py).
+    bound_time : float or None
+        Seconds of the optimality bound's branch-and-bound per certified structure
+        (``upper_bound`` and ``gap`` of each result; objectives rendered_stiffness and
+        k_imp); None or 0: no bound.
 
     Returns
     -------
@@ -936,7 +1062,8 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
     """
     port = port or spec.safety.port
     objective = objective or spec.objective
-    return _synthesize(spec, port, objective, progress, time_limit, on_result, margins)
+    return _synthesize(spec, port, objective, progress, time_limit, on_result, margins,
+                       bound_time)
 
 
 def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
@@ -952,7 +1079,7 @@ def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
 
 
 def _synthesize(spec, port, objective, progress, time_limit, on_result,
-                margins=False) -> SynthesisResult:
+                margins=False, bound_time=BOUND_TIME) -> SynthesisResult:
     structures = spec.controller.structures()
     cache: dict[str, StructureResult] = {}
     out = []
@@ -967,7 +1094,7 @@ def _synthesize(spec, port, objective, progress, time_limit, on_result,
             if on_result:
                 on_result(out[-1])
             continue
-        r = synthesize_structure(spec, s, port, objective, time_limit)
+        r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time)
         if margins:
             r = winner_margins(spec, r)
         cache[s.key] = r

@@ -1,0 +1,526 @@
+"""Rigorous upper bound on the best objective over a gain box (spatial branch-and-bound).
+
+A design is passive at the port with margin m only if ``P(x) = A(x) + K_imp R_K(x) >= 0``
+for every x = w^2 >= 0, with ``A = R_0 + B_imp R_B + (shift - m) D`` (the same condition as
+:mod:`synth.certification.infeasibility`; shift = B_l at the load port, 0 at the spring
+port).  P is affine in K_imp, so at any frequency x_i where ``R_K(x_i) < 0``
+
+    K_imp <= phi_i(g) = A(x_i; g) / (-R_K(x_i; g)),
+
+and as x -> inf the top coefficient of P must be >= 0, which gives the same kind of
+bound from the top coefficients of A and R_K.  Every feasible design in a sub-box B of the
+other gains g = (K_p, K_d, w_q, B_imp) therefore has
+
+    objective <= min( K_imp_hi r(g), min_i phi_i(g) r(g) )      for some g in B,
+
+with r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp (objective
+``rendered_stiffness``) or r = 1 (``k_imp``).  Stability is not used (the bound holds for
+the relaxation that drops it, so it holds for the stable designs too).
+
+Each ``sup_B psi`` (psi one of those products) is bounded by the mean-value form
+``psi(c) + sum_j sup(d psi/d g_j (B) (B_j - c_j))``: the value at a point c of the box
+(for a gain where the gradient enclosure [gl, gu] contains 0, Baumann's centre
+c_j = (gu hi - gl lo)/(gu - gl), which minimises that term) and the gradient over the whole box, both in ball arithmetic (python-flint ``arb``,
+outward rounded) by forward-mode differentiation of the generated coefficient forms.
+For a gain in which psi is monotone on B (gradient enclosure of one sign), c_j is the
+box end where psi is largest and that term is <= 0, so it is dropped.  The plant
+parameters, the box ends and the frequencies enter as exact balls (floats are exact in
+arb); 2 pi f_dob is enclosed with arb's pi.  The plain interval enclosure of psi is used
+as well and the smaller upper end kept.
+
+The branch-and-bound keeps the sub-boxes in a heap by their bound, splits the one with
+the largest bound (in the gain that contributes most to its mean-value slack, else the
+widest one, at a float point so the children cover the parent exactly) and discards
+boxes whose bound is at most the incumbent (a certified design's objective).  The upper
+bound on the whole box is the largest bound of a box not discarded (or the incumbent):
+``U``, and ``gap = (U - value) / U``.  Candidate frequencies of a box are the worst
+frequencies (local minima of -A/R_K, numeric) at its centre and at its mean-value corners,
+those of its parent, and the incumbent's: they only decide how tight the bound is, never
+whether it holds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import heapq
+import math
+import time
+
+import numpy as np
+
+from ..model.blocks import forms_function
+from ..model.core import Plant, Structure, c_scale, polyval_asc
+
+#: gains the bound branches over (K_imp is bounded in closed form; q_damping is fixed)
+GAINS = ("K_p", "K_d", "f_dob_hz", "B_imp")
+#: frequencies [rad/s] of the numeric scan for candidate frequencies (local minima are
+#: refined by golden-section search in log w)
+_SCAN_W = np.geomspace(1e-3, 1e9, 721)
+MAX_FREQS = 6
+
+
+@dataclass(frozen=True)
+class OptimalityBound:
+    """Upper bound on the objective over the whole gain box and how it was reached."""
+
+    upper: float          # rigorous upper bound U (inf when none was found)
+    value: float          # the incumbent's objective
+    gap: float            # (U - value) / U
+    boxes: int            # boxes examined
+    seconds: float
+    reason: str           # "gap target reached" or why it stopped
+    #: the open boxes with the largest bounds, best first: ((bound, box), ...), where a
+    #: better design than the incumbent may still be (local solves are seeded from them)
+    best_boxes: tuple = ()
+
+    def to_dict(self) -> dict:
+        return {"upper_bound": self.upper if math.isfinite(self.upper) else None,
+                "value": self.value, "gap": self.gap if math.isfinite(self.gap) else None,
+                "boxes": self.boxes, "seconds": self.seconds, "reason": self.reason}
+
+
+def _up(b) -> float:
+    """A float >= every point of the arb ball ``b`` (inf for an indeterminate ball)."""
+    u = float(b.mid()) + float(b.rad())
+    if math.isnan(u):
+        return math.inf
+    return math.nextafter(math.nextafter(u, math.inf), math.inf)
+
+
+def _down(b) -> float:
+    return -_up(-b)
+
+
+def _q(v):
+    """A float (or Fraction) as an exact fmpq."""
+    from fractions import Fraction
+    from flint import fmpq
+
+    f = Fraction(v)
+    return fmpq(f.numerator, f.denominator)
+
+
+class _Bounder:
+    """The bounds of one (plant, structure, port, objective): the coefficient forms as
+    exact polynomials (python-flint ``fmpq_mpoly``) in the gains K_p, K_d, w_q, B_imp, with
+    every plant parameter an exact rational (the float it is)."""
+
+    VARS = ("K_p", "K_d", "w_q", "B_imp")
+
+    def __init__(self, plant: Plant, structure: Structure, box0: dict, port: str,
+                 margin: float, objective: str):
+        from flint import arb, fmpq_mpoly_ctx
+
+        self.arb = arb
+        self.plant, self.structure, self.box0 = plant, structure, box0
+        self.objective = objective
+        self.fn = forms_function(structure.key)
+        self.fconsts = [float(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m,
+                                           plant.K, plant.N, c_scale(plant, structure))]
+        shift = plant.B_l if port == "load" else 0.0
+        self.c_f = shift - margin
+        self.free = [n for n in GAINS if box0[n][0] < box0[n][1]]
+        if structure.architecture == "none":
+            self.free = [n for n in self.free if n != "f_dob_hz"]
+        self.ctx = fmpq_mpoly_ctx.get(self.VARS, "lex")
+        gens = self.ctx.gens()
+        self.gens = gens
+        Kp, Kd, wq, B = gens
+        consts = [_q(v) for v in self.fconsts]
+        f = self.fn(*consts, Kp, Kd, wq, _q(box0["q_damping"][0]))
+        one = self.ctx.from_dict({(0, 0, 0, 0): 1})
+        f = {k: [c if hasattr(c, "compose") else one * c for c in v] for k, v in f.items()}
+        c = _q(shift) - _q(margin)            # exact
+        n = max(len(f[k]) for k in ("R_0", "R_B", "D"))
+        zero = one * 0
+        at = lambda k, i: f[k][i] if i < len(f[k]) else zero  # noqa: E731
+        self.A = [at("R_0", i) + B * at("R_B", i) + c * at("D", i) for i in range(n)]
+        self.RK = list(f["R_K"])
+        self.N0, self.D0 = f["N_ref"][0], f["Delta"][0]
+        k_hi = _q(box0["K_imp"][1])
+        if objective == "rendered_stiffness":
+            self.cap = (k_hi * self.N0, -self.D0)
+        else:
+            self.cap = (one * k_hi, -one)
+        # objective <= P1 / (-P2) wherever P2 < 0 (x = inf: the top coefficients)
+        top = len(self.RK) - 1
+        self.top_ok = all(a.is_zero() for a in self.A[top + 1:])
+        self._pairs = {}
+
+    # -- the pair (P1, P2) of one frequency -------------------------------------------
+    def pair(self, x):
+        if x in self._pairs:
+            return self._pairs[x]
+        if x == "cap":
+            pr = self.cap
+        else:
+            if x == math.inf:
+                if not self.top_ok:
+                    pr = None
+                else:
+                    a, r = self.A[len(self.RK) - 1], self.RK[-1]
+                    pr = (a, r)
+            else:
+                xq = _q(x)
+                pr = (_horner(self.A, xq), _horner(self.RK, xq))
+            if pr is not None and self.objective == "rendered_stiffness":
+                pr = (pr[0] * self.N0, pr[1] * self.D0)
+        self._pairs[x] = pr
+        return pr
+
+    # -- ranges over a box ---------------------------------------------------------------
+    def _forms(self, b: dict):
+        """The two range forms of box b: [(substitution or None, [ball of each variable's
+        range])].  Natural form: the gains themselves over their box; centred form:
+        P(c + delta), delta in [-r, r] (exact rational centre c)."""
+        arb = self.arb
+        lohi = {n: b[n] for n in ("K_p", "K_d", "B_imp")}
+        fl, fh = b["f_dob_hz"]
+        two_pi = 2 * arb.pi()
+        lohi["w_q"] = (_down(two_pi * arb(fl)), _up(two_pi * arb(fh)))
+        subs, rad, nat = [], [], []
+        for g, n in zip(self.gens, self.VARS):
+            lo, hi = lohi[n]
+            c = (_q(lo) + _q(hi)) / 2
+            subs.append(g + c)
+            rad.append((0.0, _up(arb((_q(hi) - _q(lo)) / 2))) if lo < hi else (0.0, 0.0))
+            nat.append((lo, hi))
+        return [(None, nat), (subs, rad)]
+
+    def _terms(self, P, form):
+        """{exponents: (coefficient arb, range ball of the monomial)} of P in ``form``.
+        Monomial ranges are computed from their ends (a midpoint-radius product of wide
+        balls would overestimate them): [prod lo^e, prod hi^e] for gains >= 0 in the
+        natural form, [0, prod r^e] (all exponents even) or [-M, M] in the centred form."""
+        arb = self.arb
+        subs, ranges = form
+        Q = P if subs is None else P.compose(*subs)
+        out = {}
+        for mon, co in Q.terms():
+            mon = tuple(int(e) for e in mon)
+            lo, hi = arb(1), arb(1)
+            ok = True
+            for e, (l, h) in zip(mon, ranges):
+                if e:
+                    if subs is None and l < 0:
+                        ok = False
+                    lo, hi = lo * _ipow(arb(l), e), hi * _ipow(arb(h), e)
+            if subs is None:
+                if ok:
+                    m = arb(_down(lo)).union(arb(_up(hi)))
+                else:
+                    m = arb(1)
+                    for e, (l, h) in zip(mon, ranges):
+                        if e:
+                            m = m * _ipow(arb(l).union(arb(h)), e)
+            elif not any(mon):
+                m = arb(1)
+            else:   # ranges are (0, r): |delta_j| <= r_j
+                M = _up(hi)
+                even = all(e % 2 == 0 for e in mon)
+                m = arb(0).union(arb(M)) if even else arb(-M).union(arb(M))
+            out[mon] = (arb(co), m)
+        return out
+
+    def _sup_form(self, P, form) -> float:
+        acc = self.arb(0)
+        for a, m in self._terms(P, form).values():
+            acc = acc + _sup_prod(a, m)
+        return _up(acc)
+
+    def bound_pair(self, pr, forms):
+        """(t, hint): the smallest t (found in floats, then proved in arb) with
+        sup_box (P1 + t P2) < 0, i.e. objective < t on the box, over the two range forms;
+        (inf, None) when neither proves sup P2 < 0."""
+        best = (math.inf, None)
+        for form in forms:
+            if not self._sup_form(pr[1], form) < 0:
+                continue
+            t, h = self._solve_t(self._terms(pr[0], form), self._terms(pr[1], form),
+                                 form[0] is not None)
+            if t < best[0]:
+                best = (t, h or best[1])
+            elif h is not None:
+                best = (best[0], h)
+        return best
+
+    def _solve_t(self, ta, tb, centred):
+        arb = self.arb
+        zero = arb(0)
+        tab = {}
+        for mon, (a, m) in ta.items():
+            tab[mon] = [a, zero, m]
+        for mon, (bb, m) in tb.items():
+            tab.setdefault(mon, [zero, zero, m])[1] = bb
+        rows = [(float(a.mid()), float(bb.mid()), float(m.mid()), float(m.rad()))
+                for a, bb, m in tab.values()]
+
+        def f(t):
+            acc = 0.0
+            for a, bb, mm, mr in rows:
+                v = a + t * bb
+                acc += v * mm + abs(v) * mr
+            return acc
+
+        def proved(t):
+            T = arb(t)
+            acc = arb(0)
+            for a, bb, m in tab.values():
+                acc = acc + _sup_prod(a + T * bb, m)
+            return _up(acc) < 0
+
+        hi = 1.0
+        for _ in range(2100):
+            if f(hi) < 0:
+                break
+            hi *= 2
+        else:
+            return math.inf, None
+        lo = 0.0
+        if f(lo) < 0:
+            hi = lo   # the bound is <= 0: no positive objective in the box
+        for _ in range(80):
+            if hi - lo <= 1e-13 * abs(hi):
+                break
+            mid = 0.5 * (lo + hi)
+            if f(mid) < 0:
+                hi = mid
+            else:
+                lo = mid
+        t = hi
+        for k in range(8):
+            if proved(t):
+                break
+            t = t + max(abs(t), 1e-300) * 1e-12 * 10 ** k
+        else:
+            return math.inf, None
+        hint, big = None, -1.0
+        if centred:  # the variable of the largest first-order term at t
+            for mon, (a, bb, m) in tab.items():
+                if sum(mon) == 1:
+                    v = abs(float(a.mid()) + t * float(bb.mid())) * float(m.rad())
+                    if v > big:
+                        big, hint = v, self.VARS[mon.index(1)]
+        return max(t, 0.0), ("f_dob_hz" if hint == "w_q" else hint)
+
+    def bound(self, b: dict, xs):
+        """(upper bound over box b, split hint, points for more candidate frequencies)."""
+        forms = self._forms(b)
+        # Delta(0) > 0 and, for the rendered stiffness, N_ref(0) > 0 on the box
+        for P in ((-self.D0,) + ((-self.N0,) if self.objective == "rendered_stiffness" else ())):
+            if not min(self._sup_form(P, fm) for fm in forms) < 0:
+                return math.inf, None, []
+        best, hint = math.inf, None
+        for x in ["cap"] + list(xs):
+            pr = self.pair(x)
+            if pr is None:
+                continue
+            t, h = self.bound_pair(pr, forms)
+            if t < best:
+                best, hint = t, h
+        centre = {**b, **{n: (_mid(*b[n]),) * 2 for n in self.free}}
+        k_ub = min(best, self.box0["K_imp"][1]) if self.objective == "k_imp" else self.box0["K_imp"][1]
+        if self.empty(b, forms, k_ub, xs):
+            return 0.0, None, []
+        return best, hint, [centre]
+
+    def empty(self, b: dict, forms, k_ub: float, xs) -> bool:
+        """True when no K_imp in [K_imp lo, k_ub] is passive anywhere in box b: at some
+        frequency P = A + K_imp R_K (affine in K_imp) has a negative upper bound at both
+        ends of that range (the test of synth.certification.infeasibility)."""
+        k_lo = self.box0["K_imp"][0]
+        if not math.isfinite(k_ub) or k_ub < k_lo:
+            return not k_ub >= k_lo
+        kq = (_q(k_lo), _q(k_ub))
+        for x in list(xs) + self.low_candidates(b, k_ub):
+            if x == math.inf:
+                continue
+            xq = _q(x)
+            a, r = _horner(self.A, xq), _horner(self.RK, xq)
+            if all(min(self._sup_form(a + k * r, fm) for fm in forms) < 0 for k in kq):
+                return True
+        return False
+
+    def low_candidates(self, b: dict, k: float, n: int = 2) -> list[float]:
+        """x where (A + k R_K)/D is most negative at the box centre (numeric)."""
+        A, RK, D = self._numeric(b)
+        x = _SCAN_W ** 2
+        with np.errstate(all="ignore"):
+            v = (polyval_asc(A, x) + k * polyval_asc(RK, x)) / polyval_asc(D, x)
+        v = np.where(np.isfinite(v), v, np.inf)
+        order = np.argsort(v)[:n]
+        return [float(x[i]) for i in order if v[i] < 0]
+
+    def _numeric(self, b: dict):
+        g = {n: _mid(*b[n]) for n in GAINS}
+        f = self.fn(*self.fconsts, g["K_p"], g["K_d"], 2 * math.pi * g["f_dob_hz"],
+                    float(b["q_damping"][0]))
+        A = [float(_at(f["R_0"], i) + g["B_imp"] * _at(f["R_B"], i) + self.c_f * _at(f["D"], i))
+             for i in range(max(len(f["R_0"]), len(f["R_B"]), len(f["D"])))]
+        return A, [float(v) for v in f["R_K"]], [float(v) for v in f["D"]]
+
+    # -- candidate frequencies (numeric; they only tighten the bound) ----------------
+    def candidates(self, b: dict, k: int = 3) -> list[float]:
+        A, RK, _ = self._numeric(b)
+
+        def h(w):
+            x = np.asarray(w, dtype=float) ** 2
+            with np.errstate(all="ignore"):
+                rk = polyval_asc(RK, x)
+                v = -polyval_asc(A, x) / rk
+            return np.where(rk < 0, v, np.inf)
+
+        w = _SCAN_W
+        hv = h(w)
+        out = [0.0, math.inf]
+        idx = [i for i in range(1, len(w) - 1) if np.isfinite(hv[i])
+               and hv[i] <= hv[i - 1] and hv[i] <= hv[i + 1]]
+        idx.sort(key=lambda i: hv[i])
+        for i in idx[:k]:
+            out.append(float(_golden(h, w[i - 1], w[i + 1])) ** 2)
+        return out
+
+
+def _ipow(r, e: int):
+    """r**e by repeated products (arb's power of a ball that contains 0 is indeterminate)."""
+    out = r
+    for _ in range(e - 1):
+        out = out * r
+    return out
+
+
+def _sup_prod(a, m):
+    """An arb ball whose upper end bounds sup a*m over a in the ball a and m in the ball m."""
+    return a * m
+
+
+def _golden(h, a, c, iters: int = 40):
+    """Minimiser of h on [a, c] (log w), golden section."""
+    la, lc = math.log(a), math.log(c)
+    r = (math.sqrt(5) - 1) / 2
+    x1, x2 = lc - r * (lc - la), la + r * (lc - la)
+    f1, f2 = float(h(math.exp(x1))), float(h(math.exp(x2)))
+    for _ in range(iters):
+        if f1 <= f2:
+            lc, x2, f2 = x2, x1, f1
+            x1 = lc - r * (lc - la)
+            f1 = float(h(math.exp(x1)))
+        else:
+            la, x1, f1 = x1, x2, f2
+            x2 = la + r * (lc - la)
+            f2 = float(h(math.exp(x2)))
+    return math.exp(x1 if f1 <= f2 else x2)
+
+
+def _mid(lo, hi):
+    return math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
+
+
+def _at(c, i):
+    return c[i] if i < len(c) else 0
+
+
+def _horner(c, x):
+    acc = c[-1]
+    for v in reversed(c[:-1]):
+        acc = acc * x + v
+    return acc
+
+
+# ---------------------------------------------------------------- branch and bound
+def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
+                     objective: str, value: float, seeds=(), gap_target: float = 1e-3,
+                     time_limit: float | None = 10.0, max_boxes: int = 20000,
+                     on_box=None) -> OptimalityBound:
+    """Upper bound on ``objective`` (rendered_stiffness or k_imp) over every design in
+    ``box`` passive at ``port`` with ``margin``; ``value`` is the incumbent (a certified
+    design's objective), ``seeds`` frequencies x = w^2 to try in every box (e.g. the
+    incumbent's worst ones).  ``box`` maps K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping to
+    ``(lo, hi)`` in physical units.  Stops when the gap reaches ``gap_target``, after
+    ``time_limit`` seconds or ``max_boxes`` boxes, and reports the gap reached.
+
+    ``on_box(box, bound)``, if given, is called for every box kept open (used to seed local
+    solves from the best boxes)."""
+    if objective not in ("rendered_stiffness", "k_imp"):
+        raise ValueError(f"objective: no upper bound for {objective!r}")
+    t0 = time.perf_counter()
+    box0 = {n: (float(box[n][0]), float(box[n][1])) for n in
+            ("K_p", "K_d", "f_dob_hz", "K_imp", "B_imp", "q_damping")}
+    bd = _Bounder(plant, structure, box0, port, margin, objective)
+    seeds = [float(x) for x in seeds]
+    n_boxes = 0
+    heap: list = []
+    tick = 0
+
+    def push(b, xs):
+        nonlocal n_boxes, tick
+        n_boxes += 1
+        xs = _dedupe(bd.candidates(b) + list(xs) + seeds)
+        ub, hint, corners = bd.bound(b, xs)
+        if math.isfinite(ub) and corners:
+            extra = [x for c in corners for x in bd.candidates(c)]
+            more = _dedupe(extra + xs)
+            if len(more) > len(xs):
+                ub2, hint2, _ = bd.bound(b, more)
+                if ub2 < ub:
+                    ub, hint = ub2, hint2
+                xs = more
+        ub = max(ub, 0.0)
+        if ub <= value:
+            return
+        if on_box is not None:
+            on_box(b, ub)
+        tick += 1
+        keep = [x for x in xs if x in (0.0, math.inf)] + [x for x in xs if x not in (0.0, math.inf)]
+        heapq.heappush(heap, (-ub, tick, b, keep[:MAX_FREQS + 2], hint))
+
+    push(box0, [])
+    reason = "gap target reached"
+    while heap:
+        U = max(-heap[0][0], value)
+        if math.isfinite(U) and (U - value) <= gap_target * U:
+            break
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            reason = f"time limit {time_limit:g} s"
+            break
+        if n_boxes >= max_boxes:
+            reason = f"budget of {max_boxes} boxes spent"
+            break
+        _, _, b, xs, hint = heapq.heappop(heap)
+        # the gain of the largest mean-value slack, unless another is much wider (a bound
+        # loose because two frequencies bind at opposite ends of a gain shows no slack)
+        n = max(bd.free, key=lambda k: _rel_width(bd, k, b), default=None)
+        if hint in bd.free and _rel_width(bd, hint, b) >= 0.25 * _rel_width(bd, n, b):
+            n = hint
+        if n is None:
+            # nothing to split: this box is one point of the free gains, its bound stands
+            heapq.heappush(heap, (-max(bd.bound(b, xs)[0], 0.0), tick, b, xs, None))
+            reason = "a box of zero width still above the gap target"
+            break
+        lo, hi = b[n]
+        m = _mid(lo, hi)
+        if not lo < m < hi:
+            heapq.heappush(heap, (-max(bd.bound(b, xs)[0], 0.0), tick, b, xs, None))
+            reason = f"{n} box too small to split at [{lo!r}, {hi!r}]"
+            break
+        push({**b, n: (lo, m)}, xs)
+        push({**b, n: (m, hi)}, xs)
+    U = max(-heap[0][0], value) if heap else value
+    gap = (U - value) / U if 0 < U < math.inf else (0.0 if U <= 0 else math.inf)
+    top = tuple((-e[0], e[2]) for e in heapq.nsmallest(8, heap))
+    return OptimalityBound(U, value, gap, n_boxes, time.perf_counter() - t0, reason, top)
+
+
+def _rel_width(bd: _Bounder, n, b) -> float:
+    lo, hi = b[n]
+    LO, HI = bd.box0[n]
+    if LO > 0:
+        return math.log(hi / lo) / math.log(HI / LO)
+    return (hi - lo) / (HI - LO)
+
+
+def _dedupe(xs):
+    out = []
+    for x in xs:
+        if x not in out:
+            out.append(x)
+    return out

@@ -1,0 +1,176 @@
+"""The optimality certificate (synth.certification.bound): the upper bound U on the
+objective over the gain box is checked against two independent searches that only ever
+find certified designs (a dense grid with the exact K_imp interval at every point, and
+scipy's differential evolution with the exact polish and certificate), on boxes where the
+branch-and-bound closes the gap (so a bound too low would show), and on random plants."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from tests.fixtures import ROOT
+from synth.certification.bound import optimality_bound
+from synth.certification.interval import kimp_interval
+from synth.model.core import Design, Gains, Plant, Structure
+from synth.spec.problem import load_spec, spec_from_dict
+from synth.synthesis.baseline import de_optimum
+from synth.synthesis.synthesize import synthesize_structure
+
+PAPER = ROOT / "problems" / "rfsea_icra2020_continuous.yaml"
+
+
+def _spec(**controller):
+    from synth.spec.problem import parse_yaml_text
+
+    data = parse_yaml_text(PAPER.read_text())
+    data["controller"].update(controller)
+    return spec_from_dict(data)
+
+
+def _exact_objective(plant, structure, g: dict, port: str, k_hi: float, objective: str):
+    """Objective of the best certified K_imp for the other gains (exact interval), or None."""
+    d = Design(plant, structure, Gains(K_p=g["K_p"], K_d=g["K_d"], f_dob_hz=g["f_dob_hz"],
+                                       K_imp=0.0, B_imp=0.0, q_damping=1.0))
+    iv = kimp_interval(d, port, 0.0)
+    if not iv.feasible:
+        return None
+    k = min(iv.hi, k_hi)
+    if k < iv.lo:
+        return None
+    return k * abs(iv.ratio) if objective == "rendered_stiffness" else k
+
+
+def _grid_max(spec, structure, port, objective, n=None):
+    c = spec.controller
+    n = n or (9 if structure.architecture == "none" else 5)
+    axes = {name: (np.geomspace(c.bound(name).lo, c.bound(name).hi, n) if not c.bound(name).fixed
+                   else [c.bound(name).lo]) for name in ("K_p", "K_d", "f_dob_hz")}
+    if structure.architecture == "none":
+        axes["f_dob_hz"] = [c.f_dob_hz.lo]
+    best = 0.0
+    for kp in axes["K_p"]:
+        for kd in axes["K_d"]:
+            for f in axes["f_dob_hz"]:
+                v = _exact_objective(spec.plant_model, structure,
+                                     {"K_p": float(kp), "K_d": float(kd), "f_dob_hz": float(f)},
+                                     port, c.K_imp.hi, objective)
+                if v is not None:
+                    best = max(best, v)
+    return best
+
+
+CASES = [
+    # (structure, port, objective, controller box): boxes on which the gap closes in seconds
+    (Structure("none", "zero"), "load", "rendered_stiffness", {}),
+    (Structure("none", "proposed"), "load", "rendered_stiffness", {}),
+    (Structure("none", "proposed"), "load", "k_imp", {}),
+    (Structure("dobm", "proposed"), "load", "rendered_stiffness",
+     {"K_p": [1.5, 2.5], "K_d": [0.08, 0.1], "f_dob_hz": [10.0, 12.0]}),
+]
+
+
+@pytest.mark.parametrize("structure,port,objective,box", CASES,
+                         ids=[f"{c[0].label}-{c[1]}-{c[2]}" for c in CASES])
+def test_bound_above_grid_and_certified_optimum_and_closes(structure, port, objective, box):
+    spec = _spec(**box)
+    r = synthesize_structure(spec, structure, port, objective, bound_time=60.0)
+    assert r.status == "certified" and r.bound is not None
+    value = r.rendered_stiffness if objective == "rendered_stiffness" else r.design.gains.K_imp
+    assert r.upper_bound >= value
+    assert r.gap == pytest.approx((r.upper_bound - value) / r.upper_bound)
+    assert r.gap <= 1e-3, r.bound        # the gap target is reached on these boxes
+    grid = _grid_max(spec, structure, port, objective)
+    assert grid > 0 and r.upper_bound >= grid
+    d = r.to_dict()
+    assert d["upper_bound"] == r.upper_bound and d["gap"] == r.gap
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("structure,box", [
+    (Structure("none", "proposed"), {}),
+    (Structure("dobm", "proposed"), {"K_p": [1.5, 2.5], "K_d": [0.08, 0.1], "f_dob_hz": [10.0, 12.0]}),
+])
+def test_bound_above_differential_evolution(structure, box):
+    """DE with the exact polish and certificate is a second, independent search."""
+    spec = _spec(**box)
+    r = synthesize_structure(spec, structure, "load", "rendered_stiffness", bound_time=60.0)
+    de = de_optimum(spec, structure, "load", "rendered_stiffness", seed=3, maxiter=30)
+    assert de is not None and r.bound is not None
+    assert r.upper_bound >= de.objective
+    assert r.upper_bound >= r.rendered_stiffness
+
+
+def test_time_limit_reports_the_gap_reached():
+    spec = load_spec(PAPER)
+    r = synthesize_structure(spec, Structure("dobm", "zero"), "load", "rendered_stiffness",
+                             bound_time=0.5)
+    assert r.status == "certified" and r.bound is not None
+    assert r.bound.reason.startswith("time limit")
+    assert r.upper_bound >= r.rendered_stiffness and 0 <= r.gap <= 1
+
+
+def test_a_bound_below_a_certified_design_is_impossible():
+    """The incumbent given to the branch-and-bound is only used to discard boxes: with an
+    incumbent far below the optimum the bound stays above the certified design."""
+    spec = load_spec(PAPER)
+    st_ = Structure("none", "zero")
+    r = synthesize_structure(spec, st_, "load", "rendered_stiffness", bound_time=None)
+    box = {"K_p": (0.1, 10.0), "K_d": (0.01, 0.1), "f_dob_hz": (10.0, 10.0), "K_imp": (0.0, 1e7),
+           "B_imp": (0.0, 0.0), "q_damping": (1.0, 1.0)}
+    b = optimality_bound(spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness",
+                         0.5 * r.rendered_stiffness, time_limit=5.0)
+    assert b.upper >= r.rendered_stiffness
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scale=st.floats(0.1, 10.0), kscale=st.floats(0.2, 5.0), bl=st.floats(20.0, 300.0),
+       seed=st.integers(0, 3))
+def test_bound_sound_on_random_plants(scale, kscale, bl, seed):
+    """Random no-DOB plants (inertia, damping, stiffness, load damping scaled): U is above
+    every exact grid point of the box and above the synthesised optimum."""
+    plant = Plant(J_m=6.4e-6 * scale, B_m=6.0e-5 * scale, J_l=7.0, B_l=bl, K=141350.0 * kscale,
+                  N=1.2732366e-4)
+    structure = Structure(("none", "none", "none", "none")[seed], ("zero", "proposed", "zero", "proposed")[seed])
+    box = {"K_p": (0.5, 5.0), "K_d": (0.02, 0.1), "f_dob_hz": (10.0, 10.0),
+           "K_imp": (0.0, 1e7), "B_imp": (0.0, 0.0), "q_damping": (1.0, 1.0)}
+    grid = 0.0
+    for kp in np.geomspace(0.5, 5.0, 7):
+        for kd in np.geomspace(0.02, 0.1, 7):
+            v = _exact_objective(plant, structure, {"K_p": float(kp), "K_d": float(kd),
+                                                    "f_dob_hz": 10.0}, "load", 1e7,
+                                 "rendered_stiffness")
+            if v is not None:
+                grid = max(grid, v)
+    b = optimality_bound(plant, structure, box, "load", 0.0, "rendered_stiffness", grid,
+                         time_limit=10.0)
+    assert b.upper >= grid
+    assert math.isfinite(b.upper) or b.reason != "gap target reached"
+
+
+def test_narrow_feasible_region_is_found_from_the_bound_boxes(monkeypatch):
+    """DOBt with C_ff = 0 at the spring port on a rotary plant (benchmarks/specs/
+    rotary_narrow.yaml): passive only for K_p in [0.28067, 0.28099] of the box
+    [0.2806737, 3], with a K_imp interval at most 0.1 % wide.  The one start misses it
+    (shown with the seeding switched off); the search seeded from the branch-and-bound's
+    boxes finds it, and the exact certificate holds."""
+    from synth.certification.certify import certify
+    from synth.synthesis import synthesize as S
+
+    spec = load_spec(ROOT / "benchmarks" / "specs" / "rotary_narrow.yaml")
+    st_ = Structure("dobt", "zero")
+    iv = kimp_interval(Design(spec.plant_model, st_, Gains(K_p=0.2806737, K_d=0.01, f_dob_hz=10.0,
+                                                           K_imp=0.0, B_imp=0.0, q_damping=1.0)),
+                       "spring", 0.0)
+    assert iv.feasible and (iv.hi - iv.lo) / iv.hi < 1.1e-3   # the region is that narrow
+    monkeypatch.setattr(S, "_seed_from_bound", lambda *a, **k: None)
+    monkeypatch.setattr(S, "prove_infeasible", lambda *a, **k: S.InfeasibilityProof(
+        False, 0, 0.0, "not proven (skipped in this test)"))
+    old = synthesize_structure(spec, st_, "spring", "k_imp", bound_time=None)
+    assert old.status != "certified"
+    monkeypatch.undo()
+    r = synthesize_structure(spec, st_, "spring", "k_imp", bound_time=None)
+    assert r.status == "certified", r.message
+    assert "branch-and-bound" in r.message
+    assert certify(r.design, "spring").passive
+    assert 0.28067 <= r.design.gains.K_p <= 0.281
