@@ -164,8 +164,26 @@ class _Bounder:
                 pr = (_horner(self.A, xq), _horner(self.RK, xq))
             if pr is not None and self.objective == "rendered_stiffness":
                 pr = (pr[0] * self.N0, pr[1] * self.D0)
+        if pr is not None:
+            pr = self._reduced(pr)
         self._pairs[x] = pr
         return pr
+
+    def _reduced(self, pr):
+        """(P1, P2) divided by their common monomial factor in the gains whose whole box is
+        > 0 (a positive factor: the sign of P1 + t P2 is kept, and lower degrees give
+        tighter ranges)."""
+        if pr[0].is_zero() or pr[1].is_zero():
+            return pr
+        c1 = list(pr[0].term_content().terms())[0][0]
+        c2 = list(pr[1].term_content().terms())[0][0]
+        lo = {"K_p": self.box0["K_p"][0], "K_d": self.box0["K_d"][0],
+              "w_q": self.box0["f_dob_hz"][0], "B_imp": self.box0["B_imp"][0]}
+        exps = [min(int(a), int(b)) if lo[n] > 0 else 0 for a, b, n in zip(c1, c2, self.VARS)]
+        if not any(exps):
+            return pr
+        m = self.ctx.from_dict({tuple(exps): 1})
+        return (pr[0] / m, pr[1] / m)
 
     # -- ranges over a box ---------------------------------------------------------------
     def _forms(self, b: dict):
