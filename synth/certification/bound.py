@@ -202,7 +202,7 @@ class _Bounder:
             subs.append(g + c)
             rad.append((0.0, _up(arb((_q(hi) - _q(lo)) / 2))) if lo < hi else (0.0, 0.0))
             nat.append((lo, hi))
-        return [(None, nat), (subs, rad)]
+        return [(None, nat, {}), (subs, rad, {})]
 
     def _terms(self, P, form):
         """{exponents: (coefficient arb, range ball of the monomial)} of P in ``form``.
@@ -210,34 +210,38 @@ class _Bounder:
         balls would overestimate them): [prod lo^e, prod hi^e] for gains >= 0 in the
         natural form, [0, prod r^e] (all exponents even) or [-M, M] in the centred form."""
         arb = self.arb
-        subs, ranges = form
+        subs, ranges, cache = form
         Q = P if subs is None else P.compose(*subs)
         out = {}
         for mon, co in Q.terms():
             mon = tuple(int(e) for e in mon)
-            lo, hi = arb(1), arb(1)
-            ok = True
-            for e, (l, h) in zip(mon, ranges):
-                if e:
-                    if subs is None and l < 0:
-                        ok = False
-                    lo, hi = lo * _ipow(arb(l), e), hi * _ipow(arb(h), e)
-            if subs is None:
-                if ok:
-                    m = arb(_down(lo)).union(arb(_up(hi)))
-                else:
-                    m = arb(1)
-                    for e, (l, h) in zip(mon, ranges):
-                        if e:
-                            m = m * _ipow(arb(l).union(arb(h)), e)
-            elif not any(mon):
-                m = arb(1)
-            else:   # ranges are (0, r): |delta_j| <= r_j
-                M = _up(hi)
-                even = all(e % 2 == 0 for e in mon)
-                m = arb(0).union(arb(M)) if even else arb(-M).union(arb(M))
+            m = cache.get(mon)
+            if m is None:
+                m = cache[mon] = self._monomial_range(mon, subs is not None, ranges)
             out[mon] = (arb(co), m)
         return out
+
+    def _monomial_range(self, mon, centred: bool, ranges):
+        arb = self.arb
+        if not any(mon):
+            return arb(1)
+        lo, hi = arb(1), arb(1)
+        ok = True
+        for e, (l, h) in zip(mon, ranges):
+            if e:
+                if not centred and l < 0:
+                    ok = False
+                lo, hi = lo * _ipow(arb(l), e), hi * _ipow(arb(h), e)
+        if centred:   # ranges are (0, r): |delta_j| <= r_j
+            M = _up(hi)
+            return arb(0).union(arb(M)) if all(e % 2 == 0 for e in mon) else arb(-M).union(arb(M))
+        if ok:
+            return arb(_down(lo)).union(arb(_up(hi)))
+        m = arb(1)
+        for e, (l, h) in zip(mon, ranges):
+            if e:
+                m = m * _ipow(arb(l).union(arb(h)), e)
+        return m
 
     def _sup_form(self, P, form) -> float:
         acc = self.arb(0)
@@ -269,15 +273,13 @@ class _Bounder:
             tab[mon] = [a, zero, m]
         for mon, (bb, m) in tb.items():
             tab.setdefault(mon, [zero, zero, m])[1] = bb
-        rows = [(float(a.mid()), float(bb.mid()), float(m.mid()), float(m.rad()))
-                for a, bb, m in tab.values()]
+        rows = np.array([(float(a.mid()), float(bb.mid()), float(m.mid()), float(m.rad()))
+                         for a, bb, m in tab.values()]).T
+        ra, rb, rm, rr = rows
 
-        def f(t):
-            acc = 0.0
-            for a, bb, mm, mr in rows:
-                v = a + t * bb
-                acc += v * mm + abs(v) * mr
-            return acc
+        def f(t):   # a float guess of the bound at t (the proof follows in arb)
+            v = ra + t * rb
+            return float(np.sum(v * rm + np.abs(v) * rr))
 
         def proved(t):
             T = arb(t)
