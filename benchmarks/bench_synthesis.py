@@ -1,21 +1,25 @@
-"""Synthesis benchmark: optimality against differential evolution, speed, paper values.
+"""Synthesis benchmark: certified optimum, its optimality certificate, and DE, per structure.
 
-Runs ``synth.synthesize`` on problems/rfsea_icra2020_continuous.yaml for both ports and both
-objectives, and in the same run scipy's differential evolution over the same box
-(``synth.synthesis.baseline.de_optimum``).  Prints a table and writes
-benchmarks/results/synthesis.json.
+For each plant (the paper's RFSEA in continuous time, problems/rfsea_icra2020_continuous.yaml;
+a rotary SEA, benchmarks/specs/rotary_sea.yaml; a linear ball-screw SEA,
+benchmarks/specs/ballscrew_sea.yaml; boxes three decades wide per gain on the last two),
+load port, objective rendered_stiffness, it runs ``synth.synthesize`` with the optimality
+bound (``--bound S`` seconds per structure, default 20) and, in the same run, scipy's
+differential evolution over the same box with the exact polish and certificate
+(``synth.synthesis.baseline.de_optimum``; popsize 10, 40 generations, sobol init, as the
+issue states).  Per structure: value, upper bound U, gap = (U - value)/U, where the bound
+stopped, synthesis time (without the bound), bound time, DE time and DE value.
 
-Targets (issue 3): certified optimum within 0.1 % of (or better than) DE; median time
-per structure <= 0.25 s; >= 20x faster than DE.  The paper's Table stiff_results values
-are printed beside ours without adjusting anything.
+Targets (issue 13): gap <= 1e-3 on every structure; value >= DE's; 20x faster than DE.
+Prints a table and writes benchmarks/results/synthesis.json.
 
-Usage:  python benchmarks/bench_synthesis.py [--quick]
+Usage:  nice -n 10 python benchmarks/bench_synthesis.py [--bound S] [--quick] [--plant NAME]
 """
 from __future__ import annotations
 
 import json
+import os
 import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -23,76 +27,93 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from synth.synthesis.baseline import de_optimum  # noqa: E402
 from synth.spec.problem import load_spec  # noqa: E402
-from synth.synthesis.synthesize import synthesize  # noqa: E402
+from synth.synthesis.baseline import de_optimum  # noqa: E402
+from synth.synthesis.synthesize import synthesize, with_bound  # noqa: E402
 
-# Table stiff_results ("maximum normalized stiffness"), per architecture, by port.
-PAPER = {"spring": {"none": 1.0, "dobm": 1.0, "dobt": 1.0},
-         "load": {"none": 1.93, "dobm": 1.93, "dobt": 1.85}}
+PLANTS = {
+    "paper": ROOT / "problems" / "rfsea_icra2020_continuous.yaml",
+    "rotary": ROOT / "benchmarks" / "specs" / "rotary_sea.yaml",
+    "ballscrew": ROOT / "benchmarks" / "specs" / "ballscrew_sea.yaml",
+}
+
+
+def _arg(argv, name, default):
+    return argv[argv.index(name) + 1] if name in argv else default
+
+
+def run_plant(name: str, path: Path, bound_s: float, quick: bool) -> list[dict]:
+    spec = load_spec(path)
+    K = spec.plant.K
+    t0 = time.perf_counter()
+    res = synthesize(spec, port="load", objective="rendered_stiffness", bound_time=None)
+    synth_total = time.perf_counter() - t0
+    rows, seen = [], set()
+    for r in res.results:
+        if r.structure.key in seen:
+            continue
+        seen.add(r.structure.key)
+        row = {"plant": name, "structure": r.structure.label, "status": str(r.status),
+               "seconds": r.seconds, "spec_synthesis_seconds": synth_total}
+        if r.status == "certified":
+            b = with_bound(spec, r, bound_s)
+            row.update(value_over_K=r.rendered_stiffness / K, upper_over_K=b.upper_bound / K,
+                       gap=b.gap, bound_seconds=b.bound.seconds, bound_boxes=b.bound.boxes,
+                       bound_stop=b.bound.reason, first_order=r.first_order)
+        if not quick:
+            de = de_optimum(spec, r.structure, "load", "rendered_stiffness", seed=0,
+                            maxiter=40, popsize=10)
+            row.update(de_over_K=None if de is None else de.objective / K,
+                       de_seconds=None if de is None else de.seconds)
+            if de is not None and "upper_over_K" in row:
+                row["bound_above_de"] = row["upper_over_K"] >= row["de_over_K"]
+        rows.append(row)
+        print(_line(row), flush=True)
+    return rows
+
+
+HEADER = (f"{'plant':9} {'structure':14} {'status':10} {'value/K':>9} {'U/K':>9} {'gap':>8} "
+          f"{'t [s]':>6} {'t_U [s]':>7} {'DE/K':>9} {'t_DE [s]':>8}  bound stopped")
+
+
+def _line(x: dict) -> str:
+    f = lambda k, fmt: "-" if x.get(k) is None else format(x[k], fmt)  # noqa: E731
+    return (f"{x['plant']:9} {x['structure']:14} {x['status']:10} {f('value_over_K', '9.5f')} "
+            f"{f('upper_over_K', '9.5f')} {f('gap', '8.1e')} {x['seconds']:6.2f} "
+            f"{f('bound_seconds', '7.1f')} {f('de_over_K', '9.5f')} {f('de_seconds', '8.2f')}  "
+            f"{x.get('bound_stop', '-')}")
 
 
 def main(argv):
     quick = "--quick" in argv
-    spec = load_spec(ROOT / "problems" / "rfsea_icra2020_continuous.yaml")
-    K = spec.plant.K
+    bound_s = float(_arg(argv, "--bound", "20"))
+    only = _arg(argv, "--plant", None)
+    print(HEADER)
+    print("-" * len(HEADER))
     rows = []
-    for port in ("load", "spring"):
-        for objective in ("rendered_stiffness", "k_imp"):
-            t0 = time.perf_counter()
-            res = synthesize(spec, port=port, objective=objective)
-            total = time.perf_counter() - t0
-            seen = {}
-            for r in res.results:
-                key = r.structure.key
-                if key in seen:
-                    continue
-                seen[key] = True
-                ours = (r.rendered_stiffness if objective == "rendered_stiffness"
-                        else r.design.gains.K_imp) if r.design else float("nan")
-                de = None if quick else de_optimum(spec, r.structure, port, objective, seed=0)
-                rows.append({
-                    "port": port, "objective": objective, "structure": r.structure.label,
-                    "status": r.status, "seconds": r.seconds, "spec_total_seconds": total,
-                    "ours_over_K": ours / K, "k_imp_over_K": r.k_imp_ratio,
-                    "rendered_over_K": r.rendered_ratio,
-                    "de_over_K": (de.objective / K) if de else None,
-                    "de_seconds": de.seconds if de else None,
-                    "ratio_to_de": (ours / de.objective) if de and de.objective > 0 else None,
-                    "paper": PAPER[port][r.structure.architecture],
-                    "starts_agreed": f"{r.starts_agreed}/{r.starts}",
-                })
-    hdr = (f"{'port':6} {'objective':18} {'structure':14} {'status':10} {'ours/K':>8} "
-           f"{'K_imp/K':>8} {'rend/K':>8} {'DE/K':>8} {'ours/DE':>8} {'t [s]':>6} "
-           f"{'t_DE [s]':>8} {'paper':>6}")
-    print(hdr)
-    print("-" * len(hdr))
-    for x in rows:
-        f = lambda v, fmt: "-" if v is None else format(v, fmt)  # noqa: E731
-        print(f"{x['port']:6} {x['objective']:18} {x['structure']:14} {x['status']:10} "
-              f"{x['ours_over_K']:8.4f} {x['k_imp_over_K']:8.4f} {x['rendered_over_K']:8.4f} "
-              f"{f(x['de_over_K'], '8.4f')} {f(x['ratio_to_de'], '8.5f')} {x['seconds']:6.2f} "
-              f"{f(x['de_seconds'], '8.2f')} {x['paper']:6.2f}")
-    times = [x["seconds"] for x in rows]
-    de_times = [x["de_seconds"] for x in rows if x["de_seconds"]]
-    ratios = [x["ratio_to_de"] for x in rows if x["ratio_to_de"]]
+    for name, path in PLANTS.items():
+        if only is None or only == name:
+            rows += run_plant(name, path, bound_s, quick)
+    gaps = [x["gap"] for x in rows if x.get("gap") is not None]
     summary = {
-        "median_seconds_per_structure": statistics.median(times),
-        "target_median_seconds": 0.25,
-        "median_de_seconds": statistics.median(de_times) if de_times else None,
-        "speedup_vs_de_median": (statistics.median(de_times) / statistics.median(times)) if de_times else None,
-        "target_speedup": 20.0,
-        "worst_ratio_to_de": min(ratios) if ratios else None,
-        "target_worst_ratio": 0.999,
-        "machine": {"python": platform.python_version(), "processor": platform.processor(),
-                    "cpus": __import__("os").cpu_count()},
+        "bound_seconds_per_structure": bound_s,
+        "structures": len(rows),
+        "gap_target": 1e-3,
+        "gap_met": sum(1 for g in gaps if g <= 1e-3),
+        "worst_gap": max(gaps) if gaps else None,
+        "bound_above_de_everywhere": all(x.get("bound_above_de", True) for x in rows),
+        "value_over_de_worst": min((x["value_over_K"] / x["de_over_K"] for x in rows
+                                    if x.get("de_over_K") and x.get("value_over_K")), default=None),
+        "load_average": os.getloadavg(),
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
     }
     print()
     for k, v in summary.items():
         print(f"{k}: {v}")
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "synthesis.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=2))
+    (out / "synthesis.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=2,
+                                                   default=str))
     print(f"\nwrote {out / 'synthesis.json'}")
 
 

@@ -174,3 +174,28 @@ def test_narrow_feasible_region_is_found_from_the_bound_boxes(monkeypatch):
     assert "branch-and-bound" in r.message
     assert certify(r.design, "spring").passive
     assert 0.28067 <= r.design.gains.K_p <= 0.281
+
+
+def test_first_order_check_continues_from_a_free_bound():
+    """A certified point with K_d at its lower bound where a larger K_d is better (none/zero
+    on the paper box: the optimum has K_d at its upper bound) is not returned as is: the
+    check finds the improving direction and continues to a higher certified design."""
+    from dataclasses import replace
+
+    from synth.certification.certify import certify
+    from synth.synthesis.synthesize import first_order_check
+
+    spec = load_spec(PAPER)
+    st_ = Structure("none", "zero")
+    r = synthesize_structure(spec, st_, "load", "rendered_stiffness", bound_time=None)
+    assert r.first_order.startswith("no improving")          # the optimum passes the check
+    low = kimp_interval(r.design.with_gains(K_d=0.01), "load", 0.0)
+    bad_design = r.design.with_gains(K_d=0.01, K_imp=low.hi)
+    bad = replace(r, design=bad_design, certificate=certify(bad_design, "load"),
+                  rendered_stiffness=low.hi * low.ratio, first_order="")
+    assert bad.certificate.passive and bad.rendered_stiffness < r.rendered_stiffness
+    out = first_order_check(spec, bad)
+    assert "K_d" in out.first_order and "continued" in out.first_order
+    assert out.design.gains.K_d > 0.01
+    assert out.rendered_stiffness > bad.rendered_stiffness * (1 + 1e-4)
+    assert certify(out.design, "load").passive

@@ -32,6 +32,13 @@ certificate (:func:`synth.certification.certify.certify`) is run on that design,
 moved up ("polished"), down ("backed off") or stayed ("converged") is reported.
 Nothing uncertified is ever returned as certified.
 
+When no start certifies, the search goes on from the boxes of the optimality bound's
+branch-and-bound (:func:`_seed_from_bound`) before anything is called infeasible; every
+certified optimum is then checked for an improving coordinate direction and continued
+along it (:func:`first_order_check`), and gets its optimality certificate, a rigorous
+upper bound on the objective over the whole box (:func:`with_bound`,
+:mod:`synth.certification.bound`).
+
 Closed-loop stability (Delta Hurwitz) is not a constraint of the NLP: it does not
 depend on K_imp or B_imp, and the exact interval and certificate reject unstable
 designs, so an unstable NLP solution is simply not certified.
@@ -148,6 +155,9 @@ class StructureResult:
     #: upper bound on the objective over the whole gain box; None when not computed
     #: (objective z_region, fixed K_imp, no certified design, or bound=False)
     bound: Optional[object] = None
+    #: the first-order check of the returned point (:func:`first_order_check`): "" when not
+    #: run, else what it found (no improving direction, or the continuation it made)
+    first_order: str = ""
 
     @property
     def upper_bound(self) -> float:
@@ -211,6 +221,7 @@ class StructureResult:
             "upper_bound": _finite_or_none(self.upper_bound),
             "gap": _finite_or_none(self.gap),
             "optimality_bound": None if self.bound is None else self.bound.to_dict(),
+            "first_order": self.first_order or None,
         }
 
 
@@ -453,9 +464,92 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     ``bound_time`` (seconds, None or 0: no bound) the certified optimum gets its
     optimality certificate (:func:`with_bound`)."""
     r = _synthesize_structure(spec, structure, port, objective, time_limit)
-    if bound_time and r.status == "certified" and objective in ("rendered_stiffness", "k_imp"):
-        r = with_bound(spec, r, bound_time)
+    if r.status == "certified" and objective in ("rendered_stiffness", "k_imp"):
+        r = first_order_check(spec, r)
+        if bound_time:
+            r = with_bound(spec, r, bound_time)
     return r
+
+
+#: first-order check: probe step (fraction of each scaled gain's range) and the relative
+#: rise of the objective that counts as an improving direction
+PROBE_STEP = 1e-3
+PROBE_RISE = 1e-6
+
+
+def first_order_check(spec: ProblemSpec, r: StructureResult) -> StructureResult:
+    """Check that no feasible coordinate direction of the free gains (other than K_imp,
+    which the exact polish puts at its largest passive value) raises the objective: probe
+    each gain up and down by ``PROBE_STEP`` of its scaled range, inside the box, with
+    K_imp at the dense-grid estimate of its passive maximum.  Where one rises by more than
+    ``PROBE_RISE`` (e.g. K_d at its lower bound while a larger K_d is better), continue
+    along it (steps doubled while the objective rises, coordinate by coordinate) and
+    return the continued point, polished and certified exactly, when it is better.
+    Sampled-data problems are checked only (the continuation would need the exact
+    sampled-data back-off at each step)."""
+    prob = _problem(spec, r.structure, r.port, r.objective, None)
+    names = [n for n in prob.scaling.names if n != "K_imp"]
+    if not names:
+        return replace(r, first_order="no free gain besides K_imp")
+    zl, zu = prob.scaling.z_bounds()
+    idx = [prob.scaling.names.index(n) for n in names]
+    g = r.design.gains
+    cur = {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp, "K_imp": g.K_imp}
+    z = np.clip(prob.scaling.to_scaled([cur[n] for n in prob.scaling.names]), zl, zu)
+    k_hi = spec.controller.K_imp.hi
+
+    def value(zz):
+        d = prob.design(prob.params(list(zz)))
+        k = numeric_kimp_hi(prob, d)
+        if not math.isfinite(k) and not (k == math.inf):
+            return -math.inf
+        k = min(k, k_hi)
+        if prob.objective == "k_imp":
+            return k
+        return k * abs(PortModel.from_design(d.with_gains(K_imp=1.0)).rendered_ratio_per_kimp)
+
+    base = value(z)
+    z_best, v_best, moves = z.copy(), base, []
+    for _ in range(20):
+        improved = False
+        for j, n in zip(idx, names):
+            h0 = PROBE_STEP * (zu[j] - zl[j])
+            for sgn in (1.0, -1.0):
+                h, zt = h0, None
+                while True:
+                    cand = z_best.copy()
+                    cand[j] = min(max(cand[j] + sgn * h, zl[j]), zu[j])
+                    if cand[j] == z_best[j] if zt is None else cand[j] == zt[j]:
+                        break
+                    v = value(cand)
+                    if v > (v_best if zt is None else vt) * (1 + PROBE_RISE):
+                        zt, vt = cand, v
+                        h *= 2
+                    else:
+                        break
+                if zt is not None:
+                    moves.append(n)
+                    z_best, v_best, improved = zt, vt, True
+        if not improved:
+            break
+    if not moves:
+        return replace(r, first_order=f"no improving coordinate direction (probe "
+                                      f"{PROBE_STEP:g} of each scaled range, rise > {PROBE_RISE:g})")
+    note = f"improving direction(s) {', '.join(sorted(set(moves)))} found"
+    if prob.discrete is not None:
+        return replace(r, first_order=note + "; not continued (sampled-data problem)")
+    pol = polish(prob, spec, z_best)
+    if pol is not None:
+        obj, design, _, adj = pol
+        cert = certify(design, prob.port, spec.safety.margin)
+        old = objective_of(r)
+        if cert.passive and obj > old:
+            pm = PortModel.from_design(design)
+            return replace(r, design=design, certificate=cert,
+                           rendered_stiffness=pm.rendered_stiffness, kimp_adjustment=adj,
+                           first_order=f"{note}; continued: objective x{obj / old:.6f}, "
+                                       "certified")
+    return replace(r, first_order=note + "; the continued point did not certify higher: kept")
 
 
 def objective_of(r: StructureResult) -> float:
