@@ -4,39 +4,35 @@ A design is passive at the port with margin m only if ``P(x) = A(x) + K_imp R_K(
 for every x = w^2 >= 0, with ``A = R_0 + B_imp R_B + (shift - m) D`` (the same condition as
 :mod:`synth.certification.infeasibility`; shift = B_l at the load port, 0 at the spring
 port).  P is affine in K_imp, so at any frequency x_i where ``R_K(x_i) < 0``
+``K_imp <= A(x_i) / (-R_K(x_i))``; as x -> inf the top coefficient of P must be >= 0 (the
+same kind of bound from the top coefficients); and ``K_imp <= K_imp hi`` of the box.  With
+r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp (objective
+``rendered_stiffness``; r = 1 for ``k_imp``), every passive design of a sub-box B has
+objective < t as soon as, for one of those bounds,
 
-    K_imp <= phi_i(g) = A(x_i; g) / (-R_K(x_i; g)),
+    sup_B (P1 + t P2) < 0,   P1 = A(x_i) N_ref(0),  P2 = R_K(x_i) Delta(0)  (< 0 on B)
 
-and as x -> inf the top coefficient of P must be >= 0, which gives the same kind of
-bound from the top coefficients of A and R_K.  Every feasible design in a sub-box B of the
-other gains g = (K_p, K_d, w_q, B_imp) therefore has
+(with Delta(0) > 0 and N_ref(0) > 0 proved on B).  Stability is not used: the bound holds
+for the relaxation that drops it, so for the stable designs too.
 
-    objective <= min( K_imp_hi r(g), min_i phi_i(g) r(g) )      for some g in B,
+P1 and P2 are exact polynomials in the gains (python-flint ``fmpq_mpoly``: every plant
+parameter is the exact rational its float is; the variable is w_q, whose box is 2 pi
+[f_lo, f_hi] enclosed outward with arb's pi), divided by their common monomial factor in
+the gains whose box is > 0.  Their sup over B is bounded in outward-rounded ball arithmetic
+(``arb``) in two forms, each monomial's range taken from its ends: the natural form (the
+gains over B) and the centred form (the polynomial re-expanded about B's exact centre,
+|delta_j| <= r_j, even powers >= 0).  The smallest t is found in floats and proved in arb.
+A box in which no K_imp of the box's range is passive (at some frequency P has a negative
+upper bound at both ends of that range) is discarded as empty.
 
-with r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp (objective
-``rendered_stiffness``) or r = 1 (``k_imp``).  Stability is not used (the bound holds for
-the relaxation that drops it, so it holds for the stable designs too).
-
-Each ``sup_B psi`` (psi one of those products) is bounded by the mean-value form
-``psi(c) + sum_j sup(d psi/d g_j (B) (B_j - c_j))``: the value at a point c of the box
-(for a gain where the gradient enclosure [gl, gu] contains 0, Baumann's centre
-c_j = (gu hi - gl lo)/(gu - gl), which minimises that term) and the gradient over the whole box, both in ball arithmetic (python-flint ``arb``,
-outward rounded) by forward-mode differentiation of the generated coefficient forms.
-For a gain in which psi is monotone on B (gradient enclosure of one sign), c_j is the
-box end where psi is largest and that term is <= 0, so it is dropped.  The plant
-parameters, the box ends and the frequencies enter as exact balls (floats are exact in
-arb); 2 pi f_dob is enclosed with arb's pi.  The plain interval enclosure of psi is used
-as well and the smaller upper end kept.
-
-The branch-and-bound keeps the sub-boxes in a heap by their bound, splits the one with
-the largest bound (in the gain that contributes most to its mean-value slack, else the
-widest one, at a float point so the children cover the parent exactly) and discards
-boxes whose bound is at most the incumbent (a certified design's objective).  The upper
-bound on the whole box is the largest bound of a box not discarded (or the incumbent):
-``U``, and ``gap = (U - value) / U``.  Candidate frequencies of a box are the worst
-frequencies (local minima of -A/R_K, numeric) at its centre and at its mean-value corners,
-those of its parent, and the incumbent's: they only decide how tight the bound is, never
-whether it holds.
+The branch-and-bound keeps the sub-boxes in a heap by their bound, splits the one with the
+largest bound (in the gain of the largest first-order term of the centred form, unless
+another is four times wider; at a float point, so the children cover the parent exactly)
+and discards boxes whose bound is at most the incumbent (a certified design's objective).
+The upper bound on the whole box is the largest bound of a box not discarded (or the
+incumbent): ``U``, and ``gap = (U - value) / U``.  Candidate frequencies (numeric: local
+minima of -A/R_K at the box centre, x = 0, x = inf, the parent's and the incumbent's worst
+frequencies) decide only how tight the bound is, never whether it holds.
 """
 from __future__ import annotations
 
