@@ -32,6 +32,13 @@ certificate (:func:`synth.certification.certify.certify`) is run on that design,
 moved up ("polished"), down ("backed off") or stayed ("converged") is reported.
 Nothing uncertified is ever returned as certified.
 
+When no start certifies, the search goes on from the boxes of the optimality bound's
+branch-and-bound (:func:`_seed_from_bound`) before anything is called infeasible; every
+certified optimum is then checked for an improving coordinate direction and continued
+along it (:func:`first_order_check`), and gets its optimality certificate, a rigorous
+upper bound on the objective over the whole box (:func:`with_bound`,
+:mod:`synth.certification.bound`).
+
 Closed-loop stability (Delta Hurwitz) is not a constraint of the NLP: it does not
 depend on K_imp or B_imp, and the exact interval and certificate reject unstable
 designs, so an unstable NLP solution is simply not certified.
@@ -39,6 +46,7 @@ designs, so an unstable NLP solution is simply not certified.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+import itertools
 import math
 import time
 from typing import Callable, Optional
@@ -143,6 +151,24 @@ class StructureResult:
     #: delay and rate margins of the winner (synth.deploy.sampled_exact.DelayRateMargins,
     #: every value proved) when asked for (``synthesize(..., margins=True)``)
     margins: Optional[object] = None
+    #: the optimality certificate (synth.certification.bound.OptimalityBound): a rigorous
+    #: upper bound on the objective over the whole gain box; None when not computed
+    #: (objective z_region, fixed K_imp, no certified design, or bound=False)
+    bound: Optional[object] = None
+    #: the first-order check of the returned point (:func:`first_order_check`): "" when not
+    #: run, else what it found (no improving direction, or the continuation it made)
+    first_order: str = ""
+
+    @property
+    def upper_bound(self) -> float:
+        """Rigorous upper bound U on the objective (rendered stiffness [N/m] or K_imp) over
+        every passive design in the gain box; nan when not computed."""
+        return self.bound.upper if self.bound is not None else math.nan
+
+    @property
+    def gap(self) -> float:
+        """(U - value) / U, the relative optimality gap proved; nan when not computed."""
+        return self.bound.gap if self.bound is not None else math.nan
 
     __repr__, _repr_html_ = present.structure_repr, present.structure_html
 
@@ -194,7 +220,15 @@ class StructureResult:
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
             "infeasibility_proof": self.infeasibility.to_dict() if self.infeasibility else None,
+            "upper_bound": _finite_or_none(self.upper_bound),
+            "gap": _finite_or_none(self.gap),
+            "optimality_bound": None if self.bound is None else self.bound.to_dict(),
+            "first_order": self.first_order or None,
         }
+
+
+def _finite_or_none(v: float):
+    return v if math.isfinite(v) else None
 
 
 @dataclass(frozen=True)
@@ -421,9 +455,130 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
     return out
 
 
+#: default wall-clock budget [s] of the optimality bound's branch-and-bound per structure
+BOUND_TIME = 2.0
+#: the gap at which the branch-and-bound stops
+GAP_TARGET = 1e-3
+
+
 def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
-                         time_limit: float | None = None) -> StructureResult:
-    """Solve, refine and certify one structure (see the module docstring)."""
+                         time_limit: float | None = None, *,
+                         bound_time: float | None = BOUND_TIME) -> StructureResult:
+    """Solve, refine and certify one structure (see the module docstring); with
+    ``bound_time`` (seconds, None or 0: no bound) the certified optimum gets its
+    optimality certificate (:func:`with_bound`)."""
+    r = _synthesize_structure(spec, structure, port, objective, time_limit)
+    if r.status == "certified" and objective in ("rendered_stiffness", "k_imp"):
+        r = first_order_check(spec, r)
+        if bound_time:
+            r = with_bound(spec, r, bound_time)
+    return r
+
+
+#: first-order check: probe step (fraction of each scaled gain's range) and the relative
+#: rise of the objective that counts as an improving direction
+PROBE_STEP = 1e-3
+PROBE_RISE = 1e-6
+
+
+def first_order_check(spec: ProblemSpec, r: StructureResult) -> StructureResult:
+    """Check that no feasible coordinate direction of the free gains (other than K_imp,
+    which the exact polish puts at its largest passive value) raises the objective: probe
+    each gain up and down by ``PROBE_STEP`` of its scaled range, inside the box, with
+    K_imp at the dense-grid estimate of its passive maximum.  Where one rises by more than
+    ``PROBE_RISE`` (e.g. K_d at its lower bound while a larger K_d is better), continue
+    along it (steps doubled while the objective rises, coordinate by coordinate) and
+    return the continued point, polished and certified exactly, when it is better.
+    Sampled-data problems are checked only (the continuation would need the exact
+    sampled-data back-off at each step)."""
+    prob = _problem(spec, r.structure, r.port, r.objective, None)
+    names = [n for n in prob.scaling.names if n != "K_imp"]
+    if not names:
+        return replace(r, first_order="no free gain besides K_imp")
+    zl, zu = prob.scaling.z_bounds()
+    idx = [prob.scaling.names.index(n) for n in names]
+    g = r.design.gains
+    cur = {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp, "K_imp": g.K_imp}
+    z = np.clip(prob.scaling.to_scaled([cur[n] for n in prob.scaling.names]), zl, zu)
+    k_hi = spec.controller.K_imp.hi
+
+    def value(zz):
+        d = prob.design(prob.params(list(zz)))
+        k = numeric_kimp_hi(prob, d)
+        if not math.isfinite(k) and not (k == math.inf):
+            return -math.inf
+        k = min(k, k_hi)
+        if prob.objective == "k_imp":
+            return k
+        return k * abs(PortModel.from_design(d.with_gains(K_imp=1.0)).rendered_ratio_per_kimp)
+
+    base = value(z)
+    z_best, v_best, moves = z.copy(), base, []
+    for _ in range(20):
+        improved = False
+        for j, n in zip(idx, names):
+            h0 = PROBE_STEP * (zu[j] - zl[j])
+            for sgn in (1.0, -1.0):
+                h, zt = h0, None
+                while True:
+                    cand = z_best.copy()
+                    cand[j] = min(max(cand[j] + sgn * h, zl[j]), zu[j])
+                    if cand[j] == z_best[j] if zt is None else cand[j] == zt[j]:
+                        break
+                    v = value(cand)
+                    if v > (v_best if zt is None else vt) * (1 + PROBE_RISE):
+                        zt, vt = cand, v
+                        h *= 2
+                    else:
+                        break
+                if zt is not None:
+                    moves.append(n)
+                    z_best, v_best, improved = zt, vt, True
+        if not improved:
+            break
+    if not moves:
+        return replace(r, first_order=f"no improving coordinate direction (probe "
+                                      f"{PROBE_STEP:g} of each scaled range, rise > {PROBE_RISE:g})")
+    note = f"improving direction(s) {', '.join(sorted(set(moves)))} found"
+    if prob.discrete is not None:
+        return replace(r, first_order=note + "; not continued (sampled-data problem)")
+    pol = polish(prob, spec, z_best)
+    if pol is not None:
+        obj, design, _, adj = pol
+        cert = certify(design, prob.port, spec.safety.margin)
+        old = objective_of(r)
+        if cert.passive and obj > old:
+            pm = PortModel.from_design(design)
+            return replace(r, design=design, certificate=cert,
+                           rendered_stiffness=pm.rendered_stiffness, kimp_adjustment=adj,
+                           first_order=f"{note}; continued: objective x{obj / old:.6f}, "
+                                       "certified")
+    return replace(r, first_order=note + "; the continued point did not certify higher: kept")
+
+
+def objective_of(r: StructureResult) -> float:
+    """The objective value of a certified result (rendered stiffness or K_imp)."""
+    return r.rendered_stiffness if r.objective == "rendered_stiffness" else r.design.gains.K_imp
+
+
+def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
+               gap_target: float = GAP_TARGET) -> StructureResult:
+    """``r`` with its optimality certificate: a rigorous upper bound on the objective over
+    the spec's whole gain box (:func:`synth.certification.bound.optimality_bound`), the
+    branch-and-bound stopped at ``gap_target`` or after ``time_limit`` seconds."""
+    from ..certification.bound import optimality_bound
+
+    prob = _problem(spec, r.structure, r.port, r.objective, None)
+    w = r.certificate.worst_omega if r.certificate is not None else math.nan
+    seeds = [w * w] if w is not None and math.isfinite(w) else []
+    b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
+                         r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
+                         time_limit=time_limit)
+    return replace(r, bound=b, seconds=r.seconds + b.seconds)
+
+
+def _synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
+                          time_limit: float | None = None) -> StructureResult:
     t0 = time.perf_counter()
     prob = _problem(spec, structure, port, objective, time_limit)
     scaling = prob.scaling
@@ -457,10 +612,71 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
     result = _certify_best(prob, spec, cands, why, t0, n_done, agreed)
     if result is not None:
         return result
+    if prob.objective in ("rendered_stiffness", "k_imp"):
+        result = _seed_from_bound(prob, spec, k_index, x_grid, zl, zu, t0, n_done, why)
+        if result is not None:
+            return result
     best_margin, best_w = _max_margin(prob, spec, starts, k_index, zl, zu)
     msg = ("no NLP solution could be certified" + (f" ({why[0]})" if why else "")) if n_done \
         else "every start failed in the solver"
     return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
+
+
+#: the search that goes on when no start certifies: seconds of branch-and-bound whose
+#: boxes seed it, and how many box centres are tried as starts
+SEED_TIME = 5.0
+SEED_STARTS = 12
+
+
+def _seed_from_bound(prob: Problem, spec: ProblemSpec, k_index: int, x_grid, zl, zu,
+                     t0: float, n_done: int, why: list) -> StructureResult | None:
+    """No start gave a certified design: run the optimality bound's branch-and-bound with
+    no incumbent, rank the centres of the boxes it kept (best bound first) by the numeric
+    passive K_imp interval there (non-empty first), and solve the NLP from the best
+    ``SEED_STARTS`` of them, refined and certified like any start.  None if none certifies."""
+    from ..certification.bound import optimality_bound
+
+    kept: list = []
+    optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
+                     prob.objective, 0.0, time_limit=SEED_TIME,
+                     on_box=lambda b, ub: kept.append((ub, b)))
+    names = prob.scaling.names
+    free = [n for n in names if n != "K_imp"]
+    ranked = []
+    # best bound first, then the later (smaller) boxes first; the centre and the corners
+    order = sorted(range(len(kept)), key=lambda i: (-kept[i][0], -i))[:200]
+    for i in order:
+        ub, b = kept[i]
+        mid = {n: (math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)) for n, (lo, hi) in b.items()}
+        points = [mid]
+        if len(free) <= 3:
+            for corner in itertools.product(*[b[n] for n in free]):
+                points.append({**mid, **dict(zip(free, corner))})
+        for vals in points:
+            vals = {**vals, "K_imp": prob.scaling.lo[k_index]}
+            k0 = numeric_kimp_hi(prob, prob.design({**prob.fixed, **vals}))
+            if math.isfinite(k0):
+                ranked.append((ub, vals, k0))
+        if len(ranked) >= SEED_STARTS:
+            break
+    cands = []
+    for ub, vals, k0 in ranked[:SEED_STARTS]:
+        vals["K_imp"] = min(max(k0, prob.scaling.lo[k_index]), prob.scaling.hi[k_index])
+        z0 = np.clip(prob.scaling.to_scaled([vals[n] for n in names]), zl, zu)
+        try:
+            f_val, z, _, _ = prob.solve(z0, x_grid, zl, zu)
+            cands.append(_refine(prob, spec, z, f_val, x_grid, zl, zu))
+        except RuntimeError:
+            pass
+        # the seed itself too: the NLP's grid may lead it out of a narrow passive region
+        cands.append((math.inf, z0, 0))
+        res = _certify_best(prob, spec, sorted(cands, key=lambda t: t[0]), why, t0,
+                            n_done + len(cands), 0)
+        if res is not None:
+            return replace(res, message=(res.message + " " if res.message else "") +
+                           f"(no start certified; found from a box of the branch-and-bound, "
+                           f"{len(cands)} seeded solve(s))")
+    return None
 
 
 def _problem(spec: ProblemSpec, structure: Structure, port: str, objective: str,
@@ -809,7 +1025,7 @@ def _z_region_search(prob: Problem, spec: ProblemSpec, t0: float) -> StructureRe
     starts = [s[others] for s in _starts(prob.scaling, spec.solver.starts, spec.solver.seed)]
     starts = starts[:Z_REGION_STARTS]
     rs = synthesize_structure(spec.model_copy(update={"objective": "rendered_stiffness"}),
-                              prob.structure, prob.port, "rendered_stiffness")
+                              prob.structure, prob.port, "rendered_stiffness", bound_time=None)
     if rs.design is not None:
         g = rs.design.gains
         vals = {"K_p": g.K_p, "K_d": g.K_d, "f_dob_hz": g.f_dob_hz, "B_imp": g.B_imp,
@@ -899,7 +1115,7 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
                progress: Callable[[str, int, int], None] | None = None,
                time_limit: float | None = None,
                on_result: Callable[[StructureResult], None] | None = None,
-               margins: bool = False) -> SynthesisResult:
+               margins: bool = False, *, bound_time: float | None = BOUND_TIME) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
     Parameters
@@ -920,6 +1136,10 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
         Also the delay and rate margins (:func:`synth.deploy.sampled_exact.delay_rate_margins`)
         of each structure's winner, where the load port was proved at the spec's rate (3 or
         more exact proofs each: tens of seconds per structure, benchmarks/bench_margins.py).
+    bound_time : float or None
+        Seconds of the optimality bound's branch-and-bound per certified structure
+        (``upper_bound`` and ``gap`` of each result; objectives rendered_stiffness and
+        k_imp); None or 0: no bound.
 
     Returns
     -------
@@ -940,7 +1160,8 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
     """
     port = port or spec.safety.port
     objective = objective or spec.objective
-    return _synthesize(spec, port, objective, progress, time_limit, on_result, margins)
+    return _synthesize(spec, port, objective, progress, time_limit, on_result, margins,
+                       bound_time)
 
 
 def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
@@ -956,7 +1177,7 @@ def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
 
 
 def _synthesize(spec, port, objective, progress, time_limit, on_result,
-                margins=False) -> SynthesisResult:
+                margins=False, bound_time=BOUND_TIME) -> SynthesisResult:
     structures = spec.controller.structures()
     cache: dict[str, StructureResult] = {}
     out = []
@@ -971,7 +1192,7 @@ def _synthesize(spec, port, objective, progress, time_limit, on_result,
             if on_result:
                 on_result(out[-1])
             continue
-        r = synthesize_structure(spec, s, port, objective, time_limit)
+        r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time)
         if margins:
             r = winner_margins(spec, r)
         cache[s.key] = r
