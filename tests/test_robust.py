@@ -211,6 +211,32 @@ def test_time_limit_is_not_proven_never_passive():
     assert rc.verdict == "not proven" and not rc.passive and rc.margin_lower_bound is None
 
 
+def test_a_parameter_the_controller_uses_is_never_certified_over_the_set():
+    """What runs: Pt^-1 and C_ff of DOBt use K and N, the gain scale and C_ff use N; in
+    the deployed controller those are the nominal values, fixed.  Over an uncertain K the
+    forms would tie the controller's K to the plant's, so DOBt is "not proven" there (a
+    design the per-plant certificate passes at every vertex included), while none/dobm,
+    whose controller does not use K, are still decided."""
+    s = _example()
+    assert s.plant_set.box["K"][0] < s.plant_set.box["K"][1]
+    for arch, ff, tied in [("dobt", "proposed", True), ("dobt", "zero", True),
+                           ("dobm", "proposed", False), ("none", "zero", False)]:
+        d = Design(s.plant_model, Structure(arch, ff), Gains(3.0, 0.03, 30.0, 1.0))
+        rc = robust_certify(d, s.plant_set, "spring", 0.0, time_limit=30)
+        if tied:
+            assert rc.verdict == "not proven" and "K" in rc.reason and not rc.passive
+        else:
+            assert "controller's blocks" not in rc.reason
+    # an uncertain N: the normalised gain scale g = N is in every controller
+    d = yaml.safe_load(FIXED.read_text())
+    n = d["plant"]["N"]
+    d["plant"]["N"] = [0.9 * n, 1.1 * n]
+    s2 = spec_from_dict(d)
+    des = Design(s2.plant_model, Structure("none", "zero"), Gains(1.0, 0.05, 50.0, 1.0))
+    rc = robust_certify(des, s2.plant_set, "load", 0.0)
+    assert rc.verdict == "not proven" and "N" in rc.reason
+
+
 def test_spring_port_and_a_point_set_agree_with_the_exact_certificate():
     """With no uncertain parameter the set is one plant: the robust verdict is the exact
     one (passive proven, or the exact counterexample)."""

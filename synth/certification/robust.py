@@ -48,7 +48,7 @@ import numpy as np
 
 from ..display import fmt
 from ..model.blocks import forms_function
-from ..model.core import Design, Plant, PortModel, c_scale
+from ..model.core import Design, Plant, PortModel, c_scale, structure_blocks
 from ..spec.problem import PLANT_SET_PARAMS, PlantSet
 from ..units import units_of
 from .certify import PORTS, certify, routh_hurwitz
@@ -660,6 +660,21 @@ class _Table:
         return lower, centre, extra
 
 
+def controller_tied(design: Design, pset: PlantSet, names) -> list[str]:
+    """The uncertain plant parameters (of ``names``) that the controller's blocks depend on
+    (:func:`synth.model.core.structure_blocks` at both ends of the interval differ)."""
+    g = design.gains
+    tied = []
+    for n in names:
+        if n not in ("J_m", "B_m", "K", "N"):   # Jh_m, Bh_m: the controller's own model
+            continue
+        ends = [structure_blocks(replace(pset.nominal, **{n: float(v)}), design.structure,
+                                 g.K_p, g.K_d, g.w_q, g.q_damping) for v in pset.box[n]]
+        if ends[0] != ends[1]:
+            tied.append(n)
+    return tied
+
+
 def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
                    required_margin: float = 0.0, time_limit: float = 20.0,
                    max_pieces: int = MAX_PIECES, tighten: int = 0) -> RobustCertificate:
@@ -718,6 +733,17 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
             pieces=pieces, stability_boxes=sboxes, seconds=time.perf_counter() - t0,
             reason=reason, plant_set=pset.to_dict(),
             sampled="continuous time only: the sampled-data loop over the set is not proven")
+
+    # 0. what runs: the controller's blocks are fixed numbers, so a parameter the block
+    # table feeds into the controller (K and N in Pt^-1 and C_ff, N in the gain scale) is
+    # the *nominal* value there, while the generated forms tie it to the plant's: over such
+    # a parameter the forms would certify a controller that follows the plant
+    tied = controller_tied(design, pset, names)
+    if tied:
+        return finish("not proven", "not proven: the controller's blocks use "
+                      f"{', '.join(tied)} (fixed at the nominal value in what runs), and the "
+                      "model ties them to the plant's; an uncertain "
+                      f"{' or '.join(tied)} is not certified for this structure")
 
     # 1. point plants first: the vertices and the centre (a counterexample ends the search)
     corners = [np.array(v) for v in itertools.product(*[(lo0[0, j], hi0[0, j]) for j in range(d)])]
