@@ -203,9 +203,11 @@ def test_fuzz_yaml_text_mutations(data):
 
 
 @pytest.mark.parametrize("value", [10**400, -10**400, b"141350", datetime.date(2020, 1, 1),
-                                   "141350", True, [1.0, 2.0], {"a": 1}, math.nan, 1e300])
+                                   "141350", True, [1.0, 2.0, 3.0], [2.0, 1.0], {"a": 1}, math.nan,
+                                   1e300])
 def test_plant_number_rejects(value):
-    """Regression: a huge int raised OverflowError and bytes (!!binary) were accepted."""
+    """Regression: a huge int raised OverflowError and bytes (!!binary) were accepted.  A
+    list is an interval [lo, hi] (docs/robust.md): three entries or lo > hi are refused."""
     d = copy.deepcopy(BASE)
     d["plant"]["K"] = value
     with pytest.raises(SpecError, match=r"plant\.K: "):

@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any, Literal, Optional, Union
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer,
+                      model_validator)
 
 from ..errors import SpecError
 from .simulation import SimulationSpec
@@ -96,13 +97,29 @@ def _valid_intervals(v) -> dict:
     return out
 
 
+def _dump_intervals(model, handler) -> dict:
+    """A dump that loads back to the same spec: each interval parameter as its ``[lo, hi]``
+    (not the midpoint the field holds), no ``intervals`` key."""
+    data = handler(model)
+    if isinstance(data, dict):
+        for n, (lo, hi) in model.intervals.items():
+            if n in data:
+                data[n] = [lo, hi]
+    return data
+
+
 class Nominal(_Strict):
     J_m: float | None = Field(None, description="nominal motor inertia [kg m^2], or an "
                               "interval [lo, hi] (the DOB's model is uncertain)")
     B_m: float | None = Field(None, description="nominal motor damping [N m s/rad], or an "
                               "interval [lo, hi]")
     intervals: dict[str, tuple[float, float]] = Field(
-        default_factory=dict, description="(set from [lo, hi] entries; not a key of the spec)")
+        default_factory=dict, exclude=True,
+        description="(set from [lo, hi] entries; not a key of the spec)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _dump_intervals(self, handler)
 
     @model_validator(mode="before")
     @classmethod
@@ -152,7 +169,12 @@ class PlantSpec(_Strict):
     N: float = Field(description="inverse gear ratio: spring deflection per motor angle [m/rad]")
     nominal: Nominal = Field(default_factory=Nominal)
     intervals: dict[str, tuple[float, float]] = Field(
-        default_factory=dict, description="(set from [lo, hi] entries; not a key of the spec)")
+        default_factory=dict, exclude=True,
+        description="(set from [lo, hi] entries; not a key of the spec)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _dump_intervals(self, handler)
 
     @model_validator(mode="before")
     @classmethod
@@ -500,7 +522,15 @@ class ExportSpec(_StrictTypes):
                                "[lo, hi] of whole samples (then hi is the delay of every "
                                "per-plant sampled-data check)")
     delay_range: Optional[tuple[int, int]] = Field(
-        None, description="(set from a [lo, hi] delay_samples; not a key of the spec)")
+        None, exclude=True, description="(set from a [lo, hi] delay_samples; not a key of the spec)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # loads back to the same spec: a delay range as delay_samples: [lo, hi]
+        data = handler(self)
+        if isinstance(data, dict) and self.delay_range is not None:
+            data["delay_samples"] = list(self.delay_range)
+        return data
 
     @model_validator(mode="before")
     @classmethod
