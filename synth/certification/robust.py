@@ -48,7 +48,7 @@ import numpy as np
 
 from ..display import fmt
 from ..model.blocks import forms_function
-from ..model.core import Design, Plant, PortModel, c_scale, structure_blocks
+from ..model.core import Design, Plant, PortModel, structure_blocks
 from ..spec.problem import PLANT_SET_PARAMS, PlantSet
 from ..units import units_of
 from .certify import PORTS, certify, routh_hurwitz
@@ -746,59 +746,49 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
                       f"{' or '.join(tied)} is not certified for this structure")
 
     # 1. point plants first: the vertices and the centre (a counterexample ends the search)
-    corners = [np.array(v) for v in itertools.product(*[(lo0[0, j], hi0[0, j]) for j in range(d)])]
-    corners.append(np.sqrt(lo0[0] * hi0[0]))
-    corners.append(np.array([getattr(pset.nominal, n) for n in names], dtype=float))
-    for v in corners:
+    for v in _corners(pset, names, lo0[0], hi0[0]):
         sampler.add(_plant_at(pset, names, v, port))
     cex = _counterexample(design, sampler, port, m)
     if cex is not None:
         return finish("not passive", f"a plant of the set is not passive: {cex.reason}", cex=cex)
 
     # 2. stability, residue and properness over the box
-    slo, shi = lo0.copy(), hi0.copy()
-    sboxes = 0
-    stable = True
-    while slo.shape[0]:
-        if time.perf_counter() - t0 > time_limit:
-            return finish("not proven", f"not proven: time limit {time_limit:g} s spent in the "
-                          "stability branch-and-bound", stable=None, sboxes=sboxes)
-        sboxes += slo.shape[0]
-        ok = _loop_ok(forms, slo, shi, design)
-        slo, shi = slo[~ok], shi[~ok]
-        if not slo.shape[0]:
-            break
-        if d == 0 or sboxes > MAX_STABILITY_BOXES:
-            stable = None
-            # a box that failed: an exact test at its centre tells unstable from not proven
-            centre = np.sqrt(slo[0] * shi[0])
-            p = _plant_at(pset, names, centre, port)
-            cc = certify(replace(design, plant=p), port, m)
-            sampler.add(p)
-            if not cc.passive:
-                sampler.best = (cc.margin, cc.worst_omega, p)
-                return finish("not passive", f"a plant of the set is not passive: {cc.reason}",
-                              stable=False, sboxes=sboxes, cex=cc)
-            return finish("not proven", "not proven: stability (Kharitonov hull of Delta), "
-                          "residue or properness could not be shown over the whole box",
-                          stable=None, sboxes=sboxes)
-        for i in range(min(slo.shape[0], 4)):  # centres of failing boxes: counterexamples?
-            p = _plant_at(pset, names, np.sqrt(slo[i] * shi[i]), port)
-            sampler.add(p)
-        cex = _counterexample(design, sampler, port, m)
-        if cex is not None:
-            return finish("not passive", f"a plant of the set is not passive: {cex.reason}",
-                          stable=None, sboxes=sboxes, cex=cex)
-        j = _widest(slo, shi, lo0, safe0)
-        nlo, nhi = [], []
-        for col in range(d):
-            sel = j == col
-            if sel.any():
-                a, b = _split(slo[sel], shi[sel], col)
-                nlo.append(a)
-                nhi.append(b)
-        slo, shi = np.concatenate(nlo), np.concatenate(nhi)
+    done, stable, sboxes = _stability(forms, design, pset, names, port, m, lo0, hi0, safe0,
+                                      sampler, finish, t0, time_limit)
+    if done is not None:
+        return done
 
+    # 3. the real part over (box x frequency)
+    done, pieces, bound = _real_part(forms, design, pset, names, port, m, c, lo0, hi0, safe0,
+                                     sampler, finish, t0, time_limit, max_pieces, stable, sboxes)
+    if done is not None:
+        return done
+    lower_bound = m + (bound if math.isfinite(bound) else 0.0)
+    where = {"load": f"B_l >= {pset.box['B_l'][0]:g} {unit} (the vertex B_l = lo), every J_l",
+             "spring": "every J_l and B_l (they do not enter Z_s)"}[port]
+    lower_bound, extra, proven_at = _tighten(design, pset, port, lower_bound, sampler, t0,
+                                             time_limit, max_pieces, tighten, unit)
+    pieces += extra
+    return finish("passive", f"proven over the set: Delta Hurwitz (Kharitonov, {sboxes} "
+                  f"box(es)), Re Z_s{' + B_l' if port == 'load' else ''} >= {m:g} {unit} "
+                  f"(interval branch-and-bound, {pieces} pieces); {where}{proven_at}",
+                  lower=lower_bound, stable=True, pieces=pieces, sboxes=sboxes)
+
+
+def _corners(pset: PlantSet, names, lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+    """The box's vertices, its (geometric) centre and the nominal plant."""
+    out = [np.array(v) for v in itertools.product(*[(lo[j], hi[j]) for j in range(len(names))])]
+    out.append(np.sqrt(lo * hi))
+    out.append(np.array([getattr(pset.nominal, n) for n in names], dtype=float))
+    return out
+
+
+def _real_part(forms, design, pset, names, port, m, c, lo0, hi0, safe0, sampler, finish,
+               t0, time_limit, max_pieces, stable, sboxes):
+    """Step 3 of :func:`robust_certify`: the interval branch-and-bound of the real part over
+    (box x frequency).  Returns ``(certificate or None, pieces, bound)``: a certificate when
+    the search ends without a proof (not passive, not proven), else the proven slack bound."""
+    d = len(names)
     # 3. the real part over (box x frequency): pieces (p-box id, [xa, xb]); the interval
     # coefficients of P and D are computed once per p-box (a table grown by the splits)
     w = W_EDGES
@@ -817,10 +807,10 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
         pieces += n
         if pieces > max_pieces:
             return finish("not proven", f"not proven: budget of {max_pieces} pieces spent",
-                          stable=stable, pieces=pieces, sboxes=sboxes)
+                          stable=stable, pieces=pieces, sboxes=sboxes), pieces, bound
         if time.perf_counter() - t0 > time_limit:
             return finish("not proven", f"not proven: time limit {time_limit:g} s spent",
-                          stable=stable, pieces=pieces, sboxes=sboxes)
+                          stable=stable, pieces=pieces, sboxes=sboxes), pieces, bound
         lower, centre_lo, extra = table.bounds(pid, xa, xb)
         done = lower >= 0
         if done.any():
@@ -837,7 +827,7 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
         cex = _counterexample(design, sampler, port, m)
         if cex is not None:
             return finish("not passive", f"a plant of the set is not passive: {cex.reason}",
-                          stable=stable, pieces=pieces, sboxes=sboxes, cex=cex)
+                          stable=stable, pieces=pieces, sboxes=sboxes, cex=cex), pieces, bound
         # split: in x where the centre frequency's enclosure holds (or no parameter is
         # uncertain), else along the widest parameter
         split_x = (centre_lo >= 0) | (d == 0)
@@ -852,48 +842,25 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
                                np.where(a == 0, b * 1e-4, np.sqrt(a * b)))
             if np.any((mid <= a) | (mid >= b)):
                 return finish("not proven", "not proven: a frequency piece too small to split",
-                              stable=stable, pieces=pieces, sboxes=sboxes)
+                              stable=stable, pieces=pieces, sboxes=sboxes), pieces, bound
             npid += [q, q]
             na += [a, mid]
             nb += [mid, b]
         sp = ~split_x
         if sp.any():
-            # split each distinct p-box once, along every parameter at least half as wide
-            # (relative, log) as its widest: fewer rounds of (costly) form evaluations
-            boxes, inv = np.unique(pid[sp], return_inverse=True)
-            l, h = table.lo[boxes], table.hi[boxes]
-            rel = np.log(h / l) / np.log(safe0 / lo0)
-            kids_lo, kids_hi, owner = [], [], []
-            for bi in range(len(boxes)):
-                dims = [k for k in range(d) if rel[bi, k] >= 0.5 * rel[bi].max() and h[bi, k] > l[bi, k]]
-                for choice in itertools.product((0, 1), repeat=len(dims)):
-                    a_, b_ = l[bi].copy(), h[bi].copy()
-                    for k, side in zip(dims, choice):
-                        mk = math.sqrt(l[bi, k] * h[bi, k])
-                        if not l[bi, k] < mk < h[bi, k]:
-                            mk = 0.5 * (l[bi, k] + h[bi, k])
-                        if side:
-                            a_[k] = mk
-                        else:
-                            b_[k] = mk
-                    kids_lo.append(a_)
-                    kids_hi.append(b_)
-                    owner.append(bi)
-            first = table.add(np.array(kids_lo), np.array(kids_hi))
-            owner = np.array(owner)
-            a, b = xa[sp], xb[sp]
-            for kid in range(len(owner)):
-                sel = inv == owner[kid]
-                npid.append(np.full(int(sel.sum()), first + kid))
-                na.append(a[sel])
-                nb.append(b[sel])
+            _split_pboxes(table, pid[sp], xa[sp], xb[sp], d, safe0, lo0, npid, na, nb)
         pid = np.concatenate(npid)
         xa, xb = np.concatenate(na), np.concatenate(nb)
-    lower_bound = m + (bound if math.isfinite(bound) else 0.0)
-    where = {"load": f"B_l >= {pset.box['B_l'][0]:g} {unit} (the vertex B_l = lo), every J_l",
-             "spring": "every J_l and B_l (they do not enter Z_s)"}[port]
+    return None, pieces, bound
+
+
+def _tighten(design, pset, port, lower_bound, sampler, t0, time_limit, max_pieces, tighten,
+             unit):
+    """Up to ``tighten`` further proofs at a margin halfway between the proven lower bound
+    and the worst sampled margin, each raising the lower bound.  Returns ``(lower bound,
+    extra pieces, note)``."""
+    pieces = 0
     proven_at = ""
-    # a tighter lower bound: prove again at a margin halfway to the worst sampled one
     for _ in range(tighten):
         ub = sampler.best[0]
         left = time_limit - (time.perf_counter() - t0)
@@ -907,10 +874,91 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
         lower_bound = max(lower_bound, sub.margin_lower_bound)
         pieces += sub.pieces
         proven_at = f"; the lower bound proven by a second branch-and-bound at {target:.6g} {unit}"
-    return finish("passive", f"proven over the set: Delta Hurwitz (Kharitonov, {sboxes} "
-                  f"box(es)), Re Z_s{' + B_l' if port == 'load' else ''} >= {m:g} {unit} "
-                  f"(interval branch-and-bound, {pieces} pieces); {where}{proven_at}",
-                  lower=lower_bound, stable=True, pieces=pieces, sboxes=sboxes)
+    return lower_bound, pieces, proven_at
+
+
+def _split_pboxes(table, pid, xa, xb, d, safe0, lo0, npid, na, nb) -> None:
+    """Split each distinct p-box of the pieces ``(pid, [xa, xb])`` once, along every
+    parameter at least half as wide (relative, log) as its widest (fewer rounds of costly
+    form evaluations); the children inherit the pieces' frequency intervals, appended to
+    ``npid, na, nb``."""
+    boxes, inv = np.unique(pid, return_inverse=True)
+    l, h = table.lo[boxes], table.hi[boxes]
+    rel = np.log(h / l) / np.log(safe0 / lo0)
+    kids_lo, kids_hi, owner = [], [], []
+    for bi in range(len(boxes)):
+        dims = [k for k in range(d) if rel[bi, k] >= 0.5 * rel[bi].max() and h[bi, k] > l[bi, k]]
+        for choice in itertools.product((0, 1), repeat=len(dims)):
+            a_, b_ = l[bi].copy(), h[bi].copy()
+            for k, side in zip(dims, choice):
+                mk = math.sqrt(l[bi, k] * h[bi, k])
+                if not l[bi, k] < mk < h[bi, k]:
+                    mk = 0.5 * (l[bi, k] + h[bi, k])
+                if side:
+                    a_[k] = mk
+                else:
+                    b_[k] = mk
+            kids_lo.append(a_)
+            kids_hi.append(b_)
+            owner.append(bi)
+    first = table.add(np.array(kids_lo), np.array(kids_hi))
+    for kid, bi in enumerate(owner):
+        sel = inv == bi
+        npid.append(np.full(int(sel.sum()), first + kid))
+        na.append(xa[sel])
+        nb.append(xb[sel])
+
+
+def _stability(forms, design, pset, names, port, m, lo0, hi0, safe0, sampler, finish, t0,
+               time_limit):
+    """Step 2 of :func:`robust_certify`: Delta Hurwitz (Kharitonov), residue and properness
+    over the box, splitting where the hull is too wide.  Returns ``(certificate or None,
+    stable, boxes)``: a certificate when the search ends there (not passive, not proven)."""
+    d = len(names)
+    slo, shi = lo0.copy(), hi0.copy()
+    sboxes = 0
+    stable = True
+    while slo.shape[0]:
+        if time.perf_counter() - t0 > time_limit:
+            return finish("not proven", f"not proven: time limit {time_limit:g} s spent in the "
+                          "stability branch-and-bound", stable=None, sboxes=sboxes), None, sboxes
+        sboxes += slo.shape[0]
+        ok = _loop_ok(forms, slo, shi, design)
+        slo, shi = slo[~ok], shi[~ok]
+        if not slo.shape[0]:
+            break
+        if d == 0 or sboxes > MAX_STABILITY_BOXES:
+            stable = None
+            # a box that failed: an exact test at its centre tells unstable from not proven
+            centre = np.sqrt(slo[0] * shi[0])
+            p = _plant_at(pset, names, centre, port)
+            cc = certify(replace(design, plant=p), port, m)
+            sampler.add(p)
+            if not cc.passive:
+                sampler.best = (cc.margin, cc.worst_omega, p)
+                return finish("not passive", f"a plant of the set is not passive: {cc.reason}",
+                              stable=False, sboxes=sboxes, cex=cc), None, sboxes
+            return finish("not proven", "not proven: stability (Kharitonov hull of Delta), "
+                          "residue or properness could not be shown over the whole box",
+                          stable=None, sboxes=sboxes), None, sboxes
+        for i in range(min(slo.shape[0], 4)):  # centres of failing boxes: counterexamples?
+            p = _plant_at(pset, names, np.sqrt(slo[i] * shi[i]), port)
+            sampler.add(p)
+        cex = _counterexample(design, sampler, port, m)
+        if cex is not None:
+            return finish("not passive", f"a plant of the set is not passive: {cex.reason}",
+                          stable=None, sboxes=sboxes, cex=cex), None, sboxes
+        j = _widest(slo, shi, lo0, safe0)
+        nlo, nhi = [], []
+        for col in range(d):
+            sel = j == col
+            if sel.any():
+                a, b = _split(slo[sel], shi[sel], col)
+                nlo.append(a)
+                nhi.append(b)
+        slo, shi = np.concatenate(nlo), np.concatenate(nhi)
+
+    return None, stable, sboxes
 
 
 def _counterexample(design: Design, sampler: _Sampler, port: str, m: float):
