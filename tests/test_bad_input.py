@@ -135,6 +135,8 @@ def mutated_specs(draw):
             parent[key]  # noqa: B018 - the path may have been removed by an earlier mutation
         except (KeyError, IndexError, TypeError):
             continue
+        if not isinstance(parent, (dict, list)):   # an earlier mutation put a tuple there
+            continue
         op = draw(st.sampled_from(["replace", "delete", "add", "rename"]))
         if op == "replace":
             parent[key] = draw(values)

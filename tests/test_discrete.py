@@ -310,3 +310,26 @@ def test_tustin_keeps_coefficients_of_small_blocks():
     k = 1e-20 * c / (1e-3 * c + 1.0)
     assert_allclose([got.b0, got.b1, got.b2], [k, -k, 0.0], rtol=1e-12, atol=0)
     assert_allclose([got.a1, got.a2], [(1.0 - 1e-3 * c) / (1e-3 * c + 1.0), 0.0], rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("h", [1e-3, 2.5e-4, 2e-3])
+def test_zoh_is_scipy_cont2discrete(h):
+    """synth.model.plant_ss.zoh (scipy.linalg.expm of the block matrix, without importing
+    scipy.signal) equals scipy.signal.cont2discrete(method="zoh") bit for bit, for the plant
+    and for a random 4-state, 2-input system."""
+    from scipy.signal import cont2discrete
+
+    from synth.model.plant_ss import zoh
+
+    p = PLANT
+    A = np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]])
+    b = np.array([1.0 / p.J_m, 0.0])
+    rng = np.random.default_rng(3)
+    A2, B2 = rng.normal(size=(4, 4)) * 50, rng.normal(size=(4, 2))
+    for a, bb in ((A, b), (A2, B2)):
+        Ad, Bd = zoh(a, bb, h)
+        B_2d = np.reshape(bb, (a.shape[0], -1))
+        ref = cont2discrete((a, B_2d, np.zeros((1, a.shape[0])), np.zeros((1, B_2d.shape[1]))),
+                            h, method="zoh")
+        assert np.array_equal(Ad, ref[0])
+        assert np.array_equal(Bd, ref[1][:, 0] if np.ndim(bb) == 1 else ref[1])

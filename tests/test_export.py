@@ -166,3 +166,27 @@ def test_c_comment_text_cannot_close_the_comment():
         out = c_comment_text(text)
         assert "*/" not in out and "/*" not in out
         assert out.isascii() and out.isprintable()
+
+
+def test_deploy_doc_names_every_exported_symbol_and_parameter(files):
+    """docs/deploy.md documents what export writes: every macro, type and function of the C
+    header (default prefix) and every ROS 2 parameter key, read off real exports (so a
+    new key or macro without documentation fails here)."""
+    import re
+
+    doc = (ROOT / "docs" / "deploy.md").read_text()
+    res = CliRunner().invoke(app, ["export", str(files["dobt/proposed"]), "--format",
+                                   "c-header", "--allow-uncertified"])
+    assert res.exit_code == 0, res.output
+    header = res.stdout
+    macros = set(re.findall(r"#define (SYNTH_[A-Z0-9_]+)", header)) - {"SYNTH_GAINS_H"}
+    names = macros | set(re.findall(r"\b(synth_[a-z_]+)\b", header)) | {"SYNTH_SOS"}
+    assert {"synth_step", "synth_state_t", "SYNTH_K_IMP", "SYNTH_SOS"} <= names
+    missing = sorted(n for n in names if n not in doc)
+    assert not missing, f"docs/deploy.md does not mention {missing}"
+    res = CliRunner().invoke(app, ["export", str(files["dobt/proposed"]), "--format", "ros2",
+                                   "--allow-uncertified"])
+    params = yaml.safe_load(res.stdout)["sea_torque_controller"]["ros__parameters"]
+    keys = set(params) | set(params["gains"]) | set(params["sections"])
+    missing = sorted(k for k in keys if not re.search(rf"\b{re.escape(k)}\b", doc))
+    assert not missing, f"docs/deploy.md does not mention the ros2 keys {missing}"

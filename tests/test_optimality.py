@@ -74,7 +74,8 @@ CASES = [
                          ids=[f"{c[0].label}-{c[1]}-{c[2]}" for c in CASES])
 def test_bound_above_grid_and_certified_optimum_and_closes(structure, port, objective, box):
     spec = _spec(**box)
-    r = synthesize_structure(spec, structure, port, objective, bound_time=60.0)
+    r = synthesize_structure(spec, structure, port, objective, bound_time=60.0,
+                             bound_boxes=20000)
     assert r.status == "certified" and r.bound is not None
     value = r.rendered_stiffness if objective == "rendered_stiffness" else r.design.gains.K_imp
     assert r.upper_bound >= value
@@ -94,17 +95,31 @@ def test_bound_above_grid_and_certified_optimum_and_closes(structure, port, obje
 def test_bound_above_differential_evolution(structure, box):
     """DE with the exact polish and certificate is a second, independent search."""
     spec = _spec(**box)
-    r = synthesize_structure(spec, structure, "load", "rendered_stiffness", bound_time=60.0)
+    r = synthesize_structure(spec, structure, "load", "rendered_stiffness", bound_time=60.0,
+                             bound_boxes=20000)
     de = de_optimum(spec, structure, "load", "rendered_stiffness", seed=3, maxiter=30)
     assert de is not None and r.bound is not None
     assert r.upper_bound >= de.objective
     assert r.upper_bound >= r.rendered_stiffness
 
 
+def test_box_budget_makes_the_bound_reproducible():
+    """The default limit is a box budget, not a clock: two runs give the same bound and gap
+    (a sweep's resumed rows equal its first ones), and the reason names the budget."""
+    spec = load_spec(PAPER)
+    rs = [synthesize_structure(spec, Structure("dobm", "zero"), "load", "rendered_stiffness",
+                               bound_boxes=12) for _ in range(2)]
+    assert all(r.status == "certified" and r.bound is not None for r in rs)
+    assert rs[0].bound.reason == "budget of 12 boxes spent"
+    assert (rs[0].upper_bound, rs[0].gap, rs[0].bound.boxes) == \
+        (rs[1].upper_bound, rs[1].gap, rs[1].bound.boxes)
+    assert rs[0].upper_bound >= rs[0].rendered_stiffness
+
+
 def test_time_limit_reports_the_gap_reached():
     spec = load_spec(PAPER)
     r = synthesize_structure(spec, Structure("dobm", "zero"), "load", "rendered_stiffness",
-                             bound_time=0.5)
+                             bound_time=0.5, bound_boxes=20000)
     assert r.status == "certified" and r.bound is not None
     assert r.bound.reason.startswith("time limit")
     assert r.upper_bound >= r.rendered_stiffness and 0 <= r.gap <= 1

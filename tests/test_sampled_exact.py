@@ -279,7 +279,7 @@ def test_margins_of_a_design_not_certified_at_its_rate():
 
 @pytest.mark.parametrize("rho", [0.0, 0.3, 0.71])
 def test_zoh_of_the_loop_equals_the_block_exponential(rho):
-    """The loop's ZOH (through synth.deploy.discrete.zoh_plant_span, scipy's cont2discrete)
+    """The loop's ZOH (through synth.deploy.discrete.zoh_plant_span, synth.model.plant_ss.zoh)
     against a second method: scipy.linalg.expm of the block matrix [[A, b], [0, 0]] over
     (1 - rho) h and rho h, composed by hand (the modified z-transform of the delayed hold);
     and the closed-form sampled plant against a linear solve of (z I - Phi) G = Gam."""

@@ -210,7 +210,9 @@ def test_local_sweep_rows_resume_and_error_row(tmp_path, local_client):
     assert (s2.ran, s2.skipped) == (2, 3)
     rows2 = pq.read_table(out).to_pylist()
     strip = lambda rs: [{k: v for k, v in r.items() if k not in ("seconds", "metric_seconds")} for r in rs]
-    assert strip(rows2) == strip(rows)
+    diff = [(i, k, a[k], b.get(k)) for i, (a, b) in enumerate(zip(strip(rows), strip(rows2)))
+            for k in a if a[k] != b.get(k) and not (a[k] != a[k] and b.get(k) != b.get(k))]
+    assert len(rows2) == len(rows) and not diff, diff
     # OUT exists: refused without force; with force nothing is recomputed
     from synth.errors import OutputExistsError
 

@@ -72,6 +72,7 @@ import functools
 import math
 
 import numpy as np
+from flint import acb, acb_series, arb
 
 from ..model.core import Design
 from ..units import units_of
@@ -143,7 +144,6 @@ class _ArbOps:
     j = None
 
     def __init__(self):
-        from flint import acb
         self.j = acb(0, 1)
         self._acb = acb
 
@@ -168,37 +168,33 @@ class _ArbOps:
 
 
 class _SeriesOps(_ArbOps):
-    """Truncated Taylor series in t (phi = x0 + t, t real) over acb: python-flint acb_series."""
-
-    @staticmethod
-    def _map(x, f):
-        from flint import acb_series
-        if isinstance(x, acb_series):
-            return acb_series([f(c) for c in x.coeffs()] or [0], prec=x.prec)
-        return f(x)
+    """Truncated Taylor series in t (phi = x0 + t, t real) over acb: python-flint acb_series.
+    t is real, so the conjugate, real and imaginary parts act coefficient by coefficient."""
 
     def exp(self, x):
         return x.exp()
 
-    @classmethod
-    def conj(cls, x):
-        from flint import acb
-        return cls._map(x, lambda c: acb(c).conjugate())
+    @staticmethod
+    def conj(x):
+        if isinstance(x, acb_series):
+            return acb_series([c.conjugate() for c in x.coeffs()] or [0], prec=x.prec)
+        return acb(x).conjugate()
 
-    @classmethod
-    def real(cls, x):
-        from flint import acb
-        return cls._map(x, lambda c: acb(acb(c).real))
+    @staticmethod
+    def real(x):
+        if isinstance(x, acb_series):
+            return acb_series([acb(c.real) for c in x.coeffs()] or [0], prec=x.prec)
+        return acb(acb(x).real)
 
-    @classmethod
-    def imag(cls, x):
-        from flint import acb
-        return cls._map(x, lambda c: acb(acb(c).imag))
+    @staticmethod
+    def imag(x):
+        if isinstance(x, acb_series):
+            return acb_series([acb(c.imag) for c in x.coeffs()] or [0], prec=x.prec)
+        return acb(acb(x).imag)
 
     @staticmethod
     def sinc(x):
         """sinc(s) = Si(s)'/s' (no division by s; s must be linear in t, as phi/2 and phi)."""
-        from flint import acb_series
         e = acb_series(x.coeffs(), prec=x.prec + 1)
         return e.si().derivative() / e.derivative()
 
@@ -238,6 +234,7 @@ class _Loop:
         self.Gam = tuple(float(x) for x in Gam)
         self.Gam1 = None if Gam1 is None else tuple(float(x) for x in Gam1)
         self.J_m, self.B_m, self.K, self.N = (float(v) for v in (p.J_m, p.B_m, p.K, p.N))
+        self._constants()
         self.twopi = 2 * math.pi
 
     def as_arb(self) -> "_Loop":
@@ -245,10 +242,11 @@ class _Loop:
         floats and 1/f_s exactly, Phi and Gamma from arb's matrix exponential)."""
         import copy
 
-        from flint import arb, arb_mat
+        from flint import arb_mat
 
         c = copy.copy(self)
         c.J_m, c.B_m, c.K, c.N = (arb(v) for v in (self.J_m, self.B_m, self.K, self.N))
+        c._constants()
         c.h = 1 / arb(self.fs)
         c.shift = arb(self.shift)
         c.twopi = 2 * arb.pi()
@@ -268,19 +266,30 @@ class _Loop:
                            for i in range(2))
         return c
 
+    def _constants(self):
+        """The plant's products used at every frequency, once (same float operations as
+        written out in :meth:`plant` and :meth:`r`, so the numbers do not change)."""
+        self.kn = self.K * self.N
+        self.kn2 = self.K * self.N**2
+        self.n2 = self.N**2
+        self.bm2 = self.B_m**2
+        self.r_num = self.kn2 * self.kn2 * self.B_m
+
     # plant at real frequency w (any back end)
     def plant(self, w, ops):
         s = w * ops.j
-        den = self.J_m * s * s + self.B_m * s + self.K * self.N**2
-        kn = self.K * self.N
-        return self.K * (self.J_m * s + self.B_m) / den, -kn / den, kn / den
+        den = self.J_m * s * s + self.B_m * s + self.kn2
+        kn = self.kn
+        if isinstance(ops, _NumpyOps):
+            return self.K * (self.J_m * s + self.B_m) / den, -kn / den, kn / den
+        inv = 1 / den                 # balls and series: one inversion, not three divisions
+        return self.K * (self.J_m * s + self.B_m) * inv, -kn * inv, kn * inv
 
     def r(self, w):
         """Re P11(jw) + shift, in real arithmetic (floats, numpy or arb)."""
         x = w * w
-        kn2 = self.K * self.N**2
-        dd = (kn2 - self.J_m * x) ** 2 + self.B_m**2 * x
-        return kn2 * kn2 * self.B_m / (self.N**2 * dd) + self.shift
+        dd = (self.kn2 - self.J_m * x) ** 2 + self.bm2 * x
+        return self.r_num / (self.n2 * dd) + self.shift
 
     def controller_T(self, phi, ops):
         """T = K/(1 - z^-d K G) at z = e^{j phi}, channels (tau_s, omega_m, theta_l, omega_l).
@@ -683,7 +692,6 @@ def brute_force_margin(design: Design, sample_rate_hz: float, delay_samples: int
 def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
     """Truncated alias sums (g11, g22, g12) over 1 <= |n| <= aliases in ball arithmetic,
     or None if some r_n - mu is not provably positive."""
-    from flint import acb, arb
 
     ops = _ArbOps()
     g11, g22, g12 = arb(0), arb(0), acb(0)
@@ -722,7 +730,6 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
     ``near0``: the box series of g = Im X/phi is taken from the series of X over [0, hi]:
     g^(i)(xi)/i! = (i+1) int_0^1 s^i Im X_(i+1)(s xi) ds lies in the hull of the (i+1)-th
     coefficient of Im X over [0, xi] (X(0) is real), so no division by a box near 0."""
-    from flint import acb, acb_series, arb
 
     ops = _SeriesOps()
     outs = []
@@ -746,7 +753,6 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
 
 def _taylor_enclose(s_point, s_box, t):
     """sum_{i<n-1} c_i(x0) t^i + c_{n-1}(box) t^{n-1} for series of length n (acb)."""
-    from flint import acb
 
     cp, cb = s_point.coeffs(), s_box.coeffs()
     n = max(s_point.prec, 1)
@@ -768,7 +774,7 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     fails, as Taylor models themselves (series arithmetic through ``Phi~``, which removes
     the dependency between entries).  Near phi = 0 the remainder of Im X/phi comes from X
     over [0, hi] (:func:`_series_terms`)."""
-    from flint import acb, acb_series, arb, ctx
+    from flint import ctx
 
     mu_b = arb(mu)
     rho_min = al.shift - mu_b
@@ -829,7 +835,6 @@ def _tails(al: _Loop, T, aliases: int, rho_min, phi=None):
     enclosed over ``phi``; without ``phi`` bounded by ``2/(w_s^2 (N - 1/2))``).  Then
     ``t22 = |kappa|^2 S2/(h^2 rho_inf) + [-R, R]``, and t11, t12 by the cruder ``C/|w|`` bounds
     (Cauchy-Schwarz for the cross sum)."""
-    from flint import acb, arb
 
     ws = al.twopi / al.h
     Om = arb(aliases + 0.5) * ws
@@ -860,7 +865,6 @@ def _tails(al: _Loop, T, aliases: int, rho_min, phi=None):
 
 def _halfball(t):
     """The interval [0, t] for an arb t >= 0."""
-    from flint import arb
     u = t.upper()
     return arb(u / 2, u / 2)
 
@@ -900,7 +904,7 @@ def _disprove(loop: _Loop, phi: float, mu: float, aliases: int = DISPROOF_ALIASE
     The direction is ``Delta^-1 V x`` with x the float eigenvector of the most negative
     eigenvalue of Phi; its quadratic form ``x^* Phi x`` is enclosed with the truncated sums
     plus the proven tails and must be provably negative."""
-    from flint import acb, arb, ctx
+    from flint import ctx
 
     old = ctx.prec
     ctx.prec = PROOF_PREC
@@ -954,7 +958,6 @@ def _lyapunov_stability(W, Wf) -> bool | None:
     provably positive definite, W has no eigenvalue on the unit circle and as many outside
     it as P has negative eigenvalues (inertia theorem): stable iff P is provably PD,
     unstable if a vector gives a provably negative ``x^T P x``.  ``None``: undecided."""
-    from flint import arb
     from scipy.linalg import solve_discrete_lyapunov
 
     n = Wf.shape[0]
@@ -997,7 +1000,6 @@ def _plant_arb(p, free: bool):
     """The plant (A, b_u) with the load fixed (x = (w_m, tau_s)) or free (the state of
     :func:`synth.model.plant_ss.plant_matrices`), its entries enclosed from the plant floats,
     and the rows of (tau_s, w_m, theta_l, w_l) as arb lists; checked against the float model."""
-    from flint import arb
 
     from ..model.plant_ss import FREE, plant_matrices
     from .discrete import plant_input_matrices
@@ -1029,7 +1031,7 @@ def _held_exponential_arb(loop: _Loop, Aa, Ba):
     matrix [[A, b], [0, 0]] h (E[:n, :n] = Phi, E[:n, n] = Gam0), and with a fractional
     delay rho the previous command's column G1 (hold switching at tau = rho h:
     x+ = Phi x + Gam0 u_held + G1 u_held,previous); G1 is None without."""
-    from flint import arb, arb_mat
+    from flint import arb_mat
 
     n = len(Aa)
     M = arb_mat(n + 1, n + 1)
@@ -1054,7 +1056,7 @@ def _held_exponential_arb(loop: _Loop, Aa, Ba):
 def _closed_loop_arb(loop: _Loop, E, G1, Cya, controller):
     """The one-sample map of (plant, controller, delay line u_{k-1} .. u_{k-L}) as an arb_mat;
     the controller's float state space (Ac, Bc, Cc, Dc) enclosed by ``CONTROLLER_REL_RADIUS``."""
-    from flint import arb, arb_mat
+    from flint import arb_mat
 
     Ac, Bc, Cc, Dc = controller
     n, nc, d = len(Cya[0]), Ac.shape[0], loop.d
@@ -1102,7 +1104,6 @@ def _closed_loop_arb(loop: _Loop, E, G1, Cya, controller):
 def _balanced(W):
     """(W balanced, its float copy): exact power-of-two balancing of the float midpoints
     (a similarity: same eigenvalues, tighter charpoly balls)."""
-    from flint import arb
     from scipy.linalg import matrix_balance
 
     tot = W.nrows()

@@ -89,14 +89,18 @@ def plant_matrices(plant: Plant, env: Environment, extra_viscous: float = 0.0):
 
 def zoh(A, B, T: float):
     """Exact zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` over ``T``
-    [s]: :func:`scipy.signal.cont2discrete` (``method="zoh"``: the exponential of the block
-    matrix ``[[A, B], [0, 0]] T``).  The one ZOH of synth: the simulation, the closed-loop
-    poles and the discrete checks all sample the plant through it."""
-    from scipy.signal import cont2discrete
+    [s]: the exponential of the block matrix ``[[A, B], [0, 0]] T``, built and exponentiated
+    (:func:`scipy.linalg.expm`) exactly as :func:`scipy.signal.cont2discrete` does with
+    ``method="zoh"`` (bit-identical, tests/test_discrete.py; scipy.signal itself is not
+    imported: it costs about 1-2 s of start-up).  The one ZOH of synth: the simulation, the
+    closed-loop poles and the discrete checks all sample the plant through it."""
+    from scipy.linalg import expm
 
     A = np.atleast_2d(np.asarray(A, dtype=float))
     vector = np.ndim(B) == 1                 # one input given as a vector: Bd is a vector too
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     n, m = B.shape
-    Ad, Bd, _, _, _ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), T, method="zoh")
+    em = np.vstack((np.hstack((A, B)), np.zeros((m, n + m))))
+    ms = expm(T * em)[:n, :]
+    Ad, Bd = ms[:, :n], ms[:, n:]
     return np.ascontiguousarray(Ad), np.ascontiguousarray(Bd[:, 0] if vector else Bd)

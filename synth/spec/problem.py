@@ -12,7 +12,7 @@ import os
 import re
 import stat
 from pathlib import Path
-from typing import Any, Literal, Optional, Union
+from typing import Any, ClassVar, Literal, Optional, Union
 
 import yaml
 from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer,
@@ -108,11 +108,11 @@ def _dump_intervals(model, handler) -> dict:
     return data
 
 
-class Nominal(_Strict):
-    J_m: float | None = Field(None, description="nominal motor inertia [kg m^2], or an "
-                              "interval [lo, hi] (the DOB's model is uncertain)")
-    B_m: float | None = Field(None, description="nominal motor damping [N m s/rad], or an "
-                              "interval [lo, hi]")
+class _WithIntervals(_Strict):
+    """A model whose parameters ``_UNCERTAIN`` may each be a number or an interval
+    ``[lo, hi]``: the field holds the midpoint, ``intervals`` the interval, and a dump
+    writes ``[lo, hi]`` back (so it loads to the same spec)."""
+    _UNCERTAIN: ClassVar[tuple[str, ...]] = ()
     intervals: dict[str, tuple[float, float]] = Field(
         default_factory=dict, exclude=True,
         description="(set from [lo, hi] entries; not a key of the spec)")
@@ -124,12 +124,20 @@ class Nominal(_Strict):
     @model_validator(mode="before")
     @classmethod
     def _collect(cls, data):
-        return _collect_intervals(data, ("J_m", "B_m"))
+        return _collect_intervals(data, cls._UNCERTAIN)
 
     @field_validator("intervals", mode="before")
     @classmethod
     def _iv(cls, v):
         return _valid_intervals(v)
+
+
+class Nominal(_WithIntervals):
+    _UNCERTAIN = ("J_m", "B_m")
+    J_m: float | None = Field(None, description="nominal motor inertia [kg m^2], or an "
+                              "interval [lo, hi] (the DOB's model is uncertain)")
+    B_m: float | None = Field(None, description="nominal motor damping [N m s/rad], or an "
+                              "interval [lo, hi]")
 
     @field_validator("J_m", "B_m", mode="before")
     @classmethod
@@ -157,7 +165,8 @@ def _number(v):
     return v
 
 
-class PlantSpec(_Strict):
+class PlantSpec(_WithIntervals):
+    _UNCERTAIN = UNCERTAIN_PARAMS
     kind: Literal["linear", "rotary"] = Field(
         "linear", description="linear (load side in N/m, kg, N s/m, m/rad) or rotary "
         "(N m/rad, kg m^2, N m s/rad, rad/rad); names the units of every output")
@@ -168,23 +177,6 @@ class PlantSpec(_Strict):
     K: float = Field(description="spring stiffness [N/m]")
     N: float = Field(description="inverse gear ratio: spring deflection per motor angle [m/rad]")
     nominal: Nominal = Field(default_factory=Nominal)
-    intervals: dict[str, tuple[float, float]] = Field(
-        default_factory=dict, exclude=True,
-        description="(set from [lo, hi] entries; not a key of the spec)")
-
-    @model_serializer(mode="wrap")
-    def _dump(self, handler):
-        return _dump_intervals(self, handler)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _collect(cls, data):
-        return _collect_intervals(data, UNCERTAIN_PARAMS)
-
-    @field_validator("intervals", mode="before")
-    @classmethod
-    def _iv(cls, v):
-        return _valid_intervals(v)
 
     @field_validator("J_m", "B_m", "J_l", "B_l", "K", "N", mode="before")
     @classmethod

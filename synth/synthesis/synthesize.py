@@ -455,23 +455,27 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
     return out
 
 
-#: default wall-clock budget [s] of the optimality bound's branch-and-bound per structure
-BOUND_TIME = 2.0
+#: default budget of the optimality bound's branch-and-bound per structure: boxes (the
+#: limit that binds on a normal machine, so the same spec gives the same bound and gap on
+#: every run: about 2 s on a quiet 2-core machine), and a wall-clock cap [s] besides
+BOUND_BOXES = 50
+BOUND_TIME = 30.0
 #: the gap at which the branch-and-bound stops
 GAP_TARGET = 1e-3
 
 
 def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
                          time_limit: float | None = None, *,
-                         bound_time: float | None = BOUND_TIME) -> StructureResult:
+                         bound_time: float | None = BOUND_TIME,
+                         bound_boxes: int = BOUND_BOXES) -> StructureResult:
     """Solve, refine and certify one structure (see the module docstring); with
-    ``bound_time`` (seconds, None or 0: no bound) the certified optimum gets its
-    optimality certificate (:func:`with_bound`)."""
+    ``bound_time`` (seconds, None or 0: no bound) and ``bound_boxes`` the certified optimum
+    gets its optimality certificate (:func:`with_bound`)."""
     r = _synthesize_structure(spec, structure, port, objective, time_limit)
     if r.status == "certified" and objective in ("rendered_stiffness", "k_imp"):
         r = first_order_check(spec, r)
-        if bound_time:
-            r = with_bound(spec, r, bound_time)
+        if bound_time and bound_boxes:
+            r = with_bound(spec, r, bound_time, max_boxes=bound_boxes)
     return r
 
 
@@ -562,10 +566,11 @@ def objective_of(r: StructureResult) -> float:
 
 
 def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
-               gap_target: float = GAP_TARGET) -> StructureResult:
+               gap_target: float = GAP_TARGET, max_boxes: int = BOUND_BOXES) -> StructureResult:
     """``r`` with its optimality certificate: a rigorous upper bound on the objective over
     the spec's whole gain box (:func:`synth.certification.bound.optimality_bound`), the
-    branch-and-bound stopped at ``gap_target`` or after ``time_limit`` seconds."""
+    branch-and-bound stopped at ``gap_target``, after ``max_boxes`` boxes or after
+    ``time_limit`` seconds, whichever comes first."""
     from ..certification.bound import optimality_bound
 
     prob = _problem(spec, r.structure, r.port, r.objective, None)
@@ -573,7 +578,7 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     seeds = [w * w] if w is not None and math.isfinite(w) else []
     b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
-                         time_limit=time_limit)
+                         time_limit=time_limit, max_boxes=max_boxes)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
 
 
@@ -622,9 +627,11 @@ def _synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, ob
     return _finish(prob, spec, None, t0, n_done, agreed, 0, "", msg, best_margin, best_w)
 
 
-#: the search that goes on when no start certifies: seconds of branch-and-bound whose
-#: boxes seed it, and how many box centres are tried as starts
-SEED_TIME = 5.0
+#: the search that goes on when no start certifies: boxes of branch-and-bound whose boxes
+#: seed it (deterministic; about 5 s on a quiet 2-core machine), a wall-clock cap [s], and
+#: how many box centres are tried as starts
+SEED_BOXES = 150
+SEED_TIME = 60.0
 SEED_STARTS = 12
 
 
@@ -638,7 +645,7 @@ def _seed_from_bound(prob: Problem, spec: ProblemSpec, k_index: int, x_grid, zl,
 
     kept: list = []
     optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
-                     prob.objective, 0.0, time_limit=SEED_TIME,
+                     prob.objective, 0.0, time_limit=SEED_TIME, max_boxes=SEED_BOXES,
                      on_box=lambda b, ub: kept.append((ub, b)))
     names = prob.scaling.names
     free = [n for n in names if n != "K_imp"]
@@ -1115,7 +1122,8 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
                progress: Callable[[str, int, int], None] | None = None,
                time_limit: float | None = None,
                on_result: Callable[[StructureResult], None] | None = None,
-               margins: bool = False, *, bound_time: float | None = BOUND_TIME) -> SynthesisResult:
+               margins: bool = False, *, bound_time: float | None = BOUND_TIME,
+               bound_boxes: int = BOUND_BOXES) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
     Parameters
@@ -1137,9 +1145,12 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
         of each structure's winner, where the load port was proved at the spec's rate (3 or
         more exact proofs each: tens of seconds per structure, benchmarks/bench_margins.py).
     bound_time : float or None
-        Seconds of the optimality bound's branch-and-bound per certified structure
-        (``upper_bound`` and ``gap`` of each result; objectives rendered_stiffness and
-        k_imp); None or 0: no bound.
+        Wall-clock cap [s] of the optimality bound's branch-and-bound per certified
+        structure (``upper_bound`` and ``gap`` of each result; objectives
+        rendered_stiffness and k_imp); None or 0: no bound.
+    bound_boxes : int
+        Its budget of boxes (the limit that binds on a normal machine, so the bound and
+        gap are the same on every run); 0: no bound.
 
     Returns
     -------
@@ -1161,7 +1172,7 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
     port = port or spec.safety.port
     objective = objective or spec.objective
     return _synthesize(spec, port, objective, progress, time_limit, on_result, margins,
-                       bound_time)
+                       bound_time, bound_boxes)
 
 
 def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
@@ -1177,7 +1188,8 @@ def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
 
 
 def _synthesize(spec, port, objective, progress, time_limit, on_result,
-                margins=False, bound_time=BOUND_TIME) -> SynthesisResult:
+                margins=False, bound_time=BOUND_TIME,
+                bound_boxes=BOUND_BOXES) -> SynthesisResult:
     structures = spec.controller.structures()
     cache: dict[str, StructureResult] = {}
     out = []
@@ -1192,7 +1204,8 @@ def _synthesize(spec, port, objective, progress, time_limit, on_result,
             if on_result:
                 on_result(out[-1])
             continue
-        r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time)
+        r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time,
+                                 bound_boxes=bound_boxes)
         if margins:
             r = winner_margins(spec, r)
         cache[s.key] = r
