@@ -76,19 +76,22 @@ def test_every_problem_runs_through_the_cli(path, tmp_path, request):
             assert x["certificate"]["passive"] is True
             assert x["sampled"]["verdict"] == "passive"   # proved where it runs (exact)
         # every written gain file re-verifies against its spec, the exact sampled-data
-        # verdict (proved again, a few seconds each) included; two at a time (2 cores)
+        # verdict (proved again, a few seconds each) included: `check --gains DIR`, one
+        # process, one result per file, in the files' order
         port = doc["port"]
-        for pair in (files[i:i + 2] for i in range(0, len(files), 2)):
-            procs = [subprocess.Popen([sys.executable, "-m", "synth", "check", str(path),
-                                       "--gains", str(f), "--json"], stdout=subprocess.PIPE,
-                                      stderr=subprocess.PIPE, text=True) for f in pair]
-            for p in procs:
-                so, se = p.communicate(timeout=600)
-                assert p.returncode == 0, se
-                res = json.loads(so)["results"][0]
-                assert res[port]["passive"] is True and res["sampled"][port]["passive"] is True
-                assert res["exact_sampled"][port]["verdict"] == "passive"
-                assert res["sampled"][port]["sample_rate_hz"] == ps.export.sample_rate_hz
+        r = synth("check", path, "--gains", tmp_path / "out", "--json")
+        assert r.returncode == 0, r.stderr
+        checked = json.loads(r.stdout)["results"]
+        assert len(checked) == len(files)
+        by_label = {f"{x['architecture']}/{x['feedforward']}": x for x in certified}
+        for f, res in zip(sorted(files), checked):
+            label = f"{res['architecture']}/{res['feedforward']}"
+            assert f.name.endswith(f".{label.replace('/', '-')}.gains.yaml")
+            assert res["rendered_stiffness"] == pytest.approx(
+                by_label[label]["rendered_stiffness"], rel=1e-12)
+            assert res[port]["passive"] is True and res["sampled"][port]["passive"] is True
+            assert res["exact_sampled"][port]["verdict"] == "passive"
+            assert res["sampled"][port]["sample_rate_hz"] == ps.export.sample_rate_hz
 
 
 def test_check_text_output_names_both_ports():
@@ -234,3 +237,13 @@ def test_check_margins_needs_a_rate(tmp_path):
     r = synth("check", p, "--margins")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "--margins" in lines[0]
+
+
+def test_check_gains_directory_without_gain_files_is_one_line(tmp_path):
+    """`check --gains DIR` on a directory with no gain file: exit 2, one line naming it."""
+    (tmp_path / "notes.txt").write_text("not a gain file\n")
+    r = synth("check", ROOT / "problems" / "rfsea_icra2020.yaml", "--gains", tmp_path)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "--gains" in lines[0] and str(tmp_path) in lines[0], r.stderr
+    assert "Traceback" not in r.stderr

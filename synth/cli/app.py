@@ -12,7 +12,7 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
 from typer.core import TyperGroup
@@ -165,7 +165,9 @@ def fmt_omega(w) -> str:
 @app.command()
 def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed controller gains"),
           as_json: bool = typer.Option(False, "--json", help="print one JSON document"),
-          gains: Optional[Path] = typer.Option(None, "--gains", help="re-verify a gain file against SPEC"),
+          gains: Optional[List[Path]] = typer.Option(
+              None, "--gains", help="re-verify a gain file against SPEC, or every gain file "
+                                    "of a directory (synth synthesize -o DIR); repeatable"),
           port: Optional[str] = typer.Option(None, "--port",
                                              help="spring | load | both: the verdicts that set the "
                                                   "exit code (default: the spec's safety.port)"),
@@ -177,7 +179,7 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                                        help="also the delay and rate margins, each proved (tens "
                                             "of seconds per design); with --gains, re-prove "
                                             "the file's stored margins")):
-    """Certify the fixed design(s) of SPEC, or a gain file (--gains), at both ports.
+    """Certify the fixed design(s) of SPEC, or gain files (--gains), at both ports.
 
     Exact continuous-time certificates and, where a rate is stated (the spec's
     export.sample_rate_hz, or the gain file's own rate), the sampled-data certificates.
@@ -199,18 +201,21 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
             from ..plot.render import check_figure_path
             check_figure_path(plot, force, "--plot")
         ps = load_spec(spec)
-        if margins and gains is None and not ps.export.sampled:
+        if margins and not gains and not ps.export.sampled:
             fail(f"--margins: {spec}: export.sample_rate_hz is not set (continuous time): "
                  "delay and rate margins need a stated rate and delay")
-        if gains is not None:
+        if gains:
             from ..deploy.checks import with_margins
-            from ..deploy.gainfile import read_gain_file, reprove_margins, verify_gain_file
-            results = [verify_gain_file(ps, gains)]
-            if margins:
-                gf = read_gain_file(gains)
-                reprove_margins(gf)
-                results = [with_margins(results[0], gf.sample_rate_hz, gf.delay_samples,
-                                        ps.safety.margin)]
+            from ..deploy.gainfile import (gain_files, read_gain_file, reprove_margins,
+                                           verify_gain_file)
+            results = []
+            for f in gain_files(gains):   # one process: a design proved once is memoised
+                r = verify_gain_file(ps, f)
+                if margins:
+                    gf = read_gain_file(f)
+                    reprove_margins(gf)
+                    r = with_margins(r, gf.sample_rate_hz, gf.delay_samples, ps.safety.margin)
+                results.append(r)
         else:
             results = check_deployment(ps, margins=margins)
     except SynthError as e:

@@ -255,6 +255,23 @@ _Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,20
                                                                  flow_style=True))
 
 
+def gain_files(paths) -> list[Path]:
+    """The gain files named by ``paths``: files as given, directories expanded to their
+    ``*.yaml``, ``*.yml`` and ``*.json`` files (sorted; what ``synth synthesize -o DIR``
+    writes).  A directory without one is a :class:`SpecError` naming it."""
+    out = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.is_file() and not q.is_symlink()
+                           and q.suffix.lower() in (".yaml", ".yml", ".json"))
+            if not found:
+                raise SpecError(f"--gains: {p}: no gain file (.yaml, .yml, .json) in the directory")
+            out += found
+        else:
+            out.append(p)
+    return out
+
+
 def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bool = False,
                     fmt: str = "yaml", prewarp: bool = True,
                     derivative_rolloff_hz: float | None = None,

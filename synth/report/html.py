@@ -18,10 +18,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import html
 import math
-from pathlib import Path
 from typing import Callable, Optional
 
 from ..certification.check import CheckResult
+from ..deploy.gainfile import gain_files
 from ..errors import SpecError
 from ..spec.problem import ProblemSpec
 from ..units import units_of
@@ -54,23 +54,6 @@ class Report:
     @property
     def passive(self) -> bool:
         return not self.failing
-
-
-def gain_files(paths) -> list[Path]:
-    """The gain files named by ``paths``: files as given, directories expanded to their
-    ``*.yaml``, ``*.yml`` and ``*.json`` files (sorted; what ``synth synthesize -o DIR``
-    writes).  A directory without one is a :class:`SpecError` naming it."""
-    out = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found = sorted(q for q in p.iterdir() if q.is_file() and not q.is_symlink()
-                           and q.suffix.lower() in (".yaml", ".yml", ".json"))
-            if not found:
-                raise SpecError(f"--gains: {p}: no gain file (.yaml, .yml, .json) in the directory")
-            out += found
-        else:
-            out.append(p)
-    return out
 
 
 def _e(v) -> str:
