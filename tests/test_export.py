@@ -24,7 +24,11 @@ LABELS = ("none/proposed", "dobm/proposed", "dobt/proposed")
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    spec = load_spec(FIXED)
+    from synth.spec.problem import parse_yaml_text, spec_from_dict
+
+    d0 = parse_yaml_text(FIXED.read_text())
+    d0["controller"]["feedforward"] = ["proposed"]    # the three structures of LABELS only
+    spec = spec_from_dict(d0, str(FIXED))
     d = tmp_path_factory.mktemp("export")
     out = {}
     with warnings.catch_warnings():

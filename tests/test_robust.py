@@ -376,3 +376,25 @@ def test_margin_figure_marks_the_worst_plant():
     (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "worst plant"]
     assert line.get_xdata()[0] == rc.worst_plant[names[0]]
     assert figure_bytes(fig, "png")[:4] == b"\x89PNG"
+
+
+def test_dobt_over_a_set_with_k_and_n_fixed_is_decided():
+    """DOBt is refused over an uncertain K or N (the controller holds their nominal values),
+    not over the rest: with K and N fixed, the issue's set (J_m's nominal +-30 %, B_m +-50 %,
+    J_l, B_l) is proven for DOBt/proposed at K_imp = 0.9 K at the load port, and 200 plants
+    drawn from the set pass the exact per-plant certificate (a second method); at 0.3 K a
+    plant of the set is exhibited that is not passive."""
+    d = parse_yaml_text(EXAMPLE.read_text())
+    K = 141350.0
+    d["plant"]["K"] = K
+    s = spec_from_dict(d)
+    assert s.plant_set.box["K"] == (K, K) and s.plant_set.box["B_m"][0] < s.plant_set.box["B_m"][1]
+    des = Design(s.plant_model, Structure("dobt", "proposed"), Gains(1.0, 0.05, 50.0, 0.9 * K))
+    rc = robust_certify(des, s.plant_set, "load", 0.0, time_limit=30)
+    assert rc.verdict == "passive", rc.reason
+    for p in _sample_plants(s.plant_set, 200, seed=16):
+        assert certify(replace(des, plant=p), "load").passive, p
+    low = replace(des, gains=replace(des.gains, K_imp=0.3 * K))
+    rc = robust_certify(low, s.plant_set, "load", 0.0, time_limit=30)
+    assert rc.verdict == "not passive"
+    assert not certify(replace(low, plant=replace(s.plant_model, **rc.worst_plant)), "load").passive
