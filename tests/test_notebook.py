@@ -160,3 +160,30 @@ def test_check_result_and_certificate_html_are_tables():
     for obj in (certify(d, "load"), check_design(d, lmi=False)):
         assert len(repr(obj)) < 200
         _parse(obj._repr_html_())
+
+
+def test_sampled_lmi_and_simulation_reprs_are_short_and_name_units():
+    """The other result objects a notebook shows: one line each, the verdict, the rate and
+    the margin in the plant kind's units (rotary here)."""
+    from dataclasses import replace
+
+    from synth.certification.lmi import lmi_certify
+    from synth.deploy.sampled_exact import sampled_certificate
+    from synth.sim.simulate import simulate
+
+    d = make_design("none", "zero", **GAINS)
+    rot = replace(d, plant=replace(d.plant, kind="rotary"))
+    assert len(repr(sampled_certificate(rot, 1000.0, 1, "load", prove=False))) < 250
+    rot = replace(rot, gains=replace(rot.gains, B_imp=0.0))     # a finite sampled margin
+    sc = sampled_certificate(rot, 1000.0, 1, "load", prove=False)
+    text = repr(sc)
+    assert len(text) < 250 and text.startswith("SampledCertificate(load port at 1000 Hz, 1 ")
+    assert "N m s/rad" in text and sc.verdict in text and "kind" not in sc.to_dict()
+    lc = lmi_certify(rot, "load")
+    text = repr(lc)
+    assert len(text) < 250 and str(lc.verdict) in text and "N m s/rad" in text
+    r = simulate(d, {"duration_s": 0.05, "substeps": 4}, scenario="hammer", controller=False,
+                 sample_rate_hz=1000.0)
+    text = repr(r)
+    assert len(text) < 250 and text.startswith("SimResult(hammer, none/zero") and " J" in text
+    assert r.verdict.kind in text

@@ -39,6 +39,10 @@ def test_kind_names_units_only():
     lin = Design(replace(d.plant, kind="linear"), d.structure, d.gains)
     a, b = certify(d, "load"), certify(lin, "load")
     assert (a.passive, a.margin, a.worst_omega) == (b.passive, b.margin, b.worst_omega)
+    # ... and the reprs name the kind's units; the dicts (documented keys) are identical
+    assert "N m s/rad" in repr(a) and "N s/m" not in repr(a) and "N s/m" in repr(b)
+    assert "margin [N m s/rad]" in a._repr_html_() and "margin [N s/m]" in b._repr_html_()
+    assert a.to_dict() == b.to_dict() and "kind" not in a.to_dict()
 
 
 def test_check_table_prints_rotary_units(tmp_path):

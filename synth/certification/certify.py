@@ -20,7 +20,7 @@ the exactly isolated stationary points of Re Z_s(x), evaluated in rational arith
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, asdict
+from dataclasses import dataclass, asdict, field
 from fractions import Fraction
 import math
 
@@ -52,21 +52,26 @@ class Certificate:
     method: str = METHOD
     tolerances: str = "verdict exact on the rational values of the inputs; margin to rel. 1e-12"
     reason: str = ""
+    #: the plant's kind (linear | rotary): the units of the margin in the reprs (not in
+    #: ``to_dict``, whose keys are documented in physical units of the spec)
+    kind: str = field(default="linear", compare=False)
 
     def __repr__(self) -> str:
         verdict = "passive" if self.passive else "NOT passive"
-        return (f"Certificate({self.port} port: {verdict}, margin {fmt(self.margin)} at "
-                f"w = {fmt(self.worst_omega)} rad/s, continuous time"
-                f"{'' if self.passive else '; ' + self.reason})")
+        return (f"Certificate({self.port} port: {verdict}, margin {fmt(self.margin)} "
+                f"{units_of(self.kind).damping} at w = {fmt(self.worst_omega)} rad/s, "
+                f"continuous time{'' if self.passive else '; ' + self.reason})")
 
     def _repr_html_(self) -> str:
         return html_table(f"{self.port} port, continuous time (exact)",
-                          ["passive", "margin [N s/m]", "worst w [rad/s]", "stable", "reason"],
+                          ["passive", f"margin [{units_of(self.kind).damping}]",
+                           "worst w [rad/s]", "stable", "reason"],
                           [[self.passive, self.margin, self.worst_omega, self.stable,
                             self.reason or "-"]])
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        d.pop("kind")
         if math.isinf(d["worst_omega"]):
             d["worst_omega"] = None  # JSON has no inf: null means "as omega -> infinity"
         return d
@@ -215,4 +220,4 @@ def certify(design: Design, port: str = "load", required_margin: float = 0.0) ->
     return Certificate(port=port, passive=passive, margin=margin, worst_omega=worst,
                        required_margin=float(required_margin), stable=stable,
                        residue_ok=residue_ok, properness_ok=properness_ok,
-                       real_part_ok=real_part_ok, reason="; ".join(reasons))
+                       real_part_ok=real_part_ok, reason="; ".join(reasons), kind=p.kind)

@@ -73,6 +73,7 @@ import numpy as np
 import scipy.linalg
 
 from .certify import PORTS, routh_hurwitz
+from ..display import fmt
 from ..errors import CertificationError
 from ..model.blocks import port_numerator
 from ..model.core import Design, coefficient_forms
@@ -106,6 +107,12 @@ class LmiCertificate:
     stable: bool = False    # Delta Hurwitz (exact Routh)
     residue_ok: bool = False
     reason: str = ""
+    kind: str = field(default="linear", compare=False)   # units of the repr, not in to_dict
+
+    def __repr__(self) -> str:
+        return (f"LmiCertificate({self.port} port: {self.verdict}, margin {fmt(self.margin)} "
+                f"{units_of(self.kind).damping} (KYP LMI), solver {self.solver}"
+                f"{'' if self.passive or not self.reason else '; ' + self.reason})")
 
     @property
     def solver(self) -> SolverStatus:
@@ -114,6 +121,7 @@ class LmiCertificate:
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        d.pop("kind")
         d["verdict"] = str(self.verdict)
         d["solver"] = str(self.solver)
         for k in ("nu", "margin"):
@@ -737,7 +745,7 @@ def lmi_certify_ports(design: Design, ports=PORTS, required_margin: float = 0.0,
         return LmiCertificate(port=port, verdict=verdict, passive=verdict is Verdict.PASSIVE, nu=nu,
                               margin=margin, solver_status=status, tolerances=tol,
                               required_margin=float(required_margin), stable=stable,
-                              residue_ok=residue_ok, reason=reason)
+                              residue_ok=residue_ok, reason=reason, kind=design.plant.kind)
 
     stable = routh_hurwitz(delta)
     if not stable:

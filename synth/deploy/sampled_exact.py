@@ -74,6 +74,7 @@ import math
 import numpy as np
 from flint import acb, acb_series, arb
 
+from ..display import fmt
 from ..model.core import Design
 from ..units import units_of
 
@@ -118,13 +119,26 @@ class SampledCertificate:
     delay_fraction: float = 0.0     # extra delay tau = delay_fraction / sample_rate_hz
     proof_boxes: int = 0            # theta boxes in the proof (0: no proof attempted)
     reason: str = ""
+    kind: str = field(default="linear", compare=False)   # units of the reprs, not in to_dict
 
     @property
     def passive(self) -> bool:
         return self.verdict == "passive"
 
+    def __repr__(self) -> str:
+        why = self.reason.split(": ", 1)[0].split("; ", 1)[0]
+        how = (f"proved, {self.proof_boxes} boxes" if self.passive else
+               (why if len(why) <= 60 else why[:57] + "...") or
+               f"numeric: {self.numeric_verdict}")
+        return (f"SampledCertificate({self.port} port at {self.sample_rate_hz:g} Hz, "
+                f"{self.delay_samples + self.delay_fraction:g} sample(s) delay: {self.verdict} "
+                f"({how}); margin {fmt(self.margin)} {units_of(self.kind).damping} at "
+                f"w = {fmt(self.worst_omega)} rad/s)")
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d.pop("kind")
+        return d
 
 
 # --- arithmetic back ends -----------------------------------------------------------------
@@ -1253,7 +1267,7 @@ def sampled_certificate(design: Design, sample_rate_hz: float, delay_samples: in
                   stable_load_fixed=st_fixed, stable_load_free=st_free,
                   max_pole_modulus_fixed=rho_fixed, max_pole_modulus_free=rho_free,
                   sample_rate_hz=float(sample_rate_hz), delay_samples=delay_samples,
-                  delay_fraction=rho, method=method, tolerances=tol)
+                  delay_fraction=rho, method=method, tolerances=tol, kind=design.plant.kind)
     if design.gains.B_imp != 0:
         return SampledCertificate(
             verdict="not passive", numeric_verdict="not passive", margin=-math.inf,

@@ -149,6 +149,14 @@ class SimResult:
     def energy_min(self) -> dict:
         return {k: float(np.min(v)) for k, v in self.energy.items()}
 
+    def __repr__(self) -> str:
+        rate = (f" at {self.sample_rate_hz:g} Hz, {self.delay_samples} sample(s) delay"
+                if self.sample_rate_hz else "")
+        e = ", ".join(f"{k} {v:.3g} J" for k, v in self.energy_min.items())
+        return (f"SimResult({self.scenario}, {self.design.structure.label}, {self.controller} "
+                f"controller{rate}: {self.verdict.kind}, {float(self.t[-1]):g} s; least energy "
+                f"into the SEA: {e})")
+
     @property
     def passivity_violated(self) -> dict:
         return {k: bool(np.min(v) < -self.energy_tolerance) for k, v in self.energy.items()}
