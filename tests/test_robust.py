@@ -313,6 +313,16 @@ def test_cli_check_reports_the_robust_certificate(tmp_path):
     assert rc == 0, err
     assert "robust none/proposed load port over the set: PASSIVE" in out
     assert "(proven lower bound), worst sampled plant" in out
+    # --margin-map: the figure over the set (one design, one port: FILE as given), refused
+    # again without --force, and refused for a spec without intervals
+    rc, out, err = _cli(["check", str(spec), "--margin-map", "map.svg"], tmp_path)
+    assert rc == 0, err
+    svg = (tmp_path / "map.svg").read_text()
+    assert svg.lstrip().startswith("<?xml") and "worst plant" in svg
+    rc, out, err = _cli(["check", str(spec), "--margin-map", "map.svg"], tmp_path)
+    assert rc == 2 and "--margin-map" in err and "exists" in err
+    rc, out, err = _cli(["check", str(FIXED), "--margin-map", "m2.png"], tmp_path)
+    assert rc == 2 and "no uncertain plant parameter" in err and not (tmp_path / "m2.png").exists()
     rc, out, err = _cli(["check", str(spec), "--json"], tmp_path)
     doc = __import__("json").loads(out)
     (r,) = doc["robust"]

@@ -174,7 +174,12 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
           plot: Optional[Path] = typer.Option(None, "--plot", help="draw Re Z_s with the worst "
                                               "frequency marked, a panel per design and port "
                                               "asked for (.png, .svg or .pdf)"),
-          force: bool = typer.Option(False, "--force", help="overwrite the --plot file"),
+          margin_map: Optional[Path] = typer.Option(
+              None, "--margin-map", help="a spec with intervals: draw the margin over the "
+              "plant set, worst plant marked, one figure per design and port (FILE as given "
+              "for one, else STEM.ARCH-FF.PORT.EXT)"),
+          force: bool = typer.Option(False, "--force", help="overwrite the --plot and "
+                                     "--margin-map files"),
           margins: bool = typer.Option(False, "--margins",
                                        help="also the delay and rate margins, each proved (tens "
                                             "of seconds per design); with --gains, re-prove "
@@ -197,10 +202,15 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
     if port is not None and port not in ("spring", "load", "both"):
         fail(f"--port: must be spring, load or both, got {port!r}")
     try:
+        from ..plot.render import check_figure_path
         if plot is not None:
-            from ..plot.render import check_figure_path
             check_figure_path(plot, force, "--plot")
+        if margin_map is not None:
+            check_figure_path(margin_map, force, "--margin-map")
         ps = load_spec(spec)
+        if margin_map is not None and not ps.plant.uncertain:
+            fail(f"--margin-map: {spec} has no uncertain plant parameter (write one as "
+                 "[lo, hi]): there is no set to draw")
         if margins and not gains and not ps.export.sampled:
             fail(f"--margins: {spec}: export.sample_rate_hz is not set (continuous time): "
                  "delay and rate margins need a stated rate and delay")
@@ -228,6 +238,8 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         robust = [(r.structure.label, robust_certify_spec(r.design, ps, p))
                   for r in results for p in ports]
         asked += [c.verdict_line(label) for label, c in robust]
+        if margin_map is not None:
+            _margin_maps(margin_map, force, results, ports, [c for _, c in robust])
     failing = [v for v in asked if not v[1]]
     warnings = [w for r in results for w in r.disagreements()]
     if as_json:
@@ -261,6 +273,22 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                   soft_wrap=True)
     if failing or warnings:
         raise typer.Exit(1)
+
+
+def _margin_maps(path: Path, force: bool, results, ports, certs) -> None:
+    """``check --margin-map``: one robust margin figure per design and port."""
+    from ..plot.render import check_figure_path, write_figure
+    from ..plot.robust import robust_margin_figure
+
+    pairs = [(r, p) for r in results for p in ports]
+    for (r, p), cert in zip(pairs, certs):
+        out_path = path if len(pairs) == 1 else path.with_name(
+            f"{path.stem}.{r.structure.architecture}-{r.structure.feedforward}.{p}{path.suffix}")
+        try:
+            check_figure_path(out_path, force, "--margin-map")
+            write_figure(robust_margin_figure(r.design, cert), out_path, force)
+        except SynthError as e:
+            fail(str(e))
 
 
 def margin_lines(label: str, m: dict) -> list[str]:
