@@ -215,17 +215,7 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
             fail(f"--margins: {spec}: export.sample_rate_hz is not set (continuous time): "
                  "delay and rate margins need a stated rate and delay")
         if gains:
-            from ..deploy.checks import with_margins
-            from ..deploy.gainfile import (gain_files, read_gain_file, reprove_margins,
-                                           verify_gain_file)
-            results = []
-            for f in gain_files(gains):   # one process: a design proved once is memoised
-                r = verify_gain_file(ps, f)
-                if margins:
-                    gf = read_gain_file(f)
-                    reprove_margins(gf)
-                    r = with_margins(r, gf.sample_rate_hz, gf.delay_samples, ps.safety.margin)
-                results.append(r)
+            results = _gain_file_results(ps, gains, margins)
         else:
             results = check_deployment(ps, margins=margins)
     except SynthError as e:
@@ -257,12 +247,7 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                 for line in margin_lines(r.structure.label, r.margins):
                     out.print(line, markup=False, highlight=False)
     if plot is not None:
-        from ..plot.design import re_z_figure
-        from ..plot.render import write_figure
-        try:
-            write_figure(re_z_figure(results, ports), plot, force)
-        except SynthError as e:
-            fail(str(e))
+        _re_z_plot(plot, force, results, ports)
     for w in warnings:
         err.print(f"synth: WARNING: {w}", markup=False, highlight=False, soft_wrap=True)
     if failing:
@@ -273,6 +258,35 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
                   soft_wrap=True)
     if failing or warnings:
         raise typer.Exit(1)
+
+
+def _re_z_plot(path: Path, force: bool, results, ports) -> None:
+    """``check --plot``: Re Z_s of every design, worst frequency marked."""
+    from ..plot.design import re_z_figure
+    from ..plot.render import write_figure
+
+    try:
+        write_figure(re_z_figure(results, ports), path, force)
+    except SynthError as e:
+        fail(str(e))
+
+
+def _gain_file_results(ps, gains, margins: bool) -> list:
+    """``check --gains``: each gain file (a directory expanded) verified against ``ps``, in
+    one process (a design proved once is memoised); with ``margins`` its stored margins
+    re-proved and the result given them."""
+    from ..deploy.checks import with_margins
+    from ..deploy.gainfile import gain_files, read_gain_file, reprove_margins, verify_gain_file
+
+    results = []
+    for f in gain_files(gains):
+        r = verify_gain_file(ps, f)
+        if margins:
+            gf = read_gain_file(f)
+            reprove_margins(gf)
+            r = with_margins(r, gf.sample_rate_hz, gf.delay_samples, ps.safety.margin)
+        results.append(r)
+    return results
 
 
 def _margin_maps(path: Path, force: bool, results, ports, certs) -> None:
