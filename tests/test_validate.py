@@ -141,7 +141,8 @@ def test_cli_validate_json_and_bad_input(tmp_path):
     assert "Traceback" not in r.output
 
 
-def test_cli_simulate(tmp_path):
+def _spec_and_gain_file(tmp_path):
+    """SPEC written to tmp_path and a gain file of its first structure's fixed gains."""
     from synth.certification.check import fixed_gains
     from synth.deploy.gainfile import write_gain_file
     from synth.spec.problem import load_spec
@@ -154,6 +155,11 @@ def test_cli_simulate(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         write_gain_file(gains, ps, design, {})
+    return spec, gains
+
+
+def test_cli_simulate(tmp_path):
+    spec, gains = _spec_and_gain_file(tmp_path)
     runner = CliRunner()
     png = tmp_path / "h.png"
     r = runner.invoke(app, ["simulate", str(spec), "--gains", str(gains), "--scenario", "hammer",
@@ -237,19 +243,8 @@ def test_cli_simulate_table_labels_are_name_and_unit(tmp_path, monkeypatch):
     unit: controller, verdict, impacts), fixed_load's optional metrics included."""
     import re
 
-    from synth.certification.check import fixed_gains
-    from synth.deploy.gainfile import write_gain_file
-    from synth.spec.problem import load_spec
-
     monkeypatch.setenv("COLUMNS", "200")
-    spec = tmp_path / "s.yaml"
-    spec.write_text(SPEC)
-    ps = load_spec(spec)
-    design = Design(ps.plant_model, ps.controller.structures()[0], fixed_gains(ps))
-    gains = tmp_path / "g.yaml"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        write_gain_file(gains, ps, design, {})
+    spec, gains = _spec_and_gain_file(tmp_path)
     r = CliRunner().invoke(app, ["simulate", str(spec), "--gains", str(gains), "--scenario",
                                  "fixed_load"])
     assert r.exit_code in (0, 1), r.output

@@ -44,7 +44,7 @@ import time
 import numpy as np
 
 from ..model.blocks import forms_function
-from ..model.core import Plant, Structure, c_scale, polyval_asc
+from ..model.core import Plant, Structure, c_scale, horner, polyval_asc
 
 #: gains the bound branches over (K_imp is bounded in closed form; q_damping is fixed)
 GAINS = ("K_p", "K_d", "f_dob_hz", "B_imp")
@@ -157,7 +157,7 @@ class _Bounder:
                     pr = (a, r)
             else:
                 xq = _q(x)
-                pr = (_horner(self.A, xq), _horner(self.RK, xq))
+                pr = (horner(self.A, xq), horner(self.RK, xq))
             if pr is not None and self.objective == "rendered_stiffness":
                 pr = (pr[0] * self.N0, pr[1] * self.D0)
         if pr is not None:
@@ -351,7 +351,7 @@ class _Bounder:
             if x == math.inf:
                 continue
             xq = _q(x)
-            a, r = _horner(self.A, xq), _horner(self.RK, xq)
+            a, r = horner(self.A, xq), horner(self.RK, xq)
             if all(min(self._sup_form(a + k * r, fm) for fm in forms) < 0 for k in kq):
                 return True
         return False
@@ -433,13 +433,6 @@ def _mid(lo, hi):
 
 def _at(c, i):
     return c[i] if i < len(c) else 0
-
-
-def _horner(c, x):
-    acc = c[-1]
-    for v in reversed(c[:-1]):
-        acc = acc * x + v
-    return acc
 
 
 # ---------------------------------------------------------------- branch and bound

@@ -216,14 +216,6 @@ def _hi(v, n):
     return np.broadcast_to(v.hi, (n,)) if isinstance(v, Iv) else np.full(n, float(v))
 
 
-def _polyval_iv(coeffs, x: Iv):
-    """Horner of interval coefficients at interval x (x >= 0 not assumed)."""
-    acc = 0
-    for c in reversed(coeffs):
-        acc = acc * x + c if not (isinstance(acc, int) and acc == 0) else c
-    return acc
-
-
 def _power_form(coeffs, a: np.ndarray, b: np.ndarray, n: int):
     """Enclosure of sum c_k x^k over x in [a, b] with 0 <= a <= b (termwise, x^k in
     [a^k, b^k])."""

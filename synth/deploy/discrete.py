@@ -53,7 +53,7 @@ import warnings
 import numpy as np
 
 from ..model.blocks import ARCHITECTURE_TABLE, poly_add, poly_neg
-from ..model.core import Design, design_blocks, structure_blocks
+from ..model.core import Design, design_blocks, horner, structure_blocks
 from ..model.plant_ss import zoh
 from ..units import units_of
 
@@ -520,12 +520,10 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
 
 # --- the same sampled-data Re Z_s in real arithmetic, for CasADi -----------------------
 def _cx_eval(num, den, s):
-    """num(s)/den(s) of ascending coefficient lists at a :class:`Cx` point (Horner)."""
+    """num(s)/den(s) of ascending coefficient lists at a :class:`Cx` point (Horner; the
+    leading coefficient made a :class:`Cx`, so a constant is one too)."""
     def ev(c):
-        out = Cx.of(c[-1])
-        for a in reversed(c[:-1]):
-            out = out * s + a
-        return out
+        return horner(list(c[:-1]) + [Cx.of(c[-1])], s)
     return ev(num) / ev(den)
 
 

@@ -199,6 +199,18 @@ def polyval_asc(c, z):
     return np.polynomial.polynomial.polyval(z, c)
 
 
+def horner(c, x):
+    """An ascending coefficient list evaluated at ``x`` by Horner's scheme, in whatever
+    arithmetic ``c`` and ``x`` carry (CasADi, flint polynomials and balls, intervals): for
+    the types :func:`polyval_asc` (numpy) cannot take.  0 for an empty list."""
+    if not len(c):
+        return 0
+    acc = c[-1]
+    for a in reversed(c[:-1]):
+        acc = acc * x + a
+    return acc
+
+
 @dataclass(frozen=True)
 class PortModel:
     """Numeric port dynamics of one design, vectorised over frequency."""

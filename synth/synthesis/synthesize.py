@@ -58,7 +58,8 @@ from ..certification.certify import Certificate, certify
 from ..errors import SpecError
 from ..certification.interval import kimp_interval
 from ..certification.infeasibility import InfeasibilityProof, prove_infeasible
-from ..model.core import Design, Gains, Plant, PortModel, Structure, coefficient_forms
+from ..model.core import (Design, Gains, Plant, PortModel, Structure, coefficient_forms,
+                          horner)
 from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
 from . import interrupts, present
 from ..status import SolverStatus, SynthesisStatus, from_ipopt
@@ -327,7 +328,7 @@ class Problem:
         z = ca.SX.sym("z", nz)
         xp = ca.SX.sym("x", capacity)
         v, forms, R, D = self.real_part_forms(z)
-        g = (_horner(R, xp) / _horner(D, xp) + self.shift - self.margin) / self.b_ref
+        g = (horner(R, xp) / horner(D, xp) + self.shift - self.margin) / self.b_ref
         if self.discrete is not None and self.discrete_omega:
             from ..deploy.discrete import sampled_re_z_spring_expr
 
@@ -381,13 +382,6 @@ def _zip_pad(*lists):
     return zip(*[list(v) + [0] * (n - len(v)) for v in lists])
 
 
-def _horner(c, x):
-    out = c[-1]
-    for a in reversed(c[:-1]):
-        out = out * x + a
-    return out
-
-
 def _starts(scaling: Scaling, n: int, seed: int) -> list[np.ndarray]:
     """Deterministic starts over the non-K_imp variables: box centre, then a seeded
     Latin hypercube.  (K_imp of each start is set feasible from the exact interval.)"""
@@ -418,10 +412,10 @@ def _re_dense(prob: Problem, design: Design):
     f = coefficient_forms(prob.plant, prob.structure, design.gains.K_p, design.gains.K_d,
                           design.gains.w_q, design.gains.q_damping)
     x = _DENSE_W ** 2
-    D = _horner(list(f["D"]), x)
-    A = (_horner(list(f["R_0"]), x) + design.gains.B_imp * _horner(list(f["R_B"]), x)) / D
+    D = horner(list(f["D"]), x)
+    A = (horner(list(f["R_0"]), x) + design.gains.B_imp * horner(list(f["R_B"]), x)) / D
     A = A + prob.shift - prob.margin
-    RK = _horner(list(f["R_K"]), x) / D
+    RK = horner(list(f["R_K"]), x) / D
     return A, RK
 
 
@@ -965,7 +959,7 @@ def _max_margin(prob: Problem, spec: ProblemSpec, starts, k_index, zl, zu):
     tvar = ca.SX.sym("t")
     v, _, R, D = prob.real_part_forms(z)
     x = _grid(spec)
-    g = ca.vertcat(*[(_horner(R, xk) / _horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
+    g = ca.vertcat(*[(horner(R, xk) / horner(D, xk) + prob.shift - prob.margin) / prob.b_ref - tvar
                      for xk in x])
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
     if "ipopt.max_wall_time" in prob.solver_options:
