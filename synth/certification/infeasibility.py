@@ -39,6 +39,8 @@ from ..model.blocks import forms_function
 #: frequencies scanned at each box centre for candidate violations [rad/s] (and w = 0)
 _SCAN_W = np.concatenate([[0.0], np.geomspace(1e-3, 1e7, 241)])
 MAX_BOXES = 4000
+#: wall-clock cap [s] of one proof (4000 boxes take 15-70 s on a quiet 2-core machine)
+TIME_CAP = 120.0
 
 
 @dataclass(frozen=True)
@@ -131,13 +133,15 @@ class _BoxProver:
 
 
 def prove_infeasible(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
-                     max_boxes: int | None = None, time_limit: float | None = 30.0
+                     max_boxes: int | None = None, time_limit: float | None = TIME_CAP
                      ) -> InfeasibilityProof:
     """Try to prove that no design with gains in ``box`` is passive at ``port``.
 
     ``box`` maps each of K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping to ``(lo, hi)``
     (lo == hi for a fixed value), in physical units.  At most ``max_boxes`` boxes
-    (default ``MAX_BOXES``) and ``time_limit`` seconds are spent.
+    (default ``MAX_BOXES``) and ``time_limit`` seconds are spent.  The box budget is the
+    one that binds on a normal machine (so a verdict does not depend on the machine's
+    load); the wall-clock cap only keeps a slow machine from hanging.
     """
     t0 = time.perf_counter()
     max_boxes = MAX_BOXES if max_boxes is None else max_boxes

@@ -574,20 +574,43 @@ class Cx:
         return Cx.of(o) / self
 
 
-def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping,
-                             omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
-                             delay_samples: int = DEFAULT_DELAY_SAMPLES, prewarp: bool = True,
-                             derivative_rolloff_hz: float | None = None) -> list:
-    """Sampled-data Re Z_s(omega_i) [N s/m] as real expressions of the gains (floats or
-    CasADi symbols), one per grid frequency (numeric, rad/s).
+#: numbers of one grid frequency in the sampled-data constraint (:func:`sampled_constraint_data`)
+SAMPLED_ROW = 13
 
-    The same quantity as :func:`sampled_re_z_spring` (exact ZOH plant, delay, the Tustin
-    blocks of :func:`discretize`), written without complex numbers: a Tustin block at
-    z = e^{j w T} is the continuous block at s = j c tan(w T/2) (c = w_q/tan(w_q T/2)
-    pre-warped, or 2/T), so the gains enter only through real rational functions and tan.
-    For an NLP that enforces the discrete condition (``export.enforce_discrete``).  The
-    grid must lie strictly below Nyquist (tan(w T/2) is infinite there).
-    """
+
+def sampled_constraint_data(plant, omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+                            delay_samples: int = DEFAULT_DELAY_SAMPLES) -> np.ndarray:
+    """The gain-free numbers of :func:`sampled_re_z_spring_expr` at each grid frequency:
+    one row of :data:`SAMPLED_ROW` reals per omega [rad/s], ``tan(w T/2)`` and the real and
+    imaginary parts of ``P_tau/w``, ``P_m/w`` (the plant's tau_s and omega_m responses to
+    the load velocity), ``j w``, ``P_u H0 z^-d`` (the command path with the hold and
+    the delay) and the sampled plant ``G_tau z^-d``, ``G_m z^-d`` (exact ZOH).  An NLP
+    takes them as parameters, so its sampled-data constraints are built once per structure
+    and a new grid frequency is a new parameter column, not a new expression."""
+    p = plant
+    T = 1.0 / sample_rate_hz
+    w = np.asarray(omega, dtype=float)
+    Phi, Gam = zoh_plant(p, sample_rate_hz)
+    K, N = p.K, p.N
+    s = 1j * w
+    pden = s * (p.J_m * s + p.B_m) + K * N**2
+    pw_t, pw_m = K * (p.J_m * s + p.B_m) / pden, -K * N / pden
+    pu_h0 = K * N / pden * zoh_delay(w, sample_rate_hz, delay_samples)
+    z = np.exp(s * T)
+    a_t, a_m = sampled_plant(Phi, Gam, z, z ** (-delay_samples))
+    cols = [np.tan(w * T / 2.0)]
+    for c in (pw_t, pw_m, s, pu_h0, a_t, a_m):
+        c = np.asarray(c, dtype=complex)
+        cols += [c.real, c.imag]
+    return np.column_stack(cols)
+
+
+def sampled_re_z_spring_rows(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping,
+                             rows, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+                             prewarp: bool = True,
+                             derivative_rolloff_hz: float | None = None) -> list:
+    """:func:`sampled_re_z_spring_expr` from the rows of :func:`sampled_constraint_data`
+    (numbers or CasADi symbols): one real expression of the gains per row."""
     p, st = plant, structure
     T = 1.0 / sample_rate_hz
     w_q = 2.0 * math.pi * f_dob_hz
@@ -607,12 +630,10 @@ def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
     if bl["Q"] is not None:
         qn, qd = bl["Q"]
         q_rest = poly_add(qd, poly_neg(qn))                      # q_d - q_n: 1 - Q, no cancellation
-    w_arr = np.asarray(omega, dtype=float)
-    Phi, Gam = zoh_plant(p, sample_rate_hz)
-    K, N = p.K, p.N
     out = []
-    for w in w_arr:
-        t = math.tan(w * T / 2.0)
+    for row in rows:
+        t = row[0]
+        pw_t, pw_m, s, pu_h0, a_t, a_m = (Cx(row[i], row[i + 1]) for i in range(1, 13, 2))
         s_c = Cx(0.0, 2.0 / T * t)
         s_q = Cx(0.0, c_q * t)
         C = _cx_eval(c_impl.num, c_impl.den, s_c)
@@ -624,17 +645,29 @@ def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
             ch = channel_gains(arch, C, cff, _cx_eval(qn, [1], s_q) / q_den, _cx_eval(*bl["F"], s_q),
                                K_imp, B_imp, one_minus_q=_cx_eval(q_rest, [1], s_q) / q_den)
         g_t, g_m = ch["tau_s"], ch["omega_m"]
-        # plant and hold: numeric complex numbers
-        s = 1j * w
-        pden = s * (p.J_m * s + p.B_m) + K * N**2
-        pw_t, pw_m = K * (p.J_m * s + p.B_m) / pden, -K * N / pden
-        pu_t = K * N / pden
-        h0 = complex(zoh_delay(np.array([w]), sample_rate_hz, delay_samples)[0])
-        z = complex(np.exp(s * T))
-        a_t, a_m = sampled_plant(Phi, Gam, z, z ** (-delay_samples))
-        kpw = (g_t * complex(pw_t) + g_m * complex(pw_m) + ch["theta_l"] / complex(s)
-               + ch["omega_l"])
-        ka = g_t * complex(a_t) + g_m * complex(a_m)
-        zs = complex(pw_t) + complex(pu_t * h0) * kpw / (1.0 - ka)
-        out.append(Cx.of(zs).re)
+        kpw = g_t * pw_t + g_m * pw_m + ch["theta_l"] / s + ch["omega_l"]
+        ka = g_t * a_t + g_m * a_m
+        zs = pw_t + pu_h0 * kpw / (1.0 - ka)
+        out.append(zs.re)
     return out
+
+
+def sampled_re_z_spring_expr(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp, q_damping,
+                             omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+                             delay_samples: int = DEFAULT_DELAY_SAMPLES, prewarp: bool = True,
+                             derivative_rolloff_hz: float | None = None) -> list:
+    """Sampled-data Re Z_s(omega_i) [N s/m] as real expressions of the gains (floats or
+    CasADi symbols), one per grid frequency (numeric, rad/s).
+
+    The same quantity as :func:`sampled_re_z_spring` (exact ZOH plant, delay, the Tustin
+    blocks of :func:`discretize`), written without complex numbers: a Tustin block at
+    z = e^{j w T} is the continuous block at s = j c tan(w T/2) (c = w_q/tan(w_q T/2)
+    pre-warped, or 2/T), so the gains enter only through real rational functions and tan;
+    the plant, hold and delay enter through the numbers of :func:`sampled_constraint_data`.
+    For an NLP that enforces the discrete condition (``export.enforce_discrete``).  The
+    grid must lie strictly below Nyquist (tan(w T/2) is infinite there).
+    """
+    rows = sampled_constraint_data(plant, omega, sample_rate_hz, delay_samples)
+    return sampled_re_z_spring_rows(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
+                                    q_damping, [[float(x) for x in r] for r in rows],
+                                    sample_rate_hz, prewarp, derivative_rolloff_hz)

@@ -46,6 +46,7 @@ designs, so an unstable NLP solution is simply not certified.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+import functools
 import itertools
 import math
 import time
@@ -287,7 +288,8 @@ class Problem:
     solver_options: dict
     discrete: tuple | None = None          # (sample_rate_hz, delay_samples) when enforced
     discrete_omega: tuple = ()             # grid of the sampled-data constraints [rad/s]
-    discrete_rebuilds: int = 0
+    discrete_rebuilds: int = 0             # rounds that added sampled-data grid frequencies
+    discrete_capacity: int = 0             # parameter columns of the sampled-data constraints
     #: IPOPT's return status of each solve, in order (the last: the winner's refinement)
     solver_statuses: list = field(default_factory=list)
 
@@ -329,20 +331,16 @@ class Problem:
         xp = ca.SX.sym("x", capacity)
         v, forms, R, D = self.real_part_forms(z)
         g = (horner(R, xp) / horner(D, xp) + self.shift - self.margin) / self.b_ref
+        p = xp
         if self.discrete is not None and self.discrete_omega:
-            from ..deploy.discrete import sampled_re_z_spring_expr
-
-            fs, delay = self.discrete
-            re_d = sampled_re_z_spring_expr(self.plant, self.structure, v["K_p"], v["K_d"],
-                                            v["f_dob_hz"], v["K_imp"], v["B_imp"], v["q_damping"],
-                                            np.array(self.discrete_omega), fs, delay)
-            g = ca.vertcat(g, *[(r + self.shift - self.margin) / self.b_ref for r in re_d])
+            g_d, dp = self._sampled_constraints(z, v)
+            g, p = ca.vertcat(g, g_d), ca.vertcat(xp, ca.vec(dp))
         ratio = forms["N_ref"][0] / forms["Delta"][0]
         if self.objective == "rendered_stiffness":
             J = -v["K_imp"] * ratio / self.plant.K
         else:
             J = -v["K_imp"] / self.plant.K
-        nlp = {"x": z, "p": xp, "f": J, "g": g}
+        nlp = {"x": z, "p": p, "f": J, "g": g}
         opts = {"print_time": False}
         if self.solver_name == "ipopt":
             opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
@@ -352,6 +350,38 @@ class Problem:
         self._solver = nlpsol("max_stiffness", self.solver_name, nlp, opts)
         self._capacity = capacity
         return self._solver
+
+    def _sampled_constraints(self, z, v):
+        """The sampled-data constraints (one per grid frequency, :func:`synth.deploy.discrete.
+        sampled_re_z_spring_rows`) as one CasADi function of the gains and a frequency's
+        numbers, mapped over ``discrete_capacity`` parameter columns: built once, so a new
+        grid frequency is new parameter values, not a rebuild."""
+        from ..deploy.discrete import SAMPLED_ROW, sampled_re_z_spring_rows
+
+        fs, _ = self.discrete
+        self.discrete_capacity = max(self.discrete_capacity, len(self.discrete_omega))
+        d = ca.SX.sym("d", SAMPLED_ROW)
+        re = sampled_re_z_spring_rows(self.plant, self.structure, v["K_p"], v["K_d"],
+                                      v["f_dob_hz"], v["K_imp"], v["B_imp"], v["q_damping"],
+                                      [[d[i] for i in range(SAMPLED_ROW)]], fs)[0]
+        one = ca.Function("sampled_re", [z, d], [(re + self.shift - self.margin) / self.b_ref])
+        dp = ca.SX.sym("dp", SAMPLED_ROW, self.discrete_capacity)
+        return one.map(self.discrete_capacity)(z, dp).T, dp
+
+    def _sampled_parameters(self):
+        """(parameter values, lbg) of the sampled-data constraints: the numbers of each grid
+        frequency, and the unused columns filled with the first frequency's (inactive)."""
+        from ..deploy.discrete import sampled_constraint_data
+
+        fs, delay = self.discrete
+        key = tuple(self.discrete_omega)
+        if getattr(self, "_sampled_key", None) != key:
+            rows = sampled_constraint_data(self.plant, np.array(key), fs, delay)
+            pad = self.discrete_capacity - len(rows)
+            self._sampled_rows = np.vstack([rows, np.repeat(rows[:1], pad, axis=0)])
+            self._sampled_lbg = np.concatenate([np.zeros(len(rows)), np.full(pad, -np.inf)])
+            self._sampled_key = key
+        return self._sampled_rows.ravel(), self._sampled_lbg
 
     def solve(self, z0, x_grid, zl, zu):
         """Solve on the grid ``x_grid`` from ``z0`` (a re-solve starts from the previous
@@ -365,8 +395,12 @@ class Problem:
         n = len(x_grid)
         x[:n] = x_grid
         lbg[:n] = 0.0
-        if self.discrete is not None:
-            lbg = np.concatenate([lbg, np.zeros(len(self.discrete_omega))])
+        if self.discrete is not None and self.discrete_omega:
+            if len(self.discrete_omega) > self.discrete_capacity:
+                self.discrete_capacity = 2 * len(self.discrete_omega)
+                self.build(cap)
+            pd, lbd = self._sampled_parameters()
+            x, lbg = np.concatenate([x, pd]), np.concatenate([lbg, lbd])
         args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
         solver = self._solver
         sol = solver(**args)
@@ -487,8 +521,10 @@ def first_order_check(spec: ProblemSpec, r: StructureResult) -> StructureResult:
     ``PROBE_RISE`` (e.g. K_d at its lower bound while a larger K_d is better), continue
     along it (steps doubled while the objective rises, coordinate by coordinate) and
     return the continued point, polished and certified exactly, when it is better.
-    Sampled-data problems are checked only (the continuation would need the exact
-    sampled-data back-off at each step)."""
+    Where the sampled-data condition is enforced, the probes take K_imp at the smaller of
+    that estimate and the sampled-data limit of :func:`discrete_kimp_hi` (single sinusoids,
+    dense grid), and the continued point gets the exact sampled-data back-off and proof
+    (:func:`exact_backoff`) before it may replace the result."""
     prob = _problem(spec, r.structure, r.port, r.objective, None)
     names = [n for n in prob.scaling.names if n != "K_imp"]
     if not names:
@@ -506,6 +542,8 @@ def first_order_check(spec: ProblemSpec, r: StructureResult) -> StructureResult:
         if not math.isfinite(k) and not (k == math.inf):
             return -math.inf
         k = min(k, k_hi)
+        if prob.discrete is not None:
+            k = min(k, discrete_kimp_hi(prob, d))
         if prob.objective == "k_imp":
             return k
         return k * abs(PortModel.from_design(d.with_gains(K_imp=1.0)).rendered_ratio_per_kimp)
@@ -538,19 +576,34 @@ def first_order_check(spec: ProblemSpec, r: StructureResult) -> StructureResult:
         return replace(r, first_order=f"no improving coordinate direction (probe "
                                       f"{PROBE_STEP:g} of each scaled range, rise > {PROBE_RISE:g})")
     note = f"improving direction(s) {', '.join(sorted(set(moves)))} found"
-    if prob.discrete is not None:
-        return replace(r, first_order=note + "; not continued (sampled-data problem)")
-    pol = polish(prob, spec, z_best)
+    return _continued(prob, spec, r, z_best, note)
+
+
+def _continued(prob: Problem, spec: ProblemSpec, r: StructureResult, z, note: str):
+    """``r`` replaced by the polished, exactly certified point ``z`` of the first-order
+    continuation when its objective is higher (sampled-data problems: after the exact
+    sampled-data back-off and proof), else ``r`` with the note."""
+    pol = polish(prob, spec, z)
     if pol is not None:
-        obj, design, _, adj = pol
-        cert = certify(design, prob.port, spec.safety.margin)
+        obj, design, discrete, adj = pol
+        exact = None
+        if discrete is not None:
+            got = exact_backoff(prob, design, discrete[1])
+            design, exact = got if got is not None else (None, None)
+            if design is not None:
+                pm = PortModel.from_design(design)
+                obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" \
+                    else design.gains.K_imp
+        cert = certify(design, prob.port, spec.safety.margin) if design is not None else None
         old = objective_of(r)
-        if cert.passive and obj > old:
+        if cert is not None and cert.passive and obj > old:
             pm = PortModel.from_design(design)
-            return replace(r, design=design, certificate=cert,
-                           rendered_stiffness=pm.rendered_stiffness, kimp_adjustment=adj,
-                           first_order=f"{note}; continued: objective x{obj / old:.6f}, "
-                                       "certified")
+            out = replace(r, design=design, certificate=cert,
+                          rendered_stiffness=pm.rendered_stiffness, kimp_adjustment=adj,
+                          first_order=f"{note}; continued: objective x{obj / old:.6f}, "
+                                      "certified" + (" and proved at the sample rate"
+                                                     if exact is not None else ""))
+            return out if exact is None else replace(out, sampled=exact)
     return replace(r, first_order=note + "; the continued point did not certify higher: kept")
 
 
@@ -703,6 +756,7 @@ def _problem(spec: ProblemSpec, structure: Structure, port: str, objective: str,
     if spec.export.sampled and spec.export.enforce_discrete:
         prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
         prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
+        prob.discrete_capacity = len(prob.discrete_omega) + DISCRETE_ROOM
     return prob
 
 
@@ -748,10 +802,9 @@ def _refine(prob: Problem, spec: ProblemSpec, z, f_val, x_grid, zl, zu):
         if add.size == 0 and not add_d:
             break
         grid = np.concatenate([grid, add])
-        if add_d:  # the sampled-data constraints are built per frequency: rebuild
+        if add_d:  # new parameter columns of the sampled-data constraints (no rebuild)
             prob.discrete_omega = tuple(prob.discrete_omega) + tuple(add_d)
             prob.discrete_rebuilds += 1
-            prob.build(prob._capacity)
         try:
             f_val, z, status, success = prob.solve(z, grid, zl, zu)
         except RuntimeError:
@@ -848,7 +901,10 @@ DISCRETE_METHOD = ("sampled-data condition enforced in the NLP on a grid below N
                    "(synth.deploy.sampled_exact, lifted operator, intersample) is proved passive")
 
 
-MAX_DISCRETE_REBUILDS = 2  # each rebuild of the sampled-data NLP costs about a second
+#: rounds of the refinement that add sampled-data grid frequencies (then the affine back-off
+#: takes the rest), and the spare parameter columns the sampled-data NLP is built with
+MAX_DISCRETE_REBUILDS = 2
+DISCRETE_ROOM = 24
 
 
 def _discrete_grid(fs: float) -> tuple:
@@ -876,6 +932,20 @@ def _discrete_violations(prob: Problem, design: Design) -> list[float]:
     return out
 
 
+def discrete_kimp_hi(prob: Problem, design: Design) -> float:
+    """The largest K_imp the sampled-data condition (single sinusoids) allows for the
+    design's other gains on a dense grid below Nyquist: it is affine in K_imp, so the limit
+    is min over w of -a(w)/b(w) where b < 0 (inf when b >= 0 everywhere).  Numeric."""
+    fs, _ = prob.discrete
+    w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
+    a = _discrete_re(prob, design.with_gains(K_imp=0.0), w)
+    b = _discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
+    if not np.any(b < 0):
+        return math.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.min((-a / b)[b < 0]))
+
+
 def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
     """Largest K_imp <= the design's whose sampled-data check passes.  The sampled-data
     Z_s is affine in K_imp too, so the limit is min over w of -a(w)/b(w) where b < 0;
@@ -884,14 +954,7 @@ def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
     from ..deploy.discrete import discrete_check
 
     fs, delay = prob.discrete
-    w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
-    a = _discrete_re(prob, design.with_gains(K_imp=0.0), w)
-    b = _discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
-    k = design.gains.K_imp
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lim = -a / b
-    if np.any(b < 0):
-        k = min(k, float(np.min(lim[b < 0])) * (1 - 1e-9))
+    k = min(design.gains.K_imp, discrete_kimp_hi(prob, design) * (1 - 1e-9))
     for _ in range(40):
         if k < k_lo:
             return None
@@ -915,18 +978,51 @@ def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
 EXACT_SLACK = 2e-4
 
 
+def last_at_least(f, lo: float, hi: float, target: float, rtol: float = 1e-6) -> float:
+    """The lower end of a bracket ``[lo, hi]`` with ``f(lo) >= target > f(hi)``, shrunk to
+    ``hi - lo <= rtol max(|hi|, 1)``, keeping ``f(lo) >= target`` (so the result is a
+    point where f was evaluated and met the target).  Illinois regula falsi (the secant of
+    the bracket, the retained end's value halved when one end stays twice), with a
+    bisection step whenever three steps did not halve the bracket: the termination and the
+    guarantee of bisection, in a few evaluations for the smooth margins here."""
+    ga, gb = f(lo) - target, f(hi) - target
+    side, n, ref = 0, 0, hi - lo
+    while hi - lo > rtol * max(abs(hi), 1.0):
+        n += 1
+        tol = 0.25 * rtol * max(abs(hi), 1.0)
+        if n % 3 == 0:
+            slow, ref = hi - lo > 0.5 * ref, hi - lo
+        else:
+            slow = False
+        k = 0.5 * (lo + hi) if slow or gb == ga else (lo * gb - hi * ga) / (gb - ga)
+        k = min(max(k, lo + tol), hi - tol)
+        g = f(k) - target
+        if g >= 0:
+            lo, ga = k, g
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        else:
+            hi, gb = k, g
+            if side == -1:
+                ga *= 0.5
+            side = -1
+    return lo
+
+
 def exact_backoff(prob: Problem, design: Design, k_lo: float):
     """Largest K_imp in [k_lo, design's] whose exact sampled-data certificate
     (:func:`synth.deploy.sampled_exact.sampled_certificate`) is proved passive at the port:
     ``(design, certificate)`` or None.  The lifted operator is affine in K_imp (K_imp
     weighs the measured theta_l, which the loop does not feed back), so its margin is
-    concave in K_imp and the passive set an interval: bisection on the numeric margin
-    down to ``required + EXACT_SLACK B_l``, then the proof, backing off further if it
-    does not close."""
+    concave in K_imp and the passive set an interval: the numeric margin's crossing of
+    ``required + EXACT_SLACK B_l`` (:func:`last_at_least`), then the proof, backing off
+    further if it does not close."""
     from ..deploy.sampled_exact import numeric_margin, sampled_certificate
 
     fs, delay = prob.discrete
 
+    @functools.lru_cache(maxsize=None)
     def margin(k):
         return numeric_margin(design.with_gains(K_imp=k), fs, delay, prob.port)[0]
 
@@ -937,11 +1033,7 @@ def exact_backoff(prob: Problem, design: Design, k_lo: float):
         if margin(k_hi) < target:
             if margin(k_lo) < target:
                 return None
-            lo, hi = k_lo, k_hi
-            while hi - lo > 1e-6 * max(abs(hi), 1.0):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if margin(mid) >= target else (lo, mid)
-            k_hi = lo
+            k_hi = last_at_least(margin, k_lo, k_hi, target)
         d = design.with_gains(K_imp=k_hi)
         cert = sampled_certificate(d, fs, delay, prob.port, prob.margin)
         if cert.passive:
