@@ -228,6 +228,7 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
         robust = [(r.structure.label, robust_certify_spec(r.design, ps, p))
                   for r in results for p in ports]
         asked += [c.verdict_line(label) for label, c in robust]
+        asked += [v for label, c in robust if (v := c.sampled_verdict_line(label)) is not None]
         if margin_map is not None:
             _margin_maps(margin_map, force, results, ports, [c for _, c in robust])
     failing = [v for v in asked if not v[1]]

@@ -1,6 +1,7 @@
 """``synth synthesize``: the main job (thin wrapper over :func:`synth.synthesis.synthesize.synthesize`)."""
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import warnings
 from pathlib import Path
@@ -276,18 +277,22 @@ def _write_robust_gain_files(results, ps, outdir: Path, targets: dict, port: str
                              written: list, refused: list) -> None:
     """One gain file per structure certified over the set, for the nominal plant at the
     spec's rate (its own sampled-data proof), recording the set and the robust certificate."""
+    from ..certification.robust import with_sampled_proof
     from ..deploy.gainfile import write_gain_file
 
     outdir.mkdir(parents=True, exist_ok=True)
-    for r in results:
+    for i, r in enumerate(results):
         if not r.ok:
             continue
+        # the sampled-data loop over the set, every delay of the range (docs/robust.md)
+        cert = with_sampled_proof(r.certificate, r.design, ps)
+        results[i] = replace(r, certificate=cert)     # the table prints its summary
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
                 written.append(write_gain_file(targets[r.structure.label], ps, r.design, {},
                                                force=force, require_port=port,
-                                               plant_set=r.certificate))
+                                               plant_set=cert))
             except NotCertifiedError as e:
                 refused.append(f"{r.structure.label}: certified over the set in continuous "
                                f"time only; {e}; no gain file written")

@@ -312,7 +312,9 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     plant_set : RobustCertificate, optional
         The design's robust certificate over the spec's plant set
         (:func:`synth.certification.robust.robust_certify`), stored as ``plant_set``;
-        it must be passive (else NotCertifiedError, nothing written).
+        it must be passive, and so must its ``sampled_proof`` (the sampled-data loop over
+        the set, :func:`synth.certification.robust.with_sampled_proof`), else
+        NotCertifiedError, nothing written.
 
     Returns
     -------
@@ -345,6 +347,12 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     if not path.parent.is_dir():
         raise GainFileError(f"{path.parent}: no such directory")
     block = None if plant_set is None else plant_set_block(plant_set)
+    if plant_set is not None:
+        rs = plant_set.sampled_proof
+        if rs is None or not rs.passive:
+            raise NotCertifiedError(
+                "the sampled-data loop over the plant set is not proven at the rate: "
+                + ("not attempted" if rs is None else f"{rs.verdict}: {rs.reason}"))
     doc = gain_document(spec, design, certificates, prewarp=prewarp,
                         derivative_rolloff_hz=derivative_rolloff_hz, margins=margins,
                         plant_set=block)
@@ -968,6 +976,12 @@ def _verify_plant_set(gf: "GainFile", spec, where: str) -> None:
     if not cert.passive:
         raise GainFileError(f"{where}: plant_set: records passive over the set; the robust "
                             f"certificate now says {cert.verdict}: {cert.reason}")
+    from ..certification.robust import with_sampled_proof
+
+    cert = with_sampled_proof(cert, gf.design, spec, gf.data["discrete"]["sample_rate_hz"])
+    if not cert.sampled_proof.passive:
+        raise GainFileError(f"{where}: plant_set: records passive over the set; the "
+                            f"sampled-data loop over the set now says {cert.sampled}")
 
 
 def verify_gain_file(spec, path) -> CheckResult:

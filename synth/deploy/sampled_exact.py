@@ -1019,9 +1019,20 @@ def _plant_arb(p, free: bool):
     from .discrete import plant_input_matrices
 
     Ap = plant_matrices(p, FREE)[0] if free else plant_input_matrices(p)[0]
-    n = Ap.shape[0]
     # exact-input plant: entries of Ap, Bu are sums/products of the plant floats; enclose them
-    J, Bm, K, N, Jl, Bl = (arb(v) for v in (p.J_m, p.B_m, p.K, p.N, p.J_l, p.B_l))
+    Aa, Ba, Cya = plant_arb_values(*(arb(v) for v in (p.J_m, p.B_m, p.K, p.N, p.J_l, p.B_l)),
+                                   free=free)
+    if not np.allclose(np.array([[float(arb(x).mid()) for x in r] for r in Aa]), Ap, rtol=1e-12,
+                       atol=0):
+        raise RuntimeError("internal: plant matrix of the stability test disagrees with closedloop")
+    return Aa, Ba, Cya
+
+
+def plant_arb_values(J, Bm, K, N, Jl, Bl, free: bool):
+    """The matrices of :func:`_plant_arb` from arb values of ``J_m, B_m, K, N, J_l, B_l``
+    (points or balls: with balls covering a box every entry encloses the entry of each
+    plant of the box, :mod:`synth.certification.robust_sampled`)."""
+    n = 4 if free else 2
     Cya = [[arb(0)] * n for _ in range(4)]   # y = Cy x_p (exact 0/1 or K, K N entries)
     if free:
         Aa = [[0, 1, 0, 0], [-N * K * N / J, -Bm / J, -N * K / J, 0], [0, 0, 0, 1],
@@ -1034,9 +1045,6 @@ def _plant_arb(p, free: bool):
         Ba = [1 / J, 0]
         Cya[0][1] = arb(1)
         Cya[1][0] = arb(1)
-    if not np.allclose(np.array([[float(arb(x).mid()) for x in r] for r in Aa]), Ap, rtol=1e-12,
-                       atol=0):
-        raise RuntimeError("internal: plant matrix of the stability test disagrees with closedloop")
     return Aa, Ba, Cya
 
 

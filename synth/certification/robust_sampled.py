@@ -1,0 +1,561 @@
+"""Robust sampled-data certificate: one deployed controller, the sampled-data loop passive
+and stable for every plant of a box and every delay of a range.
+
+The per-plant certificate (:mod:`synth.deploy.sampled_exact`) decides the lifted operator
+``Herm M(theta) + shift >= required`` on theta boxes in python-flint ball arithmetic, and
+the stability of the sampled loop (load fixed and free) by a Lyapunov inertia test in ball
+arithmetic.  This module runs *the same* computations with the plant parameters given as
+arb **balls** that cover a parameter sub-box instead of exact points.
+
+Method (docs/robust.md, "The sampled-data loop over the set").
+
+* **What runs.**  The controller is the deployed one: the Tustin sections of the design
+  (:func:`synth.deploy.discrete.discretize` of ``design``, its own nominal model ``Jh_m,
+  Bh_m`` and its own ``K, N`` in ``Pt^-1`` and the gain scale), fixed numbers.  Only the
+  *plant* of the loop varies: ``J_m, B_m, K, N`` (motor, spring, gearing) and, in the
+  load-free stability loop, ``J_l, B_l``.  A loop of :class:`~synth.deploy.sampled_exact._Loop`
+  keeps the deployed ``blocks`` (controller) and gets the plant of the set
+  (:func:`_plant_loop`).
+* **Why balls prove a whole sub-box.**  Every arb/acb operation returns a ball that contains
+  the exact result for *every* choice of the inputs within their balls (arb's containment
+  contract).  With ``J_m, B_m, K, N`` balls covering a sub-box, each enclosure of the proof
+  -- the ZOH ``Phi, Gamma`` (``arb_mat.exp`` of a ball matrix), the Taylor models in theta
+  (series coefficients at the centre and with the whole box as centre: the Lagrange
+  remainder of every plant of the sub-box lies in the latter), the alias-tail bounds
+  (``_tails``: ``beta``, ``kappa``, ``Dd``, ``eps`` are ball expressions, not monotone
+  end-point substitutions), ``r_n - mu`` (a series division whose constant ball contains 0
+  raises and the box fails; a point ball that is not provably positive fails the Sylvester
+  test), and the Sylvester minors -- contains the value of every plant of the sub-box, so
+  a theta box that passes passes for all of them at once.  Correlations between the balls
+  are lost, which costs tightness, never soundness.
+* **B_l and J_l at the load port.**  The lifted operator is ``M(theta) + B_l I`` with ``M``
+  built from ``P11, P12, P21`` (load velocity imposed) and the controller: neither contains
+  ``J_l`` or ``B_l`` (the ``J_l s`` term is skew, docs/sampled-data.md).  Hence
+  ``inf spec(Herm M + B_l I) = inf spec(Herm M) + B_l`` is increasing in ``B_l`` and
+  ``B_l = lo`` is the worst case of the port condition, for every ``J_l``; the proof uses
+  ``shift = B_l lo`` (an exact float).  ``J_l`` and ``B_l`` do enter the load-free loop
+  (the load's own dynamics ``J_l x_l'' = -B_l x_l' - tau_s``), so the load-free stability
+  test takes them as balls too.
+* **Stability over a sub-box.**  The one-sample map ``W`` of (plant, controller, delay
+  line) is an arb matrix built from the plant balls (the held exponential of the ball
+  matrix ``[[A, b], [0, 0]] h``); the controller's float state space is enclosed as in the
+  per-plant test.  ``P`` solves the float Lyapunov equation of the midpoint matrix; if
+  ``Q = P - W^T P W`` is provably positive definite for the ball ``W`` and ``P`` is
+  provably positive definite, then every point matrix of the ball is Schur stable (the
+  inertia theorem applies to each of them with the same ``P``).
+* **Branch and bound over parameter sub-boxes.**  Start from the whole box; a sub-box is
+  proven when both stability tests and the theta proof (at most ``theta_boxes`` theta
+  boxes) pass; otherwise it is split in half (geometric midpoint) along the parameter of
+  widest relative (log) width among those that can matter (``J_m, B_m, K, N`` for the port
+  condition and the load-fixed loop; all six for the load-free loop).  At each failure the
+  sub-box's centre is tested numerically (:func:`numeric margin <_numeric>`); a point plant
+  whose numeric margin is below the requirement (or numerically unstable) gets the exact
+  per-plant certificate (:func:`point_certificate`, the same decision procedure as
+  :func:`synth.deploy.sampled_exact.sampled_certificate`, with the deployed controller):
+  a proved *not passive* ends the search with that plant.  Budget: ``max_boxes`` sub-boxes
+  and ``time_limit`` seconds; when spent the verdict is *not proven*, never passive.
+* **Delays.**  A delay range ``[lo, hi]`` is proved delay by delay (every integer).
+* **The worst plant.**  Before the proof, the vertices of the box (``B_l = lo``), its
+  centre, the nominal plant and ``random_plants`` random plants of the box get the numeric
+  margin; the lowest is the reported worst plant (with its frequency and numeric margin),
+  and it is tried first by the exact per-plant certificate when it looks not passive.
+
+What is *not* covered: the DOB's nominal model ``Jh_m, Bh_m`` as an interval.  The
+controller that runs holds one model (the design's); over an interval of nominal models
+the sampled proof covers only the deployed one, and the certificate says so
+(``covers_model_interval`` False, and ``covered``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import itertools
+import math
+import time
+
+import numpy as np
+
+from ..display import fmt
+from ..model.core import Design, Plant
+from ..spec.problem import PLANT_SET_PARAMS, PlantSet
+from ..units import units_of
+
+#: plant parameters of the sampled loop (the controller's Jh_m, Bh_m are the deployed ones)
+LOOP_PARAMS = ("J_m", "B_m", "K", "N")
+#: and the load, which enters the load-free stability loop only
+LOAD_PARAMS = ("J_l", "B_l")
+#: parameter sub-boxes at most per delay
+MAX_BOXES = 256
+#: theta boxes at most per sub-box proof (the per-plant proof uses 600-1300 on the paper plant)
+THETA_BOXES = 4000
+#: random plants of the numeric worst-plant search
+RANDOM_PLANTS = 24
+#: seconds
+TIME_LIMIT = 120.0
+
+
+@dataclass(frozen=True)
+class RobustSampledCertificate:
+    """The sampled-data loop of one deployed design over a plant set (see the module
+    docstring).
+
+    ``verdict`` is ``"passive"`` only when every parameter sub-box and every delay of the
+    range was proved (ball arithmetic: port condition at ``required_margin``, the loop with
+    the load fixed and free stable); ``"not passive"`` when a plant of the set
+    (``worst_plant``, at ``worst_delay``) is proved not passive by the exact per-plant
+    certificate; ``"not proven"`` otherwise (budget or time spent).
+
+    ``margin_lower_bound`` is ``required_margin`` when passive (the proof is at that
+    margin), else None.  ``worst_margin`` and ``worst_omega`` are the numeric
+    (floating-point) margin of the worst plant met and its frequency: the margin of a real
+    plant of the set, hence an estimate of an upper bound of the minimum over the set (not
+    a proof)."""
+
+    port: str
+    verdict: str                    # "passive" | "not passive" | "not proven"
+    required_margin: float
+    sample_rate_hz: float
+    delays: tuple                   # every delay [samples] proved (or tried)
+    margin_lower_bound: float | None
+    worst_margin: float             # numeric, of worst_plant at worst_delay
+    worst_omega: float              # [rad/s]
+    worst_plant: dict
+    worst_delay: int
+    boxes: int                      # parameter sub-boxes examined (all delays)
+    theta_boxes: int                # theta boxes of their proofs
+    seconds: float
+    covered: str                    # what the proof covers, in words
+    covers_model_interval: bool     # the DOB's nominal-model interval too (else: deployed one)
+    reason: str = ""
+    plant_set: dict = field(default_factory=dict)
+    kind: str = field(default="linear", compare=False)
+
+    @property
+    def passive(self) -> bool:
+        return self.verdict == "passive"
+
+    def __repr__(self) -> str:
+        return (f"RobustSampledCertificate({self.port} port at {self.sample_rate_hz:g} Hz, "
+                f"delays {list(self.delays)}: {self.verdict}; worst numeric margin "
+                f"{fmt(self.worst_margin)} {units_of(self.kind).damping} at w = "
+                f"{fmt(self.worst_omega)} rad/s; {self.boxes} boxes, {self.seconds:.1f} s)")
+
+    def text(self) -> str:
+        """The ``sampled=`` line of the robust certificate."""
+        d = (f"{self.delays[0]}" if len(self.delays) == 1
+             else f"{self.delays[0]}..{self.delays[-1]}")
+        head = f"sampled-data loop at {self.sample_rate_hz:g} Hz, delay {d} sample(s): "
+        if self.passive:
+            return (head + f"PASSIVE (proved, margin >= {self.required_margin:g}) over "
+                    + self.covered)
+        return head + f"{self.verdict.upper()}: {self.reason}"
+
+    def to_dict(self) -> dict:
+        return {"port": self.port, "verdict": self.verdict,
+                "required_margin": self.required_margin, "sample_rate_hz": self.sample_rate_hz,
+                "delays": list(self.delays), "margin_lower_bound": self.margin_lower_bound,
+                "worst_margin": _num(self.worst_margin), "worst_omega": _num(self.worst_omega),
+                "worst_plant": dict(self.worst_plant), "worst_delay": self.worst_delay,
+                "boxes": self.boxes, "theta_boxes": self.theta_boxes,
+                "seconds": self.seconds, "covered": self.covered,
+                "covers_model_interval": self.covers_model_interval, "reason": self.reason,
+                "plant_set": dict(self.plant_set)}
+
+
+def _num(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+# --- loops with the deployed controller and another plant ------------------------------
+def _plant_loop(design: Design, plant: Plant, fs: float, d: int, port: str):
+    """The sampled loop of the deployed controller (``design``'s sections) closed around
+    ``plant`` (floats): a :class:`_Loop` whose ``blocks`` are the design's and whose plant
+    numbers, ZOH matrices and ``design.plant`` (read by the stability matrices) are
+    ``plant``'s."""
+    from ..deploy.discrete import zoh_plant
+    from ..deploy.sampled_exact import _Loop
+
+    loop = _Loop(design, fs, d, port)
+    loop.design = replace(design, plant=plant)
+    Phi, Gam = zoh_plant(plant, fs)
+    loop.Phi = tuple(tuple(float(x) for x in row) for row in Phi)
+    loop.Gam = tuple(float(x) for x in Gam)
+    loop.J_m, loop.B_m, loop.K, loop.N = (float(getattr(plant, n)) for n in LOOP_PARAMS)
+    loop.shift = float(plant.B_l) if port == "load" else 0.0
+    loop._constants()
+    return loop
+
+
+def _ball(lo: float, hi: float):
+    """An arb ball containing [lo, hi] (exact when lo == hi)."""
+    from flint import arb
+
+    return arb(lo) if lo == hi else arb(lo).union(arb(hi))
+
+
+def _box_loop(design: Design, box: dict, fs: float, d: int, port: str, shift: float):
+    """A loop whose plant numbers are balls covering ``box`` (for the theta proof; only
+    :meth:`_Loop.as_arb` is used, which recomputes the ZOH from the balls)."""
+    centre = replace(design.plant, **{n: math.sqrt(lo * hi) for n, (lo, hi) in box.items()})
+    loop = _plant_loop(design, centre, fs, d, port)
+    loop.J_m, loop.B_m, loop.K, loop.N = (_ball(*box[n]) for n in LOOP_PARAMS)
+    loop.shift = shift
+    return loop
+
+
+def _stable_box(design: Design, box: dict, fs: float, d: int, free: bool):
+    """True if the sampled loop is proved stable for every plant of ``box`` (load fixed or
+    free), else None (undecided) or False (proved unstable: only for a point box)."""
+    from flint import ctx
+
+    from ..deploy.runtime import Controller
+    from ..deploy.sampled_exact import (_balanced, _closed_loop_arb, _held_exponential_arb,
+                                        _lyapunov_stability)
+
+    loop = _plant_loop(design, design.plant, fs, d, "load")
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        b = loop.blocks
+        ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, d)
+        Ac, Bc, Cc, Dc = ctrl.state_space()
+        Aa, Ba, Cya = _plant_balls(box, free)
+        E, G1 = _held_exponential_arb(loop, Aa, Ba)
+        W, _ = _balanced(_closed_loop_arb(loop, E, G1, Cya, (Ac, Bc, Cc[0], Dc[0])))
+        n = W.nrows()
+        Wm = np.array([[float(W[i, k].mid()) for k in range(n)] for i in range(n)])
+        return _lyapunov_robust(W, Wm)
+    finally:
+        ctx.prec = old
+
+
+def _robust_p(Wm: np.ndarray):
+    """A Lyapunov matrix P (floats) for the float matrix Wm chosen to tolerate the widest
+    perturbation: ``P = S^-T Pt S^-1`` with ``S = Z D`` (Z the real Schur vectors of Wm, D =
+    diag(delta^i) shrinking the strictly upper part) and Pt the Lyapunov solution of
+    ``S^-1 Wm S`` (right-hand side I); the delta maximising ``lambda_min(Q) / ||P||`` at Wm
+    (Q = P - Wm^T P Wm).  Any symmetric P serves the inertia test, which is then checked in
+    ball arithmetic: the choice affects only whether it closes."""
+    from scipy.linalg import schur, solve_discrete_lyapunov
+
+    n = Wm.shape[0]
+    T, Z = schur(Wm, output="real")
+    best, bestP = -math.inf, None
+    for delta in (1.0, 0.3, 0.1, 0.03, 0.01, 3e-3, 1e-3):
+        dg = delta ** np.arange(n)
+        S = Z * dg                                   # Z D
+        Wt = (T * dg) / dg[:, None]                  # D^-1 T D
+        try:
+            Pt = solve_discrete_lyapunov(Wt.T, np.eye(n))
+            Si = (Z / dg).T                          # S^-1 = D^-1 Z^T
+            P = Si.T @ Pt @ Si
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        P = 0.5 * (P + P.T)
+        if not np.all(np.isfinite(P)):
+            continue
+        Q = P - Wm.T @ P @ Wm
+        score = np.linalg.eigvalsh(0.5 * (Q + Q.T))[0] / np.linalg.norm(P, 2)
+        if score > best:
+            best, bestP = score, P
+    return bestP
+
+
+def _lyapunov_robust(W, Wm) -> bool | None:
+    """The discrete Lyapunov inertia test of the ball matrix W with P from
+    :func:`_robust_p` (else the plain one of
+    :func:`synth.deploy.sampled_exact._lyapunov_stability`): True if ``Q = P - W^T P W``
+    and P are provably positive definite (then every matrix of the ball is Schur stable:
+    the inertia theorem for each, with the same P), else the plain test's answer."""
+    from flint import arb
+
+    from ..deploy.sampled_exact import _arb_pd, _lyapunov_stability
+
+    Pf = _robust_p(Wm)
+    if Pf is not None:
+        n = Wm.shape[0]
+        P = [[arb(float(Pf[i, k])) for k in range(n)] for i in range(n)]
+        Wl = [[W[i, k] for k in range(n)] for i in range(n)]
+        PW = [[sum((P[i][m] * Wl[m][k] for m in range(n)), arb(0)) for k in range(n)]
+              for i in range(n)]
+        Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0))
+              for k in range(n)] for i in range(n)]
+        if _arb_pd(Q) and _arb_pd(P):
+            return True
+    return _lyapunov_stability(W, Wm)
+
+
+def _plant_balls(box: dict, free: bool):
+    """(A, b_u, rows of (tau_s, w_m, theta_l, w_l)) of the plant with balls covering ``box``
+    (:func:`synth.deploy.sampled_exact.plant_arb_values`, the matrices of the per-plant
+    stability test)."""
+    from ..deploy.sampled_exact import plant_arb_values
+
+    return plant_arb_values(*(_ball(*box[n]) for n in LOOP_PARAMS + LOAD_PARAMS), free=free)
+
+
+# --- point plants: numeric margin and the exact per-plant certificate --------------------
+def _numeric(design: Design, plant: Plant, fs: float, d: int, port: str):
+    """(numeric margin, worst omega, numerically stable) of the deployed controller on
+    ``plant`` (floats, not a proof)."""
+    from ..deploy.sampled_exact import _loop_margin, _numeric_pole_modulus
+
+    loop = _plant_loop(design, plant, fs, d, port)
+    m, w = _loop_margin(loop)
+    return float(m), float(w), _numeric_pole_modulus(loop) < 1.0 - 1e-9
+
+
+def point_certificate(design: Design, plant: Plant, sample_rate_hz: float, delay_samples: int,
+                      port: str = "load", required_margin: float = 0.0, *, prove: bool = True,
+                      max_boxes: int | None = None):
+    """The exact per-plant sampled-data certificate of the deployed controller of ``design``
+    on ``plant``: the decision procedure of
+    :func:`synth.deploy.sampled_exact.sampled_certificate` (stability load fixed and free by
+    the Lyapunov inertia test, disproof at the numeric worst frequency, ball-arithmetic
+    proof), with the controller's sections from ``design`` (its nominal model, K and N) and
+    the plant from ``plant``.  Where the controller does not depend on the parameters that
+    differ, this is ``sampled_certificate(replace(design, plant=plant), ...)``.
+
+    Returns
+    -------
+    (verdict, margin, worst_omega, reason) : tuple
+        verdict ``passive`` | ``not passive`` | ``unknown`` (proved), margin numeric.
+    """
+    from ..deploy.sampled_exact import PROOF_ALIASES, PROOF_MAX_BOXES, _decide, _loop_margin
+
+    fs, d = float(sample_rate_hz), int(delay_samples)
+    point = {n: (float(getattr(plant, n)),) * 2 for n in LOOP_PARAMS + LOAD_PARAMS}
+    if design.gains.B_imp != 0:
+        return "not passive", -math.inf, math.nan, "B_imp != 0: direct velocity sampling"
+    loop = _plant_loop(design, plant, fs, d, port)
+    margin, w = _loop_margin(loop)
+    st = [_stable_box(design, point, fs, d, free) for free in (False, True)]
+    if False in st:
+        return "not passive", float(margin), float(w), "sampled loop unstable (proved)"
+    verdict, reasons, _ = _decide(loop, margin, w, float(required_margin),
+                                  prove and all(st), prove, PROOF_ALIASES,
+                                  max_boxes or PROOF_MAX_BOXES)
+    return verdict, float(margin), float(w), "; ".join(reasons)
+
+
+class _Search:
+    """The worst plant met (numeric) and the exact per-plant disproofs."""
+
+    def __init__(self, design, pset, fs, port, req):
+        self.design, self.pset, self.fs, self.port, self.req = design, pset, fs, port, req
+        self.worst = (math.inf, math.nan, design.plant, None)    # margin, omega, plant, delay
+        self.tried = set()
+
+    def plant(self, values: dict) -> Plant:
+        kw = {n: float(v) for n, v in values.items()}
+        if self.port == "load":
+            kw.setdefault("B_l", float(self.pset.box["B_l"][0]))
+        return replace(self.design.plant, **kw)
+
+    def look(self, p: Plant, d: int):
+        """Numeric margin of p at delay d (-inf if numerically unstable); keeps the worst."""
+        try:
+            m, w, ok = _numeric(self.design, p, self.fs, d, self.port)
+        except (ValueError, np.linalg.LinAlgError):
+            m, w, ok = -math.inf, math.nan, False
+        m = m if ok else -math.inf
+        if m < self.worst[0]:
+            self.worst = (m, w, p, d)
+        return m
+
+    def disproof(self):
+        """The exact certificate of the worst plant when it looks not passive: the reason
+        when it is proved not passive, else None (each plant once)."""
+        m, _, p, d = self.worst
+        key = (p, d)
+        if not m < self.req or key in self.tried:
+            return None
+        self.tried.add(key)
+        v, _, _, why = point_certificate(self.design, p, self.fs, d, self.port, self.req,
+                                         prove=False)
+        return f"{why or 'unstable'}" if v == "not passive" else None
+
+
+def _scan(search: _Search, pset: PlantSet, d: int, n_random: int, seed: int) -> None:
+    """Numeric margins of the vertices (B_l = lo), the centre, the nominal plant and random
+    plants of the box, at delay d."""
+    unc = [n for n in LOOP_PARAMS if pset.box[n][0] < pset.box[n][1]]
+    pts = [dict(zip(unc, v)) for v in itertools.product(*[pset.box[n] for n in unc])]
+    pts.append({n: math.sqrt(pset.box[n][0] * pset.box[n][1]) for n in unc})
+    rng = np.random.default_rng(seed)
+    for _ in range(n_random):
+        pts.append({n: math.exp(rng.uniform(*np.log(pset.box[n]))) for n in unc})
+    search.look(search.design.plant, d)
+    for v in pts:
+        search.look(search.plant(v), d)
+
+
+def _split(box: dict, names) -> tuple | None:
+    """The two halves of ``box`` along the parameter of ``names`` of widest relative (log)
+    width, or None when none of them can be split."""
+    cand = [(math.log(box[n][1] / box[n][0]), n) for n in names
+            if box[n][0] < box[n][1]]
+    if not cand:
+        return None
+    _, n = max(cand)
+    lo, hi = box[n]
+    m = math.sqrt(lo * hi)
+    if not lo < m < hi:
+        m = 0.5 * (lo + hi)
+        if not lo < m < hi:
+            return None
+    return {**box, n: (lo, m)}, {**box, n: (m, hi)}
+
+
+class _Budget:
+    def __init__(self, max_boxes: int, time_limit: float):
+        self.t0 = time.perf_counter()
+        self.max_boxes, self.time_limit = max_boxes, time_limit
+        self.boxes = self.theta = 0
+
+    def spent(self) -> str | None:
+        if self.boxes >= self.max_boxes:
+            return f"budget of {self.max_boxes} parameter boxes spent"
+        if time.perf_counter() - self.t0 > self.time_limit:
+            return f"time limit {self.time_limit:g} s spent"
+        return None
+
+
+def _prove_delay(search: _Search, box0: dict, d: int, budget: _Budget, theta_boxes: int):
+    """Branch and bound over parameter sub-boxes at delay d, in two parts: the port
+    condition and the load-fixed loop over ``J_m, B_m, K, N`` (``shift = B_l lo`` of the
+    set: the port condition is increasing in B_l and J_l does not enter it), then the
+    load-free loop over all six.  Returns (verdict, reason): ``passive`` (every sub-box
+    proved), ``not passive`` (a plant proved not passive) or ``not proven``."""
+    port_box = {n: (box0[n] if n in LOOP_PARAMS else (box0[n][0],) * 2)
+                for n in LOOP_PARAMS + LOAD_PARAMS}
+    for part, box, names in (("port", port_box, LOOP_PARAMS),
+                             ("free", box0, LOOP_PARAMS + LOAD_PARAMS)):
+        verdict, reason = _bnb(search, box, names, d, budget, theta_boxes, part)
+        if verdict != "passive":
+            return verdict, reason
+    return "passive", ""
+
+
+def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxes: int,
+         part: str):
+    """One part of :func:`_prove_delay`: ``port`` (load-fixed stability, then the theta
+    proof at ``shift = B_l lo``) or ``free`` (load-free stability) on every sub-box."""
+    from ..deploy.sampled_exact import _prove
+
+    design, fs, port, req = search.design, search.fs, search.port, search.req
+    shift = float(box0["B_l"][0])
+    stack = [box0]
+    while stack:
+        why = budget.spent()
+        if why:
+            return "not proven", (f"{why} at delay {d} ({len(stack)} sub-box(es) of the "
+                                  f"{'port condition' if part == 'port' else 'load-free loop'}"
+                                  " open)")
+        box = stack.pop()
+        budget.boxes += 1
+        if part == "free":
+            ok, what = (_stable_box(design, box, fs, d, free=True),
+                        "loop (load free) stability not proved")
+        elif not _stable_box(design, box, fs, d, free=False):
+            ok, what = False, "loop (load fixed) stability not proved"
+        else:
+            ok, used, _ = _prove(_box_loop(design, box, fs, d, port, shift), req,
+                                 max_boxes=theta_boxes)
+            budget.theta += used
+            what = f"port condition not proved in {used} theta boxes"
+        if ok:
+            continue
+        centre = {n: math.sqrt(lo * hi) for n, (lo, hi) in box.items()}
+        search.look(search.plant(centre), d)
+        cex = search.disproof()
+        if cex is not None:
+            return "not passive", f"a plant of the set is not passive at delay {d}: {cex}"
+        halves = _split(box, names)
+        if halves is None:
+            return "not proven", f"{what} on a sub-box that cannot be split (delay {d})"
+        stack.extend(halves[::-1])
+    return "passive", ""
+
+
+def _coverage(design: Design, pset: PlantSet, port: str) -> tuple[str, bool]:
+    """(what the sampled proof covers, in words; whether the nominal-model interval too)."""
+    unc = [n for n in LOOP_PARAMS + LOAD_PARAMS if pset.box[n][0] < pset.box[n][1]]
+    model = [n for n in ("Jh_m", "Bh_m") if pset.box[n][0] < pset.box[n][1]]
+    p = design.plant
+    where = (f"every plant of the box ({', '.join(unc) or 'a point'}"
+             + ("; B_l >= lo is the worst case of the port condition, J_l does not enter it, "
+                "both enter the load-free stability test" if port == "load" else "") + ")")
+    txt = (f"{where}, with the deployed controller (nominal model Jh_m={p.Jh_m:g}, "
+           f"Bh_m={p.Bh_m:g}; K={p.K:g}, N={p.N:g} in the controller)")
+    if model:
+        txt += (f"; the nominal-model interval of {', '.join(model)} is NOT covered at the "
+                "rate (continuous time only): the controller runs one model")
+    return txt, not model
+
+
+def robust_sampled_certify(design: Design, plant_set: PlantSet, sample_rate_hz: float,
+                           delays=1, port: str = "load", required_margin: float = 0.0, *,
+                           time_limit: float = TIME_LIMIT, max_boxes: int = MAX_BOXES,
+                           theta_boxes: int = THETA_BOXES, random_plants: int = RANDOM_PLANTS,
+                           seed: int = 0) -> RobustSampledCertificate:
+    """Prove the sampled-data loop of the deployed ``design`` passive (``port``, at
+    ``required_margin``) and stable for every plant of ``plant_set`` and every delay.
+
+    Parameters
+    ----------
+    design : Design
+        The deployed design: its gains, structure and plant's nominal model (``Jh_m, Bh_m``)
+        and ``K, N`` define the controller that runs (the gain file's).
+    plant_set : PlantSet
+        The box of plants; ``J_m, B_m, K, N, J_l, B_l`` of the loop's plant vary over it.
+    sample_rate_hz : float
+        f_s [Hz].
+    delays : int or (int, int)
+        Whole samples of delay, or a range [lo, hi] (every integer is proved).
+    port : {"load"}
+        The load port (the spring port is never sampled-data passive, docs/sampled-data.md).
+    required_margin : float
+        [N s/m] (or N m s/rad).
+    time_limit, max_boxes, theta_boxes
+        Budget: seconds, parameter sub-boxes (over all delays), theta boxes per sub-box.
+    random_plants, seed
+        The numeric worst-plant search.
+
+    Returns
+    -------
+    RobustSampledCertificate
+        ``passive`` only on proof; never passive when the budget is spent.
+    """
+    lo_d, hi_d = (delays, delays) if isinstance(delays, int) else (int(delays[0]), int(delays[1]))
+    ds = tuple(range(lo_d, hi_d + 1))
+    fs, req = float(sample_rate_hz), float(required_margin)
+    budget = _Budget(max_boxes, time_limit)
+    search = _Search(design, plant_set, fs, port, req)
+    covered, model_ok = _coverage(design, plant_set, port)
+    box0 = {n: tuple(float(v) for v in plant_set.box[n]) for n in LOOP_PARAMS + LOAD_PARAMS}
+
+    def finish(verdict, reason):
+        m, w, p, d = search.worst
+        return RobustSampledCertificate(
+            port=port, verdict=verdict, required_margin=req, sample_rate_hz=fs, delays=ds,
+            margin_lower_bound=req if verdict == "passive" else None, worst_margin=float(m),
+            worst_omega=float(w), worst_plant={n: float(getattr(p, n)) for n in PLANT_SET_PARAMS},
+            worst_delay=ds[0] if d is None else d, boxes=budget.boxes, theta_boxes=budget.theta,
+            seconds=time.perf_counter() - budget.t0, covered=covered,
+            covers_model_interval=model_ok, reason=reason, plant_set=plant_set.to_dict(),
+            kind=design.plant.kind)
+
+    if port != "load":
+        return finish("not proven", "the spring port is never sampled-data passive "
+                      "(docs/sampled-data.md): not proven")
+    for d in ds:                                # the numeric search first, every delay
+        _scan(search, plant_set, d, random_plants, seed + d)
+        cex = search.disproof()
+        if cex is not None:
+            return finish("not passive", f"a plant of the set is not passive at delay {d}: {cex}")
+    for d in ds:
+        verdict, reason = _prove_delay(search, box0, d, budget, theta_boxes)
+        if verdict != "passive":
+            return finish(verdict, reason)
+    return finish("passive", f"proved: {budget.boxes} parameter sub-box(es), "
+                  f"{budget.theta} theta boxes, every delay of {list(ds)}")
