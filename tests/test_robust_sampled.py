@@ -1,0 +1,136 @@
+"""The robust sampled-data certificate (synth.certification.robust_sampled, docs/robust.md).
+
+Known answers come from the per-plant exact sampled-data certificate
+(synth.deploy.sampled_exact.sampled_certificate) and its numeric margin: a robust "passive"
+must never meet a plant of the set below the required margin, and a robust "not passive"
+must name a plant of the set that the per-plant certificate proves not passive.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+import math
+
+import numpy as np
+import pytest
+
+from synth.certification.robust_sampled import (LOAD_PARAMS, LOOP_PARAMS, _box_loop,
+                                                _plant_loop, point_certificate,
+                                                robust_sampled_certify)
+from synth.deploy.sampled_exact import (_ArbOps, _primitives, numeric_margin,
+                                        sampled_certificate)
+from synth.model.core import Design, Gains, Plant, Structure
+from synth.spec.problem import PLANT_SET_PARAMS, PlantSet
+
+FS = 1000.0
+#: the RFSEA of problems/rfsea_1khz.yaml
+NOM = Plant(J_m=6.4e-6, B_m=6e-5, J_l=7.0, B_l=100.0, K=141350.0, N=1.2732366e-4)
+#: none/proposed at 1 kHz, 1 sample: numeric K_imp limit about 1.4223e5 N/m (bisection on
+#: numeric_margin >= 0); 1e5 is well inside (numeric margin 99.83 N s/m)
+SOFT = Design(NOM, Structure("none", "proposed"), Gains(3.0, 0.03, 30.0, 1.0e5))
+STIFF = Design(NOM, Structure("none", "proposed"), Gains(3.0, 0.03, 30.0, 0.99 * 142234.745))
+
+
+def _set(**rel):
+    """A box around NOM: each named parameter within +-rel (relative)."""
+    box = {n: (getattr(NOM, n),) * 2 for n in PLANT_SET_PARAMS}
+    for n, r in rel.items():
+        v = getattr(NOM, n)
+        box[n] = (v * (1 - r), v * (1 + r))
+    return PlantSet(box=box, nominal=NOM)
+
+
+def _random_plants(pset, n, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        kw = {k: (lo if lo == hi else math.exp(rng.uniform(math.log(lo), math.log(hi))))
+              for k, (lo, hi) in pset.box.items()}
+        out.append(replace(NOM, **kw))
+    return out
+
+
+def test_proved_over_a_set_and_every_sampled_plant_agrees():
+    """Passive over a (narrow) box of K, J_l and B_l: 200 random plants of it have a numeric
+    margin >= the required one, and three of them are proved passive one by one."""
+    pset = _set(K=2e-6, J_l=3e-4, B_l=3e-3)
+    rc = robust_sampled_certify(SOFT, pset, FS, 1, "load", 1.0, random_plants=4)
+    assert rc.verdict == "passive" and rc.passive, rc.reason
+    assert rc.margin_lower_bound == 1.0 and rc.covers_model_interval and rc.boxes >= 2
+    assert pset.contains(replace(NOM, **rc.worst_plant))
+    plants = _random_plants(pset, 200, 1)
+    margins = [numeric_margin(replace(SOFT, plant=p), FS, 1)[0] for p in plants]
+    assert min(margins) >= 1.0, min(margins)
+    assert rc.worst_margin >= 1.0
+    for p in plants[:3]:
+        c = sampled_certificate(replace(SOFT, plant=p), FS, 1, "load", 1.0)
+        assert c.passive, c.reason
+
+
+def test_nominal_only_design_is_not_passive_somewhere_in_the_set():
+    """Proved passive at the rate for the nominal plant only (0.99 of its numeric K_imp
+    limit); over B_m +-25 % and K +-10 % a plant is proved not passive, and the per-plant
+    certificate agrees."""
+    assert sampled_certificate(STIFF, FS, 1, "load", 1.0, max_boxes=3000).passive
+    pset = _set(B_m=0.25, K=0.1)
+    rc = robust_sampled_certify(STIFF, pset, FS, 1, "load", 1.0)
+    assert rc.verdict == "not passive" and not rc.passive and rc.margin_lower_bound is None
+    wp = replace(NOM, **rc.worst_plant)
+    assert pset.contains(wp) and wp != NOM
+    c = sampled_certificate(replace(STIFF, plant=wp), FS, rc.worst_delay, "load", 1.0)
+    assert c.verdict == "not passive" and c.margin == pytest.approx(rc.worst_margin)
+
+
+def test_budget_spent_is_not_proven_never_passive():
+    pset = _set(K=1e-3, B_m=1e-3)          # the ball proof does not close on the whole box
+    rc = robust_sampled_certify(SOFT, pset, FS, (1, 2), "load", 1.0, max_boxes=2,
+                                random_plants=2)
+    assert rc.verdict == "not proven" and not rc.passive and rc.margin_lower_bound is None
+    assert "budget of 2 parameter boxes spent" in rc.reason and rc.delays == (1, 2)
+    rc = robust_sampled_certify(SOFT, pset, FS, 1, "load", 1.0, time_limit=0.0,
+                                random_plants=0)
+    assert rc.verdict == "not proven" and "time limit" in rc.reason
+    assert "NOT PROVEN" in rc.text() and "PASSIVE (proved" not in rc.text()
+
+
+def test_the_nominal_model_interval_is_not_claimed():
+    """The controller runs one nominal model: over an interval of Jh_m the sampled proof
+    covers the deployed model only, and says so."""
+    pset = _set(Jh_m=0.3)
+    rc = robust_sampled_certify(SOFT, pset, FS, 1, "load", 1.0, max_boxes=0,
+                                random_plants=0)
+    assert not rc.covers_model_interval and "NOT covered" in rc.covered
+    assert rc.verdict == "not proven"
+
+
+def test_ball_loop_encloses_every_plant_of_its_box():
+    """The inputs of the 3x3 test computed with plant balls over a sub-box contain the
+    values of random point plants of the sub-box (the containment the proof rests on)."""
+    from flint import acb, arb, ctx
+
+    box = {"J_m": (6.3e-6, 6.5e-6), "B_m": (5.5e-5, 6.5e-5), "K": (1.40e5, 1.43e5),
+           "N": (1.27e-4, 1.28e-4), "J_l": (7.0, 7.0), "B_l": (100.0, 100.0)}
+    old = ctx.prec
+    ctx.prec = 106
+    try:
+        ball = _box_loop(SOFT, box, FS, 1, "load", 100.0).as_arb()
+        phi = acb(arb(0.3))
+        enc = _primitives(ball, phi, _ArbOps(), arb(0.5), 3)
+        rng = np.random.default_rng(3)
+        for _ in range(20):
+            p = replace(NOM, **{n: rng.uniform(*box[n]) for n in LOOP_PARAMS + LOAD_PARAMS})
+            pt = _plant_loop(SOFT, p, FS, 1, "load").as_arb()
+            vals = _primitives(pt, phi, _ArbOps(), arb(0.5), 3)
+            for e, v in zip(enc, vals):
+                assert acb(e).contains(acb(v)), (e, v)
+    finally:
+        ctx.prec = old
+
+
+def test_point_certificate_is_the_per_plant_certificate():
+    """With a controller that does not use the parameters that differ (none: K enters no
+    block), the deployed-controller certificate is the per-plant one."""
+    p = replace(NOM, K=1.2e5, B_m=5e-5)
+    v, m, w, _ = point_certificate(STIFF, p, FS, 1, "load", 1.0, prove=False)
+    c = sampled_certificate(replace(STIFF, plant=p), FS, 1, "load", 1.0, prove=False)
+    assert (m, w) == (c.margin, c.worst_omega)
+    assert v == c.verdict
