@@ -338,24 +338,29 @@ def test_cli_check_reports_the_robust_certificate(tmp_path):
 
 
 @pytest.mark.slow
-def test_cli_synthesize_robust_writes_a_gain_file_with_the_set(tmp_path):
+def test_cli_synthesize_robust_at_a_rate_refuses_a_design_not_proven_over_the_set(tmp_path):
+    """The issue's set at 1 kHz: the robust design (continuous time) is proved not passive
+    at the rate for a plant of the set (the sampled-data certificate over the set); no gain
+    file is written, exit 1, and the named plant is not passive by the per-plant exact
+    sampled-data certificate.  (A gain file over a set that is proved at the rate:
+    tests/test_robust_sampled.py.)"""
+    from synth.deploy.sampled_exact import sampled_certificate
+
     spec = _small_example(tmp_path, rate=1000.0)
-    rc, out, err = _cli(["synthesize", str(spec), "-o", "out"], tmp_path)
-    assert rc == 0, (out, err)
-    assert "robust over the plant set" in out and "certified" in out
-    (gf,) = list((tmp_path / "out").glob("*.gains.yaml"))
-    doc = yaml.safe_load(gf.read_text())
-    box = doc["plant_set"]["box"]
-    assert box["B_l"] == [50.0, 200.0] and box["Jh_m"] == [4.48e-06, 8.32e-06]
-    assert doc["plant_set"]["verdict"] == "passive"
-    rc, out, err = _cli(["check", str(spec), "--gains", str(gf)], tmp_path)
-    assert rc == 0, (out, err)
-    # the gain file is re-proved, never trusted: a hand-edited box is refused
-    doc["plant_set"]["box"]["K"] = [100000.0, 169620.0]
-    bad = tmp_path / "bad.gains.yaml"
-    bad.write_text(yaml.safe_dump(doc, sort_keys=False))
-    rc, out, err = _cli(["check", str(spec), "--gains", str(bad)], tmp_path)
-    assert rc == 2 and "plant_set.box.K" in err
+    rc, out, err = _cli(["synthesize", str(spec), "-o", "out", "--json"], tmp_path)
+    assert rc == 1, (out, err)
+    assert "NOT CERTIFIED" in err and "sampled-data loop over the plant set is not proven" in err
+    assert not list((tmp_path / "out").glob("*.gains.yaml"))
+    (r,) = __import__("json").loads(out)["results"]
+    assert r["status"] == "certified" and r["certificate"]["verdict"] == "passive"
+    sp = r["certificate"]["sampled_proof"]
+    assert sp["verdict"] == "not passive" and sp["sample_rate_hz"] == 1000.0
+    s = load_spec(spec)
+    wp = replace(s.plant_model, **sp["worst_plant"])
+    assert s.plant_set.contains(wp)
+    d = Design(s.plant_model, Structure("none", "proposed"), Gains(**r["gains"]))
+    c = sampled_certificate(replace(d, plant=wp), 1000.0, 1, "load", 0.0)
+    assert c.verdict == "not passive" and c.margin == pytest.approx(sp["worst_margin"])
 
 
 @pytest.mark.parametrize("objective", ["worst_case", "nominal"])

@@ -134,3 +134,79 @@ def test_point_certificate_is_the_per_plant_certificate():
     c = sampled_certificate(replace(STIFF, plant=p), FS, 1, "load", 1.0, prove=False)
     assert (m, w) == (c.margin, c.worst_omega)
     assert v == c.verdict
+
+
+# ------------------------------------------------------------ wiring: gain file, check
+NARROW_SPEC = """\
+name: rfsea-narrow-set
+plant:
+  J_m: 6.4e-6
+  B_m: 6.0e-5
+  J_l: [6.9979, 7.0021]
+  B_l: [99.7, 100.3]
+  K: [141349.717, 141350.283]
+  N: 1.2732366e-4
+controller:
+  architecture: none
+  feedforward: proposed
+  K_p: 3.0
+  K_d: 0.03
+  f_dob_hz: 30.0
+  B_imp: 0.0
+  K_imp: 100000.0
+safety:
+  port: load
+  margin: 1.0
+export:
+  sample_rate_hz: 1000.0
+  delay_samples: 1
+"""
+
+
+def _cli(args, cwd):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "COLUMNS": "250"}
+    r = subprocess.run([sys.executable, "-m", "synth", *args], cwd=cwd, capture_output=True,
+                       timeout=900, text=True, env=env)
+    return r.returncode, r.stdout, r.stderr
+
+
+@pytest.mark.slow
+def test_gain_file_records_the_sampled_proof_over_the_set_and_check_reproves_it(tmp_path):
+    """A gain file over a set at a rate is written only with the sampled-data loop proved
+    over the set; ``check --gains`` proves it again; ``check`` reports it."""
+    import yaml
+
+    from synth.certification.robust import robust_certify_spec
+    from synth.deploy.gainfile import write_gain_file
+    from synth.errors import NotCertifiedError
+    from synth.spec.problem import load_spec
+
+    path = tmp_path / "narrow.yaml"
+    path.write_text(NARROW_SPEC)
+    s = load_spec(path)
+    d = Design(s.plant_model, Structure("none", "proposed"), Gains(3.0, 0.03, 30.0, 1.0e5))
+    cert = robust_certify_spec(d, s)
+    assert cert.passive and cert.sampled_proof is not None and cert.sampled_proof.passive
+    assert "PASSIVE (proved, margin >= 1)" in cert.sampled
+    gf = write_gain_file(tmp_path / "g.gains.yaml", s, d, {}, require_port="load",
+                         plant_set=cert)
+    doc = yaml.safe_load(gf.read_text())
+    assert doc["plant_set"]["sampled"] == cert.sampled
+    rc, out, err = _cli(["check", str(path), "--gains", str(gf)], tmp_path)
+    assert rc == 0, (out, err)
+    rc, out, err = _cli(["check", str(path)], tmp_path)
+    assert rc == 0, (out, err)
+    assert "sampled-data loop at 1000 Hz, delay 1 sample(s): PASSIVE (proved" in out
+    # a certificate whose sampled proof over the set is missing or not passive: refused
+    with pytest.raises(NotCertifiedError, match="sampled-data loop over the plant set"):
+        write_gain_file(tmp_path / "h.gains.yaml", s, d, {}, require_port="load",
+                        plant_set=replace(cert, sampled_proof=None))
+    bad = replace(cert.sampled_proof, verdict="not proven", reason="budget")
+    with pytest.raises(NotCertifiedError, match="not proven: budget"):
+        write_gain_file(tmp_path / "h.gains.yaml", s, d, {}, require_port="load",
+                        plant_set=replace(cert, sampled_proof=bad))
+    assert not (tmp_path / "h.gains.yaml").exists()
