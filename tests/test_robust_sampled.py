@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from synth.certification.robust_sampled import (LOAD_PARAMS, LOOP_PARAMS, _box_loop,
+from synth.deploy.robust_sampled import (LOAD_PARAMS, LOOP_PARAMS, _box_loop,
                                                 _plant_loop, point_certificate,
                                                 robust_sampled_certify)
 from synth.deploy.sampled_exact import (_ArbOps, _primitives, numeric_margin,
@@ -181,6 +181,7 @@ def test_gain_file_records_the_sampled_proof_over_the_set_and_check_reproves_it(
     import yaml
 
     from synth.certification.robust import robust_certify_spec
+    from synth.deploy.robust_sampled import with_sampled_proof
     from synth.deploy.gainfile import write_gain_file
     from synth.errors import NotCertifiedError
     from synth.spec.problem import load_spec
@@ -189,7 +190,7 @@ def test_gain_file_records_the_sampled_proof_over_the_set_and_check_reproves_it(
     path.write_text(NARROW_SPEC)
     s = load_spec(path)
     d = Design(s.plant_model, Structure("none", "proposed"), Gains(3.0, 0.03, 30.0, 1.0e5))
-    cert = robust_certify_spec(d, s)
+    cert = with_sampled_proof(robust_certify_spec(d, s), d, s)
     assert cert.passive and cert.sampled_proof is not None and cert.sampled_proof.passive
     assert "PASSIVE (proved, margin >= 1)" in cert.sampled
     gf = write_gain_file(tmp_path / "g.gains.yaml", s, d, {}, require_port="load",

@@ -293,7 +293,7 @@ class RobustCertificate:
     plant_set: dict = field(default_factory=dict)
     sampled: str = ""            # what is (not) claimed for the sampled-data loop
     #: the sampled-data loop over the set (a spec with a rate; robust_certify_spec):
-    #: :class:`synth.certification.robust_sampled.RobustSampledCertificate`, else None
+    #: :class:`synth.deploy.robust_sampled.RobustSampledCertificate`, else None
     sampled_proof: object = field(default=None, compare=False)
 
     @property
@@ -977,33 +977,8 @@ def _counterexample(design: Design, sampler: _Sampler, port: str, m: float):
 
 
 def robust_certify_spec(design: Design, spec, port: str | None = None) -> RobustCertificate:
-    """:func:`robust_certify` with the spec's set, port, margin and time limit; with a rate
-    (``export.sample_rate_hz``) and a passive continuous-time verdict, also the sampled-data
-    loop over the set and every delay of the range
-    (:func:`synth.certification.robust_sampled.robust_sampled_certify`, same time limit),
-    stored as ``sampled_proof`` and summarised in ``sampled``."""
-    port = port or spec.safety.port
-    cert = robust_certify(design, spec.plant_set, port, spec.safety.margin,
+    """:func:`robust_certify` with the spec's set, port, margin and time limit (continuous
+    time; the sampled-data loop over the set at the spec's rate is
+    :func:`synth.deploy.robust_sampled.with_sampled_proof`)."""
+    return robust_certify(design, spec.plant_set, port or spec.safety.port, spec.safety.margin,
                           time_limit=spec.robust.time_limit_s, tighten=2)
-    if not spec.export.sampled:
-        return cert
-    if not cert.passive:
-        return replace(cert, sampled="sampled-data loop over the set: not attempted (the "
-                                     "continuous-time certificate over the set is not passive)")
-    return with_sampled_proof(cert, design, spec)
-
-
-def with_sampled_proof(cert: RobustCertificate, design: Design, spec,
-                       sample_rate_hz: float | None = None,
-                       delays=None) -> RobustCertificate:
-    """``cert`` with the sampled-data certificate over the set of the deployed ``design``
-    at the spec's rate and delay (range), or the given ones."""
-    from .robust_sampled import robust_sampled_certify
-
-    ex = spec.export
-    fs = ex.sample_rate_hz if sample_rate_hz is None else sample_rate_hz
-    if delays is None:
-        delays = ex.delay_range if ex.delay_range is not None else ex.delay_samples
-    rs = robust_sampled_certify(design, spec.plant_set, fs, delays, cert.port,
-                                spec.safety.margin, time_limit=spec.robust.time_limit_s)
-    return replace(cert, sampled=rs.text(), sampled_proof=rs)

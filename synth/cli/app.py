@@ -225,8 +225,12 @@ def check(spec: Path = typer.Argument(..., help="YAML problem spec with fixed co
     robust = []  # a set of plants: the robust certificate of every design and port asked
     if ps.plant.uncertain:
         from ..certification.robust import robust_certify_spec
-        robust = [(r.structure.label, robust_certify_spec(r.design, ps, p))
-                  for r in results for p in ports]
+        pairs = [(r, p) for r in results for p in ports]
+        robust = [(r.structure.label, robust_certify_spec(r.design, ps, p)) for r, p in pairs]
+        if ps.export.sampled:   # the sampled-data loop over the set, every delay of the range
+            from ..deploy.robust_sampled import with_sampled_proof
+            robust = [(label, with_sampled_proof(c, r.design, ps))
+                      for (label, c), (r, _) in zip(robust, pairs)]
         asked += [c.verdict_line(label) for label, c in robust]
         asked += [v for label, c in robust if (v := c.sampled_verdict_line(label)) is not None]
         if margin_map is not None:

@@ -277,7 +277,7 @@ def _write_robust_gain_files(results, ps, outdir: Path, targets: dict, port: str
                              written: list, refused: list) -> None:
     """One gain file per structure certified over the set, for the nominal plant at the
     spec's rate (its own sampled-data proof), recording the set and the robust certificate."""
-    from ..certification.robust import with_sampled_proof
+    from ..deploy.robust_sampled import with_sampled_proof
     from ..deploy.gainfile import write_gain_file
 
     outdir.mkdir(parents=True, exist_ok=True)

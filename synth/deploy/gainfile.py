@@ -313,7 +313,7 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
         The design's robust certificate over the spec's plant set
         (:func:`synth.certification.robust.robust_certify`), stored as ``plant_set``;
         it must be passive, and so must its ``sampled_proof`` (the sampled-data loop over
-        the set, :func:`synth.certification.robust.with_sampled_proof`), else
+        the set, :func:`synth.deploy.robust_sampled.with_sampled_proof`), else
         NotCertifiedError, nothing written.
 
     Returns
@@ -976,7 +976,7 @@ def _verify_plant_set(gf: "GainFile", spec, where: str) -> None:
     if not cert.passive:
         raise GainFileError(f"{where}: plant_set: records passive over the set; the robust "
                             f"certificate now says {cert.verdict}: {cert.reason}")
-    from ..certification.robust import with_sampled_proof
+    from .robust_sampled import with_sampled_proof
 
     cert = with_sampled_proof(cert, gf.design, spec, gf.data["discrete"]["sample_rate_hz"])
     if not cert.sampled_proof.passive:

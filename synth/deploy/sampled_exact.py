@@ -1031,7 +1031,7 @@ def _plant_arb(p, free: bool):
 def plant_arb_values(J, Bm, K, N, Jl, Bl, free: bool):
     """The matrices of :func:`_plant_arb` from arb values of ``J_m, B_m, K, N, J_l, B_l``
     (points or balls: with balls covering a box every entry encloses the entry of each
-    plant of the box, :mod:`synth.certification.robust_sampled`)."""
+    plant of the box, :mod:`synth.deploy.robust_sampled`)."""
     n = 4 if free else 2
     Cya = [[arb(0)] * n for _ in range(4)]   # y = Cy x_p (exact 0/1 or K, K N entries)
     if free:
@@ -1712,3 +1712,18 @@ class _MarginSearch:
                 return f, f_fail
             self.reasons.append(f"rate {f:.6g} Hz not proved ({why})")
         return None, f_fail
+
+
+# --- the parts of the certificate that synth.deploy.robust_sampled runs on plant balls -------
+# (public names for the robust sampled-data certificate, which evaluates the same loop, proof
+# and stability test with the plant parameters as arb balls covering a parameter box)
+Loop = _Loop
+loop_margin = _loop_margin
+numeric_pole_modulus = _numeric_pole_modulus
+decide = _decide
+prove_theta = _prove
+arb_pd = _arb_pd
+lyapunov_stability = _lyapunov_stability
+held_exponential_arb = _held_exponential_arb
+closed_loop_arb = _closed_loop_arb
+balanced = _balanced

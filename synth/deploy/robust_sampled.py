@@ -168,13 +168,13 @@ def _num(x):
 # --- loops with the deployed controller and another plant ------------------------------
 def _plant_loop(design: Design, plant: Plant, fs: float, d: int, port: str):
     """The sampled loop of the deployed controller (``design``'s sections) closed around
-    ``plant`` (floats): a :class:`_Loop` whose ``blocks`` are the design's and whose plant
+    ``plant`` (floats): a :class:`Loop` whose ``blocks`` are the design's and whose plant
     numbers, ZOH matrices and ``design.plant`` (read by the stability matrices) are
     ``plant``'s."""
-    from ..deploy.discrete import zoh_plant
-    from ..deploy.sampled_exact import _Loop
+    from .discrete import zoh_plant
+    from .sampled_exact import Loop
 
-    loop = _Loop(design, fs, d, port)
+    loop = Loop(design, fs, d, port)
     loop.design = replace(design, plant=plant)
     Phi, Gam = zoh_plant(plant, fs)
     loop.Phi = tuple(tuple(float(x) for x in row) for row in Phi)
@@ -194,7 +194,7 @@ def _ball(lo: float, hi: float):
 
 def _box_loop(design: Design, box: dict, fs: float, d: int, port: str, shift: float):
     """A loop whose plant numbers are balls covering ``box`` (for the theta proof; only
-    :meth:`_Loop.as_arb` is used, which recomputes the ZOH from the balls)."""
+    :meth:`Loop.as_arb` is used, which recomputes the ZOH from the balls)."""
     centre = replace(design.plant, **{n: math.sqrt(lo * hi) for n, (lo, hi) in box.items()})
     loop = _plant_loop(design, centre, fs, d, port)
     loop.J_m, loop.B_m, loop.K, loop.N = (_ball(*box[n]) for n in LOOP_PARAMS)
@@ -207,9 +207,9 @@ def _stable_box(design: Design, box: dict, fs: float, d: int, free: bool):
     free), else None (undecided) or False (proved unstable: only for a point box)."""
     from flint import ctx
 
-    from ..deploy.runtime import Controller
-    from ..deploy.sampled_exact import (_balanced, _closed_loop_arb, _held_exponential_arb,
-                                        _lyapunov_stability)
+    from .runtime import Controller
+    from .sampled_exact import (balanced, closed_loop_arb, held_exponential_arb,
+                                        lyapunov_stability)
 
     loop = _plant_loop(design, design.plant, fs, d, "load")
     old = ctx.prec
@@ -219,8 +219,8 @@ def _stable_box(design: Design, box: dict, fs: float, d: int, free: bool):
         ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, d)
         Ac, Bc, Cc, Dc = ctrl.state_space()
         Aa, Ba, Cya = _plant_balls(box, free)
-        E, G1 = _held_exponential_arb(loop, Aa, Ba)
-        W, _ = _balanced(_closed_loop_arb(loop, E, G1, Cya, (Ac, Bc, Cc[0], Dc[0])))
+        E, G1 = held_exponential_arb(loop, Aa, Ba)
+        W, _ = balanced(closed_loop_arb(loop, E, G1, Cya, (Ac, Bc, Cc[0], Dc[0])))
         n = W.nrows()
         Wm = np.array([[float(W[i, k].mid()) for k in range(n)] for i in range(n)])
         return _lyapunov_robust(W, Wm)
@@ -268,7 +268,7 @@ def _lyapunov_robust(W, Wm) -> bool | None:
     the inertia theorem for each, with the same P), else the plain test's answer."""
     from flint import arb
 
-    from ..deploy.sampled_exact import _arb_pd, _lyapunov_stability
+    from .sampled_exact import arb_pd, lyapunov_stability
 
     Pf = _robust_p(Wm)
     if Pf is not None:
@@ -279,16 +279,16 @@ def _lyapunov_robust(W, Wm) -> bool | None:
               for i in range(n)]
         Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0))
               for k in range(n)] for i in range(n)]
-        if _arb_pd(Q) and _arb_pd(P):
+        if arb_pd(Q) and arb_pd(P):
             return True
-    return _lyapunov_stability(W, Wm)
+    return lyapunov_stability(W, Wm)
 
 
 def _plant_balls(box: dict, free: bool):
     """(A, b_u, rows of (tau_s, w_m, theta_l, w_l)) of the plant with balls covering ``box``
     (:func:`synth.deploy.sampled_exact.plant_arb_values`, the matrices of the per-plant
     stability test)."""
-    from ..deploy.sampled_exact import plant_arb_values
+    from .sampled_exact import plant_arb_values
 
     return plant_arb_values(*(_ball(*box[n]) for n in LOOP_PARAMS + LOAD_PARAMS), free=free)
 
@@ -297,11 +297,11 @@ def _plant_balls(box: dict, free: bool):
 def _numeric(design: Design, plant: Plant, fs: float, d: int, port: str):
     """(numeric margin, worst omega, numerically stable) of the deployed controller on
     ``plant`` (floats, not a proof)."""
-    from ..deploy.sampled_exact import _loop_margin, _numeric_pole_modulus
+    from .sampled_exact import loop_margin, numeric_pole_modulus
 
     loop = _plant_loop(design, plant, fs, d, port)
-    m, w = _loop_margin(loop)
-    return float(m), float(w), _numeric_pole_modulus(loop) < 1.0 - 1e-9
+    m, w = loop_margin(loop)
+    return float(m), float(w), numeric_pole_modulus(loop) < 1.0 - 1e-9
 
 
 def point_certificate(design: Design, plant: Plant, sample_rate_hz: float, delay_samples: int,
@@ -320,18 +320,18 @@ def point_certificate(design: Design, plant: Plant, sample_rate_hz: float, delay
     (verdict, margin, worst_omega, reason) : tuple
         verdict ``passive`` | ``not passive`` | ``unknown`` (proved), margin numeric.
     """
-    from ..deploy.sampled_exact import PROOF_ALIASES, PROOF_MAX_BOXES, _decide, _loop_margin
+    from .sampled_exact import PROOF_ALIASES, PROOF_MAX_BOXES, decide, loop_margin
 
     fs, d = float(sample_rate_hz), int(delay_samples)
     point = {n: (float(getattr(plant, n)),) * 2 for n in LOOP_PARAMS + LOAD_PARAMS}
     if design.gains.B_imp != 0:
         return "not passive", -math.inf, math.nan, "B_imp != 0: direct velocity sampling"
     loop = _plant_loop(design, plant, fs, d, port)
-    margin, w = _loop_margin(loop)
+    margin, w = loop_margin(loop)
     st = [_stable_box(design, point, fs, d, free) for free in (False, True)]
     if False in st:
         return "not passive", float(margin), float(w), "sampled loop unstable (proved)"
-    verdict, reasons, _ = _decide(loop, margin, w, float(required_margin),
+    verdict, reasons, _ = decide(loop, margin, w, float(required_margin),
                                   prove and all(st), prove, PROOF_ALIASES,
                                   max_boxes or PROOF_MAX_BOXES)
     return verdict, float(margin), float(w), "; ".join(reasons)
@@ -440,7 +440,7 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
          part: str):
     """One part of :func:`_prove_delay`: ``port`` (load-fixed stability, then the theta
     proof at ``shift = B_l lo``) or ``free`` (load-free stability) on every sub-box."""
-    from ..deploy.sampled_exact import _prove
+    from .sampled_exact import prove_theta
 
     design, fs, port, req = search.design, search.fs, search.port, search.req
     shift = float(box0["B_l"][0])
@@ -459,7 +459,7 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
         elif not _stable_box(design, box, fs, d, free=False):
             ok, what = False, "loop (load fixed) stability not proved"
         else:
-            ok, used, _ = _prove(_box_loop(design, box, fs, d, port, shift), req,
+            ok, used, _ = prove_theta(_box_loop(design, box, fs, d, port, shift), req,
                                  max_boxes=theta_boxes)
             budget.theta += used
             what = f"port condition not proved in {used} theta boxes"
@@ -559,3 +559,23 @@ def robust_sampled_certify(design: Design, plant_set: PlantSet, sample_rate_hz: 
             return finish(verdict, reason)
     return finish("passive", f"proved: {budget.boxes} parameter sub-box(es), "
                   f"{budget.theta} theta boxes, every delay of {list(ds)}")
+
+
+def with_sampled_proof(cert, design: Design, spec, sample_rate_hz: float | None = None,
+                       delays=None):
+    """The robust certificate ``cert`` (:class:`synth.certification.robust.RobustCertificate`,
+    continuous time) with the sampled-data loop of the deployed ``design`` over the spec's
+    set: :func:`robust_sampled_certify` at the spec's rate and delay (every delay of a
+    range), or the given ones, with the spec's margin and ``robust.time_limit_s``; stored as
+    ``sampled_proof`` and summarised in ``sampled``.  Not run (``sampled`` says so, no
+    ``sampled_proof``) when ``cert`` is not passive."""
+    if not cert.passive:
+        return replace(cert, sampled="sampled-data loop over the set: not attempted (the "
+                                     "continuous-time certificate over the set is not passive)")
+    ex = spec.export
+    fs = ex.sample_rate_hz if sample_rate_hz is None else sample_rate_hz
+    if delays is None:
+        delays = ex.delay_range if ex.delay_range is not None else ex.delay_samples
+    rs = robust_sampled_certify(design, spec.plant_set, fs, delays, cert.port,
+                                spec.safety.margin, time_limit=spec.robust.time_limit_s)
+    return replace(cert, sampled=rs.text(), sampled_proof=rs)
