@@ -14,6 +14,13 @@ Targets: <= 2 s per robust certificate, <= 20 s per structure for robust synthes
     nice -n 10 python benchmarks/bench_robust.py [--quick]
 
 prints a table and writes benchmarks/results/robust.json.
+
+    nice -n 10 python benchmarks/bench_robust.py --sampled-hz 1000 [--quick]
+
+instead times the sampled-data certificate over the set
+(synth.deploy.robust_sampled.robust_sampled_certify, the spec's margin, delay and time
+limit) of each structure's robust design on problems/robust_example.yaml at that rate, and
+writes benchmarks/results/robust_sampled.json.
 """
 from __future__ import annotations
 
@@ -24,12 +31,14 @@ import time
 
 
 from synth.certification.robust import robust_certify
+from synth.deploy.robust_sampled import robust_sampled_certify
 from synth.spec.problem import parse_yaml_text, spec_from_dict
 from synth.synthesis.robust import robust_synthesize_structure
 from synth.synthesis.synthesize import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "robust.json"
+OUT_SAMPLED = ROOT / "benchmarks" / "results" / "robust_sampled.json"
 CERT_TARGET_S, SYNTH_TARGET_S = 2.0, 20.0
 
 
@@ -108,10 +117,53 @@ def run_case(d: dict, quick: bool) -> list[dict]:
     return rows
 
 
+def sampled_main(rate: float, quick: bool) -> None:
+    """The sampled-data certificate over the set of each robust design at ``rate``."""
+    d = parse_yaml_text((ROOT / "problems" / "robust_example.yaml").read_text())
+    d["export"] = {"sample_rate_hz": rate, "delay_samples": 1}
+    spec = spec_from_dict(d)
+    rows = []
+    for s in spec.controller.structures():
+        r = robust_synthesize_structure(spec, s)
+        row = {"structure": s.label, "status": str(r.status), "sample_rate_hz": rate}
+        if r.design is not None:
+            t0, c0 = time.perf_counter(), time.process_time()
+            c = robust_sampled_certify(r.design, spec.plant_set, rate, 1, spec.safety.port,
+                                       spec.safety.margin, time_limit=spec.robust.time_limit_s)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            row.update({k: v for k, v in c.to_dict().items() if k != "plant_set"})
+            row.update(seconds=wall, cpu_s=cpu)
+        rows.append(row)
+        print(f"  {s.label}: {row.get('verdict', row['status'])} "
+              f"{row.get('cpu_s', 0):.1f} CPU s", flush=True)
+        if quick:
+            break
+    print(f"{'structure':<14} {'robust':<10} {'sampled over the set':<20} {'worst margin':>12} "
+          f"{'at w':>9} {'boxes':>5} {'CPU s':>6} {'wall s':>6}")
+    for r in rows:
+        if "verdict" not in r:
+            print(f"{r['structure']:<14} {r['status']:<10} -")
+            continue
+        wm = "-" if r["worst_margin"] is None else f"{r['worst_margin']:.4g}"
+        wo = "-" if r["worst_omega"] is None else f"{r['worst_omega']:.4g}"
+        print(f"{r['structure']:<14} {r['status']:<10} {r['verdict']:<20} {wm:>12} {wo:>9} "
+              f"{r['boxes']:>5} {r['cpu_s']:>6.2f} {r['seconds']:>6.2f}")
+    OUT_SAMPLED.parent.mkdir(parents=True, exist_ok=True)
+    OUT_SAMPLED.write_text(json.dumps({"rows": rows, "quick": quick,
+                                       "clock": "CPU and wall seconds of robust_sampled_certify"},
+                                      indent=2) + "\n")
+    print(f"wrote {OUT_SAMPLED.relative_to(ROOT)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one structure per case")
+    ap.add_argument("--sampled-hz", type=float, default=None,
+                    help="time the sampled-data certificate over the set at this rate instead")
     args = ap.parse_args()
+    if args.sampled_hz is not None:
+        sampled_main(args.sampled_hz, args.quick)
+        return
     cases = [parse_yaml_text((ROOT / "problems" / "robust_example.yaml").read_text()), _rotary_set()]
     rows = []
     for d in cases:
