@@ -48,7 +48,7 @@ Method (docs/robust.md, "The sampled-data loop over the set").
   boxes) pass; otherwise it is split in half (geometric midpoint) along the parameter of
   widest relative (log) width among those that can matter (``J_m, B_m, K, N`` for the port
   condition and the load-fixed loop; all six for the load-free loop).  At each failure the
-  sub-box's centre is tested numerically (:func:`numeric margin <_numeric>`); a point plant
+  sub-box's centre gets the numeric margin (floats); a point plant
   whose numeric margin is below the requirement (or numerically unstable) gets the exact
   per-plant certificate (:func:`point_certificate`, the same decision procedure as
   :func:`synth.deploy.sampled_exact.sampled_certificate`, with the deployed controller):
@@ -370,8 +370,11 @@ class _Search:
         if not m < self.req or key in self.tried:
             return None
         self.tried.add(key)
-        v, _, _, why = point_certificate(self.design, p, self.fs, d, self.port, self.req,
-                                         prove=False)
+        try:
+            v, _, _, why = point_certificate(self.design, p, self.fs, d, self.port, self.req,
+                                             prove=False)
+        except (ValueError, np.linalg.LinAlgError):      # e.g. not discretisable: no proof
+            return None
         return f"{why or 'unstable'}" if v == "not passive" else None
 
 
