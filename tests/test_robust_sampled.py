@@ -92,6 +92,17 @@ def test_budget_spent_is_not_proven_never_passive():
     assert "NOT PROVEN" in rc.text() and "PASSIVE (proved" not in rc.text()
 
 
+@pytest.mark.slow
+def test_every_delay_of_a_range_is_proved():
+    """A delay range [1, 2]: each delay proved (the numeric margin at the nominal plant is
+    above the requirement at both, and the per-plant certificate proves delay 2)."""
+    pset = _set(K=2e-6, J_l=3e-4, B_l=3e-3)
+    rc = robust_sampled_certify(SOFT, pset, FS, (1, 2), "load", 1.0, random_plants=4)
+    assert rc.passive and rc.delays == (1, 2), rc.reason
+    assert "every delay of [1, 2]" in rc.reason and "delay 1..2 sample(s)" in rc.text()
+    assert sampled_certificate(SOFT, FS, 2, "load", 1.0).passive
+
+
 def test_the_nominal_model_interval_is_not_claimed():
     """The controller runs one nominal model: over an interval of Jh_m the sampled proof
     covers the deployed model only, and says so."""

@@ -316,7 +316,9 @@ class RobustCertificate:
         rs = self.sampled_proof
         if rs is None:
             return None
-        return (f"{label} {self.port} port over the plant set (robust, sampled-data loop at "
+        what = ("over the plant set" if rs.covers_model_interval else
+                "over the plant set's plant parameters (the deployed nominal model only)")
+        return (f"{label} {self.port} port {what} (robust, sampled-data loop at "
                 f"{rs.sample_rate_hz:g} Hz)", rs.passive, f"{rs.verdict}: {rs.reason}")
 
     def summary(self, label: str) -> str:

@@ -83,7 +83,7 @@ from ..units import units_of
 LOOP_PARAMS = ("J_m", "B_m", "K", "N")
 #: and the load, which enters the load-free stability loop only
 LOAD_PARAMS = ("J_l", "B_l")
-#: parameter sub-boxes at most per delay
+#: parameter sub-boxes at most, over all delays
 MAX_BOXES = 256
 #: theta boxes at most per sub-box proof (the per-plant proof uses 600-1300 on the paper plant)
 THETA_BOXES = 4000
