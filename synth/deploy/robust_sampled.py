@@ -208,8 +208,7 @@ def _stable_box(design: Design, box: dict, fs: float, d: int, free: bool):
     from flint import ctx
 
     from .runtime import Controller
-    from .sampled_exact import (balanced, closed_loop_arb, held_exponential_arb,
-                                        lyapunov_stability)
+    from .sampled_exact import balanced, closed_loop_arb, held_exponential_arb
 
     loop = _plant_loop(design, design.plant, fs, d, "load")
     old = ctx.prec
@@ -242,11 +241,10 @@ def _robust_p(Wm: np.ndarray):
     best, bestP = -math.inf, None
     for delta in (1.0, 0.3, 0.1, 0.03, 0.01, 3e-3, 1e-3):
         dg = delta ** np.arange(n)
-        S = Z * dg                                   # Z D
         Wt = (T * dg) / dg[:, None]                  # D^-1 T D
         try:
             Pt = solve_discrete_lyapunov(Wt.T, np.eye(n))
-            Si = (Z / dg).T                          # S^-1 = D^-1 Z^T
+            Si = (Z / dg).T              # S^-1 = D^-1 Z^T for S = Z D (Z orthogonal)
             P = Si.T @ Pt @ Si
         except (ValueError, np.linalg.LinAlgError):
             continue
