@@ -292,6 +292,9 @@ class RobustCertificate:
     reason: str
     plant_set: dict = field(default_factory=dict)
     sampled: str = ""            # what is (not) claimed for the sampled-data loop
+    #: the sampled-data loop over the set (a spec with a rate; robust_certify_spec):
+    #: :class:`synth.deploy.robust_sampled.RobustSampledCertificate`, else None
+    sampled_proof: object = field(default=None, compare=False)
 
     @property
     def passive(self) -> bool:
@@ -307,6 +310,16 @@ class RobustCertificate:
         """(what, passive, reason), as :meth:`synth.certification.check.CheckResult.verdicts`."""
         return (f"{label} {self.port} port over the plant set (robust, continuous time)",
                 self.passive, f"{self.verdict}: {self.reason}")
+
+    def sampled_verdict_line(self, label: str) -> tuple[str, bool, str] | None:
+        """The verdict of the sampled-data loop over the set (None without a rate)."""
+        rs = self.sampled_proof
+        if rs is None:
+            return None
+        what = ("over the plant set" if rs.covers_model_interval else
+                "over the plant set's plant parameters (the deployed nominal model only)")
+        return (f"{label} {self.port} port {what} (robust, sampled-data loop at "
+                f"{rs.sample_rate_hz:g} Hz)", rs.passive, f"{rs.verdict}: {rs.reason}")
 
     def summary(self, label: str) -> str:
         """One line for ``synth check``: verdict, both margins (which is which), worst plant."""
@@ -330,7 +343,9 @@ class RobustCertificate:
                 "worst_plant": dict(self.worst_plant), "stable": self.stable,
                 "pieces": self.pieces, "stability_boxes": self.stability_boxes,
                 "seconds": self.seconds, "reason": self.reason,
-                "plant_set": dict(self.plant_set), "sampled": self.sampled}
+                "plant_set": dict(self.plant_set), "sampled": self.sampled,
+                "sampled_proof": (None if self.sampled_proof is None
+                                  else self.sampled_proof.to_dict())}
 
 
 class _Forms:
@@ -964,11 +979,8 @@ def _counterexample(design: Design, sampler: _Sampler, port: str, m: float):
 
 
 def robust_certify_spec(design: Design, spec, port: str | None = None) -> RobustCertificate:
-    """:func:`robust_certify` with the spec's set, port, margin and time limit."""
-    cert = robust_certify(design, spec.plant_set, port or spec.safety.port, spec.safety.margin,
+    """:func:`robust_certify` with the spec's set, port, margin and time limit (continuous
+    time; the sampled-data loop over the set at the spec's rate is
+    :func:`synth.deploy.robust_sampled.with_sampled_proof`)."""
+    return robust_certify(design, spec.plant_set, port or spec.safety.port, spec.safety.margin,
                           time_limit=spec.robust.time_limit_s, tighten=2)
-    if spec.export.sampled and spec.export.delay_range is not None:
-        lo, hi = spec.export.delay_range
-        cert = replace(cert, sampled=f"{cert.sampled}; nor is the delay range [{lo}, {hi}] "
-                                     f"samples (the per-plant checks use {hi})")
-    return cert
