@@ -246,18 +246,19 @@ def _robust(ps, port: str, outdir, targets: dict, force: bool, as_json: bool) ->
                         f"{u.stiffness}); certified over the set in continuous time")
         for col in ("structure", "status", "K_p", "K_d [s]", "f_dob [Hz]",
                     f"K_imp [{u.stiffness}]", "rendered/K (nominal)", "rendered/K (worst)",
-                    f"margin >= [{u.damping}]", "scenarios", "time [s]"):
+                    "gap", f"margin >= [{u.damping}]", "scenarios", "time [s]"):
             t.add_column(col, justify="right")
         for r in results:
             if r.design is None:
-                t.add_row(r.structure.label, r.status, *["-"] * 7, str(len(r.scenarios)),
+                t.add_row(r.structure.label, r.status, *["-"] * 8, str(len(r.scenarios)),
                           f"{r.seconds:.2f}")
                 continue
             g, c = r.design.gains, r.certificate
             t.add_row(r.structure.label, r.status, f"{g.K_p:.4g}", f"{g.K_d:.4g}",
                       "-" if r.structure.architecture == "none" else f"{g.f_dob_hz:.4g}",
                       f"{g.K_imp:.6g}", f"{r.rendered_stiffness / ps.plant.K:.4f}",
-                      f"{r.worst_rendered_stiffness / ps.plant.K:.4f}",
+                      f"{_worst(r) / ps.plant.K:.4f}",
+                      "-" if not math.isfinite(r.gap) else f"{r.gap:.2g}",
                       f"{c.margin_lower_bound:.4g}", str(len(r.scenarios)), f"{r.seconds:.2f}")
         out.print(t)
         for r in results:
@@ -271,6 +272,12 @@ def _robust(ps, port: str, outdir, targets: dict, force: bool, as_json: bool) ->
     for line in refused:
         err.print(f"synth: NOT CERTIFIED: {line}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(0 if all(r.ok for r in results) and not refused else 1)
+
+
+def _worst(r) -> float:
+    """The proven least rendered stiffness over the set, or (no bound computed) the least
+    over the scenarios the NLP saw."""
+    return r.worst.lower if r.worst is not None else r.worst_rendered_stiffness
 
 
 def _write_robust_gain_files(results, ps, outdir: Path, targets: dict, port: str, force: bool,

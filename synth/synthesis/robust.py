@@ -24,7 +24,8 @@ from ..certification.robust import FORM_PARAMS, RobustCertificate, robust_certif
 from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
 from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
-from .synthesize import Problem, Scaling, nlpsol
+from ..certification.robust_bound import worst_rendered_stiffness
+from .synthesize import BOUND_BOXES, BOUND_TIME, Problem, Scaling, nlpsol
 
 #: relative slack of the NLP's real-part constraints (of the reference damping): a design
 #: exactly at the margin (a tangency) cannot be proven by interval bounds
@@ -54,6 +55,30 @@ class RobustResult:
     seconds: float = 0.0
     objective: str = "worst_case"
     message: str = ""
+    #: the proven least rendered stiffness over the whole set (synth.certification.
+    #: robust_bound.worst_rendered_stiffness); None before the bound is computed
+    worst: object = None
+    #: the optimality bound of the robust objective (synth.certification.bound.
+    #: OptimalityBound at the plant p* of docs/robust.md, "Optimality bound")
+    bound: object = None
+    bound_plant: dict = field(default_factory=dict)
+
+    @property
+    def value(self) -> float:
+        """The robust objective of the result: the proven least rendered stiffness over
+        the set (worst_case), or the nominal plant's (nominal)."""
+        if self.objective == "worst_case":
+            return self.worst.lower if self.worst is not None else math.nan
+        return self.rendered_stiffness
+
+    @property
+    def upper_bound(self) -> float:
+        return self.bound.upper if self.bound is not None else math.nan
+
+    @property
+    def gap(self) -> float:
+        u = self.upper_bound
+        return (u - self.value) / u if math.isfinite(u) and u > 0 else math.nan
 
     @property
     def ok(self) -> bool:
@@ -71,7 +96,18 @@ class RobustResult:
                 "certificate": None if self.certificate is None else self.certificate.to_dict(),
                 "scenarios": len(self.scenarios), "rounds": self.rounds,
                 "backoffs": self.backoffs, "seconds": self.seconds,
-                "objective": self.objective, "message": self.message}
+                "objective": self.objective, "message": self.message,
+                "worst_rendered_stiffness_proven": (None if self.worst is None
+                                                    else self.worst.lower),
+                "upper_bound": _finite_or_none(self.upper_bound),
+                "gap": _finite_or_none(self.gap), "bound_plant": dict(self.bound_plant),
+                "optimality_bound": None if self.bound is None else {
+                    "upper": _finite_or_none(self.bound.upper), "boxes": self.bound.boxes,
+                    "seconds": self.bound.seconds, "reason": self.bound.reason}}
+
+
+def _finite_or_none(v: float):
+    return float(v) if v is not None and math.isfinite(v) else None
 
 
 def initial_scenarios(pset: PlantSet, port: str) -> list[Plant]:
@@ -305,13 +341,49 @@ def _pd(p: Plant) -> dict:
     return {n: float(getattr(p, n)) for n in ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")}
 
 
+def with_robust_bound(spec: ProblemSpec, r: RobustResult, port: str | None = None,
+                      time_limit: float | None = BOUND_TIME,
+                      max_boxes: int = BOUND_BOXES) -> RobustResult:
+    """``r`` with its proven least rendered stiffness over the set and the optimality bound
+    of the robust objective (docs/robust.md, "Optimality bound"): the upper bound of the
+    non-robust problem at one plant p* of the set, which bounds every design passive over
+    the whole set (p*: where the incumbent's stiffness is least for ``worst_case``, the
+    nominal plant for ``nominal``; B_l at its lower end at the load port)."""
+    from ..certification.bound import optimality_bound
+
+    if not r.ok:
+        return r
+    port = port or spec.safety.port
+    pset = spec.plant_set
+    worst = worst_rendered_stiffness(r.design, pset)
+    at = worst.plant if r.objective == "worst_case" else {}
+    p_star = pset.plant(**at)
+    if port == "load":
+        p_star = replace(p_star, B_l=pset.box["B_l"][0])
+    value = PortModel.from_design(replace(r.design, plant=p_star)).rendered_stiffness
+    nlp = _ScenarioNLP(spec, r.structure, port, r.objective)
+    box = {n: (float(v), float(v)) for n, v in nlp.fixed.items()}
+    box.update({n: (float(lo), float(hi))
+                for n, lo, hi in zip(nlp.scaling.names, nlp.scaling.lo, nlp.scaling.hi)})
+    b = optimality_bound(p_star, r.structure, box, port, spec.safety.margin,
+                         "rendered_stiffness", value, time_limit=time_limit,
+                         max_boxes=max_boxes)
+    return replace(r, worst=worst, bound=b, bound_plant=_pd(p_star),
+                   seconds=r.seconds + b.seconds)
+
+
 def robust_synthesize(spec: ProblemSpec, port: str | None = None,
-                      objective: str | None = None) -> list[RobustResult]:
-    """:func:`robust_synthesize_structure` for every distinct structure of the spec."""
+                      objective: str | None = None, *,
+                      bound_boxes: int = BOUND_BOXES) -> list[RobustResult]:
+    """:func:`robust_synthesize_structure` for every distinct structure of the spec, each
+    certified result with its optimality bound (:func:`with_robust_bound`; ``bound_boxes``
+    0: none)."""
     out, seen = [], set()
     for s in spec.controller.structures():
         if s.key in seen:
             continue
         seen.add(s.key)
-        out.append(robust_synthesize_structure(spec, s, port, objective))
+        r = robust_synthesize_structure(spec, s, port, objective)
+        out.append(with_robust_bound(spec, r, port, max_boxes=bound_boxes)
+                   if bound_boxes else r)
     return out
