@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import heapq
+import itertools
 import math
 import time
 
@@ -52,6 +53,9 @@ GAINS = ("K_p", "K_d", "f_dob_hz", "B_imp")
 #: refined by golden-section search in log w)
 _SCAN_W = np.geomspace(1e-3, 1e9, 721)
 MAX_FREQS = 6
+#: rises of the estimated bound above its best minimum at which more candidate
+#: frequencies are taken (:func:`_sublevel_ends`)
+RISES = (1.5, 4.0)
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,8 @@ class _Bounder:
         self.arb = arb
         self.plant, self.structure, self.box0 = plant, structure, box0
         self.objective = objective
+        #: also the Bernstein range form (exact rational coefficients on the box)
+        self.bernstein = True
         self.fn = forms_function(structure.key)
         self.fconsts = [float(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m,
                                            plant.K, plant.N, c_scale(plant, structure))]
@@ -141,6 +147,7 @@ class _Bounder:
         top = len(self.RK) - 1
         self.top_ok = all(a.is_zero() for a in self.A[top + 1:])
         self._pairs = {}
+        self._last_forms = (None, None)
 
     # -- the pair (P1, P2) of one frequency -------------------------------------------
     def pair(self, x):
@@ -185,7 +192,15 @@ class _Bounder:
     def _forms(self, b: dict):
         """The two range forms of box b: [(substitution or None, [ball of each variable's
         range])].  Natural form: the gains themselves over their box; centred form:
-        P(c + delta), delta in [-r, r] (exact rational centre c)."""
+        P(c + delta), delta in [-r, r] (exact rational centre c); Bernstein form: P on the
+        box mapped to [0, 1]^4 (ends rounded outward to short dyadics).  Cached for the
+        last box (its polynomials' ranges are asked for more than once)."""
+        key = tuple(sorted(b.items()))
+        if self._last_forms[0] != key:
+            self._last_forms = (key, self._make_forms(b))
+        return self._last_forms[1]
+
+    def _make_forms(self, b: dict):
         arb = self.arb
         lohi = {n: b[n] for n in ("K_p", "K_d", "B_imp")}
         fl, fh = b["f_dob_hz"]
@@ -198,7 +213,22 @@ class _Bounder:
             subs.append(g + c)
             rad.append((0.0, _up(arb((_q(hi) - _q(lo)) / 2))) if lo < hi else (0.0, 0.0))
             nat.append((lo, hi))
-        return [(None, nat, {}), (subs, rad, {})]
+        forms = [(None, nat, {}), (subs, rad, {})]
+        if self.bernstein:
+            ends = [(_q(_dyadic(lo, math.floor)), _q(_dyadic(hi, math.ceil))) for lo, hi in nat]
+            forms.append((_BERN, [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)], {}))
+        return forms
+
+    def _bern(self, P, form, n=None) -> dict:
+        """{beta: exact Bernstein coefficient} of P on the box of ``form`` (degree n per
+        variable, default P's own); absent multi-indices are 0 coefficients."""
+        cache = form[2]
+        key = (tuple((tuple(int(e) for e in m), c) for m, c in P.terms()), n)
+        if key not in cache:
+            Q = P.compose(*form[1])
+            n = tuple(int(d) for d in (Q.degrees() if n is None else n))
+            cache[key] = _bernstein({tuple(int(e) for e in m): c for m, c in Q.terms()}, n)
+        return cache[key]
 
     def _terms(self, P, form):
         """{exponents: (coefficient arb, range ball of the monomial)} of P in ``form``.
@@ -240,6 +270,8 @@ class _Bounder:
         return m
 
     def _sup_form(self, P, form) -> float:
+        if form[0] is _BERN:
+            return _up(self.arb(_bern_max(self._bern(P, form))))
         acc = self.arb(0)
         for a, m in self._terms(P, form).values():
             acc = acc + _sup_prod(a, m)
@@ -251,6 +283,9 @@ class _Bounder:
         (inf, None) when neither proves sup P2 < 0."""
         best = (math.inf, None)
         for form in forms:
+            if form[0] is _BERN:
+                best = (min(best[0], self._bern_t(pr, form)), best[1])
+                continue
             if not self._sup_form(pr[1], form) < 0:
                 continue
             t, h = self._solve_t(self._terms(pr[0], form), self._terms(pr[1], form),
@@ -260,6 +295,17 @@ class _Bounder:
             elif h is not None:
                 best = (best[0], h)
         return best
+
+    def _bern_t(self, pr, form) -> float:
+        """The smallest t >= 0 with every Bernstein coefficient of P1 + t P2 <= 0 (both at
+        their common degree), so sup_box (P1 + t P2) <= 0: exact, max_beta b1/(-b2), once
+        every b2 < 0 (sup P2 < 0); inf otherwise."""
+        n = tuple(max(int(a), int(b)) for a, b in zip(pr[0].degrees(), pr[1].degrees()))
+        b1, b2 = self._bern(pr[0], form, n), self._bern(pr[1], form, n)
+        if len(b2) < math.prod(d + 1 for d in n) or not all(v < 0 for v in b2.values()):
+            return math.inf
+        t = max(b1.get(beta, 0) / (-v) for beta, v in b2.items())
+        return max(_up(self.arb(t)), 0.0)
 
     def _solve_t(self, ta, tb, centred):
         arb = self.arb
@@ -318,22 +364,33 @@ class _Bounder:
                         big, hint = v, self.VARS[mon.index(1)]
         return max(t, 0.0), ("f_dob_hz" if hint == "w_q" else hint)
 
-    def bound(self, b: dict, xs):
-        """(upper bound over box b, split hint, points for more candidate frequencies)."""
+    def bound(self, b: dict, xs, floor: float = -math.inf):
+        """(upper bound over box b, split hint, points for more candidate frequencies).
+        Each frequency's bound comes from the Bernstein form; the best one's also from the
+        natural and centred forms (the smaller is kept; the centred form names the gain to
+        split), and every frequency's from those two where the Bernstein form proves none.
+        A bound at most ``floor`` (the incumbent) skips the emptiness test."""
         forms = self._forms(b)
         # Delta(0) > 0 and, for the rendered stiffness, N_ref(0) > 0 on the box
         for P in ((-self.D0,) + ((-self.N0,) if self.objective == "rendered_stiffness" else ())):
-            if not min(self._sup_form(P, fm) for fm in forms) < 0:
+            if not any(self._sup_form(P, fm) < 0 for fm in forms[::-1]):
                 return math.inf, None, []
-        best, hint = math.inf, None
-        for x in ["cap"] + list(xs):
-            pr = self.pair(x)
-            if pr is None:
-                continue
-            t, h = self.bound_pair(pr, forms)
-            if t < best:
-                best, hint = t, h
+        pairs = [pr for pr in (self.pair(x) for x in ["cap"] + list(xs)) if pr is not None]
+        bern = [fm for fm in forms if fm[0] is _BERN]
+        ts = [min([self._bern_t(pr, fm) for fm in bern] + [math.inf]) for pr in pairs]
+        if ts and math.isfinite(min(ts)):
+            i = ts.index(min(ts))
+            t, hint = self.bound_pair(pairs[i], [fm for fm in forms if fm[0] is not _BERN])
+            best = min(t, ts[i])
+        else:
+            best, hint = math.inf, None
+            for pr in pairs:
+                t, h = self.bound_pair(pr, forms)
+                if t < best:
+                    best, hint = t, h
         centre = {**b, **{n: (_mid(*b[n]),) * 2 for n in self.free}}
+        if best <= floor:
+            return best, hint, [centre]
         k_ub = min(best, self.box0["K_imp"][1]) if self.objective == "k_imp" else self.box0["K_imp"][1]
         if self.empty(b, forms, k_ub, xs):
             return 0.0, None, []
@@ -352,13 +409,13 @@ class _Bounder:
                 continue
             xq = _q(x)
             a, r = horner(self.A, xq), horner(self.RK, xq)
-            if all(min(self._sup_form(a + k * r, fm) for fm in forms) < 0 for k in kq):
+            if all(any(self._sup_form(a + k * r, fm) < 0 for fm in forms) for k in kq):
                 return True
         return False
 
     def low_candidates(self, b: dict, k: float, n: int = 2) -> list[float]:
         """x where (A + k R_K)/D is most negative at the box centre (numeric)."""
-        A, RK, D = self._numeric(b)
+        A, RK, D, _ = self._numeric(b)
         x = _SCAN_W ** 2
         with np.errstate(all="ignore"):
             v = (polyval_asc(A, x) + k * polyval_asc(RK, x)) / polyval_asc(D, x)
@@ -366,24 +423,46 @@ class _Bounder:
         order = np.argsort(v)[:n]
         return [float(x[i]) for i in order if v[i] < 0]
 
-    def _numeric(self, b: dict):
-        g = {n: _mid(*b[n]) for n in GAINS}
+    def _numeric(self, b: dict, g: dict | None = None):
+        """A, R_K, D and the objective per unit K_imp (floats) at the point ``g`` (default:
+        the centre of box b)."""
+        g = g or {n: _mid(*b[n]) for n in GAINS}
         f = self.fn(*self.fconsts, g["K_p"], g["K_d"], 2 * math.pi * g["f_dob_hz"],
                     float(b["q_damping"][0]))
         A = [float(_at(f["R_0"], i) + g["B_imp"] * _at(f["R_B"], i) + self.c_f * _at(f["D"], i))
              for i in range(max(len(f["R_0"]), len(f["R_B"]), len(f["D"])))]
-        return A, [float(v) for v in f["R_K"]], [float(v) for v in f["D"]]
+        r = (float(f["N_ref"][0]) / float(f["Delta"][0])
+             if self.objective == "rendered_stiffness" else 1.0)
+        return A, [float(v) for v in f["R_K"]], [float(v) for v in f["D"]], r
+
+    def _points(self, b: dict) -> list[dict]:
+        """The centre and the corners of box b in the free gains (numeric sample points)."""
+        mid = {n: _mid(*b[n]) for n in GAINS}
+        pts = [mid]
+        for corner in itertools.product(*[sorted(set(b[n])) for n in self.free]):
+            pt = {**mid, **dict(zip(self.free, corner))}
+            if pt not in pts:
+                pts.append(pt)
+        return pts
 
     # -- candidate frequencies (numeric; they only tighten the bound) ----------------
     def candidates(self, b: dict, k: int = 3) -> list[float]:
-        A, RK, _ = self._numeric(b)
+        """x = 0, inf and the k best local minima in w of H(w) = max over the centre and
+        the corners of b of r K_imp_max(w), K_imp_max = -A/R_K where R_K < 0 (+inf where
+        R_K >= 0 at any of them): an estimate of the bound a frequency proves on the whole
+        box (at the centre alone the minimum sits where R_K changes sign, which no box
+        around it proves)."""
+        rows = [self._numeric(b, g) for g in self._points(b)]
 
         def h(w):
             x = np.asarray(w, dtype=float) ** 2
+            out = np.full(np.shape(x), -np.inf)
             with np.errstate(all="ignore"):
-                rk = polyval_asc(RK, x)
-                v = -polyval_asc(A, x) / rk
-            return np.where(rk < 0, v, np.inf)
+                for A, RK, _, r in rows:
+                    rk = polyval_asc(RK, x)
+                    v = np.where(rk < 0, -r * polyval_asc(A, x) / rk, np.inf)
+                    out = np.maximum(out, np.where(np.isnan(v), np.inf, v))
+            return out
 
         w = _SCAN_W
         hv = h(w)
@@ -393,7 +472,73 @@ class _Bounder:
         idx.sort(key=lambda i: hv[i])
         for i in idx[:k]:
             out.append(float(_golden(h, w[i - 1], w[i + 1])) ** 2)
+        if idx:
+            out += [float(w[j]) ** 2 for j in _sublevel_ends(hv, idx[0], RISES)]
         return out
+
+
+def _dyadic(v: float, rnd, bits: int = 24) -> float:
+    """v rounded to a ``bits``-bit mantissa with ``rnd`` (math.floor: down, math.ceil: up):
+    the Bernstein form's box ends, a box (slightly) containing the box and short rationals
+    to compose with."""
+    if v == 0 or not math.isfinite(v):
+        return v
+    m, e = math.frexp(v)
+    return math.ldexp(rnd(math.ldexp(m, bits)), e - bits)
+
+
+#: the Bernstein range form's marker in a form tuple
+_BERN = "bernstein"
+
+
+def _bernstein(a: dict, n: tuple) -> dict:
+    """Bernstein coefficients on [0, 1]^d of degree n of the polynomial with coefficients
+    ``a`` ({exponents: fmpq}), exactly: b_beta = sum_{alpha <= beta} prod_j
+    C(beta_j, alpha_j) / C(n_j, alpha_j) a_alpha.  The polynomial's range on the unit box
+    lies in [min b, max b] (absent multi-indices are coefficients 0)."""
+    from flint import fmpq
+
+    for j, nj in enumerate(n):
+        new: dict = {}
+        for key, val in a.items():
+            k = key[j]
+            for beta in range(k, nj + 1):
+                kk = key[:j] + (beta,) + key[j + 1:]
+                new[kk] = new.get(kk, 0) + fmpq(math.comb(beta, k), math.comb(nj, k)) * val
+        a = new
+    return a
+
+
+def _bern_max(b: dict):
+    """The largest Bernstein coefficient (0 among them where one is absent or none is)."""
+    vals = list(b.values())
+    return max(vals + [0]) if not vals or len(vals) < _n_dense(b) else max(vals)
+
+
+def _n_dense(b: dict) -> int:
+    keys = list(b)
+    if not keys:
+        return 1
+    return math.prod(max(k[j] for k in keys) + 1 for j in range(len(keys[0])))
+
+
+def _sublevel_ends(hv, i0: int, rises) -> list[int]:
+    """For each factor f of ``rises``: the ends of the run of scan points around the best
+    minimum ``i0`` where hv <= f hv[i0] (|hv[i0]| for a negative minimum).  The minimum of
+    H often sits next to a sign change of R_K at some point of the box, where the range
+    forms cannot prove R_K < 0; a frequency a little away from it proves a slightly larger
+    bound on the whole box."""
+    m = hv[i0]
+    out = []
+    for f in rises:
+        lim = m + (f - 1) * abs(m) if m != 0 else 0.0
+        lo = hi = i0
+        while lo > 0 and hv[lo - 1] <= lim:
+            lo -= 1
+        while hi < len(hv) - 1 and hv[hi + 1] <= lim:
+            hi += 1
+        out += [j for j in (lo, hi) if j != i0 and j not in out]
+    return out
 
 
 def _ipow(r, e: int):
@@ -464,12 +609,12 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         nonlocal n_boxes, tick
         n_boxes += 1
         xs = _dedupe(bd.candidates(b) + list(xs) + seeds)
-        ub, hint, corners = bd.bound(b, xs)
+        ub, hint, corners = bd.bound(b, xs, value)
         if math.isfinite(ub) and corners:
             extra = [x for c in corners for x in bd.candidates(c)]
             more = _dedupe(extra + xs)
             if len(more) > len(xs):
-                ub2, hint2, _ = bd.bound(b, more)
+                ub2, hint2, _ = bd.bound(b, more, value)
                 if ub2 < ub:
                     ub, hint = ub2, hint2
                 xs = more
