@@ -37,6 +37,7 @@ frequencies) decide only how tight the bound is, never whether it holds.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import heapq
 import itertools
 import math
@@ -148,6 +149,7 @@ class _Bounder:
         self.top_ok = all(a.is_zero() for a in self.A[top + 1:])
         self._pairs = {}
         self._last_forms = (None, None)
+        self.signs = {"-D0": -self.D0, "-N0": -self.N0}
 
     # -- the pair (P1, P2) of one frequency -------------------------------------------
     def pair(self, x):
@@ -219,16 +221,28 @@ class _Bounder:
             forms.append((_BERN, [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)], {}))
         return forms
 
-    def _bern(self, P, form, n=None) -> dict:
-        """{beta: exact Bernstein coefficient} of P on the box of ``form`` (degree n per
-        variable, default P's own); absent multi-indices are 0 coefficients."""
+    def _bern(self, P, form, n=None, key=None):
+        """The exact Bernstein coefficients (an object array of fmpq, shape n + 1) of P on
+        the box of ``form``, of degree n per variable (default: P's own on the box).
+        Cached in the form under ``key`` (a stable name of P; None: not cached)."""
         cache = form[2]
-        key = (tuple((tuple(int(e) for e in m), c) for m, c in P.terms()), n)
-        if key not in cache:
-            Q = P.compose(*form[1])
-            n = tuple(int(d) for d in (Q.degrees() if n is None else n))
-            cache[key] = _bernstein({tuple(int(e) for e in m): c for m, c in Q.terms()}, n)
-        return cache[key]
+        if key is not None and (key, n) in cache:
+            return cache[(key, n)]
+        Q = self._composed(P, form, key)
+        arr = _bernstein(Q, tuple(int(d) for d in Q.degrees()) if n is None else n)
+        if key is not None:
+            cache[(key, n)] = arr
+        return arr
+
+    def _composed(self, P, form, key=None):
+        """P on the box of the Bernstein form: P(lo + (hi - lo) u), u in [0, 1]^4."""
+        cache = form[2]
+        if key is not None and ("Q", key) in cache:
+            return cache[("Q", key)]
+        Q = P.compose(*form[1])
+        if key is not None:
+            cache[("Q", key)] = Q
+        return Q
 
     def _terms(self, P, form):
         """{exponents: (coefficient arb, range ball of the monomial)} of P in ``form``.
@@ -269,9 +283,9 @@ class _Bounder:
                 m = m * _ipow(arb(l).union(arb(h)), e)
         return m
 
-    def _sup_form(self, P, form) -> float:
+    def _sup_form(self, P, form, key=None) -> float:
         if form[0] is _BERN:
-            return _up(self.arb(_bern_max(self._bern(P, form))))
+            return _up(self.arb(np.max(self._bern(P, form, key=key))))
         acc = self.arb(0)
         for a, m in self._terms(P, form).values():
             acc = acc + _sup_prod(a, m)
@@ -296,16 +310,16 @@ class _Bounder:
                 best = (best[0], h)
         return best
 
-    def _bern_t(self, pr, form) -> float:
+    def _bern_t(self, pr, form, key) -> float:
         """The smallest t >= 0 with every Bernstein coefficient of P1 + t P2 <= 0 (both at
         their common degree), so sup_box (P1 + t P2) <= 0: exact, max_beta b1/(-b2), once
-        every b2 < 0 (sup P2 < 0); inf otherwise."""
-        n = tuple(max(int(a), int(b)) for a, b in zip(pr[0].degrees(), pr[1].degrees()))
-        b1, b2 = self._bern(pr[0], form, n), self._bern(pr[1], form, n)
-        if len(b2) < math.prod(d + 1 for d in n) or not all(v < 0 for v in b2.values()):
+        every b2 < 0 (sup P2 < 0); inf otherwise.  ``key`` names the pair."""
+        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
+        n = tuple(max(int(a), int(b)) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+        b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
+        if not np.all(b2 < 0):
             return math.inf
-        t = max(b1.get(beta, 0) / (-v) for beta, v in b2.items())
-        return max(_up(self.arb(t)), 0.0)
+        return max(_up(self.arb(np.max(b1 / (-b2)))), 0.0)
 
     def _solve_t(self, ta, tb, centred):
         arb = self.arb
@@ -372,12 +386,14 @@ class _Bounder:
         A bound at most ``floor`` (the incumbent) skips the emptiness test."""
         forms = self._forms(b)
         # Delta(0) > 0 and, for the rendered stiffness, N_ref(0) > 0 on the box
-        for P in ((-self.D0,) + ((-self.N0,) if self.objective == "rendered_stiffness" else ())):
-            if not any(self._sup_form(P, fm) < 0 for fm in forms[::-1]):
+        for k in ("-D0", "-N0") if self.objective == "rendered_stiffness" else ("-D0",):
+            if not any(self._sup_form(self.signs[k], fm, k) < 0 for fm in forms[::-1]):
                 return math.inf, None, []
-        pairs = [pr for pr in (self.pair(x) for x in ["cap"] + list(xs)) if pr is not None]
+        xs = [x for x in ["cap"] + list(xs) if self.pair(x) is not None]
+        pairs = [self.pair(x) for x in xs]
         bern = [fm for fm in forms if fm[0] is _BERN]
-        ts = [min([self._bern_t(pr, fm) for fm in bern] + [math.inf]) for pr in pairs]
+        ts = [min([self._bern_t(pr, fm, ("pair", x)) for fm in bern] + [math.inf])
+              for x, pr in zip(xs, pairs)]
         if ts and math.isfinite(min(ts)):
             i = ts.index(min(ts))
             t, hint = self.bound_pair(pairs[i], [fm for fm in forms if fm[0] is not _BERN])
@@ -392,7 +408,7 @@ class _Bounder:
         if best <= floor:
             return best, hint, [centre]
         k_ub = min(best, self.box0["K_imp"][1]) if self.objective == "k_imp" else self.box0["K_imp"][1]
-        if self.empty(b, forms, k_ub, xs):
+        if self.empty(b, forms, k_ub, [x for x in xs if x != "cap"]):
             return 0.0, None, []
         return best, hint, [centre]
 
@@ -409,8 +425,21 @@ class _Bounder:
                 continue
             xq = _q(x)
             a, r = horner(self.A, xq), horner(self.RK, xq)
-            if all(any(self._sup_form(a + k * r, fm) < 0 for fm in forms) for k in kq):
+            if all(self._bern_empty(a, r, k, x, forms) or
+                   any(self._sup_form(a + k * r, fm) < 0 for fm in forms if fm[0] is not _BERN)
+                   for k in kq):
                 return True
+        return False
+
+    def _bern_empty(self, a, r, k, x, forms) -> bool:
+        """sup (a + k r) < 0 on the box by the Bernstein form (linear: b_a + k b_r)."""
+        for fm in forms:
+            if fm[0] is _BERN:
+                Q = [self._composed(P, fm, (nm, x)) for nm, P in (("A", a), ("R", r))]
+                n = tuple(max(int(u), int(v)) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
+                ba, br = (self._bern(P, fm, n, (nm, x)) for nm, P in (("A", a), ("R", r)))
+                if _up(self.arb(np.max(ba + k * br))) < 0:
+                    return True
         return False
 
     def low_candidates(self, b: dict, k: float, n: int = 2) -> list[float]:
@@ -491,35 +520,38 @@ def _dyadic(v: float, rnd, bits: int = 24) -> float:
 _BERN = "bernstein"
 
 
-def _bernstein(a: dict, n: tuple) -> dict:
-    """Bernstein coefficients on [0, 1]^d of degree n of the polynomial with coefficients
-    ``a`` ({exponents: fmpq}), exactly: b_beta = sum_{alpha <= beta} prod_j
-    C(beta_j, alpha_j) / C(n_j, alpha_j) a_alpha.  The polynomial's range on the unit box
-    lies in [min b, max b] (absent multi-indices are coefficients 0)."""
-    from flint import fmpq
+def _bernstein(Q, n: tuple):
+    """Bernstein coefficients on [0, 1]^d, of degree n (>= Q's degrees), of the polynomial
+    Q (fmpq_mpoly), exactly: b_beta = sum_{alpha <= beta} prod_j C(beta_j, alpha_j) /
+    C(n_j, alpha_j) a_alpha, one exact matrix product (flint fmpq_mat) per variable.  The
+    polynomial's range on the unit box lies in [min b, max b]."""
+    from flint import fmpq, fmpq_mat
 
+    dense = np.empty(tuple(d + 1 for d in n), dtype=object)
+    dense.fill(fmpq(0))
+    for m, c in Q.terms():
+        dense[tuple(int(e) for e in m)] = c
     for j, nj in enumerate(n):
-        new: dict = {}
-        for key, val in a.items():
-            k = key[j]
-            for beta in range(k, nj + 1):
-                kk = key[:j] + (beta,) + key[j + 1:]
-                new[kk] = new.get(kk, 0) + fmpq(math.comb(beta, k), math.comb(nj, k)) * val
-        a = new
-    return a
+        if nj == 0:
+            continue
+        X = np.moveaxis(dense, j, 0)
+        sh = X.shape
+        flat = X.reshape(sh[0], -1)
+        R = _bern_matrix(nj) * fmpq_mat(sh[0], flat.shape[1], list(flat.ravel()))
+        out = np.empty(len(R.entries()), dtype=object)
+        out[:] = R.entries()
+        dense = np.moveaxis(out.reshape(sh), 0, j)
+    return dense
 
 
-def _bern_max(b: dict):
-    """The largest Bernstein coefficient (0 among them where one is absent or none is)."""
-    vals = list(b.values())
-    return max(vals + [0]) if not vals or len(vals) < _n_dense(b) else max(vals)
+@functools.lru_cache(maxsize=None)
+def _bern_matrix(n: int):
+    """The (n+1) x (n+1) matrix T[beta, alpha] = C(beta, alpha) / C(n, alpha) (alpha <= beta)
+    from power to Bernstein coefficients of degree n on [0, 1]."""
+    from flint import fmpq, fmpq_mat
 
-
-def _n_dense(b: dict) -> int:
-    keys = list(b)
-    if not keys:
-        return 1
-    return math.prod(max(k[j] for k in keys) + 1 for j in range(len(keys[0])))
+    return fmpq_mat(n + 1, n + 1, [fmpq(math.comb(b, a), math.comb(n, a)) if a <= b else 0
+                                   for b in range(n + 1) for a in range(n + 1)])
 
 
 def _sublevel_ends(hv, i0: int, rises) -> list[int]:
