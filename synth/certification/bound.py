@@ -1,38 +1,60 @@
 """Rigorous upper bound on the best objective over a gain box (spatial branch-and-bound).
 
-A design is passive at the port with margin m only if ``P(x) = A(x) + K_imp R_K(x) >= 0``
-for every x = w^2 >= 0, with ``A = R_0 + B_imp R_B + (shift - m) D`` (the same condition as
-:mod:`synth.certification.infeasibility`; shift = B_l at the load port, 0 at the spring
-port).  P is affine in K_imp, so at any frequency x_i where ``R_K(x_i) < 0``
-``K_imp <= A(x_i) / (-R_K(x_i))``; as x -> inf the top coefficient of P must be >= 0 (the
-same kind of bound from the top coefficients); and ``K_imp <= K_imp hi`` of the box.  With
-r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp (objective
-``rendered_stiffness``; r = 1 for ``k_imp``), every passive design of a sub-box B has
-objective < t as soon as, for one of those bounds,
+**The relaxation U bounds.**  ``U`` is an upper bound on the objective (rendered stiffness
+``K_imp N_ref(0)/Delta(0)``, or ``K_imp``) over every design with its gains in the box,
+K_imp in ``[K_imp lo, K_imp hi]`` and
 
-    sup_B (P1 + t P2) < 0,   P1 = A(x_i) N_ref(0),  P2 = R_K(x_i) Delta(0)  (< 0 on B)
+    P(x) = A(x) + K_imp R_K(x) >= 0  for every x = w^2 >= 0,   A = R_0 + B_imp R_B + (shift - m) D
 
-(with Delta(0) > 0 and N_ref(0) > 0 proved on B).  Stability is not used: the bound holds
-for the relaxation that drops it, so for the stable designs too.
+(continuous-time real-part passivity at the port with margin m: shift = B_l at the load
+port, 0 at the spring port; the condition of :mod:`synth.certification.infeasibility`).
+Only that condition is used, at finitely many frequencies x_i and as x -> inf (P's top
+coefficient >= 0).  Internal stability (Routh of Delta), the residue and properness
+conditions and, where synthesis enforces it, the sampled-data certificate are *dropped*:
+the bound holds for the larger set, so for every design :func:`~synth.certification.certify.certify`
+passes (``passive`` requires ``real_part_ok``).  On a sampled-data problem U is an upper
+bound because synthesis accepts a design there only when the continuous certificate also
+passes (:func:`synth.synthesis.synthesize._certify_best` certifies every winner with
+``certify``); it is then a bound on the continuous relaxation, which can be far above the
+sampled optimum (the gap then measures that relaxation too: :data:`RELAXATION`).
+Stability was checked to be inactive on the paper box (docs/synthesis.md).
 
-P1 and P2 are exact polynomials in the gains (python-flint ``fmpq_mpoly``: every plant
-parameter is the exact rational its float is; the variable is w_q, whose box is 2 pi
-[f_lo, f_hi] enclosed outward with arb's pi), divided by their common monomial factor in
-the gains whose box is > 0.  Their sup over B is bounded in outward-rounded ball arithmetic
-(``arb``) in two forms, each monomial's range taken from its ends: the natural form (the
-gains over B) and the centred form (the polynomial re-expanded about B's exact centre,
-|delta_j| <= r_j, even powers >= 0).  The smallest t is found in floats and proved in arb.
-A box in which no K_imp of the box's range is passive (at some frequency P has a negative
-upper bound at both ends of that range) is discarded as empty.
+**One frequency, one box.**  P is affine in K_imp, so at any x_i where ``R_K(x_i) < 0``,
+``K_imp <= A(x_i) / (-R_K(x_i))``; the same from the top coefficients; and ``K_imp <=
+K_imp hi``.  With r = N_ref(0)/Delta(0) (r = 1 for ``k_imp``), every design of the set in a
+sub-box B has objective <= t as soon as, for one of those bounds,
 
-The branch-and-bound keeps the sub-boxes in a heap by their bound, splits the one with the
-largest bound (in the gain of the largest first-order term of the centred form, unless
-another is four times wider; at a float point, so the children cover the parent exactly)
-and discards boxes whose bound is at most the incumbent (a certified design's objective).
-The upper bound on the whole box is the largest bound of a box not discarded (or the
-incumbent): ``U``, and ``gap = (U - value) / U``.  Candidate frequencies (numeric: local
-minima of -A/R_K at the box centre, x = 0, x = inf, the parent's and the incumbent's worst
-frequencies) decide only how tight the bound is, never whether it holds.
+    sup_B (P1 + t P2) <= 0,   P1 = A(x_i) N_ref(0),  P2 = R_K(x_i) Delta(0)  (< 0 on B)
+
+(with Delta(0) > 0 and N_ref(0) > 0 proved on B).  P1 and P2 are exact polynomials in the
+gains (python-flint ``fmpq_mpoly``: every plant parameter is the exact rational its float
+is; the variable is w_q, whose box is 2 pi [f_lo, f_hi] enclosed outward with arb's pi),
+divided by their common monomial factor in the gains whose box is > 0 (a positive factor).
+
+**Range forms.**  The main one is the *Bernstein form*: P on the box (ends rounded
+outward to 24-bit dyadics, so the box is enclosed) mapped to the unit box,
+``Q(u) = P(lo + (hi - lo) u)``, and its Bernstein coefficients of degree n computed
+exactly (one fmpq_mat product per variable); Q's range on [0, 1]^4 lies between the
+smallest and the largest coefficient, and the coefficients of P1 + t P2 are b1 + t b2 at a
+common degree.  So once every b2 < 0 (P2 < 0 on B), ``t = max_beta b1/(-b2)`` (exact,
+rounded up) gives sup_B (P1 + t P2) <= 0.  Where the Bernstein form proves no frequency,
+the natural form (each monomial's range from its ends) and the centred form (re-expanded
+about B's exact centre, |delta_j| <= r_j) bound sup_B in outward-rounded ball arithmetic
+(``arb``); their smallest t is found in floats and proved in arb.  A box in which no K_imp
+of the box's range satisfies P(x_i) >= 0 at some x_i (P has a negative upper bound at both
+ends of that range) is discarded as empty.
+
+**Branch-and-bound.**  The sub-boxes are kept in a heap by their bound; the one with the
+largest bound is split (at a float point, so the children cover the parent exactly) in a
+gain along which the Bernstein bound's maximising multi-index is interior (the widest such
+gain, unless another is more than 1/``HINT_WIDTH`` times wider; else the widest gain), and
+boxes whose bound is at most the incumbent (a certified design's objective) are discarded.
+U is the largest bound of a box not discarded (or the incumbent), and
+``gap = (U - value) / U``.  Candidate frequencies (numeric: x = 0, x = inf, the local
+minima over w of the largest, over the box's centre and corners, of r A/(-R_K), the ends of
+its sublevel runs at :data:`RISES` times the best, the minima at the centre, the parent's
+and the incumbent's worst frequencies) decide only how tight the bound is, never whether
+it holds.
 """
 from __future__ import annotations
 
@@ -57,6 +79,16 @@ MAX_FREQS = 6
 #: rises of the estimated bound above its best minimum at which more candidate
 #: frequencies are taken (:func:`_sublevel_ends`)
 RISES = (1.5, 4.0)
+#: the split gain named by the Bernstein form is split unless another gain is wider than
+#: it by more than 1/HINT_WIDTH (relative widths, log for gains > 0)
+HINT_WIDTH = 0.5
+#: the relaxation U is an upper bound for (OptimalityBound.relaxation)
+RELAXATION = ("continuous-time real-part passivity at the port (P(x) >= 0 on x = w^2 >= 0), "
+              "gains and K_imp in the box; stability, residue, properness and any "
+              "sampled-data condition dropped")
+#: added on a sampled-data problem (synth.synthesis.synthesize.with_bound)
+SAMPLED_NOTE = ("; a bound on the sampled-data problem because synthesis accepts a design "
+                "there only when the continuous certificate passes too")
 
 
 @dataclass(frozen=True)
@@ -72,11 +104,14 @@ class OptimalityBound:
     #: the open boxes with the largest bounds, best first: ((bound, box), ...), where a
     #: better design than the incumbent may still be (local solves are seeded from them)
     best_boxes: tuple = ()
+    #: the set of designs U is an upper bound for (:data:`RELAXATION`)
+    relaxation: str = RELAXATION
 
     def to_dict(self) -> dict:
         return {"upper_bound": self.upper if math.isfinite(self.upper) else None,
                 "value": self.value, "gap": self.gap if math.isfinite(self.gap) else None,
-                "boxes": self.boxes, "seconds": self.seconds, "reason": self.reason}
+                "boxes": self.boxes, "seconds": self.seconds, "reason": self.reason,
+                "relaxation": self.relaxation}
 
 
 def _up(b) -> float:
@@ -114,8 +149,6 @@ class _Bounder:
         self.arb = arb
         self.plant, self.structure, self.box0 = plant, structure, box0
         self.objective = objective
-        #: also the Bernstein range form (exact rational coefficients on the box)
-        self.bernstein = True
         self.fn = forms_function(structure.key)
         self.fconsts = [float(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m,
                                            plant.K, plant.N, c_scale(plant, structure))]
@@ -215,11 +248,9 @@ class _Bounder:
             subs.append(g + c)
             rad.append((0.0, _up(arb((_q(hi) - _q(lo)) / 2))) if lo < hi else (0.0, 0.0))
             nat.append((lo, hi))
-        forms = [(None, nat, {}), (subs, rad, {})]
-        if self.bernstein:
-            ends = [(_q(_dyadic(lo, math.floor)), _q(_dyadic(hi, math.ceil))) for lo, hi in nat]
-            forms.append((_BERN, [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)], {}))
-        return forms
+        ends = [(_q(_dyadic(lo, math.floor)), _q(_dyadic(hi, math.ceil))) for lo, hi in nat]
+        bern = [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)]
+        return [(None, nat, {}), (subs, rad, {}), (_BERN, bern, {})]
 
     def _bern(self, P, form, n=None, key=None):
         """The exact Bernstein coefficients (an object array of fmpq, shape n + 1) of P on
@@ -321,6 +352,27 @@ class _Bounder:
             return math.inf
         return max(_up(self.arb(np.max(b1 / (-b2)))), 0.0)
 
+    def _bern_hint(self, x, form, b: dict):
+        """The gain to split: the bound max_beta b1/(-b2) of the pair of frequency x is
+        attained at a multi-index beta*; along a gain where beta* is interior (0 < beta*_j
+        < n_j) the bound is not attained at the box's face and splitting tightens it.  The
+        widest (relative) such gain; None when beta* is a vertex (the widest is split)."""
+        key = ("pair", x)
+        n = next((k[1] for k in form[2] if k[0] == (key, 1)), None)
+        if n is None:
+            return None
+        f = np.vectorize(float)
+        r = f(form[2][((key, 0), n)]) / -f(form[2][((key, 1), n)])
+        beta = np.unravel_index(int(np.argmax(r)), r.shape)
+        best, hint = -1.0, None
+        for j, name in enumerate(self.VARS):
+            name = "f_dob_hz" if name == "w_q" else name
+            if name in self.free and 0 < beta[j] < n[j]:
+                w = _rel_width(self, name, b)
+                if w > best:
+                    best, hint = w, name
+        return hint
+
     def _solve_t(self, ta, tb, centred):
         arb = self.arb
         zero = arb(0)
@@ -396,8 +448,7 @@ class _Bounder:
               for x, pr in zip(xs, pairs)]
         if ts and math.isfinite(min(ts)):
             i = ts.index(min(ts))
-            t, hint = self.bound_pair(pairs[i], [fm for fm in forms if fm[0] is not _BERN])
-            best = min(t, ts[i])
+            best, hint = ts[i], self._bern_hint(xs[i], bern[0], b)
         else:
             best, hint = math.inf, None
             for pr in pairs:
@@ -675,7 +726,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         # the gain of the largest mean-value slack, unless another is much wider (a bound
         # loose because two frequencies bind at opposite ends of a gain shows no slack)
         n = max(bd.free, key=lambda k: _rel_width(bd, k, b), default=None)
-        if hint in bd.free and _rel_width(bd, hint, b) >= 0.25 * _rel_width(bd, n, b):
+        if hint in bd.free and _rel_width(bd, hint, b) >= HINT_WIDTH * _rel_width(bd, n, b):
             n = hint
         if n is None:
             # nothing to split: this box is one point of the free gains, its bound stands

@@ -564,15 +564,24 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     """``r`` with its optimality certificate: a rigorous upper bound on the objective over
     the spec's whole gain box (:func:`synth.certification.bound.optimality_bound`), the
     branch-and-bound stopped at ``gap_target``, after ``max_boxes`` boxes or after
-    ``time_limit`` seconds, whichever comes first."""
-    from ..certification.bound import optimality_bound
+    ``time_limit`` seconds, whichever comes first.
+
+    U bounds the continuous-time relaxation (``bound.RELAXATION``).  Where the sampled-data
+    condition is enforced, that is an upper bound on the sampled-data problem only because
+    :func:`_certify_best` accepts a design there only when the continuous certificate
+    passes too; a result without a passing continuous certificate gets no bound."""
+    from ..certification.bound import SAMPLED_NOTE, optimality_bound
 
     prob = _problem(spec, r.structure, r.port, r.objective, None)
+    if prob.discrete is not None and (r.certificate is None or not r.certificate.passive):
+        return r   # not in the relaxation's set: U would bound nothing about it
     w = r.certificate.worst_omega if r.certificate is not None else math.nan
     seeds = [w * w] if w is not None and math.isfinite(w) else []
     b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
                          time_limit=time_limit, max_boxes=max_boxes)
+    if prob.discrete is not None:
+        b = replace(b, relaxation=b.relaxation + SAMPLED_NOTE)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
 
 
