@@ -10,10 +10,18 @@ differential evolution over the same box with the exact polish and certificate
 issue states).  Per structure: value, upper bound U, gap = (U - value)/U, where the bound
 stopped, synthesis time (without the bound), bound time, DE time and DE value.
 
-Targets (issue 13): gap <= 1e-3 on every structure; value >= DE's; 20x faster than DE.
-Prints a table and writes benchmarks/results/synthesis.json.
+The bound's budget is ``--boxes N`` boxes a structure (default: synthesis's BOUND_BOXES,
+the CLI default) with a cap of ``--bound S`` seconds.  ``--plant paper_1kHz`` runs the
+README's main job (problems/rfsea_icra2020.yaml: the sampled-data condition at 1 kHz
+enforced); its U bounds the continuous relaxation (OptimalityBound.relaxation), and DE is
+not run there (de_optimum has no sampled-data condition).
 
-Usage:  nice -n 10 python benchmarks/bench_synthesis.py [--bound S] [--quick] [--plant NAME]
+Targets (issue 13): gap <= 1e-3 on every structure; value >= DE's; 20x faster than DE.
+Prints a table and writes benchmarks/results/synthesis.json (synthesis_<plant>.json with
+``--plant``).
+
+Usage:  nice -n 10 python benchmarks/bench_synthesis.py [--bound S] [--boxes N] [--quick]
+        [--plant NAME]
 """
 from __future__ import annotations
 
@@ -29,20 +37,22 @@ sys.path.insert(0, str(ROOT))
 
 from synth.spec.problem import load_spec  # noqa: E402
 from synth.synthesis.baseline import de_optimum  # noqa: E402
-from synth.synthesis.synthesize import synthesize, with_bound  # noqa: E402
+from synth.synthesis.synthesize import BOUND_BOXES, synthesize, with_bound  # noqa: E402
 
 PLANTS = {
     "paper": ROOT / "problems" / "rfsea_icra2020_continuous.yaml",
     "rotary": ROOT / "benchmarks" / "specs" / "rotary_sea.yaml",
     "ballscrew": ROOT / "benchmarks" / "specs" / "ballscrew_sea.yaml",
 }
+#: run only when named with --plant (DE is not run on them)
+SAMPLED_PLANTS = {"paper_1kHz": ROOT / "problems" / "rfsea_icra2020.yaml"}
 
 
 def _arg(argv, name, default):
     return argv[argv.index(name) + 1] if name in argv else default
 
 
-def run_plant(name: str, path: Path, bound_s: float, quick: bool) -> list[dict]:
+def run_plant(name: str, path: Path, bound_s: float, quick: bool, boxes: int) -> list[dict]:
     spec = load_spec(path)
     K = spec.plant.K
     t0 = time.perf_counter()
@@ -56,11 +66,12 @@ def run_plant(name: str, path: Path, bound_s: float, quick: bool) -> list[dict]:
         row = {"plant": name, "structure": r.structure.label, "status": str(r.status),
                "seconds": r.seconds, "spec_synthesis_seconds": synth_total}
         if r.status == "certified":
-            b = with_bound(spec, r, bound_s)
+            b = with_bound(spec, r, bound_s, max_boxes=boxes)
             row.update(value_over_K=r.rendered_stiffness / K, upper_over_K=b.upper_bound / K,
                        gap=b.gap, bound_seconds=b.bound.seconds, bound_boxes=b.bound.boxes,
-                       bound_stop=b.bound.reason, first_order=r.first_order)
-        if not quick:
+                       bound_stop=b.bound.reason, bound_relaxation=b.bound.relaxation,
+                       first_order=r.first_order)
+        if not quick and name not in SAMPLED_PLANTS:
             de = de_optimum(spec, r.structure, "load", "rendered_stiffness", seed=0,
                             maxiter=40, popsize=10)
             row.update(de_over_K=None if de is None else de.objective / K,
@@ -87,16 +98,18 @@ def _line(x: dict) -> str:
 def main(argv):
     quick = "--quick" in argv
     bound_s = float(_arg(argv, "--bound", "20"))
+    boxes = int(_arg(argv, "--boxes", str(BOUND_BOXES)))
     only = _arg(argv, "--plant", None)
     print(HEADER)
     print("-" * len(HEADER))
     rows = []
-    for name, path in PLANTS.items():
-        if only is None or only == name:
-            rows += run_plant(name, path, bound_s, quick)
+    for name, path in {**PLANTS, **SAMPLED_PLANTS}.items():
+        if only == name or (only is None and name in PLANTS):
+            rows += run_plant(name, path, bound_s, quick, boxes)
     gaps = [x["gap"] for x in rows if x.get("gap") is not None]
     summary = {
         "bound_seconds_per_structure": bound_s,
+        "bound_boxes_per_structure": boxes,
         "structures": len(rows),
         "gap_target": 1e-3,
         "gap_met": sum(1 for g in gaps if g <= 1e-3),
@@ -112,9 +125,9 @@ def main(argv):
         print(f"{k}: {v}")
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "synthesis.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=2,
-                                                   default=str))
-    print(f"\nwrote {out / 'synthesis.json'}")
+    path = out / ("synthesis.json" if only is None else f"synthesis_{only}.json")
+    path.write_text(json.dumps({"rows": rows, "summary": summary}, indent=2, default=str))
+    print(f"\nwrote {path}")
 
 
 if __name__ == "__main__":

@@ -67,6 +67,10 @@ CASES = [
     (Structure("none", "proposed"), "load", "k_imp", {}),
     (Structure("dobm", "proposed"), "load", "rendered_stiffness",
      {"K_p": [1.5, 2.5], "K_d": [0.08, 0.1], "f_dob_hz": [10.0, 12.0]}),
+    # the whole paper box (the Bernstein form closes these; the natural and centred
+    # forms alone left DOBt at U/K = 49.8, gap 0.987, after 50 boxes)
+    (Structure("dobm", "zero"), "load", "rendered_stiffness", {}),
+    (Structure("dobt", "zero"), "load", "rendered_stiffness", {}),
 ]
 
 
@@ -91,6 +95,8 @@ def test_bound_above_grid_and_certified_optimum_and_closes(structure, port, obje
 @pytest.mark.parametrize("structure,box", [
     (Structure("none", "proposed"), {}),
     (Structure("dobm", "proposed"), {"K_p": [1.5, 2.5], "K_d": [0.08, 0.1], "f_dob_hz": [10.0, 12.0]}),
+    (Structure("dobt", "zero"), {"K_p": [0.5, 2.0], "K_d": [0.05, 0.1], "f_dob_hz": [10.0, 20.0]}),
+    (Structure("dobt", "original"), {"K_p": [3.0, 6.0], "K_d": [0.05, 0.1], "f_dob_hz": [50.0, 100.0]}),
 ])
 def test_bound_above_differential_evolution(structure, box):
     """DE with the exact polish and certificate is a second, independent search."""
@@ -214,3 +220,123 @@ def test_first_order_check_continues_from_a_free_bound():
     assert out.design.gains.K_d > 0.01
     assert out.rendered_stiffness > bad.rendered_stiffness * (1 + 1e-4)
     assert certify(out.design, "load").passive
+
+
+# ---------------------------------------------------------------- the Bernstein form
+def test_bernstein_coefficients_enclose_the_range_and_equal_the_vertices():
+    """The exact Bernstein coefficients of random polynomials in three variables: the
+    corner coefficients are the polynomial's values at the unit box's vertices and every
+    value at 300 random rational points lies between the smallest and largest coefficient
+    (a wrong transform matrix, axis or degree breaks one or the other)."""
+    import itertools
+    import random
+
+    from flint import fmpq, fmpq_mpoly_ctx
+
+    from synth.certification.bound import _bernstein
+
+    ctx = fmpq_mpoly_ctx.get(("a", "b", "c"), "lex")
+    rnd = random.Random(7)
+    for _ in range(12):
+        terms = {(rnd.randint(0, 3), rnd.randint(0, 2), rnd.randint(0, 4)):
+                 fmpq(rnd.randint(-9, 9), rnd.randint(1, 5)) for _ in range(8)}
+        Q = ctx.from_dict(terms)
+        n = tuple(int(d) + e for d, e in zip(Q.degrees(), (0, 1, 0)))   # one degree elevated
+        B = _bernstein(Q, n)
+        assert B.shape == tuple(d + 1 for d in n)
+        for v in itertools.product((0, 1), repeat=3):
+            assert B[tuple(n[j] * v[j] for j in range(3))] == Q(*[fmpq(x) for x in v])
+        lo, hi = min(B.flat), max(B.flat)
+        for _ in range(300):
+            val = Q(*[fmpq(rnd.randint(0, 997), 997) for _ in range(3)])
+            assert lo <= val <= hi
+
+
+def _dob_box(**over):
+    box = {"K_p": (0.1, 10.0), "K_d": (0.01, 0.1), "f_dob_hz": (10.0, 100.0),
+           "K_imp": (0.0, 1e7), "B_imp": (0.0, 0.0), "q_damping": (1.0, 1.0)}
+    box.update(over)
+    return box
+
+
+@pytest.mark.parametrize("structure,over", [
+    (Structure("dobt", "zero"), {"K_p": (0.5, 2.0), "K_d": (0.05, 0.1), "f_dob_hz": (10.0, 20.0)}),
+    (Structure("dobm", "zero"), {"K_p": (5.0, 10.0), "K_d": (0.05, 0.1), "f_dob_hz": (50.0, 100.0)}),
+])
+def test_bound_without_incumbent_above_dense_grid_on_dob_boxes(structure, over):
+    """No incumbent (value 0: no box is discarded for being below one), 40 boxes: U is
+    above the best exact design of a 7^3 grid of the box (exact K_imp interval at each
+    point), and within 2 % of it (the bound is tight enough to be wrong if it were)."""
+    spec = load_spec(PAPER)
+    box = _dob_box(**over)
+    b = optimality_bound(spec.plant_model, structure, box, "load", 0.0, "rendered_stiffness",
+                         0.0, max_boxes=40, time_limit=None)
+    grid = 0.0
+    for kp in np.geomspace(*box["K_p"], 7):
+        for kd in np.geomspace(*box["K_d"], 7):
+            for f in np.geomspace(*box["f_dob_hz"], 7):
+                v = _exact_objective(spec.plant_model, structure,
+                                     {"K_p": float(kp), "K_d": float(kd), "f_dob_hz": float(f)},
+                                     "load", 1e7, "rendered_stiffness")
+                grid = max(grid, v or 0.0)
+    assert grid > 0
+    assert b.upper >= grid, (b.upper, grid)
+    assert b.upper <= 1.02 * grid, (b.upper, grid)
+
+
+@pytest.mark.parametrize("label", ["dobt/zero", "dobm/zero", "none/proposed"])
+def test_designs_above_a_box_bound_are_rejected_by_certify(label):
+    """The necessary condition a box's bound t stands for (P(x_i) >= 0 at its frequencies
+    forces the objective <= t on the box), checked against the exact certificate: on a small
+    box around the certified optimum, t >= the optimum, and at the box's centre and corners
+    the design with K_imp a hair above t / ratio is rejected by certify (real part), while
+    the exact K_imp interval's top there gives an objective <= t."""
+    import itertools
+
+    from synth.certification.bound import _Bounder, _dedupe
+    from synth.certification.certify import certify
+
+    spec = load_spec(PAPER)
+    st_ = Structure(*label.split("/"))
+    r = synthesize_structure(spec, st_, "load", "rendered_stiffness", bound_time=None)
+    g = r.design.gains
+    box = _dob_box(K_p=(0.97 * g.K_p, g.K_p), K_d=(0.97 * g.K_d, g.K_d),
+                   f_dob_hz=(g.f_dob_hz, 1.03 * g.f_dob_hz))
+    if st_.architecture == "none":
+        box["f_dob_hz"] = (g.f_dob_hz, g.f_dob_hz)
+    bd = _Bounder(spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness")
+    w = r.certificate.worst_omega
+    t = bd.bound(box, _dedupe(bd.candidates(box) + [w * w]))[0]
+    assert math.isfinite(t) and t >= r.rendered_stiffness
+    assert t <= 1.05 * r.rendered_stiffness          # a real bound, not the K_imp cap
+    for kp, kd, f in itertools.product(box["K_p"], box["K_d"], box["f_dob_hz"]):
+        d = r.design.with_gains(K_p=kp, K_d=kd, f_dob_hz=f, K_imp=1.0)
+        iv = kimp_interval(d, "load", 0.0)
+        assert iv.feasible and iv.hi * iv.ratio <= t
+        above = d.with_gains(K_imp=t / iv.ratio * (1 + 1e-9))
+        cert = certify(above, "load")
+        assert not cert.passive and not cert.real_part_ok, cert
+
+
+def test_relaxation_is_named_and_sampled_bounds_need_the_continuous_certificate():
+    """U bounds the continuous relaxation; on a sampled-data spec with_bound says so, and
+    gives no bound to a result whose continuous certificate does not pass (it would not
+    be in the set U bounds)."""
+    from dataclasses import replace
+
+    from synth.certification.bound import RELAXATION, SAMPLED_NOTE
+    from synth.synthesis.synthesize import with_bound
+
+    spec = load_spec(PAPER)
+    st_ = Structure("none", "zero")
+    r = synthesize_structure(spec, st_, "load", "rendered_stiffness", bound_time=None)
+    cont = with_bound(spec, r, 30.0, max_boxes=5)
+    assert cont.bound.relaxation == RELAXATION and "stability" in RELAXATION
+    assert cont.to_dict()["optimality_bound"]["relaxation"] == RELAXATION
+    sampled = load_spec(ROOT / "problems" / "rfsea_icra2020.yaml")
+    assert sampled.export.sample_rate_hz
+    s = with_bound(sampled, r, 30.0, max_boxes=5)
+    assert s.bound.relaxation == RELAXATION + SAMPLED_NOTE
+    assert s.upper_bound >= r.rendered_stiffness
+    failing = replace(r, certificate=replace(r.certificate, passive=False))
+    assert with_bound(sampled, failing, 30.0, max_boxes=5).bound is None

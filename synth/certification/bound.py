@@ -17,7 +17,6 @@ bound because synthesis accepts a design there only when the continuous certific
 passes (:func:`synth.synthesis.synthesize._certify_best` certifies every winner with
 ``certify``); it is then a bound on the continuous relaxation, which can be far above the
 sampled optimum (the gap then measures that relaxation too: :data:`RELAXATION`).
-Stability was checked to be inactive on the paper box (docs/synthesis.md).
 
 **One frequency, one box.**  P is affine in K_imp, so at any x_i where ``R_K(x_i) < 0``,
 ``K_imp <= A(x_i) / (-R_K(x_i))``; the same from the top coefficients; and ``K_imp <=
