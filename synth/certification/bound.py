@@ -36,12 +36,14 @@ outward to 24-bit dyadics, so the box is enclosed) mapped to the unit box,
 exactly (one fmpq_mat product per variable); Q's range on [0, 1]^4 lies between the
 smallest and the largest coefficient, and the coefficients of P1 + t P2 are b1 + t b2 at a
 common degree.  So once every b2 < 0 (P2 < 0 on B), ``t = max_beta b1/(-b2)`` (exact,
-rounded up) gives sup_B (P1 + t P2) <= 0.  Where the Bernstein form proves no frequency,
+rounded up) gives sup_B (P1 + t P2) <= 0.  The same coefficients in floats rank the
+candidate frequencies; the exact ones are computed for the best-ranked frequency until one
+proves a bound.  Where the Bernstein form proves no frequency,
 the natural form (each monomial's range from its ends) and the centred form (re-expanded
 about B's exact centre, |delta_j| <= r_j) bound sup_B in outward-rounded ball arithmetic
 (``arb``); their smallest t is found in floats and proved in arb.  A box in which no K_imp
-of the box's range satisfies P(x_i) >= 0 at some x_i (P has a negative upper bound at both
-ends of that range) is discarded as empty.
+of the box's range satisfies P(x_i) >= 0 at some x_i (P's exact Bernstein coefficients are
+all negative at both ends of that range) is discarded as empty.
 
 **Branch-and-bound.**  The sub-boxes are kept in a heap by their bound; the one with the
 largest bound is split (at a float point, so the children cover the parent exactly) in a
@@ -340,12 +342,18 @@ class _Bounder:
                 best = (best[0], h)
         return best
 
-    def _bern_t(self, pr, form, key) -> float:
+    def _bern_t(self, pr, form, key, exact: bool = True) -> float:
         """The smallest t >= 0 with every Bernstein coefficient of P1 + t P2 <= 0 (both at
         their common degree), so sup_box (P1 + t P2) <= 0: exact, max_beta b1/(-b2), once
-        every b2 < 0 (sup P2 < 0); inf otherwise.  ``key`` names the pair."""
+        every b2 < 0 (sup P2 < 0); inf otherwise.  ``key`` names the pair.  With ``exact``
+        False, the same from float coefficients: an estimate that ranks frequencies, never
+        a bound."""
         Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
         n = tuple(max(int(a), int(b)) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+        if not exact:
+            b1, b2 = (_bernstein_float(q, n) for q in Q)
+            with np.errstate(all="ignore"):
+                return max(float(np.max(b1 / -b2)), 0.0) if np.all(b2 < 0) else math.inf
         b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
         if not np.all(b2 < 0):
             return math.inf
@@ -431,10 +439,10 @@ class _Bounder:
 
     def bound(self, b: dict, xs, floor: float = -math.inf):
         """(upper bound over box b, split hint, points for more candidate frequencies).
-        Each frequency's bound comes from the Bernstein form; the best one's also from the
-        natural and centred forms (the smaller is kept; the centred form names the gain to
-        split), and every frequency's from those two where the Bernstein form proves none.
-        A bound at most ``floor`` (the incumbent) skips the emptiness test."""
+        The bound of the frequency whose float Bernstein estimate is lowest, proved by the
+        exact Bernstein coefficients (the next-ranked where that fails); every frequency's
+        from the natural and centred forms where the Bernstein form proves none.  A bound
+        at most ``floor`` (the incumbent) skips the emptiness test."""
         forms = self._forms(b)
         # Delta(0) > 0 and, for the rendered stiffness, N_ref(0) > 0 on the box
         for k in ("-D0", "-N0") if self.objective == "rendered_stiffness" else ("-D0",):
@@ -442,14 +450,19 @@ class _Bounder:
                 return math.inf, None, []
         xs = [x for x in ["cap"] + list(xs) if self.pair(x) is not None]
         pairs = [self.pair(x) for x in xs]
-        bern = [fm for fm in forms if fm[0] is _BERN]
-        ts = [min([self._bern_t(pr, fm, ("pair", x)) for fm in bern] + [math.inf])
-              for x, pr in zip(xs, pairs)]
-        if ts and math.isfinite(min(ts)):
-            i = ts.index(min(ts))
-            best, hint = ts[i], self._bern_hint(xs[i], bern[0], b)
-        else:
-            best, hint = math.inf, None
+        bern = forms[-1]
+        # float Bernstein coefficients rank the frequencies; the best that the exact
+        # coefficients prove is the box's bound
+        est = [self._bern_t(pr, bern, ("pair", x), exact=False) for x, pr in zip(xs, pairs)]
+        best, hint = math.inf, None
+        for i in sorted(range(len(xs)), key=lambda i: est[i]):
+            if not math.isfinite(est[i]):
+                break
+            best = self._bern_t(pairs[i], bern, ("pair", xs[i]))
+            if math.isfinite(best):
+                hint = self._bern_hint(xs[i], bern, b)
+                break
+        if not math.isfinite(best):
             for pr in pairs:
                 t, h = self.bound_pair(pr, forms)
                 if t < best:
@@ -464,8 +477,9 @@ class _Bounder:
 
     def empty(self, b: dict, forms, k_ub: float, xs) -> bool:
         """True when no K_imp in [K_imp lo, k_ub] is passive anywhere in box b: at some
-        frequency P = A + K_imp R_K (affine in K_imp) has a negative upper bound at both
-        ends of that range (the test of synth.certification.infeasibility)."""
+        frequency P = A + K_imp R_K (affine in K_imp) has a negative upper bound (its exact
+        Bernstein coefficients) at both ends of that range (the test of
+        synth.certification.infeasibility)."""
         k_lo = self.box0["K_imp"][0]
         if not math.isfinite(k_ub) or k_ub < k_lo:
             return not k_ub >= k_lo
@@ -475,9 +489,7 @@ class _Bounder:
                 continue
             xq = _q(x)
             a, r = horner(self.A, xq), horner(self.RK, xq)
-            if all(self._bern_empty(a, r, k, x, forms) or
-                   any(self._sup_form(a + k * r, fm) < 0 for fm in forms if fm[0] is not _BERN)
-                   for k in kq):
+            if all(self._bern_empty(a, r, k, x, forms) for k in kq):
                 return True
         return False
 
@@ -487,6 +499,9 @@ class _Bounder:
             if fm[0] is _BERN:
                 Q = [self._composed(P, fm, (nm, x)) for nm, P in (("A", a), ("R", r))]
                 n = tuple(max(int(u), int(v)) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
+                fa, fr = (_bernstein_float(q, n) for q in Q)
+                if not float(np.max(fa + float(k) * fr)) < 0:
+                    continue      # the float coefficients show no proof: skip the exact ones
                 ba, br = (self._bern(P, fm, n, (nm, x)) for nm, P in (("A", a), ("R", r)))
                 if _up(self.arb(np.max(ba + k * br))) < 0:
                     return True
@@ -579,8 +594,9 @@ def _bernstein(Q, n: tuple):
 
     dense = np.empty(tuple(d + 1 for d in n), dtype=object)
     dense.fill(fmpq(0))
-    for m, c in Q.terms():
-        dense[tuple(int(e) for e in m)] = c
+    mons = Q.monoms()
+    if mons:
+        dense[tuple(np.array(mons, dtype=np.int64).T)] = Q.coeffs()
     for j, nj in enumerate(n):
         if nj == 0:
             continue
@@ -592,6 +608,24 @@ def _bernstein(Q, n: tuple):
         out[:] = R.entries()
         dense = np.moveaxis(out.reshape(sh), 0, j)
     return dense
+
+
+def _bernstein_float(Q, n: tuple) -> np.ndarray:
+    """:func:`_bernstein` in floats (numpy): an estimate, for ranking only."""
+    dense = np.zeros(tuple(d + 1 for d in n))
+    mons = Q.monoms()
+    if mons:
+        dense[tuple(np.array(mons, dtype=np.int64).T)] = [float(c) for c in Q.coeffs()]
+    for j, nj in enumerate(n):
+        if nj:
+            dense = np.moveaxis(np.tensordot(_bern_matrix_float(nj), dense, axes=([1], [j])), 0, j)
+    return dense
+
+
+@functools.lru_cache(maxsize=None)
+def _bern_matrix_float(n: int) -> np.ndarray:
+    return np.array([[math.comb(b, a) / math.comb(n, a) if a <= b else 0.0
+                      for a in range(n + 1)] for b in range(n + 1)])
 
 
 @functools.lru_cache(maxsize=None)
