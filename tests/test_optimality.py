@@ -340,3 +340,24 @@ def test_relaxation_is_named_and_sampled_bounds_need_the_continuous_certificate(
     assert s.upper_bound >= r.rendered_stiffness
     failing = replace(r, certificate=replace(r.certificate, passive=False))
     assert with_bound(sampled, failing, 30.0, max_boxes=5).bound is None
+
+
+def test_natural_and_centred_forms_still_bound_where_bernstein_proves_nothing(monkeypatch):
+    """With the Bernstein form switched off (it proves no frequency) the bound falls back to
+    the natural and centred forms: still finite and above the certified optimum and the
+    exact grid (none/zero on the paper box), and looser than with the Bernstein form."""
+    from synth.certification.bound import _Bounder
+
+    spec = load_spec(PAPER)
+    st_ = Structure("none", "zero")
+    r = synthesize_structure(spec, st_, "load", "rendered_stiffness", bound_time=None)
+    box = {"K_p": (0.1, 10.0), "K_d": (0.01, 0.1), "f_dob_hz": (10.0, 10.0), "K_imp": (0.0, 1e7),
+           "B_imp": (0.0, 0.0), "q_damping": (1.0, 1.0)}
+    args = (spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness", r.rendered_stiffness)
+    with_bern = optimality_bound(*args, max_boxes=12, time_limit=None)
+    monkeypatch.setattr(_Bounder, "_bern_t", lambda self, *a, **k: math.inf)
+    without = optimality_bound(*args, max_boxes=12, time_limit=None)
+    grid = _grid_max(spec, st_, "load", "rendered_stiffness")
+    assert math.isfinite(without.upper) and without.upper >= max(grid, r.rendered_stiffness)
+    assert with_bern.upper >= max(grid, r.rendered_stiffness)
+    assert without.upper > with_bern.upper

@@ -325,12 +325,12 @@ class _Bounder:
 
     def bound_pair(self, pr, forms):
         """(t, hint): the smallest t (found in floats, then proved in arb) with
-        sup_box (P1 + t P2) < 0, i.e. objective < t on the box, over the two range forms;
-        (inf, None) when neither proves sup P2 < 0."""
+        sup_box (P1 + t P2) < 0, i.e. objective < t on the box, over the natural and
+        centred forms of ``forms`` (the Bernstein form is :meth:`_bern_t`); (inf, None)
+        when neither proves sup P2 < 0."""
         best = (math.inf, None)
         for form in forms:
             if form[0] is _BERN:
-                best = (min(best[0], self._bern_t(pr, form)), best[1])
                 continue
             if not self._sup_form(pr[1], form) < 0:
                 continue
