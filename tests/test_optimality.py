@@ -361,3 +361,27 @@ def test_natural_and_centred_forms_still_bound_where_bernstein_proves_nothing(mo
     assert math.isfinite(without.upper) and without.upper >= max(grid, r.rendered_stiffness)
     assert with_bern.upper >= max(grid, r.rendered_stiffness)
     assert without.upper > with_bern.upper
+
+
+def test_relaxed_value_discards_and_stops_soundly():
+    """A relaxation design above the incumbent (the sampled-data case) is only used to
+    discard boxes and to stop: U >= it and >= the exact grid, the gap is against the
+    incumbent, and the search stops once U is within the gap target of it.  A relaxed
+    value above every design (no design reaches it) comes back as U itself: still an
+    upper bound, never below a design."""
+    spec = load_spec(PAPER)
+    st_ = Structure("none", "zero")
+    r = synthesize_structure(spec, st_, "load", "rendered_stiffness", bound_time=None)
+    box = {"K_p": (0.1, 10.0), "K_d": (0.01, 0.1), "f_dob_hz": (10.0, 10.0), "K_imp": (0.0, 1e7),
+           "B_imp": (0.0, 0.0), "q_damping": (1.0, 1.0)}
+    v = 0.99 * r.rendered_stiffness
+    b = optimality_bound(spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness", v,
+                         relaxed_value=r.rendered_stiffness, max_boxes=200, time_limit=None)
+    grid = _grid_max(spec, st_, "load", "rendered_stiffness")
+    assert b.upper >= max(grid, r.rendered_stiffness)
+    assert b.reason.startswith("the relaxation's gap target")
+    assert b.upper - r.rendered_stiffness <= 1e-3 * b.upper
+    assert b.gap == pytest.approx((b.upper - v) / b.upper) and b.gap > 0.009
+    high = optimality_bound(spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness", v,
+                            relaxed_value=1.5 * r.rendered_stiffness, max_boxes=20, time_limit=None)
+    assert high.upper == 1.5 * r.rendered_stiffness

@@ -51,7 +51,11 @@ gain along which the Bernstein bound's maximising multi-index is interior (the w
 gain, unless another is more than 1/``HINT_WIDTH`` times wider; else the widest gain), and
 boxes whose bound is at most the incumbent (a certified design's objective) are discarded.
 U is the largest bound of a box not discarded (or the incumbent), and
-``gap = (U - value) / U``.  Candidate frequencies (numeric: x = 0, x = inf, the local
+``gap = (U - value) / U``.  On a sampled-data problem the boxes are discarded, and the
+search stops, against ``relaxed_value`` instead: a design of the relaxation above the
+sampled incumbent (its gains with the top of their exact continuous K_imp interval); U =
+max(open bounds, relaxed_value) is still an upper bound, and the gap is reported against
+the sampled incumbent.  Candidate frequencies (numeric: x = 0, x = inf, the local
 minima over w of the largest, over the box's centre and corners, of r A/(-R_K), the ends of
 its sublevel runs at :data:`RISES` times the best, the minima at the centre, the parent's
 and the incumbent's worst frequencies) decide only how tight the bound is, never whether
@@ -700,7 +704,7 @@ def _at(c, i):
 def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
                      objective: str, value: float, seeds=(), gap_target: float = 1e-3,
                      time_limit: float | None = 10.0, max_boxes: int = 20000,
-                     on_box=None) -> OptimalityBound:
+                     on_box=None, relaxed_value: float | None = None) -> OptimalityBound:
     """Upper bound on ``objective`` (rendered_stiffness or k_imp) over every design in
     ``box`` passive at ``port`` with ``margin``; ``value`` is the incumbent (a certified
     design's objective), ``seeds`` frequencies x = w^2 to try in every box (e.g. the
@@ -709,7 +713,14 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     ``time_limit`` seconds or ``max_boxes`` boxes, and reports the gap reached.
 
     ``on_box(box, bound)``, if given, is called for every box kept open (used to seed local
-    solves from the best boxes)."""
+    solves from the best boxes).
+
+    ``relaxed_value``: the objective of a design of the relaxation (P >= 0) above ``value``
+    (on a sampled-data problem: the incumbent's gains with the top of their exact
+    continuous K_imp interval).  Boxes are discarded below it and the search stops when U
+    is within ``gap_target`` of it: U = max(open bounds, relaxed_value) is still an upper
+    bound (a discarded box's designs are below it), the gap is reported against
+    ``value``."""
     if objective not in ("rendered_stiffness", "k_imp"):
         raise ValueError(f"objective: no upper bound for {objective!r}")
     t0 = time.perf_counter()
@@ -717,6 +728,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
             ("K_p", "K_d", "f_dob_hz", "K_imp", "B_imp", "q_damping")}
     bd = _Bounder(plant, structure, box0, port, margin, objective)
     seeds = [float(x) for x in seeds]
+    floor = value if relaxed_value is None else max(value, float(relaxed_value))
     n_boxes = 0
     heap: list = []
     tick = 0
@@ -725,17 +737,17 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         nonlocal n_boxes, tick
         n_boxes += 1
         xs = _dedupe(bd.candidates(b) + list(xs) + seeds)
-        ub, hint, corners = bd.bound(b, xs, value)
+        ub, hint, corners = bd.bound(b, xs, floor)
         if math.isfinite(ub) and corners:
             extra = [x for c in corners for x in bd.candidates(c)]
             more = _dedupe(extra + xs)
             if len(more) > len(xs):
-                ub2, hint2, _ = bd.bound(b, more, value)
+                ub2, hint2, _ = bd.bound(b, more, floor)
                 if ub2 < ub:
                     ub, hint = ub2, hint2
                 xs = more
         ub = max(ub, 0.0)
-        if ub <= value:
+        if ub <= floor:
             return
         if on_box is not None:
             on_box(b, ub)
@@ -744,10 +756,11 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         heapq.heappush(heap, (-ub, tick, b, keep[:MAX_FREQS + 2], hint))
 
     push(box0, [])
-    reason = "gap target reached"
+    reason = "gap target reached" if floor == value else \
+        "the relaxation's gap target reached (the rest is the sampled-data condition)"
     while heap:
-        U = max(-heap[0][0], value)
-        if math.isfinite(U) and (U - value) <= gap_target * U:
+        U = max(-heap[0][0], floor)
+        if math.isfinite(U) and (U - floor) <= gap_target * U:
             break
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
             reason = f"time limit {time_limit:g} s"
@@ -774,7 +787,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
             break
         push({**b, n: (lo, m)}, xs)
         push({**b, n: (m, hi)}, xs)
-    U = max(-heap[0][0], value) if heap else value
+    U = max(-heap[0][0], floor) if heap else floor
     gap = (U - value) / U if 0 < U < math.inf else (0.0 if U <= 0 else math.inf)
     top = tuple((-e[0], e[2]) for e in heapq.nsmallest(8, heap))
     return OptimalityBound(U, value, gap, n_boxes, time.perf_counter() - t0, reason, top)

@@ -580,10 +580,26 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     seeds = [w * w] if w is not None and math.isfinite(w) else []
     b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
-                         time_limit=time_limit, max_boxes=max_boxes)
+                         time_limit=time_limit, max_boxes=max_boxes,
+                         relaxed_value=_relaxed_value(prob, spec, r))
     if prob.discrete is not None:
         b = replace(b, relaxation=b.relaxation + SAMPLED_NOTE)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
+
+
+def _relaxed_value(prob: Problem, spec: ProblemSpec, r: StructureResult) -> float | None:
+    """On a sampled-data problem, the objective of the incumbent's gains with the top of
+    their exact continuous K_imp interval (in the box): a design of the relaxation the
+    bound solves, above the sampled incumbent, for the branch-and-bound to discard boxes
+    and stop against (:func:`synth.certification.bound.optimality_bound`).  None in
+    continuous time (the incumbent is already that)."""
+    if prob.discrete is None:
+        return None
+    iv = kimp_interval(r.design.with_gains(K_imp=0.0), prob.port, spec.safety.margin)
+    k = min(iv.hi, spec.controller.K_imp.hi)
+    if not (iv.feasible and math.isfinite(k) and k >= max(iv.lo, spec.controller.K_imp.lo)):
+        return None
+    return k * iv.ratio if r.objective == "rendered_stiffness" else k
 
 
 def _synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
