@@ -451,7 +451,7 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
 
 #: default budget of the optimality bound's branch-and-bound per structure: boxes (the
 #: limit that binds on a normal machine, so the same spec gives the same bound and gap on
-#: every run: 0.3-4.9 s CPU a structure of the paper spec, docs/synthesis.md), and a
+#: every run: 0.25-3.3 s CPU a structure of the paper spec, docs/synthesis.md), and a
 #: wall-clock cap [s] besides
 BOUND_BOXES = 50
 BOUND_TIME = 30.0
