@@ -1,43 +1,72 @@
 """Rigorous upper bound on the best objective over a gain box (spatial branch-and-bound).
 
-A design is passive at the port with margin m only if ``P(x) = A(x) + K_imp R_K(x) >= 0``
-for every x = w^2 >= 0, with ``A = R_0 + B_imp R_B + (shift - m) D`` (the same condition as
-:mod:`synth.certification.infeasibility`; shift = B_l at the load port, 0 at the spring
-port).  P is affine in K_imp, so at any frequency x_i where ``R_K(x_i) < 0``
-``K_imp <= A(x_i) / (-R_K(x_i))``; as x -> inf the top coefficient of P must be >= 0 (the
-same kind of bound from the top coefficients); and ``K_imp <= K_imp hi`` of the box.  With
-r = N_ref(0)/Delta(0) the rendered stiffness per unit K_imp (objective
-``rendered_stiffness``; r = 1 for ``k_imp``), every passive design of a sub-box B has
-objective < t as soon as, for one of those bounds,
+**The relaxation U bounds.**  ``U`` is an upper bound on the objective (rendered stiffness
+``K_imp N_ref(0)/Delta(0)``, or ``K_imp``) over every design with its gains in the box,
+K_imp in ``[K_imp lo, K_imp hi]`` and
 
-    sup_B (P1 + t P2) < 0,   P1 = A(x_i) N_ref(0),  P2 = R_K(x_i) Delta(0)  (< 0 on B)
+    P(x) = A(x) + K_imp R_K(x) >= 0  for every x = w^2 >= 0,   A = R_0 + B_imp R_B + (shift - m) D
 
-(with Delta(0) > 0 and N_ref(0) > 0 proved on B).  Stability is not used: the bound holds
-for the relaxation that drops it, so for the stable designs too.
+(continuous-time real-part passivity at the port with margin m: shift = B_l at the load
+port, 0 at the spring port; the condition of :mod:`synth.certification.infeasibility`).
+Only that condition is used, at finitely many frequencies x_i and as x -> inf (P's top
+coefficient >= 0).  Internal stability (Routh of Delta), the residue and properness
+conditions and, where synthesis enforces it, the sampled-data certificate are *dropped*:
+the bound holds for the larger set, so for every design :func:`~synth.certification.certify.certify`
+passes (``passive`` requires ``real_part_ok``).  On a sampled-data problem U is an upper
+bound because synthesis accepts a design there only when the continuous certificate also
+passes (:func:`synth.synthesis.synthesize._certify_best` certifies every winner with
+``certify``); it is then a bound on the continuous relaxation, which can be far above the
+sampled optimum (the gap then measures that relaxation too: :data:`RELAXATION`).
 
-P1 and P2 are exact polynomials in the gains (python-flint ``fmpq_mpoly``: every plant
-parameter is the exact rational its float is; the variable is w_q, whose box is 2 pi
-[f_lo, f_hi] enclosed outward with arb's pi), divided by their common monomial factor in
-the gains whose box is > 0.  Their sup over B is bounded in outward-rounded ball arithmetic
-(``arb``) in two forms, each monomial's range taken from its ends: the natural form (the
-gains over B) and the centred form (the polynomial re-expanded about B's exact centre,
-|delta_j| <= r_j, even powers >= 0).  The smallest t is found in floats and proved in arb.
-A box in which no K_imp of the box's range is passive (at some frequency P has a negative
-upper bound at both ends of that range) is discarded as empty.
+**One frequency, one box.**  P is affine in K_imp, so at any x_i where ``R_K(x_i) < 0``,
+``K_imp <= A(x_i) / (-R_K(x_i))``; the same from the top coefficients; and ``K_imp <=
+K_imp hi``.  With r = N_ref(0)/Delta(0) (r = 1 for ``k_imp``), every design of the set in a
+sub-box B has objective <= t as soon as, for one of those bounds,
 
-The branch-and-bound keeps the sub-boxes in a heap by their bound, splits the one with the
-largest bound (in the gain of the largest first-order term of the centred form, unless
-another is four times wider; at a float point, so the children cover the parent exactly)
-and discards boxes whose bound is at most the incumbent (a certified design's objective).
-The upper bound on the whole box is the largest bound of a box not discarded (or the
-incumbent): ``U``, and ``gap = (U - value) / U``.  Candidate frequencies (numeric: local
-minima of -A/R_K at the box centre, x = 0, x = inf, the parent's and the incumbent's worst
-frequencies) decide only how tight the bound is, never whether it holds.
+    sup_B (P1 + t P2) <= 0,   P1 = A(x_i) N_ref(0),  P2 = R_K(x_i) Delta(0)  (< 0 on B)
+
+(with Delta(0) > 0 and N_ref(0) > 0 proved on B).  P1 and P2 are exact polynomials in the
+gains (python-flint ``fmpq_mpoly``: every plant parameter is the exact rational its float
+is; the variable is w_q, whose box is 2 pi [f_lo, f_hi] enclosed outward with arb's pi),
+divided by their common monomial factor in the gains whose box is > 0 (a positive factor).
+
+**Range forms.**  The main one is the *Bernstein form*: P on the box (ends rounded
+outward to 24-bit dyadics, so the box is enclosed) mapped to the unit box,
+``Q(u) = P(lo + (hi - lo) u)``, and its Bernstein coefficients of degree n computed
+exactly (one fmpq_mat product per variable); Q's range on [0, 1]^4 lies between the
+smallest and the largest coefficient, and the coefficients of P1 + t P2 are b1 + t b2 at a
+common degree.  So once every b2 < 0 (P2 < 0 on B), ``t = max_beta b1/(-b2)`` (exact,
+rounded up) gives sup_B (P1 + t P2) <= 0.  The same coefficients in floats rank the
+candidate frequencies; the exact ones are computed for the best-ranked frequency until one
+proves a bound.  Where the Bernstein form proves no frequency,
+the natural form (each monomial's range from its ends) and the centred form (re-expanded
+about B's exact centre, |delta_j| <= r_j) bound sup_B in outward-rounded ball arithmetic
+(``arb``); their smallest t is found in floats and proved in arb.  A box in which no K_imp
+of the box's range satisfies P(x_i) >= 0 at some x_i (P's exact Bernstein coefficients are
+all negative at both ends of that range) is discarded as empty.
+
+**Branch-and-bound.**  The sub-boxes are kept in a heap by their bound; the one with the
+largest bound is split (at a float point, so the children cover the parent exactly) in a
+gain along which the Bernstein bound's maximising multi-index is interior (the widest such
+gain, unless another is more than 1/``HINT_WIDTH`` times wider; else the widest gain), and
+boxes whose bound is at most the incumbent (a certified design's objective) are discarded.
+U is the largest bound of a box not discarded (or the incumbent), and
+``gap = (U - value) / U``.  On a sampled-data problem the boxes are discarded, and the
+search stops, against ``relaxed_value`` instead: a design of the relaxation above the
+sampled incumbent (its gains with the top of their exact continuous K_imp interval); U =
+max(open bounds, relaxed_value) is still an upper bound, and the gap is reported against
+the sampled incumbent.  Candidate frequencies (numeric: x = 0, x = inf, the local
+minima over w of the largest, over the box's centre and corners, of r A/(-R_K), the ends of
+its sublevel runs at :data:`RISES` times the best, the minima at the centre, the parent's
+and the incumbent's worst frequencies) decide only how tight the bound is, never whether
+it holds.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import heapq
+import itertools
 import math
 import time
 
@@ -52,6 +81,19 @@ GAINS = ("K_p", "K_d", "f_dob_hz", "B_imp")
 #: refined by golden-section search in log w)
 _SCAN_W = np.geomspace(1e-3, 1e9, 721)
 MAX_FREQS = 6
+#: rises of the estimated bound above its best minimum at which more candidate
+#: frequencies are taken (:func:`_sublevel_ends`)
+RISES = (1.5, 4.0)
+#: the split gain named by the Bernstein form is split unless another gain is wider than
+#: it by more than 1/HINT_WIDTH (relative widths, log for gains > 0)
+HINT_WIDTH = 0.5
+#: the relaxation U is an upper bound for (OptimalityBound.relaxation)
+RELAXATION = ("continuous-time real-part passivity at the port (P(x) >= 0 on x = w^2 >= 0), "
+              "gains and K_imp in the box; stability, residue, properness and any "
+              "sampled-data condition dropped")
+#: added on a sampled-data problem (synth.synthesis.synthesize.with_bound)
+SAMPLED_NOTE = ("; a bound on the sampled-data problem because synthesis accepts a design "
+                "there only when the continuous certificate passes too")
 
 
 @dataclass(frozen=True)
@@ -67,11 +109,14 @@ class OptimalityBound:
     #: the open boxes with the largest bounds, best first: ((bound, box), ...), where a
     #: better design than the incumbent may still be (local solves are seeded from them)
     best_boxes: tuple = ()
+    #: the set of designs U is an upper bound for (:data:`RELAXATION`)
+    relaxation: str = RELAXATION
 
     def to_dict(self) -> dict:
         return {"upper_bound": self.upper if math.isfinite(self.upper) else None,
                 "value": self.value, "gap": self.gap if math.isfinite(self.gap) else None,
-                "boxes": self.boxes, "seconds": self.seconds, "reason": self.reason}
+                "boxes": self.boxes, "seconds": self.seconds, "reason": self.reason,
+                "relaxation": self.relaxation}
 
 
 def _up(b) -> float:
@@ -141,6 +186,8 @@ class _Bounder:
         top = len(self.RK) - 1
         self.top_ok = all(a.is_zero() for a in self.A[top + 1:])
         self._pairs = {}
+        self._last_forms = (None, None)
+        self.signs = {"-D0": -self.D0, "-N0": -self.N0}
 
     # -- the pair (P1, P2) of one frequency -------------------------------------------
     def pair(self, x):
@@ -185,7 +232,15 @@ class _Bounder:
     def _forms(self, b: dict):
         """The two range forms of box b: [(substitution or None, [ball of each variable's
         range])].  Natural form: the gains themselves over their box; centred form:
-        P(c + delta), delta in [-r, r] (exact rational centre c)."""
+        P(c + delta), delta in [-r, r] (exact rational centre c); Bernstein form: P on the
+        box mapped to [0, 1]^4 (ends rounded outward to short dyadics).  Cached for the
+        last box (its polynomials' ranges are asked for more than once)."""
+        key = tuple(sorted(b.items()))
+        if self._last_forms[0] != key:
+            self._last_forms = (key, self._make_forms(b))
+        return self._last_forms[1]
+
+    def _make_forms(self, b: dict):
         arb = self.arb
         lohi = {n: b[n] for n in ("K_p", "K_d", "B_imp")}
         fl, fh = b["f_dob_hz"]
@@ -198,7 +253,32 @@ class _Bounder:
             subs.append(g + c)
             rad.append((0.0, _up(arb((_q(hi) - _q(lo)) / 2))) if lo < hi else (0.0, 0.0))
             nat.append((lo, hi))
-        return [(None, nat, {}), (subs, rad, {})]
+        ends = [(_q(_dyadic(lo, math.floor)), _q(_dyadic(hi, math.ceil))) for lo, hi in nat]
+        bern = [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)]
+        return [(None, nat, {}), (subs, rad, {}), (_BERN, bern, {})]
+
+    def _bern(self, P, form, n=None, key=None):
+        """The exact Bernstein coefficients (an object array of fmpq, shape n + 1) of P on
+        the box of ``form``, of degree n per variable (default: P's own on the box).
+        Cached in the form under ``key`` (a stable name of P; None: not cached)."""
+        cache = form[2]
+        if key is not None and (key, n) in cache:
+            return cache[(key, n)]
+        Q = self._composed(P, form, key)
+        arr = _bernstein(Q, tuple(int(d) for d in Q.degrees()) if n is None else n)
+        if key is not None:
+            cache[(key, n)] = arr
+        return arr
+
+    def _composed(self, P, form, key=None):
+        """P on the box of the Bernstein form: P(lo + (hi - lo) u), u in [0, 1]^4."""
+        cache = form[2]
+        if key is not None and ("Q", key) in cache:
+            return cache[("Q", key)]
+        Q = P.compose(*form[1])
+        if key is not None:
+            cache[("Q", key)] = Q
+        return Q
 
     def _terms(self, P, form):
         """{exponents: (coefficient arb, range ball of the monomial)} of P in ``form``.
@@ -239,7 +319,9 @@ class _Bounder:
                 m = m * _ipow(arb(l).union(arb(h)), e)
         return m
 
-    def _sup_form(self, P, form) -> float:
+    def _sup_form(self, P, form, key=None) -> float:
+        if form[0] is _BERN:
+            return _up(self.arb(np.max(self._bern(P, form, key=key))))
         acc = self.arb(0)
         for a, m in self._terms(P, form).values():
             acc = acc + _sup_prod(a, m)
@@ -247,10 +329,13 @@ class _Bounder:
 
     def bound_pair(self, pr, forms):
         """(t, hint): the smallest t (found in floats, then proved in arb) with
-        sup_box (P1 + t P2) < 0, i.e. objective < t on the box, over the two range forms;
-        (inf, None) when neither proves sup P2 < 0."""
+        sup_box (P1 + t P2) < 0, i.e. objective < t on the box, over the natural and
+        centred forms of ``forms`` (the Bernstein form is :meth:`_bern_t`); (inf, None)
+        when neither proves sup P2 < 0."""
         best = (math.inf, None)
         for form in forms:
+            if form[0] is _BERN:
+                continue
             if not self._sup_form(pr[1], form) < 0:
                 continue
             t, h = self._solve_t(self._terms(pr[0], form), self._terms(pr[1], form),
@@ -260,6 +345,44 @@ class _Bounder:
             elif h is not None:
                 best = (best[0], h)
         return best
+
+    def _bern_t(self, pr, form, key, exact: bool = True) -> float:
+        """The smallest t >= 0 with every Bernstein coefficient of P1 + t P2 <= 0 (both at
+        their common degree), so sup_box (P1 + t P2) <= 0: exact, max_beta b1/(-b2), once
+        every b2 < 0 (sup P2 < 0); inf otherwise.  ``key`` names the pair.  With ``exact``
+        False, the same from float coefficients: an estimate that ranks frequencies, never
+        a bound."""
+        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
+        n = tuple(max(int(a), int(b)) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+        if not exact:
+            b1, b2 = (_bernstein_float(q, n) for q in Q)
+            with np.errstate(all="ignore"):
+                return max(float(np.max(b1 / -b2)), 0.0) if np.all(b2 < 0) else math.inf
+        b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
+        if not np.all(b2 < 0):
+            return math.inf
+        return max(_up(self.arb(np.max(b1 / (-b2)))), 0.0)
+
+    def _bern_hint(self, x, form, b: dict):
+        """The gain to split: the bound max_beta b1/(-b2) of the pair of frequency x is
+        attained at a multi-index beta*; along a gain where beta* is interior (0 < beta*_j
+        < n_j) the bound is not attained at the box's face and splitting tightens it.  The
+        widest (relative) such gain; None when beta* is a vertex (the widest is split)."""
+        key = ("pair", x)
+        n = next((k[1] for k in form[2] if k[0] == (key, 1)), None)
+        if n is None:
+            return None
+        f = np.vectorize(float)
+        r = f(form[2][((key, 0), n)]) / -f(form[2][((key, 1), n)])
+        beta = np.unravel_index(int(np.argmax(r)), r.shape)
+        best, hint = -1.0, None
+        for j, name in enumerate(self.VARS):
+            name = "f_dob_hz" if name == "w_q" else name
+            if name in self.free and 0 < beta[j] < n[j]:
+                w = _rel_width(self, name, b)
+                if w > best:
+                    best, hint = w, name
+        return hint
 
     def _solve_t(self, ta, tb, centred):
         arb = self.arb
@@ -318,31 +441,49 @@ class _Bounder:
                         big, hint = v, self.VARS[mon.index(1)]
         return max(t, 0.0), ("f_dob_hz" if hint == "w_q" else hint)
 
-    def bound(self, b: dict, xs):
-        """(upper bound over box b, split hint, points for more candidate frequencies)."""
+    def bound(self, b: dict, xs, floor: float = -math.inf):
+        """(upper bound over box b, split hint, points for more candidate frequencies).
+        The bound of the frequency whose float Bernstein estimate is lowest, proved by the
+        exact Bernstein coefficients (the next-ranked where that fails); every frequency's
+        from the natural and centred forms where the Bernstein form proves none.  A bound
+        at most ``floor`` (the incumbent) skips the emptiness test."""
         forms = self._forms(b)
         # Delta(0) > 0 and, for the rendered stiffness, N_ref(0) > 0 on the box
-        for P in ((-self.D0,) + ((-self.N0,) if self.objective == "rendered_stiffness" else ())):
-            if not min(self._sup_form(P, fm) for fm in forms) < 0:
+        for k in ("-D0", "-N0") if self.objective == "rendered_stiffness" else ("-D0",):
+            if not any(self._sup_form(self.signs[k], fm, k) < 0 for fm in forms[::-1]):
                 return math.inf, None, []
+        xs = [x for x in ["cap"] + list(xs) if self.pair(x) is not None]
+        pairs = [self.pair(x) for x in xs]
+        bern = forms[-1]
+        # float Bernstein coefficients rank the frequencies; the best that the exact
+        # coefficients prove is the box's bound
+        est = [self._bern_t(pr, bern, ("pair", x), exact=False) for x, pr in zip(xs, pairs)]
         best, hint = math.inf, None
-        for x in ["cap"] + list(xs):
-            pr = self.pair(x)
-            if pr is None:
-                continue
-            t, h = self.bound_pair(pr, forms)
-            if t < best:
-                best, hint = t, h
+        for i in sorted(range(len(xs)), key=lambda i: est[i]):
+            if not math.isfinite(est[i]):
+                break
+            best = self._bern_t(pairs[i], bern, ("pair", xs[i]))
+            if math.isfinite(best):
+                hint = self._bern_hint(xs[i], bern, b)
+                break
+        if not math.isfinite(best):
+            for pr in pairs:
+                t, h = self.bound_pair(pr, forms)
+                if t < best:
+                    best, hint = t, h
         centre = {**b, **{n: (_mid(*b[n]),) * 2 for n in self.free}}
+        if best <= floor:
+            return best, hint, [centre]
         k_ub = min(best, self.box0["K_imp"][1]) if self.objective == "k_imp" else self.box0["K_imp"][1]
-        if self.empty(b, forms, k_ub, xs):
+        if self.empty(b, forms, k_ub, [x for x in xs if x != "cap"]):
             return 0.0, None, []
         return best, hint, [centre]
 
     def empty(self, b: dict, forms, k_ub: float, xs) -> bool:
         """True when no K_imp in [K_imp lo, k_ub] is passive anywhere in box b: at some
-        frequency P = A + K_imp R_K (affine in K_imp) has a negative upper bound at both
-        ends of that range (the test of synth.certification.infeasibility)."""
+        frequency P = A + K_imp R_K (affine in K_imp) has a negative upper bound (its exact
+        Bernstein coefficients) at both ends of that range (the test of
+        synth.certification.infeasibility)."""
         k_lo = self.box0["K_imp"][0]
         if not math.isfinite(k_ub) or k_ub < k_lo:
             return not k_ub >= k_lo
@@ -352,13 +493,27 @@ class _Bounder:
                 continue
             xq = _q(x)
             a, r = horner(self.A, xq), horner(self.RK, xq)
-            if all(min(self._sup_form(a + k * r, fm) for fm in forms) < 0 for k in kq):
+            if all(self._bern_empty(a, r, k, x, forms) for k in kq):
                 return True
+        return False
+
+    def _bern_empty(self, a, r, k, x, forms) -> bool:
+        """sup (a + k r) < 0 on the box by the Bernstein form (linear: b_a + k b_r)."""
+        for fm in forms:
+            if fm[0] is _BERN:
+                Q = [self._composed(P, fm, (nm, x)) for nm, P in (("A", a), ("R", r))]
+                n = tuple(max(int(u), int(v)) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
+                fa, fr = (_bernstein_float(q, n) for q in Q)
+                if not float(np.max(fa + float(k) * fr)) < 0:
+                    continue      # the float coefficients show no proof: skip the exact ones
+                ba, br = (self._bern(P, fm, n, (nm, x)) for nm, P in (("A", a), ("R", r)))
+                if _up(self.arb(np.max(ba + k * br))) < 0:
+                    return True
         return False
 
     def low_candidates(self, b: dict, k: float, n: int = 2) -> list[float]:
         """x where (A + k R_K)/D is most negative at the box centre (numeric)."""
-        A, RK, D = self._numeric(b)
+        A, RK, D, _ = self._numeric(b)
         x = _SCAN_W ** 2
         with np.errstate(all="ignore"):
             v = (polyval_asc(A, x) + k * polyval_asc(RK, x)) / polyval_asc(D, x)
@@ -366,24 +521,46 @@ class _Bounder:
         order = np.argsort(v)[:n]
         return [float(x[i]) for i in order if v[i] < 0]
 
-    def _numeric(self, b: dict):
-        g = {n: _mid(*b[n]) for n in GAINS}
+    def _numeric(self, b: dict, g: dict | None = None):
+        """A, R_K, D and the objective per unit K_imp (floats) at the point ``g`` (default:
+        the centre of box b)."""
+        g = g or {n: _mid(*b[n]) for n in GAINS}
         f = self.fn(*self.fconsts, g["K_p"], g["K_d"], 2 * math.pi * g["f_dob_hz"],
                     float(b["q_damping"][0]))
         A = [float(_at(f["R_0"], i) + g["B_imp"] * _at(f["R_B"], i) + self.c_f * _at(f["D"], i))
              for i in range(max(len(f["R_0"]), len(f["R_B"]), len(f["D"])))]
-        return A, [float(v) for v in f["R_K"]], [float(v) for v in f["D"]]
+        r = (float(f["N_ref"][0]) / float(f["Delta"][0])
+             if self.objective == "rendered_stiffness" else 1.0)
+        return A, [float(v) for v in f["R_K"]], [float(v) for v in f["D"]], r
+
+    def _points(self, b: dict) -> list[dict]:
+        """The centre and the corners of box b in the free gains (numeric sample points)."""
+        mid = {n: _mid(*b[n]) for n in GAINS}
+        pts = [mid]
+        for corner in itertools.product(*[sorted(set(b[n])) for n in self.free]):
+            pt = {**mid, **dict(zip(self.free, corner))}
+            if pt not in pts:
+                pts.append(pt)
+        return pts
 
     # -- candidate frequencies (numeric; they only tighten the bound) ----------------
     def candidates(self, b: dict, k: int = 3) -> list[float]:
-        A, RK, _ = self._numeric(b)
+        """x = 0, inf and the k best local minima in w of H(w) = max over the centre and
+        the corners of b of r K_imp_max(w), K_imp_max = -A/R_K where R_K < 0 (+inf where
+        R_K >= 0 at any of them): an estimate of the bound a frequency proves on the whole
+        box (at the centre alone the minimum sits where R_K changes sign, which no box
+        around it proves)."""
+        rows = [self._numeric(b, g) for g in self._points(b)]
 
         def h(w):
             x = np.asarray(w, dtype=float) ** 2
+            out = np.full(np.shape(x), -np.inf)
             with np.errstate(all="ignore"):
-                rk = polyval_asc(RK, x)
-                v = -polyval_asc(A, x) / rk
-            return np.where(rk < 0, v, np.inf)
+                for A, RK, _, r in rows:
+                    rk = polyval_asc(RK, x)
+                    v = np.where(rk < 0, -r * polyval_asc(A, x) / rk, np.inf)
+                    out = np.maximum(out, np.where(np.isnan(v), np.inf, v))
+            return out
 
         w = _SCAN_W
         hv = h(w)
@@ -393,7 +570,95 @@ class _Bounder:
         idx.sort(key=lambda i: hv[i])
         for i in idx[:k]:
             out.append(float(_golden(h, w[i - 1], w[i + 1])) ** 2)
+        if idx:
+            out += [float(w[j]) ** 2 for j in _sublevel_ends(hv, idx[0], RISES)]
         return out
+
+
+def _dyadic(v: float, rnd, bits: int = 24) -> float:
+    """v rounded to a ``bits``-bit mantissa with ``rnd`` (math.floor: down, math.ceil: up):
+    the Bernstein form's box ends, a box (slightly) containing the box and short rationals
+    to compose with."""
+    if v == 0 or not math.isfinite(v):
+        return v
+    m, e = math.frexp(v)
+    return math.ldexp(rnd(math.ldexp(m, bits)), e - bits)
+
+
+#: the Bernstein range form's marker in a form tuple
+_BERN = "bernstein"
+
+
+def _bernstein(Q, n: tuple):
+    """Bernstein coefficients on [0, 1]^d, of degree n (>= Q's degrees), of the polynomial
+    Q (fmpq_mpoly), exactly: b_beta = sum_{alpha <= beta} prod_j C(beta_j, alpha_j) /
+    C(n_j, alpha_j) a_alpha, one exact matrix product (flint fmpq_mat) per variable.  The
+    polynomial's range on the unit box lies in [min b, max b]."""
+    from flint import fmpq, fmpq_mat
+
+    dense = np.empty(tuple(d + 1 for d in n), dtype=object)
+    dense.fill(fmpq(0))
+    mons = Q.monoms()
+    if mons:
+        dense[tuple(np.array(mons, dtype=np.int64).T)] = Q.coeffs()
+    for j, nj in enumerate(n):
+        if nj == 0:
+            continue
+        X = np.moveaxis(dense, j, 0)
+        sh = X.shape
+        flat = X.reshape(sh[0], -1)
+        R = _bern_matrix(nj) * fmpq_mat(sh[0], flat.shape[1], list(flat.ravel()))
+        out = np.empty(len(R.entries()), dtype=object)
+        out[:] = R.entries()
+        dense = np.moveaxis(out.reshape(sh), 0, j)
+    return dense
+
+
+def _bernstein_float(Q, n: tuple) -> np.ndarray:
+    """:func:`_bernstein` in floats (numpy): an estimate, for ranking only."""
+    dense = np.zeros(tuple(d + 1 for d in n))
+    mons = Q.monoms()
+    if mons:
+        dense[tuple(np.array(mons, dtype=np.int64).T)] = [float(c) for c in Q.coeffs()]
+    for j, nj in enumerate(n):
+        if nj:
+            dense = np.moveaxis(np.tensordot(_bern_matrix_float(nj), dense, axes=([1], [j])), 0, j)
+    return dense
+
+
+@functools.lru_cache(maxsize=None)
+def _bern_matrix_float(n: int) -> np.ndarray:
+    return np.array([[math.comb(b, a) / math.comb(n, a) if a <= b else 0.0
+                      for a in range(n + 1)] for b in range(n + 1)])
+
+
+@functools.lru_cache(maxsize=None)
+def _bern_matrix(n: int):
+    """The (n+1) x (n+1) matrix T[beta, alpha] = C(beta, alpha) / C(n, alpha) (alpha <= beta)
+    from power to Bernstein coefficients of degree n on [0, 1]."""
+    from flint import fmpq, fmpq_mat
+
+    return fmpq_mat(n + 1, n + 1, [fmpq(math.comb(b, a), math.comb(n, a)) if a <= b else 0
+                                   for b in range(n + 1) for a in range(n + 1)])
+
+
+def _sublevel_ends(hv, i0: int, rises) -> list[int]:
+    """For each factor f of ``rises``: the ends of the run of scan points around the best
+    minimum ``i0`` where hv <= f hv[i0] (|hv[i0]| for a negative minimum).  The minimum of
+    H often sits next to a sign change of R_K at some point of the box, where the range
+    forms cannot prove R_K < 0; a frequency a little away from it proves a slightly larger
+    bound on the whole box."""
+    m = hv[i0]
+    out = []
+    for f in rises:
+        lim = m + (f - 1) * abs(m) if m != 0 else 0.0
+        lo = hi = i0
+        while lo > 0 and hv[lo - 1] <= lim:
+            lo -= 1
+        while hi < len(hv) - 1 and hv[hi + 1] <= lim:
+            hi += 1
+        out += [j for j in (lo, hi) if j != i0 and j not in out]
+    return out
 
 
 def _ipow(r, e: int):
@@ -439,7 +704,7 @@ def _at(c, i):
 def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
                      objective: str, value: float, seeds=(), gap_target: float = 1e-3,
                      time_limit: float | None = 10.0, max_boxes: int = 20000,
-                     on_box=None) -> OptimalityBound:
+                     on_box=None, relaxed_value: float | None = None) -> OptimalityBound:
     """Upper bound on ``objective`` (rendered_stiffness or k_imp) over every design in
     ``box`` passive at ``port`` with ``margin``; ``value`` is the incumbent (a certified
     design's objective), ``seeds`` frequencies x = w^2 to try in every box (e.g. the
@@ -448,7 +713,14 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     ``time_limit`` seconds or ``max_boxes`` boxes, and reports the gap reached.
 
     ``on_box(box, bound)``, if given, is called for every box kept open (used to seed local
-    solves from the best boxes)."""
+    solves from the best boxes).
+
+    ``relaxed_value``: the objective of a design of the relaxation (P >= 0) above ``value``
+    (on a sampled-data problem: the incumbent's gains with the top of their exact
+    continuous K_imp interval).  Boxes are discarded below it and the search stops when U
+    is within ``gap_target`` of it: U = max(open bounds, relaxed_value) is still an upper
+    bound (a discarded box's designs are below it), the gap is reported against
+    ``value``."""
     if objective not in ("rendered_stiffness", "k_imp"):
         raise ValueError(f"objective: no upper bound for {objective!r}")
     t0 = time.perf_counter()
@@ -456,6 +728,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
             ("K_p", "K_d", "f_dob_hz", "K_imp", "B_imp", "q_damping")}
     bd = _Bounder(plant, structure, box0, port, margin, objective)
     seeds = [float(x) for x in seeds]
+    floor = value if relaxed_value is None else max(value, float(relaxed_value))
     n_boxes = 0
     heap: list = []
     tick = 0
@@ -464,17 +737,17 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         nonlocal n_boxes, tick
         n_boxes += 1
         xs = _dedupe(bd.candidates(b) + list(xs) + seeds)
-        ub, hint, corners = bd.bound(b, xs)
+        ub, hint, corners = bd.bound(b, xs, floor)
         if math.isfinite(ub) and corners:
             extra = [x for c in corners for x in bd.candidates(c)]
             more = _dedupe(extra + xs)
             if len(more) > len(xs):
-                ub2, hint2, _ = bd.bound(b, more)
+                ub2, hint2, _ = bd.bound(b, more, floor)
                 if ub2 < ub:
                     ub, hint = ub2, hint2
                 xs = more
         ub = max(ub, 0.0)
-        if ub <= value:
+        if ub <= floor:
             return
         if on_box is not None:
             on_box(b, ub)
@@ -483,10 +756,11 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         heapq.heappush(heap, (-ub, tick, b, keep[:MAX_FREQS + 2], hint))
 
     push(box0, [])
-    reason = "gap target reached"
+    reason = "gap target reached" if floor == value else \
+        "the relaxation's gap target reached (the rest is the sampled-data condition)"
     while heap:
-        U = max(-heap[0][0], value)
-        if math.isfinite(U) and (U - value) <= gap_target * U:
+        U = max(-heap[0][0], floor)
+        if math.isfinite(U) and (U - floor) <= gap_target * U:
             break
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
             reason = f"time limit {time_limit:g} s"
@@ -498,7 +772,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
         # the gain of the largest mean-value slack, unless another is much wider (a bound
         # loose because two frequencies bind at opposite ends of a gain shows no slack)
         n = max(bd.free, key=lambda k: _rel_width(bd, k, b), default=None)
-        if hint in bd.free and _rel_width(bd, hint, b) >= 0.25 * _rel_width(bd, n, b):
+        if hint in bd.free and _rel_width(bd, hint, b) >= HINT_WIDTH * _rel_width(bd, n, b):
             n = hint
         if n is None:
             # nothing to split: this box is one point of the free gains, its bound stands
@@ -513,7 +787,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
             break
         push({**b, n: (lo, m)}, xs)
         push({**b, n: (m, hi)}, xs)
-    U = max(-heap[0][0], value) if heap else value
+    U = max(-heap[0][0], floor) if heap else floor
     gap = (U - value) / U if 0 < U < math.inf else (0.0 if U <= 0 else math.inf)
     top = tuple((-e[0], e[2]) for e in heapq.nsmallest(8, heap))
     return OptimalityBound(U, value, gap, n_boxes, time.perf_counter() - t0, reason, top)

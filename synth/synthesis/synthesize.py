@@ -485,7 +485,8 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
 
 #: default budget of the optimality bound's branch-and-bound per structure: boxes (the
 #: limit that binds on a normal machine, so the same spec gives the same bound and gap on
-#: every run: about 2 s on a quiet 2-core machine), and a wall-clock cap [s] besides
+#: every run: 0.25-3.3 s CPU a structure of the paper spec, docs/synthesis.md), and a
+#: wall-clock cap [s] besides
 BOUND_BOXES = 50
 BOUND_TIME = 30.0
 #: the gap at which the branch-and-bound stops
@@ -617,16 +618,41 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     """``r`` with its optimality certificate: a rigorous upper bound on the objective over
     the spec's whole gain box (:func:`synth.certification.bound.optimality_bound`), the
     branch-and-bound stopped at ``gap_target``, after ``max_boxes`` boxes or after
-    ``time_limit`` seconds, whichever comes first."""
-    from ..certification.bound import optimality_bound
+    ``time_limit`` seconds, whichever comes first.
+
+    U bounds the continuous-time relaxation (``bound.RELAXATION``).  Where the sampled-data
+    condition is enforced, that is an upper bound on the sampled-data problem only because
+    :func:`_certify_best` accepts a design there only when the continuous certificate
+    passes too; a result without a passing continuous certificate gets no bound."""
+    from ..certification.bound import SAMPLED_NOTE, optimality_bound
 
     prob = _problem(spec, r.structure, r.port, r.objective, None)
+    if prob.discrete is not None and (r.certificate is None or not r.certificate.passive):
+        return r   # not in the relaxation's set: U would bound nothing about it
     w = r.certificate.worst_omega if r.certificate is not None else math.nan
     seeds = [w * w] if w is not None and math.isfinite(w) else []
     b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
-                         time_limit=time_limit, max_boxes=max_boxes)
+                         time_limit=time_limit, max_boxes=max_boxes,
+                         relaxed_value=_relaxed_value(prob, spec, r))
+    if prob.discrete is not None:
+        b = replace(b, relaxation=b.relaxation + SAMPLED_NOTE)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
+
+
+def _relaxed_value(prob: Problem, spec: ProblemSpec, r: StructureResult) -> float | None:
+    """On a sampled-data problem, the objective of the incumbent's gains with the top of
+    their exact continuous K_imp interval (in the box): a design of the relaxation the
+    bound solves, above the sampled incumbent, for the branch-and-bound to discard boxes
+    and stop against (:func:`synth.certification.bound.optimality_bound`).  None in
+    continuous time (the incumbent is already that)."""
+    if prob.discrete is None:
+        return None
+    iv = kimp_interval(r.design.with_gains(K_imp=0.0), prob.port, spec.safety.margin)
+    k = min(iv.hi, spec.controller.K_imp.hi)
+    if not (iv.feasible and math.isfinite(k) and k >= max(iv.lo, spec.controller.K_imp.lo)):
+        return None
+    return k * iv.ratio if r.objective == "rendered_stiffness" else k
 
 
 def _synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
