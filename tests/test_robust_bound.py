@@ -3,8 +3,8 @@ synth.synthesis.robust.with_robust_bound): the least rendered stiffness over the
 proved, and the upper bound of the robust objective.
 
 Second methods: the rendered stiffness of sampled plants of the set (floats, PortModel),
-and an independent certified design (non-robust synthesis at the bound's plant p*, which
-every robust design must not beat, and which the bound must not undercut)."""
+and independent designs certified at every scenario plant (the bound must not undercut
+any of them)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -17,7 +17,7 @@ import pytest
 from synth.certification import robust_bound
 from synth.certification.robust_bound import worst_rendered_stiffness
 from synth.model.core import Design, Gains, PortModel, Structure
-from synth.spec.problem import PLANT_SET_PARAMS, load_spec, spec_from_dict
+from synth.spec.problem import PLANT_SET_PARAMS, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "problems" / "robust_example.yaml"
@@ -65,12 +65,15 @@ def test_branch_and_bound_path_brackets_the_minimum(arch, ff, monkeypatch):
     assert w.lower >= min(vals) * (1 - 1e-3)
 
 
-def test_robust_bound_is_above_the_result_and_an_independent_design():
-    """The robust optimum's upper bound U: at least the certified robust value, and at
-    least the certified non-robust optimum at the bound's plant p* (a design passive at
-    p*; U bounds every such design); the gap is (U - value)/U."""
+def test_robust_bound_is_above_the_result_and_independent_designs():
+    """The robust optimum's upper bound U (joint over the scenario plants): at least the
+    certified robust value, and at least the rendered stiffness of 25 independent designs
+    passive at every scenario (random K_p, K_d in the box, K_imp the least upper end of the
+    scenarios' exact passive K_imp intervals, each design certified at every scenario);
+    the gap is (U - value)/U."""
+    from synth.certification.certify import certify
+    from synth.certification.interval import kimp_interval
     from synth.synthesis.robust import robust_synthesize_structure, with_robust_bound
-    from synth.synthesis.synthesize import synthesize_structure
 
     s = load_spec(EXAMPLE)
     st = Structure("none", "proposed")
@@ -80,17 +83,22 @@ def test_robust_bound_is_above_the_result_and_an_independent_design():
     assert r.gap == pytest.approx((r.upper_bound - r.value) / r.upper_bound)
     d = r.to_dict()
     assert d["upper_bound"] == r.upper_bound and d["worst_rendered_stiffness_proven"] == r.worst.lower
-    p_star = replace(s.plant_model, **r.bound_plant)
-    data = s.model_dump(exclude={"source_hash"})
-    data["plant"] = {k: getattr(p_star, k) for k in ("J_m", "B_m", "J_l", "B_l", "K", "N")}
-    data["plant"]["nominal"] = {"J_m": p_star.Jh_m, "B_m": p_star.Bh_m}
-    data.pop("robust", None)
-    for k in ("K_p", "K_d", "f_dob_hz", "K_imp", "B_imp"):
-        b = data["controller"][k]
-        data["controller"][k] = [b["lo"], b["hi"]] if isinstance(b, dict) else b
-    point = spec_from_dict(data)
-    assert not point.plant.uncertain and point.plant_model == p_star
-    ours = synthesize_structure(point, st, "load", "rendered_stiffness", bound_time=None)
-    assert ours.status == "certified"
-    assert ours.rendered_stiffness <= r.upper_bound * (1 + 1e-12)
-    assert r.value <= ours.rendered_stiffness * (1 + 1e-9)   # robust costs stiffness
+    plants = [replace(s.plant_model, **sc) for sc in r.scenarios]
+    c = s.controller
+    rng = np.random.default_rng(2)
+    checked = 0
+    for _ in range(25):
+        g = Gains(float(np.exp(rng.uniform(np.log(c.K_p.lo), np.log(c.K_p.hi)))),
+                  float(rng.uniform(c.K_d.lo, c.K_d.hi)), c.f_dob_hz.lo, 0.0, 0.0, c.q_damping)
+        ivs = [kimp_interval(Design(p, st, g), "load", s.safety.margin) for p in plants]
+        if not all(iv.feasible for iv in ivs):
+            continue
+        k = min(min(iv.hi for iv in ivs), c.K_imp.hi)
+        if k < max(iv.lo for iv in ivs):
+            continue
+        d = Design(s.plant_model, st, g).with_gains(K_imp=k * (1 - 1e-9))
+        if not all(certify(replace(d, plant=p), "load", s.safety.margin).passive for p in plants):
+            continue
+        checked += 1
+        assert PortModel.from_design(d).rendered_stiffness <= r.upper_bound
+    assert checked >= 10

@@ -701,10 +701,42 @@ def _at(c, i):
 
 
 # ---------------------------------------------------------------- branch and bound
+class _Joint:
+    """The bounds of designs passive at every one of several plants (robust synthesis): a
+    box's bound is the least of the plants' bounds, each from its own candidate
+    frequencies (valid when the objective is the same function of the gains for every
+    plant, or is the least over the plants of theirs)."""
+
+    def __init__(self, bounders: list):
+        self.bs = bounders
+        self.free, self.box0 = bounders[0].free, bounders[0].box0
+
+    def candidates(self, b: dict) -> list:
+        return []                  # each plant's own, inside bound()
+
+    def bound(self, b: dict, xs, floor: float = -math.inf):
+        best = (math.inf, None, [])
+        for bd in self.bs:
+            cs = _dedupe(bd.candidates(b) + list(xs))
+            ub, hint, corners = bd.bound(b, cs, floor)
+            if math.isfinite(ub) and corners:
+                more = _dedupe([x for c in corners for x in bd.candidates(c)] + cs)
+                if len(more) > len(cs):
+                    ub2, hint2, _ = bd.bound(b, more, floor)
+                    if ub2 < ub:
+                        ub, hint = ub2, hint2
+            if ub < best[0]:
+                best = (ub, hint, [])
+            if best[0] <= floor:
+                break              # below the incumbent already: the box is discarded
+        return best
+
+
 def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
                      objective: str, value: float, seeds=(), gap_target: float = 1e-3,
                      time_limit: float | None = 10.0, max_boxes: int = 20000,
-                     on_box=None, relaxed_value: float | None = None) -> OptimalityBound:
+                     on_box=None, relaxed_value: float | None = None,
+                     plants: tuple = ()) -> OptimalityBound:
     """Upper bound on ``objective`` (rendered_stiffness or k_imp) over every design in
     ``box`` passive at ``port`` with ``margin``; ``value`` is the incumbent (a certified
     design's objective), ``seeds`` frequencies x = w^2 to try in every box (e.g. the
@@ -720,13 +752,21 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     continuous K_imp interval).  Boxes are discarded below it and the search stops when U
     is within ``gap_target`` of it: U = max(open bounds, relaxed_value) is still an upper
     bound (a discarded box's designs are below it), the gap is reported against
-    ``value``."""
+    ``value``.
+
+    ``plants``: more plants every design must be passive for (robust synthesis); a box's
+    bound is then the least over ``plant`` and ``plants`` (:class:`_Joint`).  The caller
+    makes sure the objective allows it: the same function of the gains at every plant, or
+    the least over the plants (``min_p k(d, p) <= k(d, p_i)`` for each)."""
     if objective not in ("rendered_stiffness", "k_imp"):
         raise ValueError(f"objective: no upper bound for {objective!r}")
     t0 = time.perf_counter()
     box0 = {n: (float(box[n][0]), float(box[n][1])) for n in
             ("K_p", "K_d", "f_dob_hz", "K_imp", "B_imp", "q_damping")}
     bd = _Bounder(plant, structure, box0, port, margin, objective)
+    if plants:
+        bd = _Joint([bd] + [_Bounder(p, structure, box0, port, margin, objective)
+                            for p in plants])
     seeds = [float(x) for x in seeds]
     floor = value if relaxed_value is None else max(value, float(relaxed_value))
     n_boxes = 0

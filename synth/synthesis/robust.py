@@ -25,7 +25,7 @@ from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
 from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
-from .synthesize import BOUND_BOXES, BOUND_TIME, Problem, Scaling, nlpsol
+from .synthesize import Problem, Scaling, nlpsol
 
 #: relative slack of the NLP's real-part constraints (of the reference damping): a design
 #: exactly at the margin (a tangency) cannot be proven by interval bounds
@@ -341,14 +341,22 @@ def _pd(p: Plant) -> dict:
     return {n: float(getattr(p, n)) for n in ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")}
 
 
+#: the robust optimality bound's budget: boxes (each costs one bound per scenario plant;
+#: 20 boxes took 3.7-8.1 CPU s on problems/robust_example.yaml), and a wall-clock cap [s]
+#: that does not bind on a quiet machine (so the same spec gives the same gap)
+ROBUST_BOUND_BOXES = 20
+ROBUST_BOUND_TIME = 120.0
+
+
 def with_robust_bound(spec: ProblemSpec, r: RobustResult, port: str | None = None,
-                      time_limit: float | None = BOUND_TIME,
-                      max_boxes: int = BOUND_BOXES) -> RobustResult:
+                      time_limit: float | None = ROBUST_BOUND_TIME,
+                      max_boxes: int = ROBUST_BOUND_BOXES) -> RobustResult:
     """``r`` with its proven least rendered stiffness over the set and the optimality bound
-    of the robust objective (docs/robust.md, "Optimality bound"): the upper bound of the
-    non-robust problem at one plant p* of the set, which bounds every design passive over
-    the whole set (p*: where the incumbent's stiffness is least for ``worst_case``, the
-    nominal plant for ``nominal``; B_l at its lower end at the load port)."""
+    of the robust objective (docs/robust.md, "Optimality bound"): the upper bound over the
+    designs passive at one plant p* of the set and at every scenario plant of the NLP,
+    which bounds every design passive over the whole set (p*: where the incumbent's
+    stiffness is least for ``worst_case``, the nominal plant for ``nominal``; B_l at its
+    lower end at the load port; the scenarios only where the objective allows it)."""
     from ..certification.bound import optimality_bound
 
     if not r.ok:
@@ -365,16 +373,20 @@ def with_robust_bound(spec: ProblemSpec, r: RobustResult, port: str | None = Non
     box = {n: (float(v), float(v)) for n, v in nlp.fixed.items()}
     box.update({n: (float(lo), float(hi))
                 for n, lo, hi in zip(nlp.scaling.names, nlp.scaling.lo, nlp.scaling.hi)})
+    # every scenario too, where the stiffness is the same function of the gains at every
+    # plant (proved exactly: worst.plant is empty) or the objective is the worst case
+    joint = () if (worst.plant and r.objective != "worst_case") else tuple(
+        p for p in (replace(pset.nominal, **sc) for sc in r.scenarios) if p != p_star)
     b = optimality_bound(p_star, r.structure, box, port, spec.safety.margin,
                          "rendered_stiffness", value, time_limit=time_limit,
-                         max_boxes=max_boxes)
+                         max_boxes=max_boxes, plants=joint)
     return replace(r, worst=worst, bound=b, bound_plant=_pd(p_star),
                    seconds=r.seconds + b.seconds)
 
 
 def robust_synthesize(spec: ProblemSpec, port: str | None = None,
                       objective: str | None = None, *,
-                      bound_boxes: int = BOUND_BOXES) -> list[RobustResult]:
+                      bound_boxes: int = ROBUST_BOUND_BOXES) -> list[RobustResult]:
     """:func:`robust_synthesize_structure` for every distinct structure of the spec, each
     certified result with its optimality bound (:func:`with_robust_bound`; ``bound_boxes``
     0: none)."""
