@@ -7,7 +7,8 @@ B_l in [50, 200] N s/m, K within +-20 %, B_m within +-50 %, the DOB's nominal J_
 
 Per structure: the nominal-plant synthesis (synth.synthesis.synthesize on the midpoint
 plant, continuous time: the stiffness without robustness), the robust synthesis (time,
-stiffness, scenarios), and the time of one robust certificate of the robust design (the
+stiffness, scenarios; its optimality bound and gap, whose time counts towards the
+synthesis target), and the time of one robust certificate of the robust design (the
 proof alone, ``tighten=0``; and with the tightened lower bound ``check`` reports).
 Targets: <= 2 s per robust certificate, <= 20 s per structure for robust synthesis.
 
@@ -33,7 +34,7 @@ import time
 from synth.certification.robust import robust_certify
 from synth.deploy.robust_sampled import robust_sampled_certify
 from synth.spec.problem import parse_yaml_text, spec_from_dict
-from synth.synthesis.robust import robust_synthesize_structure
+from synth.synthesis.robust import robust_synthesize_structure, with_robust_bound
 from synth.synthesis.synthesize import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,6 +85,9 @@ def run_case(d: dict, quick: bool) -> list[dict]:
         t0, c0 = time.perf_counter(), time.process_time()
         r = robust_synthesize_structure(spec, s)
         t_syn, c_syn = time.perf_counter() - t0, time.process_time() - c0
+        c0 = time.process_time()
+        r = with_robust_bound(spec, r)                 # what robust_synthesize returns
+        c_bound = time.process_time() - c0
         t_cert = t_tight = c_cert = None
         verdict = None
         if r.design is not None:
@@ -105,6 +109,10 @@ def run_case(d: dict, quick: bool) -> list[dict]:
                              100.0 * (1 - r.rendered_stiffness / nom_r)),
             "synthesis_s": t_syn, "certificate_s": t_cert, "certificate_verdict": verdict,
             "synthesis_cpu_s": c_syn, "certificate_cpu_s": c_cert,
+            "bound_cpu_s": c_bound if r.bound is not None else None,
+            "synthesis_with_bound_cpu_s": c_syn + c_bound,
+            "upper_bound_ratio": r.upper_bound / K if r.bound is not None else None,
+            "gap": r.gap if r.bound is not None else None,
             "certificate_tightened_s": t_tight,
             "margin_lower_bound": r.certificate.margin_lower_bound if r.certificate else None,
             "worst_sampled_margin": r.certificate.worst_sampled_margin if r.certificate else None,
@@ -172,18 +180,20 @@ def main() -> None:
     def f(v, p=".4f"):
         return "-" if v is None else format(v, p)
     head = (f"{'case':<16} {'structure':<14} {'status':<10} {'nominal/K':>9} {'robust/K':>9} "
-            f"{'given up %':>10} {'synth CPU s':>8} {'cert CPU s':>7} {'margin>=':>9} {'worst':>8}")
+            f"{'given up %':>10} {'gap':>7} {'synth CPU s':>8} {'bound CPU s':>8} {'cert CPU s':>7} "
+            f"{'margin>=':>9} {'worst':>8}")
     print(head)
     print("-" * len(head))
     for r in rows:
         print(f"{r['case']:<16} {r['structure']:<14} {r['status']:<10} "
               f"{f(r['nominal_rendered_ratio']):>9} {f(r['robust_rendered_ratio']):>9} "
-              f"{f(r['given_up_pct'], '.1f'):>10} {r['synthesis_cpu_s']:>8.2f} "
+              f"{f(r['given_up_pct'], '.1f'):>10} {f(r['gap'], '.2g'):>7} "
+              f"{r['synthesis_cpu_s']:>8.2f} {f(r['bound_cpu_s'], '.2f'):>8} "
               f"{f(r['certificate_cpu_s'], '.2f'):>7} {f(r['margin_lower_bound'], '.3g'):>9} "
               f"{f(r['worst_sampled_margin'], '.3g'):>8}")
     # CPU seconds of this process: the machine is shared, so wall time measures the load
     cert_t = [r["certificate_cpu_s"] for r in rows if r["certificate_cpu_s"] is not None]
-    syn_t = [r["synthesis_cpu_s"] for r in rows]
+    syn_t = [r["synthesis_with_bound_cpu_s"] for r in rows]
     summary = {"clock": "CPU seconds (time.process_time) of the benchmark process",
                "certificate_s_max": max(cert_t) if cert_t else None,
                "certificate_target_s": CERT_TARGET_S,
