@@ -83,12 +83,12 @@ VERDICTS = ("passive", "not passive", "unknown")
 NUMERIC_ALIASES = 16           # |n| <= 16 in the numeric sums (plus the closed-form 1/w^2 tail)
 THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
 BISECTION_ITERATIONS = 26      # on mu, per theta
-PROOF_ALIASES = 8              # |n| <= 8 in the ball-arithmetic sums (plus the proven tail)
+PROOF_ALIASES = 4              # |n| <= 4 in the ball-arithmetic sums (plus the proven tail)
 DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not passive" proof
 PROOF_BOXES = 256              # initial theta boxes on [0, w_s/2]
 PROOF_MAX_BOXES = 6000         # give up ("unknown") beyond this many boxes
 PROOF_PREC = 106               # bits
-TAYLOR_ORDER = 5               # series length of the Taylor models on the theta boxes
+TAYLOR_ORDER = 7               # series length of the Taylor models on the theta boxes
 CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
 
 
@@ -761,7 +761,8 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
         else:
             X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
             imx = ops.imag(X) / ph
-        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx))
+        prims = _primitives(al, ph, ops, mu, aliases, imx=imx)
+        outs.append(prims + [al.K * prims[8] + prims[10]])      # + kappa = K T_tau + T_theta
     return outs
 
 
@@ -814,14 +815,14 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
             return acb(sb)
         return _taylor_enclose(sp, sb, t)
 
-    # tails from the enclosures of T over the box, added as balls to the constant terms
-    T_enc = [enclose(sp, sb) for sp, sb in zip(point[8:11], boxed[8:11])]
-    tails = _tails(al, T_enc, aliases, rho_min, phi=box)
+    # tails from the enclosures of T and of kappa over the box (the Taylor model of kappa keeps
+    # the near-cancellation of K T_tau and T_theta), added as balls to the constant terms
+    enc = [enclose(sp, sb) for sp, sb in zip(point, boxed)]
+    tails = _tails(al, enc[8:11], aliases, rho_min, phi=box, kappa=enc[12])
     if tails is None:
         return False
     # (1) Taylor models of the entries, then the minors in ball arithmetic
-    enc = [enclose(sp, sb) for sp, sb in zip(point, boxed)]
-    a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = enc
+    a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = enc[:12]
     g11, g22, g12 = (g + tt for g, tt in zip((acb(g11.real), acb(g22.real), g12), tails))
     P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
     if all(m.real > 0 for m in _minors(P)):
@@ -830,7 +831,7 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     ops = _SeriesOps()
     minors = []
     for prims in (point, boxed):
-        a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = prims
+        a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = prims[:12]
         g11, g22 = ops.real(g11) + tails[0], ops.real(g22) + tails[1]
         g12 = g12 + tails[2]
         P = _phi_tilde(ops.real(h00) - mu_b, g11, g22, g12, a0, alpha, ac0)
@@ -838,43 +839,83 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     return all(enclose(mp, mb).real > 0 for mp, mb in zip(*minors))
 
 
-def _tails(al: _Loop, T, aliases: int, rho_min, phi=None):
+def _tails(al: _Loop, T, aliases: int, rho_min, phi=None, kappa=None):
     """Enclosures of the alias sums' tails |n| > aliases: (t11, t22, t12) as acb balls.
 
-    For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n| (plant
-    bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta), ``h j w c_n = kappa + delta_n`` with
-    the leading alias gain ``kappa = K T_tau + T_theta`` and
-    ``delta_n = -T_tau K^2 N^2/den + T_wm j w P_wm``, ``|delta_n| <= Dd(Omega)``,
-    ``0 <= r_n - shift <= K^2 B_m/(J_m^2 beta^2 w^4)``, ``sum_{|n|>N} 1/w_n^2 = S2`` (trigamma,
-    enclosed over ``phi``; without ``phi`` bounded by ``2/(w_s^2 (N - 1/2))``).  Then
-    ``t22 = |kappa|^2 S2/(h^2 rho_inf) + [-R, R]``, and t11, t12 by the cruder ``C/|w|`` bounds
-    (Cauchy-Schwarz for the cross sum)."""
+    ``T`` = (T_tau, T_wm, T_theta) enclosures, ``kappa`` an enclosure of the leading alias
+    gain ``K T_tau + T_theta`` (else formed from T, which loses the near-cancellation of its
+    two terms), ``phi`` the phase ball (else [0, pi]).  Derivation in docs/sampled-data.md
+    ("Alias tails"): for |n| > N = aliases, ``|w_n| >= Omega = (2 pi (N + 1) - max|phi|)/h``,
+    ``|den| >= J_m beta w^2`` (``beta = 1 - K N^2/(J_m Omega^2) > 0``), ``h s c_n = kappa +
+    delta_n`` (s = j w_n) with ``delta_n = -KN (T_tau KN + T_wm s)/den = alpha/s + gamma/s^2
+    + eps_n``, ``alpha = -KN T_wm/J_m``, ``gamma = -(KN)^2 T_tau/J_m``,
+    ``|eps_n| <= KN (|T_tau| KN + |T_wm| |w|)(B_m |w| + K N^2)/(J_m^2 beta w^4)``,
+    ``|delta_n| <= D_n = a/w^2 + b/|w|`` (``a = (KN)^2 |T_tau|/(J_m beta)``,
+    ``b = KN |T_wm|/(J_m beta)``), ``0 <= r_n - shift <= E/w^4``
+    (``E = (KN)^2 B_m/(J_m beta)^2``).  With the Hurwitz sums ``Z_k = sum |w_n|^-k`` and
+    the signed ``Z3s = sum w_n^-3`` over |n| > N::
 
-    ws = al.twopi / al.h
-    Om = arb(aliases + 0.5) * ws
+        t22 = (|kappa|^2 Z_2 + 2 Im(conj(kappa) alpha) Z3s - 2 Re(conj(kappa) gamma) Z_4)
+              / (h^2 rho_min) + [-R, R],
+        R = (2 |kappa| Eps + a^2 Z_6 + 2ab Z_5 + b^2 Z_4)/(h^2 rho_min)
+            + (|kappa| + D_Omega)^2 E Z_6/(h^2 rho_min^2),
+        Eps = KN (|T_wm| B_m Z_4 + (|T_tau| KN B_m + |T_wm| K N^2) Z_5
+                  + |T_tau| KN K N^2 Z_6)/(J_m^2 beta).
+
+    Termwise ``|A_n| <= KN/(J_m beta |w|^3)``: ``t11 in [0, (KN)^2 Z_6/((J_m beta)^2
+    rho_min)]``, ``|t12| <= KN (|kappa| Z_4 + a Z_6 + b Z_5)/(J_m beta h rho_min)``."""
     J, B, K, N = al.J_m, al.B_m, al.K, al.N
-    beta = 1 - K * N * N / (J * Om * Om)
+    h, tp = al.h, al.twopi
+    t = arb(0.25, 0.25) if phi is None else arb(acb(phi).real) / tp
+    if not abs(t) < 1:
+        return None
+    Om = (tp * (aliases + 1) - tp * arb(abs(t).upper())) / h
+    kn = K * N
+    beta = 1 - kn * N / (J * Om * Om)
     if not beta > 0:
         return None
-    kappa = abs(K * acb(T[0]) + acb(T[2]))
-    Tt, Tw = (abs(acb(t)) for t in T[:2])
-    Dd = Tt * K * K * N * N / (J * beta * Om * Om) + Tw * K * N / (J * beta * Om)
-    Cc = (kappa + Dd) / al.h
-    Ca = K * N / (J * beta * Om * Om)
-    tau = 2 / (ws * ws * (arb(aliases) - 0.5))
-    if phi is None:
-        S2 = _halfball(tau)
-    else:
-        t = acb(phi) / al.twopi
-        S2 = ((acb(aliases + 1) + t).polygamma(1) + (acb(aliases + 1) - t).polygamma(1)).real
-        S2 = S2 / (ws * ws)
-        S2 = arb(S2.mid(), S2.rad()) if S2.upper() < tau else _halfball(tau)
-    eps = K * K * B / (J * J * beta * beta * Om ** 4)       # r_n - shift, |n| > N
-    R = ((2 * kappa * Dd + Dd * Dd) / (al.h * al.h * rho_min)
-         + Cc * Cc * eps / (rho_min * rho_min)) * S2.upper()
-    t22 = kappa * kappa * S2 / (al.h * al.h * rho_min) + arb(0, R.upper())
-    t11, t12 = (x * tau / rho_min for x in (Ca * Ca, Ca * Cc))
-    return (acb(_halfball(t11)), acb(t22), acb(arb(0, 1), arb(0, 1)) * t12.upper())
+    Tt, Tm = acb(T[0]), acb(T[1])
+    kc = K * Tt + acb(T[2]) if kappa is None else acb(kappa)
+    kap, at, am = abs(kc), abs(Tt), abs(Tm)
+    jb = J * beta
+    a, b = kn * kn * at / jb, kn * am / jb
+    E = kn * kn * B / (jb * jb)
+    Z, Z3s = _hurwitz_sums(aliases, t, h / tp)
+    Zu = {k: arb(z.upper()) for k, z in Z.items()}
+    Eps = kn * (am * B * Zu[4] + (at * kn * B + am * kn * N) * Zu[5]
+                + at * kn * kn * N * Zu[6]) / (J * jb)
+    D_Om = a / (Om * Om) + b / Om
+    hr = h * rho_min
+    R = ((2 * kap * Eps + a * a * Zu[6] + 2 * a * b * Zu[5] + b * b * Zu[4]) / (h * hr)
+         + (kap + D_Om) ** 2 * E * Zu[6] / (hr * hr))
+    ck = kc.conjugate()
+    lead = (kap * kap * Z[2] + 2 * (ck * (-kn * Tm / J)).imag * Z3s
+            - 2 * (ck * (-kn * kn * Tt / J)).real * Z[4])
+    t22 = lead / (h * hr) + arb(0, R.upper())
+    # |A_n|^2 = (KN)^2/(J_m^2 w^6 ((1 - K N^2/(J_m w^2))^2 + B_m^2/(J_m w)^2)), bracket in
+    # [beta^2, 1 + (B_m/(J_m Omega))^2]; 1/rho_n in [1/(rho_min + E/Omega^4), 1/rho_min]
+    lo11 = kn * kn * arb(Z[6].lower()) / (J * J * (1 + (B / (J * Om)) ** 2)
+                                          * (rho_min + E / Om ** 4))
+    hi11 = kn * kn * Zu[6] / (jb * jb * rho_min)
+    t11 = arb(0.5 * (lo11.lower() + hi11.upper()), 0.5 * (hi11.upper() - lo11.lower()))
+    if al.rho != 0.0:   # A_n carries e^{-j 2 pi n rho}: no common phase, termwise bound
+        t12 = kn * (kap * Zu[4] + a * Zu[6] + b * Zu[5]) / (jb * hr)
+        return acb(t11), acb(t22), acb(arb(0, 1), arb(0, 1)) * t12.upper()
+    # A_n c_n = KN (kappa + delta_n)/(den s^2 h), 1/den = 1/(J_m s^2) - (B_m s + K N^2)/(J_m s^2 den)
+    R12 = (kn * (a * Zu[6] + b * Zu[5] + (kap + D_Om) * (B * Zu[5] + kn * N * Zu[6]) / jb)
+           / (J * hr) + kn * (kap + D_Om) * E * Zu[6] / (jb * hr * rho_min * Om * Om))
+    t12 = kn * ck * Z[4] / (J * hr) + acb(arb(0, R12.upper()), arb(0, R12.upper()))
+    return acb(t11), acb(t22), t12
+
+
+def _hurwitz_sums(aliases: int, t, scale):
+    """``Z_k = sum_{|n|>N} |n + t|^-k scale^k`` (k = 2..6) and the signed
+    ``Z3s = sum_{|n|>N} (n + t)^-3 scale^3`` (Hurwitz zeta at N + 1 +- t; t a ball in
+    (-1, 1)): with scale = h/2pi these are the sums of |w_n|^-k and w_n^-3."""
+    q = arb(aliases + 1)
+    zb = {k: (arb(k).zeta(q + t), arb(k).zeta(q - t)) for k in range(2, 7)}
+    Z = {k: (u + v) * scale ** k for k, (u, v) in zb.items()}
+    return Z, (zb[3][0] - zb[3][1]) * scale ** 3
 
 
 def _halfball(t):
