@@ -721,20 +721,77 @@ def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
 
 
 def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
-    """The phi-dependent inputs of the 3x3 test at phi (point acb or series):
-    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00]
-    (g.. the sums over 1 <= |n| <= aliases)."""
+    """The phi-dependent inputs of the 3x3 test at phi (series in t):
+    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00, kappa]
+    (g.. the sums over 1 <= |n| <= aliases, g11 and g22 up to an imaginary part that the
+    caller drops; kappa = K T_tau + T_theta, :func:`_kappa`)."""
     T = al.controller_T(phi, ops)
     a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
+    kappa = _kappa(al, phi, ops, T)
     g11 = g22 = g12 = 0
     for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
-        aa, cc, ac, rn = al.alias_terms(phi, n, ops, T=T)
-        inv = 1 / (ops.real(rn) - mu)
-        g11 = g11 + ops.real(aa) * inv
-        g22 = g22 + ops.real(cc) * inv
+        aa, cc, ac, rn = _alias_series(al, phi, n, ops, T, kappa)
+        inv = 1 / (rn - mu)
+        g11 = g11 + aa * inv
+        g22 = g22 + cc * inv
         g12 = g12 + ac * inv
     re_a0c0, r0 = ops.real(re_a0c0), ops.real(r0)
-    return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0]
+    return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0, kappa]
+
+
+def _kappa(al: _Loop, phi, ops, T):
+    """The leading alias gain ``kappa = K T_tau + T_theta`` (``h j w c_n -> kappa``).
+
+    With ``T_tau = k_tau f`` and ``T_theta = K_imp k_r f`` (:meth:`_Loop.controller_T`,
+    ``k_r = C + C_ff``; ``k_tau = -C``, or ``-(C + F)`` for dobt) the two terms nearly
+    cancel (K_imp ~ K, and C_ff ~ F for dobt/proposed), so kappa is formed as
+    ``T_tau ((K_imp - K) k_r + K (k_r + k_tau))/k_tau`` with ``k_r + k_tau = C_ff`` (or
+    ``C_ff - F``, over their common denominator when the sections share it, the numerator
+    coefficients subtracted exactly in arb).  Falls back to the sum where ``k_tau``'s ball
+    contains 0."""
+    zi = ops.exp(phi * (-ops.j))
+
+    def num(c):
+        return c[0] + zi * (c[1] + zi * c[2])
+
+    def den(c):
+        return 1 + zi * (c[3] + zi * c[4])
+
+    sec = {k: tuple(arb(x) for x in v) for k, v in al.sos.items() if v is not None}
+    C, Cff = num(sec["C"]) / den(sec["C"]), num(sec["C_ff"]) / den(sec["C_ff"])
+    if al.arch == "dobt":
+        F, cf = sec["F"], sec["C_ff"]
+        if cf[3:] == F[3:]:
+            rest = num([a - b for a, b in zip(cf[:3], F[:3])]) / den(cf)
+        else:
+            rest = Cff - num(F) / den(F)
+        kt = -(C + num(F) / den(F))
+    else:
+        rest, kt = Cff, -C
+    try:
+        return T[0] * ((al.K_imp - al.K) * (C + Cff) + al.K * rest) / kt
+    except ValueError:           # a series division by a ball containing 0
+        return al.K * T[0] + T[2]
+
+
+def _alias_series(al: _Loop, phi, n: int, ops, T, kappa):
+    """(|A_n|^2, |c_n|^2, conj(A_n c_n), r_n) at alias n != 0 for the proof (series in t):
+    the quantities of :meth:`_Loop.alias_terms`, written without its cancellations:
+    ``|A_n|^2 = (KN)^2/(w^2 dd)`` with ``dd = |den|^2`` real, ``r_n = K^2 N^4 B_m/(N^2 dd) +
+    shift`` and ``c_n = (kappa + delta_n)/(h s)``, ``delta_n = -KN (T_tau KN + T_wm s)/den``
+    (``s P11 = K - (KN)^2/den``, ``s P_wm = -KN s/den``; |c_n|^2 keeps an imaginary part
+    in its balls, which the caller drops)."""
+    w = (phi + al.twopi * n) / al.h
+    s = ops.j * w
+    x = w * w
+    dd = (al.kn2 - al.J_m * x) ** 2 + al.bm2 * x
+    inv = 1 / (al.J_m * s * s + al.B_m * s + al.kn2)
+    A = al.kn * inv / s
+    if al.rho != 0.0:        # the alias's own part of e^{-j w_n tau}: e^{-j 2 pi n rho}
+        A = A * ops.exp((-ops.j) * (al.twopi * (n * al.rho_v)))
+    c = (kappa - al.kn * (T[0] * al.kn + T[1] * s) * inv) / (s * al.h)
+    return (al.kn * al.kn / (x * dd), c * _SeriesOps.conj(c), _SeriesOps.conj(A * c),
+            al.r_num / (al.n2 * dd) + al.shift)
 
 
 def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool):
@@ -761,8 +818,7 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
         else:
             X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
             imx = ops.imag(X) / ph
-        prims = _primitives(al, ph, ops, mu, aliases, imx=imx)
-        outs.append(prims + [al.K * prims[8] + prims[10]])      # + kappa = K T_tau + T_theta
+        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx))
     return outs
 
 
