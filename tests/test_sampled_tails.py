@@ -94,3 +94,34 @@ def test_tails_contain_the_direct_sum_to_20000_aliases(phi):
 def test_tails_contain_the_direct_sum_on_random_designs(case, phi, N, mu_frac):
     d, fs, delay = case
     _check(d, fs, delay, phi, N, 3000, mu_frac)
+
+
+@_settings(12)
+@given(sampled_designs(), st.sampled_from([1e-7, 1e-3, 0.02, 0.5, 2.0, math.pi - 1e-6]),
+       st.sampled_from([0.0, 0.37]), st.sampled_from([-3, -1, 2, 5]))
+def test_the_proofs_rewritten_terms_equal_the_loops(case, phi, rho, n):
+    # _controller_Tk (sections in u = 1 - z^-1, kappa formed without the cancellation) and
+    # _alias_series (c_n = (kappa + delta_n)/(h s)) are algebraic rewrites of
+    # _Loop.controller_T and _Loop.alias_terms: their balls must overlap at every point
+    d, fs, delay = case
+    old = ctx.prec
+    ctx.prec = se.PROOF_PREC
+    try:
+        al = se._Loop(d, fs, delay, "load", delay_fraction=rho).as_arb()
+        ops = se._ArbOps()
+        ph = acb(arb(phi))
+        T = al.controller_T(ph, ops)
+        Tk, kappa = se._controller_Tk(al, ph, ops)
+        for x, y in zip(T, Tk):
+            assert acb(x).overlaps(acb(y)), (x, y)
+        assert kappa.overlaps(al.K * T[0] + T[2]), (kappa, al.K * T[0] + T[2])
+        # the rewrite is no looser than the sum (up to rounding at 1e-20 of its value)
+        ref = al.K * T[0] + T[2]
+        assert kappa.rad() <= max(2 * ref.rad(), 1e-20 * abs(kappa).upper()), (kappa, ref)
+        got = se._alias_series(al, ph, n, ops, Tk, kappa)
+        ref = al.alias_terms(ph, n, ops, T=T)
+        for x, y in zip(got, ref):
+            assert acb(x).overlaps(acb(y)), (n, x, y)
+        assert abs(acb(got[1]).real - acb(ref[1]).real) <= 1e-20 + 1e-12 * abs(acb(ref[1]).real)
+    finally:
+        ctx.prec = old

@@ -720,14 +720,13 @@ def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
     return g11, g22, g12
 
 
-def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
+def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None, Tk=None):
     """The phi-dependent inputs of the 3x3 test at phi (series in t):
     [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00, kappa]
     (g.. the sums over 1 <= |n| <= aliases, g11 and g22 up to an imaginary part that the
-    caller drops; kappa = K T_tau + T_theta, :func:`_kappa`)."""
-    T = al.controller_T(phi, ops)
+    caller drops; kappa = K T_tau + T_theta; ``Tk`` = :func:`_controller_Tk` at phi)."""
+    T, kappa = _controller_Tk(al, phi, ops) if Tk is None else Tk
     a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
-    kappa = _kappa(al, phi, ops, T)
     g11 = g22 = g12 = 0
     for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
         aa, cc, ac, rn = _alias_series(al, phi, n, ops, T, kappa)
@@ -739,39 +738,65 @@ def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
     return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0, kappa]
 
 
-def _kappa(al: _Loop, phi, ops, T):
-    """The leading alias gain ``kappa = K T_tau + T_theta`` (``h j w c_n -> kappa``).
+def _in_u(c, u):
+    """``c0 + c1 zi + c2 zi^2`` at ``zi = 1 - u``, re-expanded in u with the coefficients
+    summed exactly in arb (a section's double zero at z = 1 becomes ``~u^2``, not a
+    difference of O(1) terms)."""
+    c0, c1, c2 = (arb(x) for x in c)
+    return (c0 + c1 + c2) - u * ((c1 + 2 * c2) - u * c2)
 
-    With ``T_tau = k_tau f`` and ``T_theta = K_imp k_r f`` (:meth:`_Loop.controller_T`,
-    ``k_r = C + C_ff``; ``k_tau = -C``, or ``-(C + F)`` for dobt) the two terms nearly
-    cancel (K_imp ~ K, and C_ff ~ F for dobt/proposed), so kappa is formed as
-    ``T_tau ((K_imp - K) k_r + K (k_r + k_tau))/k_tau`` with ``k_r + k_tau = C_ff`` (or
-    ``C_ff - F``, over their common denominator when the sections share it, the numerator
-    coefficients subtracted exactly in arb).  Falls back to the sum where ``k_tau``'s ball
-    contains 0."""
+
+def _controller_Tk(al: _Loop, phi, ops):
+    """(T, kappa): :meth:`_Loop.controller_T` (same five outputs) and the leading alias gain
+    ``kappa = K T_tau + T_theta`` (``h j w c_n -> kappa``), written for ball arithmetic.
+
+    Every section and the plant's ``det(zI - Phi)`` are evaluated in ``u = 1 - z^-1 =
+    2j sin(phi/2) e^{-j phi/2}`` and ``v = z - 1 = 2j sin(phi/2) e^{j phi/2}`` (the filters'
+    zeros and the discrete plant's poles lie near z = 1, where the expanded polynomials in
+    z^-1 cancel), ``1 - Q`` as ``(Q_d - Q_n)`` with its coefficients subtracted exactly, and
+    kappa as ``f ((K_imp - K) k_r + K (k_r + k_tau))`` with ``k_r + k_tau = C_ff`` (or
+    ``C_ff - F``, dobt), not as the near-cancelling ``K T_tau + T_theta``."""
+    half = phi * 0.5
+    s2 = half.sin() * 2 * ops.j
     zi = ops.exp(phi * (-ops.j))
+    u, v = s2 * ops.exp(half * (-ops.j)), s2 * ops.exp(half * ops.j)
 
-    def num(c):
-        return c[0] + zi * (c[1] + zi * c[2])
+    def sec(name, minus=None):
+        b0, b1, b2, a1, a2 = al.sos[name]
+        n = _in_u((b0, b1, b2) if minus is None else
+                  [arb(x) - arb(y) for x, y in zip((b0, b1, b2), al.sos[minus][:3])], u)
+        return n / _in_u((1, a1, a2), u)
 
-    def den(c):
-        return 1 + zi * (c[3] + zi * c[4])
-
-    sec = {k: tuple(arb(x) for x in v) for k, v in al.sos.items() if v is not None}
-    C, Cff = num(sec["C"]) / den(sec["C"]), num(sec["C_ff"]) / den(sec["C_ff"])
-    if al.arch == "dobt":
-        F, cf = sec["F"], sec["C_ff"]
-        if cf[3:] == F[3:]:
-            rest = num([a - b for a, b in zip(cf[:3], F[:3])]) / den(cf)
+    C, Cff = sec("C"), sec("C_ff")
+    rest, nq, dq, km = Cff, 1, 1, 0
+    kt = -C
+    if al.arch != "none":
+        b0, b1, b2, a1, a2 = al.sos["Q"]
+        nq = _in_u((1, a1, a2), u)
+        dq = _in_u((1 - arb(b0), arb(a1) - arb(b1), arb(a2) - arb(b2)), u)
+        F = sec("F")
+        if al.arch == "dobm":
+            km = -F
         else:
-            rest = Cff - num(F) / den(F)
-        kt = -(C + num(F) / den(F))
-    else:
-        rest, kt = Cff, -C
-    try:
-        return T[0] * ((al.K_imp - al.K) * (C + Cff) + al.K * rest) / kt
-    except ValueError:           # a series division by a ball containing 0
-        return al.K * T[0] + T[2]
+            kt = -(C + F)
+            same = al.sos["C_ff"][3:] == al.sos["F"][3:]
+            rest = sec("C_ff", minus="F") if same else Cff - F
+    kr = C + Cff
+    (a, b), (c, d) = al.Phi
+    g0, g1 = al.Gam
+    if al.rho != 0.0:
+        g0, g1 = (g0 + al.Gam1[0]) - u * al.Gam1[0], (g1 + al.Gam1[1]) - u * al.Gam1[1]
+    za, zdd = v + (1 - a), v + (1 - d)
+    det = za * zdd - b * c
+    Gm, Gt = (zdd * g0 + b * g1) / det, (c * g0 + za * g1) / det
+    zd = 1
+    for _ in range(al.d):
+        zd = zd * zi
+    f = nq / (dq - zd * nq * (kt * Gt + km * Gm))
+    kappa = f * ((al.K_imp - al.K) * kr + al.K * rest)
+    if al.rho != 0.0:
+        zd = zd * ops.exp(phi * (-ops.j * al.rho_v))
+    return (kt * f, km * f, al.K_imp * kr * f, al.B_imp * kr * f, zd), kappa
 
 
 def _alias_series(al: _Loop, phi, n: int, ops, T, kappa):
@@ -806,19 +831,20 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
     outs = []
     for centre in (acb(x0), acb(box)):
         ph = acb_series([centre, 1], prec=order)
-        T = al.controller_T(ph, ops)
+        Tk = _controller_Tk(al, ph, ops)
+        T = Tk[0]
         if near0 and centre is not None and outs:
             hi = math.nextafter(float(box.upper()), math.inf)    # [0, hi] covers the box
             c0 = acb(arb(0.5 * hi, 0.5 * hi))
             ph1 = acb_series([c0, 1], prec=order + 1)
-            T1 = al.controller_T(ph1, ops)
+            T1 = _controller_Tk(al, ph1, ops)[0]
             X1 = ops.imag(al.plant(ph1 / al.h, ops)[2] * T1[4] * T1[2])
             cs = X1.coeffs()[1:]
             imx = acb_series((cs + [acb(0)] * order)[:order], prec=order)
         else:
             X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
             imx = ops.imag(X) / ph
-        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx))
+        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx, Tk=Tk))
     return outs
 
 
