@@ -38,11 +38,16 @@ is ``h00 - mu``, h00 = r_0 + Re(a_0 c_0) the single-sinusoid entry.  Verdicts:
   lowest minima, mu by bisection (floating point);
 * ``passive``: proved with ball arithmetic (python-flint arb/acb) on theta boxes that cover
   ``[0, w_s/2]`` (the other half is the mirror image): on each box every input of ``Phi~``
-  is a Taylor model (acb_series, Lagrange remainder from the series centred on the whole
-  box), the alias sums are truncated with a proven tail enclosure (the leading
-  ``|K T_tau + T_theta|^2`` term by trigamma, the rest bounded), and ``Phi~ > 0`` is checked
-  by Sylvester's criterion (from the entry enclosures, else from Taylor models of the
-  minors); boxes that fail are split;
+  is a Taylor model (acb_series of length TAYLOR_ORDER, Lagrange remainder from the series
+  centred on the whole box), written to avoid cancellations that ball arithmetic on a box
+  inflates (:func:`_controller_Tk`: the controller's sections and ``det(zI - Phi)`` in
+  ``u = 1 - z^-1`` and ``v = z - 1``, ``kappa = K T_tau + T_theta`` from the controller's
+  factors; :func:`_alias_series`: ``c_n = (kappa + delta_n)/(h j w_n)``); the alias sums
+  are truncated at ``|n| <= PROOF_ALIASES`` with a proven tail enclosure (:func:`_tails`:
+  per-alias bounds summed by Hurwitz zeta, the leading ``|kappa|^2`` term and the first two
+  terms of ``delta_n``'s expansion exactly; derivation in docs/sampled-data.md, "Alias
+  tails"), and ``Phi~ > 0`` is checked by Sylvester's criterion (from the entry enclosures,
+  else from Taylor models of the minors); boxes that fail are split;
 * ``not passive``: at the numeric worst theta, a direction ``Delta^-1 V x`` has a provably
   negative quadratic form (truncated sums plus the proven tails), or the loop is provably
   unstable;
@@ -85,7 +90,7 @@ THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
 BISECTION_ITERATIONS = 26      # on mu, per theta
 PROOF_ALIASES = 4              # |n| <= 4 in the ball-arithmetic sums (plus the proven tail)
 DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not passive" proof
-PROOF_BOXES = 256              # initial theta boxes on [0, w_s/2]
+PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
 PROOF_MAX_BOXES = 6000         # give up ("unknown") beyond this many boxes
 PROOF_PREC = 106               # bits
 TAYLOR_ORDER = 7               # series length of the Taylor models on the theta boxes
