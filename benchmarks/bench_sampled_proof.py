@@ -105,6 +105,9 @@ def main(argv=None) -> int:
         tab.add_row(k, c["verdict"], str(c["boxes"]), f"{c['cpu_s']:.2f}", f"{c['margin']:.4g}")
     con.print(tab)
     doc = {"machine": platform.machine(), "python": platform.python_version(),
+           "designs": (f"gain files in {args.gains}" if args.gains else
+                       "synthesised from problems/rfsea_icra2020.yaml") +
+                      " and the fixed designs of problems/rfsea_fixed.yaml",
            "constants": {"TAYLOR_ORDER": se.TAYLOR_ORDER, "PROOF_ALIASES": se.PROOF_ALIASES,
                          "PROOF_BOXES": se.PROOF_BOXES},
            "proof_runs": runs, "certificates": certs}
