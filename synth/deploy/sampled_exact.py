@@ -998,9 +998,17 @@ def _tails(al: _Loop, T, aliases: int, rho_min, phi=None, kappa=None):
 def _hurwitz_sums(aliases: int, t, scale):
     """``Z_k = sum_{|n|>N} |n + t|^-k scale^k`` (k = 2..6) and the signed
     ``Z3s = sum_{|n|>N} (n + t)^-3 scale^3`` (Hurwitz zeta at N + 1 +- t; t a ball in
-    (-1, 1)): with scale = h/2pi these are the sums of |w_n|^-k and w_n^-3."""
+    (-1, 1)): with scale = h/2pi these are the sums of |w_n|^-k and w_n^-3.  The zeta
+    values at 64 bits (still enclosures; a quarter of the cost at 106)."""
+    from flint import ctx
+
     q = arb(aliases + 1)
-    zb = {k: (arb(k).zeta(q + t), arb(k).zeta(q - t)) for k in range(2, 7)}
+    old = ctx.prec
+    ctx.prec = min(old, 64)
+    try:
+        zb = {k: (arb(k).zeta(q + t), arb(k).zeta(q - t)) for k in range(2, 7)}
+    finally:
+        ctx.prec = old
     Z = {k: (u + v) * scale ** k for k, (u, v) in zb.items()}
     return Z, (zb[3][0] - zb[3][1]) * scale ** 3
 
