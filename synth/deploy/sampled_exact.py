@@ -38,11 +38,16 @@ is ``h00 - mu``, h00 = r_0 + Re(a_0 c_0) the single-sinusoid entry.  Verdicts:
   lowest minima, mu by bisection (floating point);
 * ``passive``: proved with ball arithmetic (python-flint arb/acb) on theta boxes that cover
   ``[0, w_s/2]`` (the other half is the mirror image): on each box every input of ``Phi~``
-  is a Taylor model (acb_series, Lagrange remainder from the series centred on the whole
-  box), the alias sums are truncated with a proven tail enclosure (the leading
-  ``|K T_tau + T_theta|^2`` term by trigamma, the rest bounded), and ``Phi~ > 0`` is checked
-  by Sylvester's criterion (from the entry enclosures, else from Taylor models of the
-  minors); boxes that fail are split;
+  is a Taylor model (acb_series of length TAYLOR_ORDER, Lagrange remainder from the series
+  centred on the whole box), written to avoid cancellations that ball arithmetic on a box
+  inflates (:func:`_controller_Tk`: the controller's sections and ``det(zI - Phi)`` in
+  ``u = 1 - z^-1`` and ``v = z - 1``, ``kappa = K T_tau + T_theta`` from the controller's
+  factors; :func:`_alias_series`: ``c_n = (kappa + delta_n)/(h j w_n)``); the alias sums
+  are truncated at ``|n| <= PROOF_ALIASES`` with a proven tail enclosure (:func:`_tails`:
+  per-alias bounds summed by Hurwitz zeta, the leading ``|kappa|^2`` term and the first two
+  terms of ``delta_n``'s expansion exactly; derivation in docs/sampled-data.md, "Alias
+  tails"), and ``Phi~ > 0`` is checked by Sylvester's criterion (from the entry enclosures,
+  else from Taylor models of the minors); boxes that fail are split;
 * ``not passive``: at the numeric worst theta, a direction ``Delta^-1 V x`` has a provably
   negative quadratic form (truncated sums plus the proven tails), or the loop is provably
   unstable;
@@ -83,12 +88,12 @@ VERDICTS = ("passive", "not passive", "unknown")
 NUMERIC_ALIASES = 16           # |n| <= 16 in the numeric sums (plus the closed-form 1/w^2 tail)
 THETA_POINTS = 200             # theta grid of the numeric margin, on (0, w_s/2]
 BISECTION_ITERATIONS = 26      # on mu, per theta
-PROOF_ALIASES = 8              # |n| <= 8 in the ball-arithmetic sums (plus the proven tail)
+PROOF_ALIASES = 4              # |n| <= 4 in the ball-arithmetic sums (plus the proven tail)
 DISPROOF_ALIASES = 400         # |n| <= 400 (plus the proven tail) for a "not passive" proof
-PROOF_BOXES = 256              # initial theta boxes on [0, w_s/2]
+PROOF_BOXES = 64               # initial theta boxes on [0, w_s/2]
 PROOF_MAX_BOXES = 6000         # give up ("unknown") beyond this many boxes
 PROOF_PREC = 106               # bits
-TAYLOR_ORDER = 5               # series length of the Taylor models on the theta boxes
+TAYLOR_ORDER = 7               # series length of the Taylor models on the theta boxes
 CONTROLLER_REL_RADIUS = 1e-13  # ball radius of a float-probed controller entry, relative
 
 
@@ -720,21 +725,103 @@ def _arb_sums(al: _Loop, phi, mu, aliases: int, T):
     return g11, g22, g12
 
 
-def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None):
-    """The phi-dependent inputs of the 3x3 test at phi (point acb or series):
-    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00]
-    (g.. the sums over 1 <= |n| <= aliases)."""
-    T = al.controller_T(phi, ops)
+def _primitives(al: _Loop, phi, ops, mu, aliases: int, imx=None, Tk=None):
+    """The phi-dependent inputs of the 3x3 test at phi (series in t):
+    [a0, alpha, alpha c0, Re(a0 c0), r0, g11, g22, g12, T_tau, T_wm, T_theta, h00, kappa]
+    (g.. the sums over 1 <= |n| <= aliases, g11 and g22 up to an imaginary part that the
+    caller drops; kappa = K T_tau + T_theta; ``Tk`` = :func:`_controller_Tk` at phi)."""
+    T, kappa = _controller_Tk(al, phi, ops) if Tk is None else Tk
     a0, alpha, ac0, re_a0c0, r0 = al.n0_terms(phi, ops, T=T, imx_over_phi=imx)
     g11 = g22 = g12 = 0
     for n in list(range(-aliases, 0)) + list(range(1, aliases + 1)):
-        aa, cc, ac, rn = al.alias_terms(phi, n, ops, T=T)
-        inv = 1 / (ops.real(rn) - mu)
-        g11 = g11 + ops.real(aa) * inv
-        g22 = g22 + ops.real(cc) * inv
+        aa, cc, ac, rn = _alias_series(al, phi, n, ops, T, kappa)
+        inv = 1 / (rn - mu)
+        g11 = g11 + aa * inv
+        g22 = g22 + cc * inv
         g12 = g12 + ac * inv
     re_a0c0, r0 = ops.real(re_a0c0), ops.real(r0)
-    return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0]
+    return [a0, alpha, ac0, re_a0c0, r0, g11, g22, g12] + list(T[:3]) + [r0 + re_a0c0, kappa]
+
+
+def _in_u(c, u):
+    """``c0 + c1 zi + c2 zi^2`` at ``zi = 1 - u``, re-expanded in u with the coefficients
+    summed exactly in arb (a section's double zero at z = 1 becomes ``~u^2``, not a
+    difference of O(1) terms)."""
+    c0, c1, c2 = (arb(x) for x in c)
+    return (c0 + c1 + c2) - u * ((c1 + 2 * c2) - u * c2)
+
+
+def _controller_Tk(al: _Loop, phi, ops):
+    """(T, kappa): :meth:`_Loop.controller_T` (same five outputs) and the leading alias gain
+    ``kappa = K T_tau + T_theta`` (``h j w c_n -> kappa``), written for ball arithmetic.
+
+    Every section and the plant's ``det(zI - Phi)`` are evaluated in ``u = 1 - z^-1 =
+    2j sin(phi/2) e^{-j phi/2}`` and ``v = z - 1 = 2j sin(phi/2) e^{j phi/2}`` (the filters'
+    zeros and the discrete plant's poles lie near z = 1, where the expanded polynomials in
+    z^-1 cancel), ``1 - Q`` as ``(Q_d - Q_n)`` with its coefficients subtracted exactly, and
+    kappa as ``f ((K_imp - K) k_r + K (k_r + k_tau))`` with ``k_r + k_tau = C_ff`` (or
+    ``C_ff - F``, dobt), not as the near-cancelling ``K T_tau + T_theta``."""
+    half = phi * 0.5
+    s2 = half.sin() * 2 * ops.j
+    zi = ops.exp(phi * (-ops.j))
+    u, v = s2 * ops.exp(half * (-ops.j)), s2 * ops.exp(half * ops.j)
+
+    def sec(name, minus=None):
+        b0, b1, b2, a1, a2 = al.sos[name]
+        n = _in_u((b0, b1, b2) if minus is None else
+                  [arb(x) - arb(y) for x, y in zip((b0, b1, b2), al.sos[minus][:3])], u)
+        return n / _in_u((1, a1, a2), u)
+
+    C, Cff = sec("C"), sec("C_ff")
+    rest, nq, dq, km = Cff, 1, 1, 0
+    kt = -C
+    if al.arch != "none":
+        b0, b1, b2, a1, a2 = al.sos["Q"]
+        nq = _in_u((1, a1, a2), u)
+        dq = _in_u((1 - arb(b0), arb(a1) - arb(b1), arb(a2) - arb(b2)), u)
+        F = sec("F")
+        if al.arch == "dobm":
+            km = -F
+        else:
+            kt = -(C + F)
+            same = al.sos["C_ff"][3:] == al.sos["F"][3:]
+            rest = sec("C_ff", minus="F") if same else Cff - F
+    kr = C + Cff
+    (a, b), (c, d) = al.Phi
+    g0, g1 = al.Gam
+    if al.rho != 0.0:
+        g0, g1 = (g0 + al.Gam1[0]) - u * al.Gam1[0], (g1 + al.Gam1[1]) - u * al.Gam1[1]
+    za, zdd = v + (1 - a), v + (1 - d)
+    det = za * zdd - b * c
+    Gm, Gt = (zdd * g0 + b * g1) / det, (c * g0 + za * g1) / det
+    zd = 1
+    for _ in range(al.d):
+        zd = zd * zi
+    f = nq / (dq - zd * nq * (kt * Gt + km * Gm))
+    kappa = f * ((al.K_imp - al.K) * kr + al.K * rest)
+    if al.rho != 0.0:
+        zd = zd * ops.exp(phi * (-ops.j * al.rho_v))
+    return (kt * f, km * f, al.K_imp * kr * f, al.B_imp * kr * f, zd), kappa
+
+
+def _alias_series(al: _Loop, phi, n: int, ops, T, kappa):
+    """(|A_n|^2, |c_n|^2, conj(A_n c_n), r_n) at alias n != 0 for the proof (series in t):
+    the quantities of :meth:`_Loop.alias_terms`, written without its cancellations:
+    ``|A_n|^2 = (KN)^2/(w^2 dd)`` with ``dd = |den|^2`` real, ``r_n = K^2 N^4 B_m/(N^2 dd) +
+    shift`` and ``c_n = (kappa + delta_n)/(h s)``, ``delta_n = -KN (T_tau KN + T_wm s)/den``
+    (``s P11 = K - (KN)^2/den``, ``s P_wm = -KN s/den``; |c_n|^2 keeps an imaginary part
+    in its balls, which the caller drops)."""
+    w = (phi + al.twopi * n) / al.h
+    s = ops.j * w
+    x = w * w
+    dd = (al.kn2 - al.J_m * x) ** 2 + al.bm2 * x
+    inv = 1 / (al.J_m * s * s + al.B_m * s + al.kn2)
+    A = al.kn * inv / s
+    if al.rho != 0.0:        # the alias's own part of e^{-j w_n tau}: e^{-j 2 pi n rho}
+        A = A * ops.exp((-ops.j) * (al.twopi * (n * al.rho_v)))
+    c = (kappa - al.kn * (T[0] * al.kn + T[1] * s) * inv) / (s * al.h)
+    return (al.kn * al.kn / (x * dd), c * _SeriesOps.conj(c), _SeriesOps.conj(A * c),
+            al.r_num / (al.n2 * dd) + al.shift)
 
 
 def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool):
@@ -749,19 +836,20 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
     outs = []
     for centre in (acb(x0), acb(box)):
         ph = acb_series([centre, 1], prec=order)
-        T = al.controller_T(ph, ops)
+        Tk = _controller_Tk(al, ph, ops)
+        T = Tk[0]
         if near0 and centre is not None and outs:
             hi = math.nextafter(float(box.upper()), math.inf)    # [0, hi] covers the box
             c0 = acb(arb(0.5 * hi, 0.5 * hi))
             ph1 = acb_series([c0, 1], prec=order + 1)
-            T1 = al.controller_T(ph1, ops)
+            T1 = _controller_Tk(al, ph1, ops)[0]
             X1 = ops.imag(al.plant(ph1 / al.h, ops)[2] * T1[4] * T1[2])
             cs = X1.coeffs()[1:]
             imx = acb_series((cs + [acb(0)] * order)[:order], prec=order)
         else:
             X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
             imx = ops.imag(X) / ph
-        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx))
+        outs.append(_primitives(al, ph, ops, mu, aliases, imx=imx, Tk=Tk))
     return outs
 
 
@@ -814,14 +902,14 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
             return acb(sb)
         return _taylor_enclose(sp, sb, t)
 
-    # tails from the enclosures of T over the box, added as balls to the constant terms
-    T_enc = [enclose(sp, sb) for sp, sb in zip(point[8:11], boxed[8:11])]
-    tails = _tails(al, T_enc, aliases, rho_min, phi=box)
+    # tails from the enclosures of T and of kappa over the box (the Taylor model of kappa keeps
+    # the near-cancellation of K T_tau and T_theta), added as balls to the constant terms
+    enc = [enclose(sp, sb) for sp, sb in zip(point, boxed)]
+    tails = _tails(al, enc[8:11], aliases, rho_min, phi=box, kappa=enc[12])
     if tails is None:
         return False
     # (1) Taylor models of the entries, then the minors in ball arithmetic
-    enc = [enclose(sp, sb) for sp, sb in zip(point, boxed)]
-    a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = enc
+    a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = enc[:12]
     g11, g22, g12 = (g + tt for g, tt in zip((acb(g11.real), acb(g22.real), g12), tails))
     P = _phi_tilde(acb(h00.real - mu_b), g11, g22, g12, a0, alpha, ac0)
     if all(m.real > 0 for m in _minors(P)):
@@ -830,7 +918,7 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     ops = _SeriesOps()
     minors = []
     for prims in (point, boxed):
-        a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = prims
+        a0, alpha, ac0, _, _, g11, g22, g12, _, _, _, h00 = prims[:12]
         g11, g22 = ops.real(g11) + tails[0], ops.real(g22) + tails[1]
         g12 = g12 + tails[2]
         P = _phi_tilde(ops.real(h00) - mu_b, g11, g22, g12, a0, alpha, ac0)
@@ -838,43 +926,91 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     return all(enclose(mp, mb).real > 0 for mp, mb in zip(*minors))
 
 
-def _tails(al: _Loop, T, aliases: int, rho_min, phi=None):
+def _tails(al: _Loop, T, aliases: int, rho_min, phi=None, kappa=None):
     """Enclosures of the alias sums' tails |n| > aliases: (t11, t22, t12) as acb balls.
 
-    For |n| > N, |w_n| >= Omega = (N + 1/2) w_s (theta <= w_s/2), |A_n| <= Ca/|w_n| (plant
-    bounds from |den| >= J_m w^2 - K N^2 = J_m w^2 beta), ``h j w c_n = kappa + delta_n`` with
-    the leading alias gain ``kappa = K T_tau + T_theta`` and
-    ``delta_n = -T_tau K^2 N^2/den + T_wm j w P_wm``, ``|delta_n| <= Dd(Omega)``,
-    ``0 <= r_n - shift <= K^2 B_m/(J_m^2 beta^2 w^4)``, ``sum_{|n|>N} 1/w_n^2 = S2`` (trigamma,
-    enclosed over ``phi``; without ``phi`` bounded by ``2/(w_s^2 (N - 1/2))``).  Then
-    ``t22 = |kappa|^2 S2/(h^2 rho_inf) + [-R, R]``, and t11, t12 by the cruder ``C/|w|`` bounds
-    (Cauchy-Schwarz for the cross sum)."""
+    ``T`` = (T_tau, T_wm, T_theta) enclosures, ``kappa`` an enclosure of the leading alias
+    gain ``K T_tau + T_theta`` (else formed from T, which loses the near-cancellation of its
+    two terms), ``phi`` the phase ball (else [0, pi]).  Derivation in docs/sampled-data.md
+    ("Alias tails"): for |n| > N = aliases, ``|w_n| >= Omega = (2 pi (N + 1) - max|phi|)/h``,
+    ``|den| >= J_m beta w^2`` (``beta = 1 - K N^2/(J_m Omega^2) > 0``), ``h s c_n = kappa +
+    delta_n`` (s = j w_n) with ``delta_n = -KN (T_tau KN + T_wm s)/den = alpha/s + gamma/s^2
+    + eps_n``, ``alpha = -KN T_wm/J_m``, ``gamma = -(KN)^2 T_tau/J_m``,
+    ``|eps_n| <= KN (|T_tau| KN + |T_wm| |w|)(B_m |w| + K N^2)/(J_m^2 beta w^4)``,
+    ``|delta_n| <= D_n = a/w^2 + b/|w|`` (``a = (KN)^2 |T_tau|/(J_m beta)``,
+    ``b = KN |T_wm|/(J_m beta)``), ``0 <= r_n - shift <= E/w^4``
+    (``E = (KN)^2 B_m/(J_m beta)^2``).  With the Hurwitz sums ``Z_k = sum |w_n|^-k`` and
+    the signed ``Z3s = sum w_n^-3`` over |n| > N::
 
-    ws = al.twopi / al.h
-    Om = arb(aliases + 0.5) * ws
+        t22 = (|kappa|^2 Z_2 + 2 Im(conj(kappa) alpha) Z3s - 2 Re(conj(kappa) gamma) Z_4)
+              / (h^2 rho_min) + [-R, R],
+        R = (2 |kappa| Eps + a^2 Z_6 + 2ab Z_5 + b^2 Z_4)/(h^2 rho_min)
+            + (|kappa| + D_Omega)^2 E Z_6/(h^2 rho_min^2),
+        Eps = KN (|T_wm| B_m Z_4 + (|T_tau| KN B_m + |T_wm| K N^2) Z_5
+                  + |T_tau| KN K N^2 Z_6)/(J_m^2 beta).
+
+    Termwise ``|A_n| <= KN/(J_m beta |w|^3)``: ``t11 in [0, (KN)^2 Z_6/((J_m beta)^2
+    rho_min)]``, ``|t12| <= KN (|kappa| Z_4 + a Z_6 + b Z_5)/(J_m beta h rho_min)``."""
     J, B, K, N = al.J_m, al.B_m, al.K, al.N
-    beta = 1 - K * N * N / (J * Om * Om)
+    h, tp = al.h, al.twopi
+    t = arb(0.25, 0.25) if phi is None else arb(acb(phi).real) / tp
+    if not abs(t) < 1:
+        return None
+    Om = (tp * (aliases + 1) - tp * arb(abs(t).upper())) / h
+    kn = K * N
+    beta = 1 - kn * N / (J * Om * Om)
     if not beta > 0:
         return None
-    kappa = abs(K * acb(T[0]) + acb(T[2]))
-    Tt, Tw = (abs(acb(t)) for t in T[:2])
-    Dd = Tt * K * K * N * N / (J * beta * Om * Om) + Tw * K * N / (J * beta * Om)
-    Cc = (kappa + Dd) / al.h
-    Ca = K * N / (J * beta * Om * Om)
-    tau = 2 / (ws * ws * (arb(aliases) - 0.5))
-    if phi is None:
-        S2 = _halfball(tau)
-    else:
-        t = acb(phi) / al.twopi
-        S2 = ((acb(aliases + 1) + t).polygamma(1) + (acb(aliases + 1) - t).polygamma(1)).real
-        S2 = S2 / (ws * ws)
-        S2 = arb(S2.mid(), S2.rad()) if S2.upper() < tau else _halfball(tau)
-    eps = K * K * B / (J * J * beta * beta * Om ** 4)       # r_n - shift, |n| > N
-    R = ((2 * kappa * Dd + Dd * Dd) / (al.h * al.h * rho_min)
-         + Cc * Cc * eps / (rho_min * rho_min)) * S2.upper()
-    t22 = kappa * kappa * S2 / (al.h * al.h * rho_min) + arb(0, R.upper())
-    t11, t12 = (x * tau / rho_min for x in (Ca * Ca, Ca * Cc))
-    return (acb(_halfball(t11)), acb(t22), acb(arb(0, 1), arb(0, 1)) * t12.upper())
+    Tt, Tm = acb(T[0]), acb(T[1])
+    kc = K * Tt + acb(T[2]) if kappa is None else acb(kappa)
+    kap, at, am = abs(kc), abs(Tt), abs(Tm)
+    jb = J * beta
+    a, b = kn * kn * at / jb, kn * am / jb
+    E = kn * kn * B / (jb * jb)
+    Z, Z3s = _hurwitz_sums(aliases, t, h / tp)
+    Zu = {k: arb(z.upper()) for k, z in Z.items()}
+    Eps = kn * (am * B * Zu[4] + (at * kn * B + am * kn * N) * Zu[5]
+                + at * kn * kn * N * Zu[6]) / (J * jb)
+    D_Om = a / (Om * Om) + b / Om
+    hr = h * rho_min
+    R = ((2 * kap * Eps + a * a * Zu[6] + 2 * a * b * Zu[5] + b * b * Zu[4]) / (h * hr)
+         + (kap + D_Om) ** 2 * E * Zu[6] / (hr * hr))
+    ck = kc.conjugate()
+    lead = (kap * kap * Z[2] + 2 * (ck * (-kn * Tm / J)).imag * Z3s
+            - 2 * (ck * (-kn * kn * Tt / J)).real * Z[4])
+    t22 = lead / (h * hr) + arb(0, R.upper())
+    # |A_n|^2 = (KN)^2/(J_m^2 w^6 ((1 - K N^2/(J_m w^2))^2 + B_m^2/(J_m w)^2)), bracket in
+    # [beta^2, 1 + (B_m/(J_m Omega))^2]; 1/rho_n in [1/(rho_min + E/Omega^4), 1/rho_min]
+    lo11 = kn * kn * arb(Z[6].lower()) / (J * J * (1 + (B / (J * Om)) ** 2)
+                                          * (rho_min + E / Om ** 4))
+    hi11 = kn * kn * Zu[6] / (jb * jb * rho_min)
+    t11 = arb(0.5 * (lo11.lower() + hi11.upper()), 0.5 * (hi11.upper() - lo11.lower()))
+    if al.rho != 0.0:   # A_n carries e^{-j 2 pi n rho}: no common phase, termwise bound
+        t12 = kn * (kap * Zu[4] + a * Zu[6] + b * Zu[5]) / (jb * hr)
+        return acb(t11), acb(t22), acb(arb(0, 1), arb(0, 1)) * t12.upper()
+    # A_n c_n = KN (kappa + delta_n)/(den s^2 h), 1/den = 1/(J_m s^2) - (B_m s + K N^2)/(J_m s^2 den)
+    R12 = (kn * (a * Zu[6] + b * Zu[5] + (kap + D_Om) * (B * Zu[5] + kn * N * Zu[6]) / jb)
+           / (J * hr) + kn * (kap + D_Om) * E * Zu[6] / (jb * hr * rho_min * Om * Om))
+    t12 = kn * ck * Z[4] / (J * hr) + acb(arb(0, R12.upper()), arb(0, R12.upper()))
+    return acb(t11), acb(t22), t12
+
+
+def _hurwitz_sums(aliases: int, t, scale):
+    """``Z_k = sum_{|n|>N} |n + t|^-k scale^k`` (k = 2..6) and the signed
+    ``Z3s = sum_{|n|>N} (n + t)^-3 scale^3`` (Hurwitz zeta at N + 1 +- t; t a ball in
+    (-1, 1)): with scale = h/2pi these are the sums of |w_n|^-k and w_n^-3.  The zeta
+    values at 64 bits (still enclosures; a quarter of the cost at 106)."""
+    from flint import ctx
+
+    q = arb(aliases + 1)
+    old = ctx.prec
+    ctx.prec = min(old, 64)
+    try:
+        zb = {k: (arb(k).zeta(q + t), arb(k).zeta(q - t)) for k in range(2, 7)}
+    finally:
+        ctx.prec = old
+    Z = {k: (u + v) * scale ** k for k, (u, v) in zb.items()}
+    return Z, (zb[3][0] - zb[3][1]) * scale ** 3
 
 
 def _halfball(t):
