@@ -265,7 +265,8 @@ class _Bounder:
         if key is not None and (key, n) in cache:
             return cache[(key, n)]
         Q = self._composed(P, form, key)
-        arr = _bernstein(Q, tuple(int(d) for d in Q.degrees()) if n is None else n)
+        # degree -1 is flint's zero polynomial: one coefficient, 0
+        arr = _bernstein(Q, tuple(max(int(d), 0) for d in Q.degrees()) if n is None else n)
         if key is not None:
             cache[(key, n)] = arr
         return arr
@@ -353,7 +354,7 @@ class _Bounder:
         False, the same from float coefficients: an estimate that ranks frequencies, never
         a bound."""
         Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
-        n = tuple(max(int(a), int(b)) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+        n = tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
         if not exact:
             b1, b2 = (_bernstein_float(q, n) for q in Q)
             with np.errstate(all="ignore"):
@@ -502,7 +503,7 @@ class _Bounder:
         for fm in forms:
             if fm[0] is _BERN:
                 Q = [self._composed(P, fm, (nm, x)) for nm, P in (("A", a), ("R", r))]
-                n = tuple(max(int(u), int(v)) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
+                n = tuple(max(int(u), int(v), 0) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
                 fa, fr = (_bernstein_float(q, n) for q in Q)
                 if not float(np.max(fa + float(k) * fr)) < 0:
                     continue      # the float coefficients show no proof: skip the exact ones
