@@ -271,6 +271,16 @@ class _Bounder:
             cache[(key, n)] = arr
         return arr
 
+    def _bern_float(self, Q, n, form, key):
+        """:func:`_bernstein_float` of the composed ``Q`` at degree n, cached in the form
+        under ``key`` (the same numbers: a box asks for them more than once)."""
+        cache = form[2]
+        k = ("F", key, n)
+        out = cache.get(k)
+        if out is None:
+            out = cache[k] = _bernstein_float(Q, n)
+        return out
+
     def _composed(self, P, form, key=None):
         """P on the box of the Bernstein form: P(lo + (hi - lo) u), u in [0, 1]^4."""
         cache = form[2]
@@ -356,7 +366,7 @@ class _Bounder:
         Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
         n = tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
         if not exact:
-            b1, b2 = (_bernstein_float(q, n) for q in Q)
+            b1, b2 = (self._bern_float(q, n, form, (key, i)) for i, q in enumerate(Q))
             with np.errstate(all="ignore"):
                 return max(float(np.max(b1 / -b2)), 0.0) if np.all(b2 < 0) else math.inf
         b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
@@ -504,7 +514,8 @@ class _Bounder:
             if fm[0] is _BERN:
                 Q = [self._composed(P, fm, (nm, x)) for nm, P in (("A", a), ("R", r))]
                 n = tuple(max(int(u), int(v), 0) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
-                fa, fr = (_bernstein_float(q, n) for q in Q)
+                fa, fr = (self._bern_float(q, n, fm, (nm, x))
+                          for q, nm in zip(Q, ("A", "R")))
                 if not float(np.max(fa + float(k) * fr)) < 0:
                     continue      # the float coefficients show no proof: skip the exact ones
                 ba, br = (self._bern(P, fm, n, (nm, x)) for nm, P in (("A", a), ("R", r)))
