@@ -348,7 +348,7 @@ class RobustCertificate:
                                   else self.sampled_proof.to_dict())}
 
 
-class _Forms:
+class BoxForms:
     """The generated forms of one design over vectors of parameter boxes."""
 
     def __init__(self, design: Design, pset: PlantSet):
@@ -473,7 +473,7 @@ def _kharitonov_ok(delta: list, n: int) -> np.ndarray:
     return ok
 
 
-def _loop_ok(forms: _Forms, lo, hi, design: Design) -> np.ndarray:
+def _loop_ok(forms: BoxForms, lo, hi, design: Design) -> np.ndarray:
     """Per box: Delta Hurwitz for every plant (Kharitonov), residue of Z_s at 0 >= 0 and
     Z_s proper (interval signs) -- the non-frequency conditions of the exact certificate."""
     n = lo.shape[0]
@@ -598,7 +598,7 @@ def _grid_boxes(lo: np.ndarray, hi: np.ndarray):
 class _Table:
     """Parameter boxes and the interval coefficients of P (x^j divided out) and D on each."""
 
-    def __init__(self, forms: _Forms, design: Design, c):
+    def __init__(self, forms: BoxForms, design: Design, c):
         self.forms, self.design, self.c = forms, design, c
         d = len(forms.names)
         self.lo, self.hi = np.zeros((0, d)), np.zeros((0, d))
@@ -712,7 +712,7 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
         raise ValueError(f"port must be one of {PORTS}, got {port!r}")
     t0 = time.perf_counter()
     pset = plant_set
-    forms = _Forms(design, pset)
+    forms = BoxForms(design, pset)
     names = forms.names
     d = len(names)
     lo0 = np.array([[pset.box[n][0] for n in names]], dtype=float).reshape(1, d)

@@ -51,7 +51,7 @@ import numpy as np
 from ..model.blocks import forms_function
 from ..model.core import Design, PortModel
 from ..spec.problem import PlantSet
-from .robust import FORM_PARAMS, Iv, IvAD
+from .robust import FORM_PARAMS, BoxForms, Iv, IvAD
 
 #: boxes of the worst-case stiffness branch-and-bound at most, and its relative bracket
 WORST_BOXES = 200
@@ -69,24 +69,12 @@ class WorstStiffness:
     proven: bool          # the bracket reached ``rtol`` (else ``lower`` is still proven)
 
 
-def _forms_over(design: Design, pset: PlantSet, names: list, lo: np.ndarray, hi: np.ndarray):
-    """N_ref(0) and Delta(0) of the design over the parameter box [lo, hi] (over ``names``),
-    each as (enclosure, [enclosure of the derivative in each parameter or 0])."""
-    fn = forms_function(design.structure.key)
-    d = len(names)
-    args = {}
-    for n in FORM_PARAMS:
-        if n in names:
-            j = names.index(n)
-            args[n] = IvAD(Iv(lo[j:j + 1], hi[j:j + 1]),
-                           [Iv(np.ones(1)) if k == j else 0 for k in range(d)])
-        else:
-            args[n] = float(pset.box[n][0])
-    g = design.gains
-    scale = args["N"] if design.structure.gain_convention == "normalized" else 1.0
-    with np.errstate(all="ignore"):
-        f = fn(args["J_m"], args["B_m"], args["Jh_m"], args["Bh_m"], args["K"], args["N"],
-               scale, g.K_p, g.K_d, g.w_q, g.q_damping)
+def _forms_over(forms: BoxForms, lo: np.ndarray, hi: np.ndarray):
+    """N_ref(0) and Delta(0) of the design over the parameter box [lo, hi] (over
+    ``forms.names``), each as (enclosure, [enclosure of the derivative in each parameter,
+    or 0])."""
+    d = len(forms.names)
+    f = forms.evaluate(lo[None, :], hi[None, :], ad=True)
 
     def split(v):
         if isinstance(v, IvAD):
@@ -95,26 +83,32 @@ def _forms_over(design: Design, pset: PlantSet, names: list, lo: np.ndarray, hi:
     return split(f["N_ref"][0]), split(f["Delta"][0])
 
 
-def _lower(design: Design, pset: PlantSet, names: list, lo: np.ndarray, hi: np.ndarray):
+def _slopes(nv, ng, dv, dg) -> list:
+    """Per parameter, the enclosure of ``N_i D - N D_i`` (the numerator of d(N/D)/dp_i),
+    or 0 where both derivatives are structurally 0."""
+    out = []
+    for a, b in zip(ng, dg):
+        t = (a * dv if not _is_zero(a) else 0) - (nv * b if not _is_zero(b) else 0)
+        out.append(0 if _is_zero(t) else Iv.of(t))
+    return out
+
+
+def _lower(forms: BoxForms, k: float, lo: np.ndarray, hi: np.ndarray):
     """(proven lower bound of the rendered stiffness over the box, the box reduced to the
     faces where it is monotone).  Where the sign of d(N/D)/dp_i = (N_i D - N D_i)/D^2 is
     fixed over the box the minimum lies on the face p_i = lo (increasing) or hi
     (decreasing): the box collapses onto it and is evaluated again."""
     lo, hi = lo.copy(), hi.copy()
-    k = design.gains.K_imp
-    for _ in range(len(names) + 1):
-        (nv, ng), (dv, dg) = _forms_over(design, pset, names, lo, hi)
+    for _ in range(len(forms.names) + 1):
+        (nv, ng), (dv, dg) = _forms_over(forms, lo, hi)
         if not (float(dv.lo[0]) > 0 and float(nv.lo[0]) >= 0 and k >= 0):
             return -math.inf, lo, hi
+        slopes = _slopes(nv, ng, dv, dg)
         moved = False
-        for i in range(len(names)):
+        for i, t in enumerate(slopes):
             if lo[i] == hi[i]:
                 continue
-            t = (ng[i] * dv if not _is_zero(ng[i]) else 0) - (nv * dg[i] if not _is_zero(dg[i]) else 0)
-            if _is_zero(t):
-                tl = th = 0.0
-            else:
-                tl, th = float(Iv.of(t).lo[0]), float(Iv.of(t).hi[0])
+            tl, th = (0.0, 0.0) if _is_zero(t) else (float(t.lo[0]), float(t.hi[0]))
             if tl >= 0:
                 hi[i], moved = lo[i], True
             elif th <= 0:
@@ -122,28 +116,24 @@ def _lower(design: Design, pset: PlantSet, names: list, lo: np.ndarray, hi: np.n
         if not moved:
             break
     q = float(np.nextafter(float(nv.lo[0]) / float(dv.hi[0]), -np.inf))
-    q = max(q, _centred_lower(design, pset, names, lo, hi, ng, nv, dg, dv))
+    q = max(q, _centred_lower(forms, lo, hi, slopes, dv))
     return float(np.nextafter(k * q, -np.inf)), lo, hi
 
 
-def _centred_lower(design, pset, names, lo, hi, ng, nv, dg, dv) -> float:
+def _centred_lower(forms: BoxForms, lo, hi, slopes: list, dv) -> float:
     """Mean-value lower bound of N/D over the box: ``N/D(c) - sum_i max|r_i| r_i``, with
-    ``|r_i| <= max|N_i D - N D_i| / lo(D)^2`` over the box, c the centre, r_i its radius
-    (a lower bound of N/D at c from the point enclosures)."""
+    ``|r_i| <= max|N_i D - N D_i| / lo(D)^2`` over the box (``slopes``), c the centre, r_i
+    its radius (a lower bound of N/D at c from the point enclosures)."""
     c = 0.5 * (lo + hi)
-    (nc, _), (dc, _) = _forms_over(design, pset, names, c, c)
+    (nc, _), (dc, _) = _forms_over(forms, c, c)
     if not float(dc.lo[0]) > 0:
         return -math.inf
     out = float(np.nextafter(float(nc.lo[0]) / float(dc.hi[0]), -np.inf))
     dmin2 = float(np.nextafter(float(dv.lo[0]) ** 2, -np.inf))
-    for i in range(len(names)):
+    for i, t in enumerate(slopes):
         r = float(np.nextafter(max(hi[i] - c[i], c[i] - lo[i]), np.inf))
-        if r == 0:
+        if r == 0 or _is_zero(t):
             continue
-        t = (ng[i] * dv if not _is_zero(ng[i]) else 0) - (nv * dg[i] if not _is_zero(dg[i]) else 0)
-        if _is_zero(t):
-            continue
-        t = Iv.of(t)
         m = max(abs(float(t.lo[0])), abs(float(t.hi[0])))
         out -= float(np.nextafter(np.nextafter(m / dmin2, np.inf) * r, np.inf))
         out = float(np.nextafter(out, -np.inf))
@@ -192,7 +182,8 @@ def _is_zero(a) -> bool:
 def worst_rendered_stiffness(design: Design, pset: PlantSet, rtol: float = WORST_RTOL,
                              max_boxes: int = WORST_BOXES) -> WorstStiffness:
     """The least rendered stiffness of ``design``'s gains over ``pset`` (module docstring)."""
-    names = [n for n in FORM_PARAMS if pset.box[n][0] < pset.box[n][1]]
+    forms = BoxForms(design, pset)
+    names = forms.names
     exact = _constant_ratio(design, pset, names)
     if exact is not None:       # the stiffness does not depend on the set's parameters
         k = design.gains.K_imp * exact
@@ -210,7 +201,7 @@ def worst_rendered_stiffness(design: Design, pset: PlantSet, rtol: float = WORST
 
     def push(lo, hi):
         nonlocal best_v, best_x, tick, boxes
-        lb, rlo, rhi = _lower(design, pset, names, lo, hi)
+        lb, rlo, rhi = _lower(forms, design.gains.K_imp, lo, hi)
         c = 0.5 * (rlo + rhi)       # a plant of the reduced box (where the minimum is)
         v = value(c)
         if v < best_v:
