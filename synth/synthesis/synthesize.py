@@ -290,6 +290,8 @@ class Problem:
     discrete_omega: tuple = ()             # grid of the sampled-data constraints [rad/s]
     discrete_rebuilds: int = 0             # rounds that added sampled-data grid frequencies
     discrete_capacity: int = 0             # parameter columns of the sampled-data constraints
+    #: (grid, parameter values, lbg) of the sampled-data constraints for that grid
+    _sampled: tuple = field(default=((), None, None), repr=False)
     #: IPOPT's return status of each solve, in order (the last: the winner's refinement)
     solver_statuses: list = field(default_factory=list)
 
@@ -374,14 +376,13 @@ class Problem:
         from ..deploy.discrete import sampled_constraint_data
 
         fs, delay = self.discrete
-        key = tuple(self.discrete_omega)
-        if getattr(self, "_sampled_key", None) != key:
-            rows = sampled_constraint_data(self.plant, np.array(key), fs, delay)
+        key = (tuple(self.discrete_omega), self.discrete_capacity)
+        if self._sampled[0] != key:
+            rows = sampled_constraint_data(self.plant, np.array(key[0]), fs, delay)
             pad = self.discrete_capacity - len(rows)
-            self._sampled_rows = np.vstack([rows, np.repeat(rows[:1], pad, axis=0)])
-            self._sampled_lbg = np.concatenate([np.zeros(len(rows)), np.full(pad, -np.inf)])
-            self._sampled_key = key
-        return self._sampled_rows.ravel(), self._sampled_lbg
+            self._sampled = (key, np.vstack([rows, np.repeat(rows[:1], pad, axis=0)]).ravel(),
+                             np.concatenate([np.zeros(len(rows)), np.full(pad, -np.inf)]))
+        return self._sampled[1], self._sampled[2]
 
     def solve(self, z0, x_grid, zl, zu):
         """Solve on the grid ``x_grid`` from ``z0`` (a re-solve starts from the previous
@@ -585,22 +586,14 @@ def _continued(prob: Problem, spec: ProblemSpec, r: StructureResult, z, note: st
     continuation when its objective is higher (sampled-data problems: after the exact
     sampled-data back-off and proof), else ``r`` with the note."""
     pol = polish(prob, spec, z)
-    if pol is not None:
-        obj, design, discrete, adj = pol
-        exact = None
-        if discrete is not None:
-            got = exact_backoff(prob, design, discrete[1])
-            design, exact = got if got is not None else (None, None)
-            if design is not None:
-                pm = PortModel.from_design(design)
-                obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" \
-                    else design.gains.K_imp
-        cert = certify(design, prob.port, spec.safety.margin) if design is not None else None
-        old = objective_of(r)
-        if cert is not None and cert.passive and obj > old:
-            pm = PortModel.from_design(design)
+    got = _certified_exactly(prob, spec, *pol[1:], []) if pol is not None else None
+    if got is not None:
+        design, cert, exact, adj = got
+        obj, old = _objective(prob, design), objective_of(r)
+        if obj > old:
             out = replace(r, design=design, certificate=cert,
-                          rendered_stiffness=pm.rendered_stiffness, kimp_adjustment=adj,
+                          rendered_stiffness=PortModel.from_design(design).rendered_stiffness,
+                          kimp_adjustment=adj,
                           first_order=f"{note}; continued: objective x{obj / old:.6f}, "
                                       "certified" + (" and proved at the sample rate"
                                                      if exact is not None else ""))
@@ -853,31 +846,51 @@ def _certify_best(prob: Problem, spec: ProblemSpec, cands, why: list, t0: float,
             polished.append((-res[0], res, f_val, n_added))
     polished.sort(key=lambda t: t[0])
     for _, (obj, design, discrete, adj), _, n_added in polished:
-        exact = None
-        if discrete is not None:
-            # the exact sampled-data certificate, for the winner only (a proof costs seconds)
-            got = exact_backoff(prob, design, discrete[1])
-            if got is None:
-                why.append(f"no K_imp in [{discrete[1]:.6g}, {design.gains.K_imp:.6g}] "
-                           f"{units_of(prob.plant.kind).stiffness} was "
-                           f"proved passive by the exact sampled-data certificate at "
-                           f"{prob.discrete[0]:g} Hz")
-                continue
-            if got[0].gains.K_imp < design.gains.K_imp:
-                adj = "backed off"
-            design, exact = got
-        # the K_imp interval end was confirmed exactly, so this certificate holds unless
-        # there is a bug; it is computed for the winner only (it is the costly part)
-        cert = certify(design, prob.port, spec.safety.margin)
-        if not cert.passive:
-            why.append(f"certificate failed after the exact polish: {cert.reason}")
+        got = _certified_exactly(prob, spec, design, discrete, adj, why)
+        if got is None:
             continue
+        design, cert, exact, adj = got
         result = _finish(prob, spec, (design, cert), t0, n_done, agreed, n_added, adj, "",
                          math.nan, math.nan)
         if exact is None:
             return result
         return replace(result, sampled_data=DISCRETE_METHOD, sampled=exact)
     return None
+
+
+def _certified_exactly(prob: Problem, spec: ProblemSpec, design: Design, discrete, adj: str,
+                      why: list):
+    """A polished design (:func:`polish`) certified: where the sampled-data condition is
+    enforced, K_imp backed off until the exact sampled-data certificate proves it
+    (:func:`exact_backoff`), then the exact continuous certificate.  ``(design, certificate,
+    sampled-data certificate or None, adjustment)``, or None with the reason in ``why``."""
+    exact = None
+    if discrete is not None:
+        # the exact sampled-data certificate, for the winner only (a proof costs seconds)
+        got = exact_backoff(prob, design, discrete[1])
+        if got is None:
+            why.append(f"no K_imp in [{discrete[1]:.6g}, {design.gains.K_imp:.6g}] "
+                       f"{units_of(prob.plant.kind).stiffness} was "
+                       f"proved passive by the exact sampled-data certificate at "
+                       f"{prob.discrete[0]:g} Hz")
+            return None
+        if got[0].gains.K_imp < design.gains.K_imp:
+            adj = "backed off"
+        design, exact = got
+    # the K_imp interval end was confirmed exactly, so this certificate holds unless
+    # there is a bug; it is computed for the winner only (it is the costly part)
+    cert = certify(design, prob.port, spec.safety.margin)
+    if not cert.passive:
+        why.append(f"certificate failed after the exact polish: {cert.reason}")
+        return None
+    return design, cert, exact, adj
+
+
+def _objective(prob: Problem, design: Design) -> float:
+    """The NLP's objective of a design: rendered stiffness or K_imp."""
+    if prob.objective == "rendered_stiffness":
+        return PortModel.from_design(design).rendered_stiffness
+    return design.gains.K_imp
 
 
 def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
@@ -915,9 +928,7 @@ def polish(prob: Problem, spec: ProblemSpec, z, why: list | None = None):
         discrete = (discrete, lo)   # the check, and the lowest K_imp the exact back-off may take
     rel = (design.gains.K_imp - k_nlp) / max(abs(k_nlp), 1e-12)
     adj = "converged" if abs(rel) <= 1e-6 else ("polished" if rel > 0 else "backed off")
-    pm = PortModel.from_design(design)
-    obj = pm.rendered_stiffness if prob.objective == "rendered_stiffness" else design.gains.K_imp
-    return obj, design, discrete, adj
+    return _objective(prob, design), design, discrete, adj
 
 
 # ------------------------------------------------------------- sampled-data enforcement
