@@ -25,7 +25,7 @@ from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
 from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
-from .synthesize import Problem, Scaling, nlpsol
+from .synthesize import Problem, Scaling, finite_or_none, gain_box, nlpsol
 
 #: relative slack of the NLP's real-part constraints (of the reference damping): a design
 #: exactly at the margin (a tangency) cannot be proven by interval bounds
@@ -99,15 +99,11 @@ class RobustResult:
                 "objective": self.objective, "message": self.message,
                 "worst_rendered_stiffness_proven": (None if self.worst is None
                                                     else self.worst.lower),
-                "upper_bound": _finite_or_none(self.upper_bound),
-                "gap": _finite_or_none(self.gap), "bound_plant": dict(self.bound_plant),
+                "upper_bound": finite_or_none(self.upper_bound),
+                "gap": finite_or_none(self.gap), "bound_plant": dict(self.bound_plant),
                 "optimality_bound": None if self.bound is None else {
-                    "upper": _finite_or_none(self.bound.upper), "boxes": self.bound.boxes,
+                    "upper": finite_or_none(self.bound.upper), "boxes": self.bound.boxes,
                     "seconds": self.bound.seconds, "reason": self.bound.reason}}
-
-
-def _finite_or_none(v: float):
-    return float(v) if v is not None and math.isfinite(v) else None
 
 
 def initial_scenarios(pset: PlantSet, port: str) -> list[Plant]:
@@ -369,10 +365,7 @@ def with_robust_bound(spec: ProblemSpec, r: RobustResult, port: str | None = Non
     if port == "load":
         p_star = replace(p_star, B_l=pset.box["B_l"][0])
     value = PortModel.from_design(replace(r.design, plant=p_star)).rendered_stiffness
-    nlp = _ScenarioNLP(spec, r.structure, port, r.objective)
-    box = {n: (float(v), float(v)) for n, v in nlp.fixed.items()}
-    box.update({n: (float(lo), float(hi))
-                for n, lo, hi in zip(nlp.scaling.names, nlp.scaling.lo, nlp.scaling.hi)})
+    box = gain_box(_ScenarioNLP(spec, r.structure, port, r.objective))
     # every scenario too, where the stiffness is the same function of the gains at every
     # plant (proved exactly: worst.plant is empty) or the objective is the worst case
     joint = () if (worst.plant and r.objective != "worst_case") else tuple(

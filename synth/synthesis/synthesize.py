@@ -222,14 +222,14 @@ class StructureResult:
             "best_margin": None if math.isnan(self.best_margin) else self.best_margin,
             "objective_value": None if math.isnan(self.objective_value) else self.objective_value,
             "infeasibility_proof": self.infeasibility.to_dict() if self.infeasibility else None,
-            "upper_bound": _finite_or_none(self.upper_bound),
-            "gap": _finite_or_none(self.gap),
+            "upper_bound": finite_or_none(self.upper_bound),
+            "gap": finite_or_none(self.gap),
             "optimality_bound": None if self.bound is None else self.bound.to_dict(),
             "first_order": self.first_order or None,
         }
 
 
-def _finite_or_none(v: float):
+def finite_or_none(v: float):
     return v if math.isfinite(v) else None
 
 
@@ -624,7 +624,7 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
         return r   # not in the relaxation's set: U would bound nothing about it
     w = r.certificate.worst_omega if r.certificate is not None else math.nan
     seeds = [w * w] if w is not None and math.isfinite(w) else []
-    b = optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
+    b = optimality_bound(prob.plant, prob.structure, gain_box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
                          time_limit=time_limit, max_boxes=max_boxes,
                          relaxed_value=_relaxed_value(prob, spec, r))
@@ -710,7 +710,7 @@ def _seed_from_bound(prob: Problem, spec: ProblemSpec, k_index: int, x_grid, zl,
     from ..certification.bound import optimality_bound
 
     kept: list = []
-    optimality_bound(prob.plant, prob.structure, _box(prob), prob.port, spec.safety.margin,
+    optimality_bound(prob.plant, prob.structure, gain_box(prob), prob.port, spec.safety.margin,
                      prob.objective, 0.0, time_limit=SEED_TIME, max_boxes=SEED_BOXES,
                      on_box=lambda b, ub: kept.append((ub, b)))
     names = prob.scaling.names
@@ -1205,8 +1205,9 @@ def _fixed_kimp(prob: Problem, spec: ProblemSpec, t0: float) -> StructureResult:
                    "" if cert.passive else cert.reason, cert.margin, cert.worst_omega, proof)
 
 
-def _box(prob: Problem) -> dict:
-    """The spec's box in physical units: name -> (lo, hi), lo == hi for fixed values."""
+def gain_box(prob) -> dict:
+    """The spec's box in physical units: name -> (lo, hi), lo == hi for fixed values (of a
+    :class:`Problem`, or anything with its ``fixed`` gains and ``scaling``)."""
     box = {n: (float(v), float(v)) for n, v in prob.fixed.items()}
     for n, lo, hi in zip(prob.scaling.names, prob.scaling.lo, prob.scaling.hi):
         box[n] = (float(lo), float(hi))
@@ -1221,7 +1222,7 @@ def _finish(prob, spec, best, t0, starts, agreed, points_added, adj, msg, best_m
             math.isfinite(best_margin) and best_margin < spec.safety.margin) else SynthesisStatus.FAILED
         if status is SynthesisStatus.INFEASIBLE:
             if proof is None:
-                proof = prove_infeasible(prob.plant, prob.structure, _box(prob), prob.port,
+                proof = prove_infeasible(prob.plant, prob.structure, gain_box(prob), prob.port,
                                          spec.safety.margin)
             msg = (f"no design in these bounds {'is' if proof.proven else 'was found'} passive "
                    f"at the {prob.port} port; best margin {best_margin:.4g} "
