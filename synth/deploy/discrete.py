@@ -326,6 +326,15 @@ def sampled_plant(Phi, Gam, z, zd=1.0):
             zd * ((z - d) * Gam[0] + b * Gam[1]) / det)
 
 
+def plant_response(plant, w: np.ndarray):
+    """``(s, P_w,tau, P_w,m, P_u,tau, P_u,m)`` at s = j w: the plant's tau_s and omega_m
+    responses to the load velocity (P_w) and to the motor command (P_u), continuous time."""
+    p = plant
+    s = 1j * w
+    den = s * (p.J_m * s + p.B_m) + p.K * p.N**2
+    return (s, p.K * (p.J_m * s + p.B_m) / den, -p.K * p.N / den, p.K * p.N / den, s / den)
+
+
 def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_samples: int,
                aliasing: bool = True, zoh=None):
     """Fundamental of tau_s / w_l of the sampled-data loop, w_l = e^{j w t} imposed.
@@ -337,12 +346,8 @@ def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_sam
     tau_s is P_w,tau + P_u,tau(jw) H0(jw) U with H0 the ZOH-and-delay response.
     ``aliasing=False`` replaces z^-d G by P_u H0 (the first-harmonic approximation).
     """
-    p = design.plant
     w = np.asarray(omega, dtype=float)
-    s = 1j * w
-    den = s * (p.J_m * s + p.B_m) + p.K * p.N**2
-    pw_t, pw_m = p.K * (p.J_m * s + p.B_m) / den, -p.K * p.N / den
-    pu_t, pu_m = p.K * p.N / den, s / den
+    s, pw_t, pw_m, pu_t, pu_m = plant_response(design.plant, w)
     h0 = zoh_delay(w, sample_rate_hz, delay_samples)
     if aliasing:
         Phi, Gam = zoh_plant(design.plant, sample_rate_hz) if zoh is None else zoh
@@ -582,20 +587,16 @@ def sampled_constraint_data(plant, omega, sample_rate_hz: float = DEFAULT_SAMPLE
                             delay_samples: int = DEFAULT_DELAY_SAMPLES) -> np.ndarray:
     """The gain-free numbers of :func:`sampled_re_z_spring_expr` at each grid frequency:
     one row of :data:`SAMPLED_ROW` reals per omega [rad/s], ``tan(w T/2)`` and the real and
-    imaginary parts of ``P_tau/w``, ``P_m/w`` (the plant's tau_s and omega_m responses to
-    the load velocity), ``j w``, ``P_u H0 z^-d`` (the command path with the hold and
+    imaginary parts of ``P_w,tau``, ``P_w,m`` (the plant's tau_s and omega_m responses to
+    the load velocity, :func:`plant_response`), ``j w``, ``P_u H0 z^-d`` (the command path with the hold and
     the delay) and the sampled plant ``G_tau z^-d``, ``G_m z^-d`` (exact ZOH).  An NLP
     takes them as parameters, so its sampled-data constraints are built once per structure
     and a new grid frequency is a new parameter column, not a new expression."""
-    p = plant
     T = 1.0 / sample_rate_hz
     w = np.asarray(omega, dtype=float)
-    Phi, Gam = zoh_plant(p, sample_rate_hz)
-    K, N = p.K, p.N
-    s = 1j * w
-    pden = s * (p.J_m * s + p.B_m) + K * N**2
-    pw_t, pw_m = K * (p.J_m * s + p.B_m) / pden, -K * N / pden
-    pu_h0 = K * N / pden * zoh_delay(w, sample_rate_hz, delay_samples)
+    Phi, Gam = zoh_plant(plant, sample_rate_hz)
+    s, pw_t, pw_m, pu_t, _ = plant_response(plant, w)
+    pu_h0 = pu_t * zoh_delay(w, sample_rate_hz, delay_samples)
     z = np.exp(s * T)
     a_t, a_m = sampled_plant(Phi, Gam, z, z ** (-delay_samples))
     cols = [np.tan(w * T / 2.0)]
@@ -633,7 +634,8 @@ def sampled_re_z_spring_rows(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
     out = []
     for row in rows:
         t = row[0]
-        pw_t, pw_m, s, pu_h0, a_t, a_m = (Cx(row[i], row[i + 1]) for i in range(1, 13, 2))
+        pw_t, pw_m, s, pu_h0, a_t, a_m = (Cx(row[i], row[i + 1])
+                                          for i in range(1, SAMPLED_ROW, 2))
         s_c = Cx(0.0, 2.0 / T * t)
         s_q = Cx(0.0, c_q * t)
         C = _cx_eval(c_impl.num, c_impl.den, s_c)
