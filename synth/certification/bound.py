@@ -729,19 +729,28 @@ class _Joint:
     def bound(self, b: dict, xs, floor: float = -math.inf):
         best = (math.inf, None, [])
         for bd in self.bs:
-            cs = _dedupe(bd.candidates(b) + list(xs))
-            ub, hint, corners = bd.bound(b, cs, floor)
-            if math.isfinite(ub) and corners:
-                more = _dedupe([x for c in corners for x in bd.candidates(c)] + cs)
-                if len(more) > len(cs):
-                    ub2, hint2, _ = bd.bound(b, more, floor)
-                    if ub2 < ub:
-                        ub, hint = ub2, hint2
+            ub, hint, _ = _bound_box(bd, b, xs, floor)
             if ub < best[0]:
                 best = (ub, hint, [])
             if best[0] <= floor:
                 break              # below the incumbent already: the box is discarded
         return best
+
+
+def _bound_box(bd, b: dict, xs, floor: float):
+    """(bound of box b, split hint, the frequencies used): ``bd``'s bound from its
+    candidates for b and ``xs``, tried again with the candidates of the points the first
+    bound returns where they add frequencies."""
+    xs = _dedupe(bd.candidates(b) + list(xs))
+    ub, hint, corners = bd.bound(b, xs, floor)
+    if math.isfinite(ub) and corners:
+        more = _dedupe([x for c in corners for x in bd.candidates(c)] + xs)
+        if len(more) > len(xs):
+            ub2, hint2, _ = bd.bound(b, more, floor)
+            if ub2 < ub:
+                ub, hint = ub2, hint2
+            xs = more
+    return ub, hint, xs
 
 
 def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
@@ -788,16 +797,7 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     def push(b, xs):
         nonlocal n_boxes, tick
         n_boxes += 1
-        xs = _dedupe(bd.candidates(b) + list(xs) + seeds)
-        ub, hint, corners = bd.bound(b, xs, floor)
-        if math.isfinite(ub) and corners:
-            extra = [x for c in corners for x in bd.candidates(c)]
-            more = _dedupe(extra + xs)
-            if len(more) > len(xs):
-                ub2, hint2, _ = bd.bound(b, more, floor)
-                if ub2 < ub:
-                    ub, hint = ub2, hint2
-                xs = more
+        ub, hint, xs = _bound_box(bd, b, list(xs) + seeds, floor)
         ub = max(ub, 0.0)
         if ub <= floor:
             return
