@@ -264,19 +264,11 @@ def _lyapunov_robust(W, Wm) -> bool | None:
     :func:`synth.deploy.sampled_exact._lyapunov_stability`): True if ``Q = P - W^T P W``
     and P are provably positive definite (then every matrix of the ball is Schur stable:
     the inertia theorem for each, with the same P), else the plain test's answer."""
-    from flint import arb
-
-    from .sampled_exact import arb_pd, lyapunov_stability
+    from .sampled_exact import arb_pd, lyapunov_pq, lyapunov_stability
 
     Pf = _robust_p(Wm)
     if Pf is not None:
-        n = Wm.shape[0]
-        P = [[arb(float(Pf[i, k])) for k in range(n)] for i in range(n)]
-        Wl = [[W[i, k] for k in range(n)] for i in range(n)]
-        PW = [[sum((P[i][m] * Wl[m][k] for m in range(n)), arb(0)) for k in range(n)]
-              for i in range(n)]
-        Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0))
-              for k in range(n)] for i in range(n)]
+        P, Q = lyapunov_pq(Pf, W)
         if arb_pd(Q) and arb_pd(P):
             return True
     return lyapunov_stability(W, Wm)

@@ -1101,6 +1101,18 @@ def _arb_pd(S) -> bool:
     return True
 
 
+def _lyapunov_pq(Pf: np.ndarray, W):
+    """``(P, Q = P - W^T P W)`` as nested lists of arb balls: the float matrix Pf taken as
+    exact, W an arb matrix (every matrix in its balls is covered)."""
+    n = Pf.shape[0]
+    P = [[arb(float(Pf[i, k])) for k in range(n)] for i in range(n)]
+    Wl = [[W[i, k] for k in range(n)] for i in range(n)]
+    PW = [[sum((P[i][m] * Wl[m][k] for m in range(n)), arb(0)) for k in range(n)] for i in range(n)]
+    Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0)) for k in range(n)]
+         for i in range(n)]
+    return P, Q
+
+
 def _lyapunov_stability(W, Wf) -> bool | None:
     """Discrete Lyapunov inertia test of the arb matrix W (float copy Wf).
 
@@ -1118,11 +1130,7 @@ def _lyapunov_stability(W, Wf) -> bool | None:
     Pf = 0.5 * (Pf + Pf.T)
     if not np.all(np.isfinite(Pf)):
         return None
-    P = [[arb(float(Pf[i, k])) for k in range(n)] for i in range(n)]
-    Wl = [[W[i, k] for k in range(n)] for i in range(n)]
-    PW = [[sum((P[i][m] * Wl[m][k] for m in range(n)), arb(0)) for k in range(n)] for i in range(n)]
-    Q = [[P[i][k] - sum((Wl[m][i] * PW[m][k] for m in range(n)), arb(0)) for k in range(n)]
-         for i in range(n)]
+    P, Q = _lyapunov_pq(Pf, W)
     if not _arb_pd(Q):
         return None
     if _arb_pd(P):
@@ -1860,6 +1868,7 @@ decide = _decide
 prove_theta = _prove
 arb_pd = _arb_pd
 lyapunov_stability = _lyapunov_stability
+lyapunov_pq = _lyapunov_pq
 held_exponential_arb = _held_exponential_arb
 closed_loop_arb = _closed_loop_arb
 balanced = _balanced
