@@ -50,11 +50,11 @@ def test_sampled_nlp_constraints_equal_the_checker(arch, ff):
     prob.discrete_omega = tuple(prob.discrete_omega) + (123.4, 2000.0)   # added frequencies
     nz = len(prob.scaling.names)
     z = ca.SX.sym("z", nz)
-    g, dp = prob._sampled_constraints(z, prob.params([z[i] for i in range(nz)]))
+    g, dp = prob.sampled_constraints(z, prob.params([z[i] for i in range(nz)]))
     fn = ca.Function("g", [z, dp], [g])
     zl, zu = prob.scaling.z_bounds()
     z0 = zl + 0.37 * (zu - zl)
-    values, lbg = prob._sampled_parameters()
+    values, lbg = prob.sampled_parameters()
     got = np.array(fn(z0, values.reshape(dp.shape, order="F"))).ravel()
     used = np.isfinite(lbg)
     assert used.sum() == len(prob.discrete_omega) and (~used).sum() > 0

@@ -339,28 +339,38 @@ def test_cli_check_reports_the_robust_certificate(tmp_path):
 
 @pytest.mark.slow
 def test_cli_synthesize_robust_at_a_rate_refuses_a_design_not_proven_over_the_set(tmp_path):
-    """The issue's set at 1 kHz: the robust design (continuous time) is proved not passive
-    at the rate for a plant of the set (the sampled-data certificate over the set); no gain
-    file is written, exit 1, and the named plant is not passive by the per-plant exact
-    sampled-data certificate.  (A gain file over a set that is proved at the rate:
-    tests/test_robust_sampled.py.)"""
-    from synth.deploy.sampled_exact import sampled_certificate
-
+    """The issue's set at 1 kHz: robust synthesis enforces the sampled-data condition at
+    every scenario and runs the sampled-data proof over the set; it is not proven there
+    (docs/robust.md), so the result is failed, no gain file is written, exit 1, and the
+    table's design is certified over the set in continuous time only.  (A gain file over a
+    set that is proved at the rate: tests/test_robust_sampled.py.)"""
     spec = _small_example(tmp_path, rate=1000.0)
     rc, out, err = _cli(["synthesize", str(spec), "-o", "out", "--json"], tmp_path)
     assert rc == 1, (out, err)
-    assert "NOT CERTIFIED" in err and "sampled-data loop over the plant set is not proven" in err
+    assert "NOT CERTIFIED" in err and "sampled-data loop at 1000 Hz" in err
     assert not list((tmp_path / "out").glob("*.gains.yaml"))
     (r,) = __import__("json").loads(out)["results"]
-    assert r["status"] == "certified" and r["certificate"]["verdict"] == "passive"
+    assert r["status"] == "failed" and r["certificate"]["verdict"] == "passive"
     sp = r["certificate"]["sampled_proof"]
-    assert sp["verdict"] == "not passive" and sp["sample_rate_hz"] == 1000.0
-    s = load_spec(spec)
-    wp = replace(s.plant_model, **sp["worst_plant"])
-    assert s.plant_set.contains(wp)
-    d = Design(s.plant_model, Structure("none", "proposed"), Gains(**r["gains"]))
-    c = sampled_certificate(replace(d, plant=wp), 1000.0, 1, "load", 0.0)
-    assert c.verdict == "not passive" and c.margin == pytest.approx(sp["worst_margin"])
+    assert sp["verdict"] != "passive" and sp["sample_rate_hz"] == 1000.0
+
+
+def test_lifted_backoff_proves_the_plant_the_set_proof_found_not_passive():
+    """The continuous-time robust design of none/proposed over the issue's set is proved
+    not passive at 1 kHz at a vertex plant (the lifted operator near theta = 0 is below the
+    single-sinusoid condition the NLP enforces); the back-off finds a K_imp less than 1 % lower
+    that the exact per-plant certificate proves, and the design's K_imp is not."""
+    from synth.deploy.robust_sampled import point_certificate
+    from synth.synthesis.robust import lifted_backoff
+
+    s = load_spec(EXAMPLE)
+    d = Design(s.plant_model, Structure("none", "proposed"),
+               Gains(1.4805993076890804, 0.046283971985592656, 10.0, 110493.37444855283))
+    wp = s.plant_set.plant(B_m=3e-5, K=113080.0, B_l=50.0)
+    assert point_certificate(d, wp, 1000.0, 1, "load", 0.0)[0] == "not passive"
+    k = lifted_backoff(d, wp, 1000.0, 1, "load", 0.0, 0.1)
+    assert k is not None and 0.99 * d.gains.K_imp < k < d.gains.K_imp
+    assert point_certificate(d.with_gains(K_imp=k), wp, 1000.0, 1, "load", 0.0)[0] == "passive"
 
 
 @pytest.mark.parametrize("objective", ["worst_case", "nominal"])
@@ -413,3 +423,42 @@ def test_dobt_over_a_set_with_k_and_n_fixed_is_decided():
     rc = robust_certify(low, s.plant_set, "load", 0.0, time_limit=30)
     assert rc.verdict == "not passive"
     assert not certify(replace(low, plant=replace(s.plant_model, **rc.worst_plant)), "load").passive
+
+
+def test_robust_nlp_sampled_constraints_hold_the_deployed_controller():
+    """At a rate, the scenario NLP's sampled-data constraints (one synthesis Problem per
+    scenario and delay of the range) equal the checker's complex evaluation
+    (synthesis.discrete_re: the scenario plant in the loop, the controller discretised from
+    the nominal plant's K, N with the scenario's nominal model), at every used column; the
+    scenario's nominal model enters (the nominal plant's would give other values)."""
+    import casadi as ca
+
+    from synth.synthesis.robust import _ScenarioNLP, initial_scenarios
+    from synth.synthesis.synthesize import discrete_re
+
+    d = parse_yaml_text(EXAMPLE.read_text())
+    d["export"] = {"sample_rate_hz": 1000.0, "delay_samples": [1, 2]}
+    s = spec_from_dict(d)
+    nlp = _ScenarioNLP(s, Structure("dobm", "proposed"), "load", "worst_case")
+    scen = initial_scenarios(s.plant_set, "load")
+    nlp.build(scen)
+    assert len(nlp.sampled) == 2 * len(scen)
+    nz = len(nlp.scaling.names)
+    z = ca.SX.sym("z", nz)
+    zl, zu = nlp.scaling.z_bounds()
+    z0 = zl + 0.41 * (zu - zl)
+    differs = 0
+    for prob in nlp.sampled[1::3]:
+        assert prob.controller_plant.K == s.plant_model.K
+        assert prob.controller_plant.Jh_m == prob.plant.Jh_m
+        g, dp = prob.sampled_constraints(z, prob.params([z[i] for i in range(nz)]))
+        values, lbg = prob.sampled_parameters()
+        got = np.array(ca.Function("g", [z, dp], [g])(z0, values.reshape(dp.shape, order="F")))
+        used = np.isfinite(lbg)
+        des = prob.design(prob.params(list(z0)))
+        ref = discrete_re(prob, des, np.array(prob.discrete_omega)) / prob.b_ref
+        np.testing.assert_allclose(got.ravel()[used], ref, rtol=1e-8, atol=1e-9)
+        other = discrete_re(replace(prob, controller_plant=s.plant_model), des,
+                            np.array(prob.discrete_omega)) / prob.b_ref
+        differs += prob.plant.Jh_m != s.plant_model.Jh_m and not np.allclose(other, ref, rtol=1e-6)
+    assert differs > 0

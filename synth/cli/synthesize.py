@@ -290,9 +290,12 @@ def _write_robust_gain_files(results, ps, outdir: Path, targets: dict, port: str
     outdir.mkdir(parents=True, exist_ok=True)
     for i, r in enumerate(results):
         if not r.ok:
+            refused.append(f"{r.structure.label}: {r.message}; no gain file written")
             continue
-        # the sampled-data loop over the set, every delay of the range (docs/robust.md)
-        cert = with_sampled_proof(r.certificate, r.design, ps)
+        # the sampled-data loop over the set, every delay of the range (docs/robust.md):
+        # robust synthesis proved it where the spec enforces the rate
+        cert = r.certificate if r.certificate.sampled_proof is not None else \
+            with_sampled_proof(r.certificate, r.design, ps)
         results[i] = replace(r, certificate=cert)     # the table prints its summary
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -25,7 +25,8 @@ from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
 from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
-from .synthesize import Problem, Scaling, finite_or_none, gain_box, nlpsol
+from .synthesize import (DISCRETE_ROOM, Problem, Scaling, discrete_grid, discrete_kimp_hi,
+                         discrete_violations, finite_or_none, gain_box, nlpsol)
 
 #: relative slack of the NLP's real-part constraints (of the reference damping): a design
 #: exactly at the margin (a tangency) cannot be proven by interval bounds
@@ -134,6 +135,15 @@ class _ScenarioNLP:
         self.margin = spec.safety.margin
         self.b_ref = self.nominal.B_l
         self.options = dict(spec.solver.options)
+        ex = spec.export
+        #: the sampled-data condition (single sinusoids) at every scenario and delay of the
+        #: range, when the spec enforces it at a rate: (rate, delays), its grid [rad/s]
+        self.discrete = None
+        if ex.sampled and ex.enforce_discrete:
+            lo, hi = ex.delay_range or (ex.delay_samples, ex.delay_samples)
+            self.discrete = (ex.sample_rate_hz, tuple(range(lo, hi + 1)))
+        self.discrete_omega = discrete_grid(ex.sample_rate_hz) if self.discrete else ()
+        self.sampled: list[Problem] = []
 
     def params(self, z) -> dict:
         vals = dict(self.fixed)
@@ -165,6 +175,8 @@ class _ScenarioNLP:
             g.append((polyval_asc(R, xp) / polyval_asc(D, xp) + self.shift(p) - self.margin
                       - SLACK * self.b_ref) / self.b_ref)
             ratios.append(f["N_ref"][0] / f["Delta"][0])
+        g_d, p_d = self._sampled_constraints(scenarios, z, v)
+        g += g_d
         K = self.nominal.K
         rendered = [v["K_imp"] * r / K for r in ratios]
         if self.objective == "worst_case":
@@ -172,7 +184,7 @@ class _ScenarioNLP:
             J = -t
         else:
             J = -rendered[0]                 # scenario 0 is the nominal plant
-        nlp = {"x": ca.vertcat(z, t), "p": xp, "f": J, "g": ca.vertcat(*g)}
+        nlp = {"x": ca.vertcat(z, t), "p": ca.vertcat(xp, *p_d), "f": J, "g": ca.vertcat(*g)}
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                 "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 400,
                 "ipopt.mu_strategy": "adaptive",
@@ -180,9 +192,61 @@ class _ScenarioNLP:
                 # quasi-Newton one is far cheaper per iteration for these few variables
                 "ipopt.hessian_approximation": "exact"}
         opts.update(self.options)
-        self.n_scen = len(scenarios)
+        self.n_scen, self.scenarios = len(scenarios), list(scenarios)
         self.n_obj = len(rendered) if self.objective == "worst_case" else 0
         self.solver = nlpsol("robust_stiffness", self.spec.solver.name, nlp, opts)
+
+    def _sampled_constraints(self, scenarios: list[Plant], z, v) -> tuple[list, list]:
+        """(constraints, parameters) of the sampled-data condition at every scenario and
+        delay: one synthesis :class:`Problem` each (its mapped CasADi function of the gains
+        and a frequency's numbers, :meth:`Problem.sampled_constraints`), the scenario's
+        plant in the loop and the deployed controller: the nominal plant's ``K``, ``N`` and
+        gain scale, the scenario's nominal model ``Jh_m, Bh_m``.  Margin as the continuous
+        constraints (with the slack)."""
+        import casadi as ca
+
+        self.sampled = []
+        if self.discrete is None:
+            return [], []
+        fs, delays = self.discrete
+        cap = len(self.discrete_omega) + DISCRETE_ROOM
+        g, params = [], []
+        for p in scenarios:
+            for d in delays:
+                prob = Problem(p, self.structure, self.fixed, self.scaling, self.port,
+                               self.objective, self.margin + SLACK * self.b_ref,
+                               self.spec.solver.name, self.options,
+                               controller_plant=replace(self.nominal, Jh_m=p.Jh_m, Bh_m=p.Bh_m))
+                prob.discrete, prob.discrete_omega, prob.discrete_capacity = \
+                    (fs, d), self.discrete_omega, cap
+                g_d, dp = prob.sampled_constraints(z, v)
+                g.append(g_d)
+                params.append(ca.vec(dp))
+                self.sampled.append(prob)
+        return g, params
+
+    def sampled_violations(self, design: Design, slack: bool = True) -> list[float]:
+        """Frequencies where the design breaks the sampled-data condition (dense grid below
+        Nyquist) at some scenario and delay: the NLP's constraint (``slack``) or the
+        spec's margin."""
+        out = set()
+        for prob in self.sampled:
+            prob = prob if slack else replace(prob, margin=self.margin)
+            out.update(discrete_violations(prob, replace(design, plant=prob.plant)))
+        return sorted(out)
+
+    def add_sampled_omega(self, omega: list[float]) -> bool:
+        """Add grid frequencies of the sampled-data constraints (new parameter columns, or a
+        rebuild past the capacity); False when there are none to add."""
+        new = [w for w in omega if w not in self.discrete_omega]
+        if not new:
+            return False
+        self.discrete_omega = tuple(self.discrete_omega) + tuple(new)
+        if len(self.discrete_omega) > self.sampled[0].discrete_capacity:
+            self.build(self.scenarios)
+        for prob in self.sampled:
+            prob.discrete_omega = self.discrete_omega
+        return True
 
     def solve(self, z0, x_grid):
         zl, zu = self.scaling.z_bounds()
@@ -192,7 +256,10 @@ class _ScenarioNLP:
         x[:n] = x_grid[:n]
         lbg_one = np.full(cap, -np.inf)
         lbg_one[:n] = 0.0
-        lbg = np.concatenate([np.tile(lbg_one, self.n_scen), np.zeros(self.n_obj)])
+        parts = [prob.sampled_parameters() for prob in self.sampled]
+        x = np.concatenate([x] + [pv for pv, _ in parts])
+        lbg = np.concatenate([np.tile(lbg_one, self.n_scen)] + [lb for _, lb in parts]
+                             + [np.zeros(self.n_obj)])
         ubg = np.full(len(lbg), np.inf)
         x0 = np.concatenate([z0, [0.0]])
         r = self.solver(x0=x0, p=x, lbx=np.concatenate([zl, [-1e3]]),
@@ -231,6 +298,8 @@ def _push_kimp(nlp: _ScenarioNLP, design: Design, scenarios: list[Plant]) -> Des
         los.append(iv.lo)
     i = nlp.scaling.names.index("K_imp")
     k = min(min(his) * (1 - SLACK), nlp.scaling.hi[i])
+    for prob in nlp.sampled:  # the sampled-data limit (single sinusoids; margin with slack)
+        k = min(k, discrete_kimp_hi(prob, replace(design, plant=prob.plant)))
     if k < max(max(los), nlp.scaling.lo[i]):  # no common K_imp (a scenario needs more)
         return design
     return design.with_gains(K_imp=k)
@@ -282,10 +351,14 @@ def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
                 d = nlp.design(nlp.params(z))
                 extra = [w * w for w in _violated_w(nlp, d, scenarios)]
                 new = [x for x in extra if x not in x_grid]
-                if not new or len(x_grid) + len(new) > GRID_CAPACITY:
+                fits = bool(new) and len(x_grid) + len(new) <= GRID_CAPACITY
+                # the sampled-data constraints' new frequencies (at a rate)
+                more = bool(nlp.sampled) and nlp.add_sampled_omega(nlp.sampled_violations(d))
+                if not fits and not more:
                     break
-                x_grid = sorted(set(x_grid) | set(new))
-            if _violated_w(nlp, d, scenarios):
+                if fits:
+                    x_grid = sorted(set(x_grid) | set(new))
+            if _violated_w(nlp, d, scenarios) or nlp.sampled_violations(d, slack=False):
                 continue
             score = _rendered(d, scenarios)[1 if objective == "worst_case" else 0]
             if best is None or score > best[0]:
@@ -297,7 +370,8 @@ def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
             break
         design = _push_kimp(nlp, best[1], scenarios)
         if not all(certify(replace(design, plant=p), port, spec.safety.margin).passive
-                   for p in scenarios):  # the push (or the NLP) left a scenario not passive
+                   for p in scenarios) or nlp.sampled_violations(design, slack=False):
+            # the push (or the NLP) left a scenario not passive
             design = best[1]
         for backoffs in range(MAX_BACKOFFS + 1):
             cert = robust_certify(design, pset, port, spec.safety.margin,
@@ -310,9 +384,14 @@ def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
             final = robust_certify(design, pset, port, spec.safety.margin,
                                    time_limit=spec.robust.time_limit_s, tighten=2)
             cert = final if final.passive else cert
-            return result(SynthesisStatus.CERTIFIED, design,
-                          f"certified over the set after {rounds} round(s), {len(scenarios)} "
-                          f"scenarios, {backoffs} K_imp back-off(s)")
+            done = (f"certified over the set after {rounds} round(s), {len(scenarios)} "
+                    f"scenarios, {backoffs} K_imp back-off(s)")
+            if nlp.discrete is None:
+                return result(SynthesisStatus.CERTIFIED, design, done)
+            design, cert, note = _sampled_over_set(nlp, design, cert)
+            ok = cert.passive and cert.sampled_proof is not None and cert.sampled_proof.passive
+            return result(SynthesisStatus.CERTIFIED if ok else SynthesisStatus.FAILED, design,
+                          f"{done} in continuous time; {note}")
         if cert.verdict == "not passive" and cert.worst_plant:
             wp = replace(pset.nominal, **{k: v for k, v in cert.worst_plant.items()})
             if wp in scenarios:
@@ -331,6 +410,83 @@ def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
         msg = f"robust certificate {cert.verdict}: {cert.reason}"
         break
     return result(SynthesisStatus.FAILED, None, msg or f"not certified in {rounds} rounds")
+
+
+#: K_imp back-offs at plants that the sampled-data proof over the set proves not passive
+SAMPLED_BACKOFFS = 4
+
+
+def _sampled_over_set(nlp: _ScenarioNLP, design: Design, cert: RobustCertificate):
+    """At a rate: the sampled-data loop of the deployed design over the set
+    (:func:`synth.deploy.robust_sampled.with_sampled_proof`, every delay of the range).  A
+    plant it proves not passive gets K_imp backed off until the exact per-plant certificate
+    proves it (:func:`lifted_backoff`: the lifted operator can be below the NLP's single
+    sinusoids, near theta = 0), the continuous certificate over the set is proven again,
+    and the proof over the set re-run.  ``(design, certificate, note)``; the certificate
+    carries ``sampled_proof``."""
+    from ..deploy.robust_sampled import with_sampled_proof
+
+    spec, pset = nlp.spec, nlp.spec.plant_set
+    fs = nlp.discrete[0]
+    backed = []
+    for _ in range(SAMPLED_BACKOFFS + 1):
+        c = with_sampled_proof(cert, design, spec)
+        sp = c.sampled_proof
+        if sp is None or sp.verdict != "not passive" or len(backed) == SAMPLED_BACKOFFS:
+            break
+        plant = pset.plant(**sp.worst_plant)
+        k = lifted_backoff(design, plant, fs, sp.worst_delay, nlp.port, sp.required_margin,
+                           SLACK * nlp.b_ref)
+        if k is None:
+            break
+        design = design.with_gains(K_imp=k)
+        backed.append(f"{k:.6g}")
+        cert = robust_certify(design, pset, nlp.port, spec.safety.margin,
+                              time_limit=spec.robust.time_limit_s, tighten=2)
+        if not cert.passive:
+            c = with_sampled_proof(cert, design, spec)
+            break
+    note = c.sampled or ""
+    if backed:
+        note += (f" (K_imp backed off to {', '.join(backed)} at plants the proof over the "
+                 "set found not passive)")
+    return design, c, note
+
+
+def lifted_backoff(design: Design, plant: Plant, fs: float, delay: int, port: str,
+                   required: float, above: float = 0.0) -> float | None:
+    """The largest K_imp below the design's (within 1e-4) at which the exact per-plant
+    sampled-data certificate of the deployed controller proves ``plant`` passive: the numeric
+    lifted margin (:func:`synth.deploy.robust_sampled.point_certificate` without the proof)
+    bracketed by steps down and narrowed by :func:`synth.synthesis.synthesize.last_at_least`
+    to ``above`` over ``required`` (the NLP's slack), then proved.  None when no K_imp down
+    to 0.36 of the design's is proved."""
+    from ..deploy.robust_sampled import point_certificate
+    from .synthesize import last_at_least
+
+    k0, target = design.gains.K_imp, required + above
+
+    def margin(k):
+        _, m, _, why = point_certificate(design.with_gains(K_imp=k), plant, fs, delay, port,
+                                         required, prove=False)
+        return -math.inf if "unstable" in why else m
+
+    hi, lo = k0, None
+    for i in range(7):
+        k = k0 * (1 - 0.01 * 2 ** i)
+        if margin(k) >= target:
+            lo = k
+            break
+        hi = k
+    if lo is None:
+        return None
+    k = last_at_least(margin, lo, hi, target, rtol=1e-4)
+    for _ in range(3):
+        if point_certificate(design.with_gains(K_imp=k), plant, fs, delay, port,
+                             required)[0] == "passive":
+            return k
+        k *= 1 - 1e-3
+    return None
 
 
 def _pd(p: Plant) -> dict:

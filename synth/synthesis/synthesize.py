@@ -294,6 +294,10 @@ class Problem:
     _sampled: tuple = field(default=((), None, None), repr=False)
     #: IPOPT's return status of each solve, in order (the last: the winner's refinement)
     solver_statuses: list = field(default_factory=list)
+    #: the plant the controller's blocks are built from (its nominal model, K, N and gain
+    #: scale) in the sampled-data constraints, when it is not ``plant`` (robust synthesis:
+    #: the deployed controller in the loop of a scenario plant); None: ``plant``
+    controller_plant: Plant | None = None
 
     def real_part_forms(self, z):
         """(parameters, forms, R, D) of the scaled point ``z`` (CasADi symbols): the forms of
@@ -335,7 +339,7 @@ class Problem:
         g = (horner(R, xp) / horner(D, xp) + self.shift - self.margin) / self.b_ref
         p = xp
         if self.discrete is not None and self.discrete_omega:
-            g_d, dp = self._sampled_constraints(z, v)
+            g_d, dp = self.sampled_constraints(z, v)
             g, p = ca.vertcat(g, g_d), ca.vertcat(xp, ca.vec(dp))
         ratio = forms["N_ref"][0] / forms["Delta"][0]
         if self.objective == "rendered_stiffness":
@@ -353,7 +357,7 @@ class Problem:
         self._capacity = capacity
         return self._solver
 
-    def _sampled_constraints(self, z, v):
+    def sampled_constraints(self, z, v):
         """The sampled-data constraints (one per grid frequency, :func:`synth.deploy.discrete.
         sampled_re_z_spring_rows`) as one CasADi function of the gains and a frequency's
         numbers, mapped over ``discrete_capacity`` parameter columns: built once, so a new
@@ -363,14 +367,15 @@ class Problem:
         fs, _ = self.discrete
         self.discrete_capacity = max(self.discrete_capacity, len(self.discrete_omega))
         d = ca.SX.sym("d", SAMPLED_ROW)
-        re = sampled_re_z_spring_rows(self.plant, self.structure, v["K_p"], v["K_d"],
+        re = sampled_re_z_spring_rows(self.controller_plant or self.plant, self.structure,
+                                      v["K_p"], v["K_d"],
                                       v["f_dob_hz"], v["K_imp"], v["B_imp"], v["q_damping"],
                                       [[d[i] for i in range(SAMPLED_ROW)]], fs)[0]
         one = ca.Function("sampled_re", [z, d], [(re + self.shift - self.margin) / self.b_ref])
         dp = ca.SX.sym("dp", SAMPLED_ROW, self.discrete_capacity)
         return one.map(self.discrete_capacity)(z, dp).T, dp
 
-    def _sampled_parameters(self):
+    def sampled_parameters(self):
         """(parameter values, lbg) of the sampled-data constraints: the numbers of each grid
         frequency, and the unused columns filled with the first frequency's (inactive)."""
         from ..deploy.discrete import sampled_constraint_data
@@ -400,7 +405,7 @@ class Problem:
             if len(self.discrete_omega) > self.discrete_capacity:
                 self.discrete_capacity = 2 * len(self.discrete_omega)
                 self.build(cap)
-            pd, lbd = self._sampled_parameters()
+            pd, lbd = self.sampled_parameters()
             x, lbg = np.concatenate([x, pd]), np.concatenate([lbg, lbd])
         args = dict(x0=z0, p=x, lbx=zl, ubx=zu, lbg=lbg, ubg=np.inf)
         solver = self._solver
@@ -774,7 +779,7 @@ def _problem(spec: ProblemSpec, structure: Structure, port: str, objective: str,
                    spec.solver.name, options)
     if spec.export.sampled and spec.export.enforce_discrete:
         prob.discrete = (spec.export.sample_rate_hz, spec.export.delay_samples)
-        prob.discrete_omega = _discrete_grid(spec.export.sample_rate_hz)
+        prob.discrete_omega = discrete_grid(spec.export.sample_rate_hz)
         prob.discrete_capacity = len(prob.discrete_omega) + DISCRETE_ROOM
     return prob
 
@@ -810,7 +815,7 @@ def _refine(prob: Problem, spec: ProblemSpec, z, f_val, x_grid, zl, zu):
     for _ in range(spec.solver.max_rounds):
         d = prob.design(prob.params(list(z)))
         k_hi = numeric_kimp_hi(prob, d)
-        add_d = _discrete_violations(prob, d) if prob.discrete is not None else []
+        add_d = discrete_violations(prob, d) if prob.discrete is not None else []
         if math.isfinite(k_hi) and d.gains.K_imp <= k_hi * (1 + 1e-4) and not add_d:
             break
         add = np.array(_violations(prob, d, 0.0)) ** 2
@@ -944,22 +949,28 @@ MAX_DISCRETE_REBUILDS = 2
 DISCRETE_ROOM = 24
 
 
-def _discrete_grid(fs: float) -> tuple:
+def discrete_grid(fs: float) -> tuple:
+    """The initial grid [rad/s] of the sampled-data constraints: 40 points, log-spaced from
+    0.01 rad/s to 0.98 of Nyquist."""
     return tuple(np.geomspace(1e-2, 0.98 * math.pi * fs, 40))
 
 
-def _discrete_re(prob: Problem, design: Design, omega) -> np.ndarray:
-    from ..deploy.discrete import sampled_re_z_spring
+def discrete_re(prob: Problem, design: Design, omega) -> np.ndarray:
+    """The sampled-data condition Re Z_s + shift - margin of ``design`` (single sinusoids)
+    at ``prob``'s rate and delay; the controller from ``prob.controller_plant`` if set."""
+    from ..deploy.discrete import discretize, sampled_z_spring
 
     fs, delay = prob.discrete
-    return sampled_re_z_spring(design, omega, fs, delay) + prob.shift - prob.margin
+    blocks = None if prob.controller_plant is None else \
+        discretize(replace(design, plant=prob.controller_plant), fs)
+    return sampled_z_spring(design, omega, fs, delay, blocks=blocks).real + prob.shift - prob.margin
 
 
-def _discrete_violations(prob: Problem, design: Design) -> list[float]:
+def discrete_violations(prob: Problem, design: Design) -> list[float]:
     """Frequencies (below Nyquist) where the sampled-data condition fails on a dense grid."""
     fs, _ = prob.discrete
     w = np.geomspace(1e-3, 0.999 * math.pi * fs, 2000)
-    re = _discrete_re(prob, design, w)
+    re = discrete_re(prob, design, w)
     if re.min() >= -1e-7 * prob.b_ref:
         return []
     out = []
@@ -975,8 +986,8 @@ def discrete_kimp_hi(prob: Problem, design: Design) -> float:
     is min over w of -a(w)/b(w) where b < 0 (inf when b >= 0 everywhere).  Numeric."""
     fs, _ = prob.discrete
     w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
-    a = _discrete_re(prob, design.with_gains(K_imp=0.0), w)
-    b = _discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
+    a = discrete_re(prob, design.with_gains(K_imp=0.0), w)
+    b = discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
     if not np.any(b < 0):
         return math.inf
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -1002,8 +1013,8 @@ def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
         if not chk.stable:
             return None
         wo = np.array([chk.worst_omega])
-        a0 = _discrete_re(prob, design.with_gains(K_imp=0.0), wo)[0]
-        b0 = _discrete_re(prob, design.with_gains(K_imp=1.0), wo)[0] - a0
+        a0 = discrete_re(prob, design.with_gains(K_imp=0.0), wo)[0]
+        b0 = discrete_re(prob, design.with_gains(K_imp=1.0), wo)[0] - a0
         k_new = -a0 / b0 * (1 - 1e-9) if b0 < 0 else k * (1 - 1e-6)
         k = min(k * (1 - 1e-9), k_new)
     return None
