@@ -40,6 +40,16 @@ def test_every_structure_certified_and_rechecked(load_result):
         assert 0.1 <= g.K_p <= 10 and 0.01 <= g.K_d <= 0.1 and 10 <= g.f_dob_hz <= 100
 
 
+def test_every_structure_of_the_paper_spec_is_within_the_gap_target(load_result):
+    """Issue 13's target with the default bound budget: every structure's certified optimum
+    has a rigorous upper bound U over the gain box (U >= the value) with gap <= 1e-3."""
+    from synth.synthesis.synthesize import GAP_TARGET
+
+    for r in load_result.results:
+        assert r.bound is not None and r.upper_bound >= r.rendered_stiffness, r.structure
+        assert r.gap <= GAP_TARGET, (r.structure.label, r.gap, r.bound.reason)
+
+
 def test_same_loop_structures_share_results(load_result):
     by = {r.structure.label: r for r in load_result.results}
     assert by["none/original"].rendered_stiffness == by["none/zero"].rendered_stiffness

@@ -30,10 +30,10 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                bound_time: float = typer.Option(30.0, "--bound-time",
                                                 help="wall-clock cap [s] of the optimality "
                                                      "bound per structure (0: no bound)"),
-               bound_boxes: int = typer.Option(50, "--bound-boxes",
-                                               help="boxes of the optimality bound per "
-                                                    "structure, the budget that makes it "
-                                                    "reproducible (0: no bound)"),
+               bound_boxes: Optional[int] = typer.Option(
+                   None, "--bound-boxes", help="boxes of the optimality bound per structure, "
+                   "the budget that makes it reproducible (0: no bound; default "
+                   "synth.synthesis.synthesize.BOUND_BOXES; it stops earlier at gap 1e-3)"),
                margins: bool = typer.Option(False, "--margins",
                                             help="also the delay and rate margins of each "
                                                  "structure's winner, each proved (tens of "
@@ -62,7 +62,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
         fail("--time-limit: must be a positive number of seconds")
     if not (bound_time >= 0 and math.isfinite(bound_time)):
         fail("--bound-time: must be a non-negative number of seconds")
-    if bound_boxes < 0:
+    if bound_boxes is not None and bound_boxes < 0:
         fail("--bound-boxes: must be a non-negative number of boxes")
     try:
         ps = load_spec(spec)
@@ -94,7 +94,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
             result = run(ps, port=port, objective=objective, progress=on_progress,
                          time_limit=time_limit, on_result=done.append, margins=margins,
                          bound_time=bound_time or None,
-                         bound_boxes=bound_boxes)
+                         **({} if bound_boxes is None else {"bound_boxes": bound_boxes}))
             progress(stage, len(structures), len(structures))
         if outdir is not None:
             _write_gain_files(result, ps, outdir, targets, port, force, written, notes, refused)

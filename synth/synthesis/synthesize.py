@@ -493,7 +493,7 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
 #: limit that binds on a normal machine, so the same spec gives the same bound and gap on
 #: every run: 0.25-3.3 s CPU a structure of the paper spec, docs/synthesis.md), and a
 #: wall-clock cap [s] besides
-BOUND_BOXES = 50
+BOUND_BOXES = 150
 BOUND_TIME = 30.0
 #: the gap at which the branch-and-bound stops
 GAP_TARGET = 1e-3
