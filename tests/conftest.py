@@ -1,11 +1,16 @@
 """pytest fixtures; the shared constants and helpers live in :mod:`tests.fixtures`."""
 import json
+import os
 import subprocess
 import sys
 
 import pytest
 
 from tests.fixtures import RFSEA, ROOT
+
+# the suite's CLI runs synthesise structure by structure: pytest-xdist already keeps every
+# core busy (the parallel path has its own tests: test_synthesis.py, test_cli.py)
+os.environ.setdefault("SYNTH_JOBS", "1")
 
 
 @pytest.fixture

@@ -154,15 +154,26 @@ def test_synthesize_refuses_to_overwrite(tmp_path):
 
 @pytest.mark.parametrize("args,needle", [(["--port", "elbow"], "--port"),
                                          (["--objective", "speed"], "--objective"),
-                                         (["--time-limit", "-1"], "--time-limit")])
+                                         (["--time-limit", "-1"], "--time-limit"),
+                                         (["--jobs", "0"], "--jobs")])
 def test_synthesize_bad_options(args, needle):
     r = synth("synthesize", ROOT / "problems" / "rfsea_icra2020.yaml", *args)
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
 
 
-def test_ctrl_c_leaves_no_partial_file_and_reports_progress(tmp_path):
-    """SIGINT during a long run (200 starts per structure): exit 130, a report of what was
-    completed, and no gain file (files are written only after every structure)."""
+def test_synthesize_bad_jobs_environment():
+    r = subprocess.run([sys.executable, "-m", "synth", "synthesize",
+                        str(ROOT / "problems" / "rfsea_icra2020.yaml")], capture_output=True,
+                       text=True, timeout=600, env={**os.environ, "SYNTH_JOBS": "two"})
+    assert r.returncode == 2 and "SYNTH_JOBS" in r.stderr and "'two'" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_ctrl_c_leaves_no_partial_file_and_reports_progress(tmp_path, jobs):
+    """SIGINT during a long run (200 starts per structure), in this process or with two
+    worker processes (terminated): exit 130, a report of what was completed, and no gain
+    file (files are written only after every structure)."""
     import signal
     import time
 
@@ -172,7 +183,8 @@ def test_ctrl_c_leaves_no_partial_file_and_reports_progress(tmp_path):
     spec = tmp_path / "long.yaml"
     spec.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "synth", "synthesize", str(spec), "-o", str(out)],
+    p = subprocess.Popen([sys.executable, "-m", "synth", "synthesize", str(spec), "-o", str(out),
+                          "--jobs", jobs],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # interrupt once the run is under way (its first progress line), not after a fixed
     # sleep: on a loaded machine the import alone can take longer than any sleep.  Read

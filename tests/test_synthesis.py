@@ -50,6 +50,29 @@ def test_every_structure_of_the_paper_spec_is_within_the_gap_target(load_result)
         assert r.gap <= GAP_TARGET, (r.structure.label, r.gap, r.bound.reason)
 
 
+def test_worker_processes_give_the_same_results(spec):
+    """synthesize(jobs=2) runs the distinct structures in spawned worker processes: the
+    results equal the in-process run's (but the seconds), in the structures' order, with a
+    same-loop structure (none/original) filled from its twin, and on_result in order."""
+    from synth.spec.problem import parse_yaml_text
+
+    d = parse_yaml_text(PAPER.read_text())
+    d["controller"]["architecture"] = ["none", "dobm"]
+    d["controller"]["feedforward"] = ["zero", "original"]
+    s = spec_from_dict(d)
+    seen = []
+    one = synthesize(s, port="load", bound_boxes=20)
+    two = synthesize(s, port="load", bound_boxes=20, jobs=2, on_result=seen.append)
+    assert [r.structure.label for r in two.results] == [r.structure.label for r in one.results]
+    assert [r.structure.label for r in seen] == [r.structure.label for r in one.results]
+    for a, b in zip(one.results, two.results):
+        da, db = a.to_dict(), b.to_dict()
+        for x in (da, db):
+            x.pop("seconds", None)
+            (x.get("optimality_bound") or {}).pop("seconds", None)
+        assert da == db, a.structure.label
+
+
 def test_same_loop_structures_share_results(load_result):
     by = {r.structure.label: r for r in load_result.results}
     assert by["none/original"].rendered_stiffness == by["none/zero"].rendered_stiffness

@@ -38,7 +38,11 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                                             help="also the delay and rate margins of each "
                                                  "structure's winner, each proved (tens of "
                                                  "seconds per structure); stored in the gain "
-                                                 "files")):
+                                                 "files"),
+               jobs: Optional[int] = typer.Option(
+                   None, "--jobs", "-j", help="worker processes: the structures run in "
+                   "parallel (default: $SYNTH_JOBS, else the CPUs this process may use; 1: "
+                   "in this process). The results do not depend on it")):
     """Find the gains of maximum safe stiffness for every structure of SPEC, and certify them.
 
     With export.sample_rate_hz in SPEC, synthesis enforces the sampled-data condition at
@@ -54,16 +58,8 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     from ..spec.problem import load_spec
     from ..synthesis.synthesize import StructureResult, synthesize as run
 
-    if port is not None and port not in ("load", "spring"):
-        fail(f"--port: must be 'load' or 'spring', got {port!r}")
-    if objective is not None and objective not in ("rendered_stiffness", "k_imp", "z_region"):
-        fail(f"--objective: must be rendered_stiffness, k_imp or z_region, got {objective!r}")
-    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
-        fail("--time-limit: must be a positive number of seconds")
-    if not (bound_time >= 0 and math.isfinite(bound_time)):
-        fail("--bound-time: must be a non-negative number of seconds")
-    if bound_boxes is not None and bound_boxes < 0:
-        fail("--bound-boxes: must be a non-negative number of boxes")
+    _check_options(port, objective, time_limit, bound_time, bound_boxes)
+    jobs = _jobs(jobs)
     try:
         ps = load_spec(spec)
     except SynthError as e:
@@ -94,6 +90,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
             result = run(ps, port=port, objective=objective, progress=on_progress,
                          time_limit=time_limit, on_result=done.append, margins=margins,
                          bound_time=bound_time or None,
+                         jobs=jobs,
                          **({} if bound_boxes is None else {"bound_boxes": bound_boxes}))
             progress(stage, len(structures), len(structures))
         if outdir is not None:
@@ -117,6 +114,38 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     for line in refused:
         err.print(f"synth: NOT CERTIFIED: {line}", markup=False, highlight=False, soft_wrap=True)
     raise typer.Exit(0 if result.ok and not refused else 1)
+
+
+def _check_options(port, objective, time_limit, bound_time, bound_boxes) -> None:
+    """Exit 2 with one line on a bad option value."""
+    if port is not None and port not in ("load", "spring"):
+        fail(f"--port: must be 'load' or 'spring', got {port!r}")
+    if objective is not None and objective not in ("rendered_stiffness", "k_imp", "z_region"):
+        fail(f"--objective: must be rendered_stiffness, k_imp or z_region, got {objective!r}")
+    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
+        fail("--time-limit: must be a positive number of seconds")
+    if not (bound_time >= 0 and math.isfinite(bound_time)):
+        fail("--bound-time: must be a non-negative number of seconds")
+    if bound_boxes is not None and bound_boxes < 0:
+        fail("--bound-boxes: must be a non-negative number of boxes")
+
+
+def _jobs(jobs: int | None) -> int:
+    """--jobs, else $SYNTH_JOBS, else the CPUs this process may use; a bad value exits 2."""
+    import os
+
+    what = "--jobs"
+    if jobs is None and os.environ.get("SYNTH_JOBS", "").strip():
+        what, text = "SYNTH_JOBS", os.environ["SYNTH_JOBS"].strip()
+        try:
+            jobs = int(text)
+        except ValueError:
+            fail(f"SYNTH_JOBS: must be a whole number of worker processes, got {text!r}")
+    if jobs is None:
+        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if not 1 <= jobs <= 64:
+        fail(f"{what}: must be a number of worker processes from 1 to 64, got {jobs}")
+    return jobs
 
 
 def _targets(ps, spec, outdir: Path, structures, force: bool) -> dict:

@@ -1258,7 +1258,7 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
                time_limit: float | None = None,
                on_result: Callable[[StructureResult], None] | None = None,
                margins: bool = False, *, bound_time: float | None = BOUND_TIME,
-               bound_boxes: int = BOUND_BOXES) -> SynthesisResult:
+               bound_boxes: int = BOUND_BOXES, jobs: int = 1) -> SynthesisResult:
     """Synthesise and certify every structure of ``spec`` (see the module docstring).
 
     Parameters
@@ -1286,6 +1286,10 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
     bound_boxes : int
         Its budget of boxes (the limit that binds on a normal machine, so the bound and
         gap are the same on every run); 0: no bound.
+    jobs : int
+        Worker processes: the distinct structures are synthesised in parallel when > 1
+        (spawned processes; the same results as 1, which runs them here in turn).
+        ``progress`` and ``on_result`` are called in the structures' order either way.
 
     Returns
     -------
@@ -1307,7 +1311,7 @@ def synthesize(spec: ProblemSpec, port: str | None = None, objective: str | None
     port = port or spec.safety.port
     objective = objective or spec.objective
     return _synthesize(spec, port, objective, progress, time_limit, on_result, margins,
-                       bound_time, bound_boxes)
+                       bound_time, bound_boxes, jobs)
 
 
 def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
@@ -1322,29 +1326,65 @@ def winner_margins(spec: ProblemSpec, r: StructureResult) -> StructureResult:
                                                  spec.safety.margin))
 
 
+def _structure_task(args) -> StructureResult:
+    """One distinct structure's synthesis (and margins): the unit of work of a worker."""
+    spec, s, port, objective, time_limit, margins, bound_time, bound_boxes = args
+    r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time,
+                             bound_boxes=bound_boxes)
+    return winner_margins(spec, r) if margins else r
+
+
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it terminates the pool)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _results(tasks: list, jobs: int):
+    """The results of ``tasks`` (:func:`_structure_task` arguments), in order: in this
+    process, or with ``jobs`` > 1 in a pool of spawned worker processes (each structure is
+    independent, so the results are the same; the pool is terminated on any exception,
+    Ctrl-C included)."""
+    if jobs <= 1 or len(tasks) <= 1:
+        yield from map(_structure_task, tasks)
+        return
+    import multiprocessing
+
+    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks)), _ignore_sigint)
+    try:
+        yield from pool.imap(_structure_task, tasks)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+
+
 def _synthesize(spec, port, objective, progress, time_limit, on_result,
                 margins=False, bound_time=BOUND_TIME,
-                bound_boxes=BOUND_BOXES) -> SynthesisResult:
+                bound_boxes=BOUND_BOXES, jobs: int = 1) -> SynthesisResult:
     structures = spec.controller.structures()
+    first = {}
+    for s in structures:  # e.g. none/original is the same loop as none/zero
+        first.setdefault(s.key, s)
+    results = _results([(spec, s, port, objective, time_limit, margins, bound_time,
+                         bound_boxes) for s in first.values()], jobs)
     cache: dict[str, StructureResult] = {}
     out = []
     for i, s in enumerate(structures):
         if progress:
             progress(s.label, i, len(structures))
-        if s.key in cache:  # e.g. none/original is the same loop as none/zero
+        if s.key in cache:
             r = cache[s.key]
             out.append(replace(r, structure=s, design=replace(r.design, structure=s) if r.design else None,
                                seconds=0.0, message=(r.message + " " if r.message else "")
                                + f"(same loop as {r.structure.label})"))
-            if on_result:
-                on_result(out[-1])
-            continue
-        r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time,
-                                 bound_boxes=bound_boxes)
-        if margins:
-            r = winner_margins(spec, r)
-        cache[s.key] = r
-        out.append(r)
+        else:
+            cache[s.key] = r = next(results)
+            out.append(r)
         if on_result:
-            on_result(r)
+            on_result(out[-1])
+    next(results, None)  # the pool closed and joined
     return SynthesisResult(spec.name, port, objective, tuple(out))
