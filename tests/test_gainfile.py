@@ -467,3 +467,55 @@ def test_reprove_margins_proves_the_stored_values_again(margins_file, tmp_path):
     gf = read_gain_file(lie)
     with pytest.raises(GainFileError, match=r"margins\.min_sample_rate_hz: not proved again"):
         gfm.reprove_margins(gf)
+
+
+def _optimality(doc, rel=1e-3):
+    v = doc["rendered_stiffness_N_per_m"]
+    u = v * (1 + rel)
+    return {"objective": "rendered_stiffness", "value": v, "upper_bound": u,
+            "gap": (u - v) / u, "boxes": 12, "reason": "gap target reached",
+            "relaxation": "continuous-time real-part passivity"}
+
+
+@pytest.fixture(scope="module")
+def with_optimality(tmp_path_factory, spec, results, written):
+    """dobt/proposed's gain file with an ``optimality`` block (as synthesis writes one)."""
+    r = results["dobt/proposed"]
+    block = _optimality(_yaml(written["dobt/proposed"]))
+    p = tmp_path_factory.mktemp("opt") / "opt.gains.yaml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        return write_gain_file(p, spec, r.design, {"spring": r.spring, "load": r.load},
+                               optimality=block), block
+
+
+def test_optimality_block_round_trips(with_optimality):
+    p, block = with_optimality
+    gf = read_gain_file(p)
+    assert gf.data["optimality"] == block
+
+
+@pytest.mark.parametrize("mutate,match", [
+    (lambda o: o.update(value=o["value"] * 1.01), r"optimality\.value: .* is not the design's rendered_stiffness"),
+    (lambda o: o.update(upper_bound=o["value"] * 0.99), r"optimality\.upper_bound: .* is below the value"),
+    (lambda o: o.update(gap=0.5), r"optimality\.gap: .* is not \(upper_bound - value\)/upper_bound"),
+    (lambda o: o.update(objective="z_region"), r"optimality\.objective: unknown value"),
+    (lambda o: o.update(boxes=-3), r"optimality\.boxes: must be a non-negative whole number"),
+    (lambda o: o.pop("relaxation"), r"optimality\.relaxation: missing key"),
+    (lambda o: o.update(extra=1), r"optimality\.extra: unknown key"),
+])
+def test_optimality_block_is_checked_on_read(tmp_path, with_optimality, mutate, match):
+    p, _ = with_optimality
+    bad = _rewrite(p, tmp_path / "bad.yaml", lambda d: mutate(d["optimality"]))
+    with pytest.raises(GainFileError, match=match) as e:
+        read_gain_file(bad)
+    assert "\n" not in str(e.value)
+
+
+def test_writer_refuses_an_inconsistent_optimality_block(tmp_path, spec, results, written):
+    r = results["dobt/proposed"]
+    block = {**_optimality(_yaml(written["dobt/proposed"])), "gap": 0.25}
+    with pytest.raises(GainFileError, match=r"optimality\.gap"):
+        write_gain_file(tmp_path / "o.gains.yaml", spec, r.design,
+                        {"spring": r.spring, "load": r.load}, optimality=block)
+    assert not (tmp_path / "o.gains.yaml").exists()

@@ -177,7 +177,7 @@ def _write_gain_files(result, ps, outdir: Path, targets: dict, port: str, force:
     """One gain file per structure proved where it runs (``written``); a structure
     certified in continuous time only is ``refused``; other warnings go to ``notes``."""
     from ..deploy.discrete import DiscretePassivityWarning
-    from ..deploy.gainfile import write_gain_file
+    from ..deploy.gainfile import optimality_block, write_gain_file
 
     outdir.mkdir(parents=True, exist_ok=True)
     for r in result.results:
@@ -189,7 +189,8 @@ def _write_gain_files(result, ps, outdir: Path, targets: dict, port: str, force:
                 written.append(write_gain_file(targets[r.structure.label], ps, r.design,
                                                {port: r.certificate}, force=force,
                                                require_port=port, proof=r.sampled,
-                                               margins=r.margins))
+                                               margins=r.margins,
+                                               optimality=optimality_block(r)))
             except NotCertifiedError as e:
                 refused.append(f"{r.structure.label}: certified in continuous time "
                                f"only; {e}; no gain file written")

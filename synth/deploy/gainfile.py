@@ -59,6 +59,11 @@ MARGIN_KEYS = ("port", "sample_rate_hz", "delay_samples", "required_margin",
 PLANT_SET_KEYS = ("box", "port", "required_margin", "verdict", "margin_lower_bound",
                   "worst_sampled_margin", "worst_omega", "worst_plant", "method", "sampled")
 PLANT_SET_BOX = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
+#: the optional ``optimality`` block: synthesis' rigorous upper bound on its objective over
+#: the spec's gain box (docs/synthesis.md, "Optimality certificate"); checked on read for
+#: schema and consistency with the design, not re-proved (the bound costs seconds)
+OPTIMALITY_KEYS = ("objective", "value", "upper_bound", "gap", "boxes", "reason", "relaxation")
+BOUND_OBJECTIVES = ("rendered_stiffness", "k_imp")
 UNITS = {"K_imp": "N/m", "B_imp": "N s/m", "K_p": "1", "K_d": "s", "f_dob_hz": "Hz",
          "q_damping": "1", "J_m": "kg m^2", "B_m": "N m s/rad", "J_l": "kg", "B_l": "N s/m",
          "K": "N/m", "N": "m/rad", "tau_s": "N", "omega_m": "rad/s", "theta_l": "m",
@@ -112,7 +117,8 @@ def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
 
 def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = True,
                   derivative_rolloff_hz: float | None = None, warn: bool = True,
-                  margins=None, plant_set: dict | None = None) -> dict:
+                  margins=None, plant_set: dict | None = None,
+                  optimality: dict | None = None) -> dict:
     """The gain-file document (plain dict) of one design; see :func:`write_gain_file`."""
     if _plant_dict(design.plant) != _plant_dict(spec.plant_model):
         raise GainFileError("plant: the design's plant differs from the spec's plant")
@@ -123,7 +129,8 @@ def gain_document(spec, design: Design, certificates: dict, *, prewarp: bool = T
         return derived_document(design, spec.name, spec.source_hash, spec.safety.margin,
                                 ex.sample_rate_hz, ex.delay_samples, certificates,
                                 prewarp=prewarp, derivative_rolloff_hz=derivative_rolloff_hz,
-                                warn=warn, margins=margins, plant_set=plant_set)
+                                warn=warn, margins=margins, plant_set=plant_set,
+                                optimality=optimality)
     except ValueError as e:
         raise SpecError(f"export.sample_rate_hz: {e}") from None
 
@@ -132,7 +139,7 @@ def derived_document(design: Design, spec_name: str, spec_sha256: str, required_
                      sample_rate_hz: float, delay_samples: int, certificates: dict | None = None,
                      *, prewarp: bool = True, derivative_rolloff_hz: float | None = None,
                      warn: bool = True, margins=None, format_version: int = FORMAT_VERSION,
-                     plant_set: dict | None = None) -> dict:
+                     plant_set: dict | None = None, optimality: dict | None = None) -> dict:
     """Every field of a gain file, derived from its inputs: the design, where it came from
     (spec name and sha256), the required margin and the export settings.
 
@@ -219,7 +226,22 @@ def derived_document(design: Design, spec_name: str, spec_sha256: str, required_
         raise ValueError("margins: a format_version 1 gain file has no margins block")
     if plant_set is not None:  # as ``margins``: checked on read, re-proved by verify
         doc["plant_set"] = dict(plant_set)
+    if optimality is not None:  # checked on read against the design, not re-proved
+        doc["optimality"] = dict(optimality)
     return doc
+
+
+def optimality_block(result) -> dict | None:
+    """The ``optimality`` block of a synthesis result
+    (:class:`synth.synthesis.synthesize.StructureResult`) with a finite upper bound on an
+    objective it bounds; None otherwise (no block is written)."""
+    b = getattr(result, "bound", None)
+    if b is None or result.objective not in BOUND_OBJECTIVES or not math.isfinite(b.upper) \
+            or not math.isfinite(b.gap):
+        return None
+    return {"objective": result.objective, "value": float(b.value),
+            "upper_bound": float(b.upper), "gap": float(b.gap), "boxes": int(b.boxes),
+            "reason": str(b.reason), "relaxation": str(b.relaxation)}
 
 
 def plant_set_block(cert) -> dict:
@@ -276,7 +298,7 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
                     fmt: str = "yaml", prewarp: bool = True,
                     derivative_rolloff_hz: float | None = None,
                     require_port: str | None = None, proof=None, margins=None,
-                    plant_set=None) -> Path:
+                    plant_set=None, optimality: dict | None = None) -> Path:
     """Write the gain file of ``design`` (made from ``spec``) to ``path``.
 
     Parameters
@@ -315,6 +337,9 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
         it must be passive, and so must its ``sampled_proof`` (the sampled-data loop over
         the set, :func:`synth.deploy.robust_sampled.with_sampled_proof`), else
         NotCertifiedError, nothing written.
+    optimality : dict, optional
+        The ``optimality`` block (:func:`optimality_block` of the synthesis result): the
+        upper bound on the objective over the spec's gain box and the gap.
 
     Returns
     -------
@@ -355,9 +380,11 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
                 + ("not attempted" if rs is None else f"{rs.verdict}: {rs.reason}"))
     doc = gain_document(spec, design, certificates, prewarp=prewarp,
                         derivative_rolloff_hz=derivative_rolloff_hz, margins=margins,
-                        plant_set=block)
+                        plant_set=block, optimality=optimality)
     if block is not None:
         _validate_plant_set(doc)
+    if optimality is not None:
+        _validate_optimality(doc)     # the writer's own check of what the reader checks
     if doc["margins"] is not None:
         _validate_margins(doc)        # the writer's own check of what the reader checks
     if require_port is not None:
@@ -530,7 +557,7 @@ def _validate(doc) -> dict:
         _fail("format_version", f"unsupported version {fv} (this synth reads "
                                 f"{', '.join(map(str, READ_VERSIONS))})")
     _map(doc, "", TOP_KEYS + (("margins",) if fv >= 2 else ())
-         + (("plant_set",) if "plant_set" in doc else ()))
+         + tuple(k for k in ("plant_set", "optimality") if k in doc))
     if doc["kind"] != KIND:
         _fail("kind", f"must be {KIND!r}, got {doc['kind']!r}")
     _str(doc["generator"], "generator")
@@ -563,7 +590,34 @@ def _validate(doc) -> dict:
         _validate_margins(doc)
     if "plant_set" in doc:
         _validate_plant_set(doc)
+    if "optimality" in doc:
+        _validate_optimality(doc)
     return _as_derived(doc)
+
+
+def _validate_optimality(doc) -> None:
+    """Schema of the optional ``optimality`` block and its consistency: ``value`` is the
+    design's objective (the file's rendered stiffness, or its K_imp), ``upper_bound`` is
+    at least ``value``, and ``gap`` = (upper_bound - value)/upper_bound."""
+    w = "optimality"
+    o = _map(doc["optimality"], w, OPTIMALITY_KEYS)
+    obj = _str(o["objective"], f"{w}.objective", BOUND_OBJECTIVES)
+    value = _num(o["value"], f"{w}.value", nonneg=True)
+    own = doc["rendered_stiffness_N_per_m"] if obj == "rendered_stiffness" else doc["gains"]["K_imp"]
+    if not _close(value, own, 1e-7):
+        _fail(f"{w}.value", f"{value:.9g} is not the design's {obj} ({own:.9g})")
+    upper = _num(o["upper_bound"], f"{w}.upper_bound", positive=True)
+    if upper < value:
+        _fail(f"{w}.upper_bound", f"{upper:.9g} is below the value {value:.9g}")
+    gap = _num(o["gap"], f"{w}.gap", nonneg=True)
+    if abs(gap - (upper - value) / upper) > 1e-9:
+        _fail(f"{w}.gap", f"{gap:g} is not (upper_bound - value)/upper_bound = "
+                          f"{(upper - value) / upper:g}")
+    b = o["boxes"]
+    if isinstance(b, bool) or not isinstance(b, int) or b < 0:
+        _fail(f"{w}.boxes", f"must be a non-negative whole number, got {_short(b)}")
+    _str(o["reason"], f"{w}.reason")
+    _str(o["relaxation"], f"{w}.relaxation")
 
 
 def _validate_plant_set(doc) -> None:
@@ -845,7 +899,8 @@ def _as_derived(doc: dict) -> dict:
                                derivative_rolloff_hz=di["derivative_rolloff_hz"], warn=False,
                                margins=doc.get("margins"),
                                format_version=doc["format_version"],
-                               plant_set=doc.get("plant_set"))
+                               plant_set=doc.get("plant_set"),
+                               optimality=doc.get("optimality"))
     except ValueError as e:
         _fail("discrete", str(e))
     ref["generator"] = doc["generator"]
