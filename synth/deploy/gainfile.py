@@ -381,12 +381,7 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     doc = gain_document(spec, design, certificates, prewarp=prewarp,
                         derivative_rolloff_hz=derivative_rolloff_hz, margins=margins,
                         plant_set=block, optimality=optimality)
-    if block is not None:
-        _validate_plant_set(doc)
-    if optimality is not None:
-        _validate_optimality(doc)     # the writer's own check of what the reader checks
-    if doc["margins"] is not None:
-        _validate_margins(doc)        # the writer's own check of what the reader checks
+    _check_blocks(doc)
     if require_port is not None:
         reason = not_proved_reason(design, spec.export.sample_rate_hz, spec.export.delay_samples,
                                    require_port, spec.safety.margin, proof)
@@ -395,6 +390,16 @@ def write_gain_file(path, spec, design: Design, certificates: dict, *, force: bo
     text = _serialise(doc, fmt)
     write_atomic(path, text, force)
     return path
+
+
+def _check_blocks(doc: dict) -> None:
+    """The writer's own check of what the reader checks in the optional blocks."""
+    if "plant_set" in doc:
+        _validate_plant_set(doc)
+    if "optimality" in doc:
+        _validate_optimality(doc)
+    if doc.get("margins") is not None:
+        _validate_margins(doc)
 
 
 def not_proved_reason(design: Design, sample_rate_hz: float, delay_samples: int, port: str,
