@@ -462,3 +462,23 @@ def test_robust_nlp_sampled_constraints_hold_the_deployed_controller():
                             np.array(prob.discrete_omega)) / prob.b_ref
         differs += prob.plant.Jh_m != s.plant_model.Jh_m and not np.allclose(other, ref, rtol=1e-6)
     assert differs > 0
+
+
+def test_robust_synthesis_in_worker_processes_gives_the_same_results():
+    """robust_synthesize(jobs=2) runs the distinct structures in spawned worker processes:
+    the same results as in this process (but the seconds), in the structures' order."""
+    from synth.synthesis.robust import robust_synthesize
+
+    d = parse_yaml_text(EXAMPLE.read_text())
+    d["controller"].update({"architecture": ["none"], "feedforward": ["zero", "proposed"]})
+    s = spec_from_dict(d)
+    one = robust_synthesize(s, bound_boxes=4)
+    two = robust_synthesize(s, bound_boxes=4, jobs=2)
+    assert [r.structure.label for r in two] == ["none/zero", "none/proposed"]
+    for a, b in zip(one, two):
+        da, db = a.to_dict(), b.to_dict()
+        for x in (da, db):
+            x.pop("seconds")
+            (x.get("optimality_bound") or {}).pop("seconds", None)
+            (x.get("certificate") or {}).pop("seconds", None)
+        assert da == db, a.structure.label

@@ -74,7 +74,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
     structures = ps.controller.structures()
     targets = _targets(ps, spec, outdir, structures, force) if outdir is not None else {}
     if ps.plant.uncertain:  # a set of plants: robust synthesis (docs/robust.md)
-        _robust(ps, port, outdir, targets, force, as_json)
+        _robust(ps, port, outdir, targets, force, as_json, jobs)
 
     done: list[StructureResult] = []
     written: list[Path] = []
@@ -249,7 +249,8 @@ def _print_table(result, ps) -> None:
                   f"K_imp {b.k_imp_ratio:.4f} K{zr})", markup=False)
 
 
-def _robust(ps, port: str, outdir, targets: dict, force: bool, as_json: bool) -> None:
+def _robust(ps, port: str, outdir, targets: dict, force: bool, as_json: bool,
+            jobs: int = 1) -> None:
     """Robust synthesis over the spec's plant set: a table (or JSON) and, with a rate, one
     gain file per structure certified over the set (recording it); exits."""
     from ..synthesis.robust import robust_synthesize
@@ -257,7 +258,7 @@ def _robust(ps, port: str, outdir, targets: dict, force: bool, as_json: bool) ->
     written, refused = [], []
     try:
         with sigint_stops_solves():
-            results = robust_synthesize(ps, port=port)
+            results = robust_synthesize(ps, port=port, jobs=jobs)
         if outdir is not None:
             _write_robust_gain_files(results, ps, outdir, targets, port, force, written, refused)
     except KeyboardInterrupt:

@@ -26,7 +26,7 @@ from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
 from .synthesize import (DISCRETE_ROOM, Problem, Scaling, discrete_grid, discrete_kimp_hi,
-                         discrete_violations, finite_or_none, gain_box, nlpsol)
+                         discrete_violations, finite_or_none, gain_box, in_workers, nlpsol)
 
 #: relative slack of the NLP's real-part constraints (of the reference damping): a design
 #: exactly at the margin (a tangency) cannot be proven by interval bounds
@@ -533,18 +533,22 @@ def with_robust_bound(spec: ProblemSpec, r: RobustResult, port: str | None = Non
                    seconds=r.seconds + b.seconds)
 
 
+def _robust_task(args) -> RobustResult:
+    """One distinct structure's robust synthesis and bound: the unit of work of a worker."""
+    spec, s, port, objective, bound_boxes = args
+    r = robust_synthesize_structure(spec, s, port, objective)
+    return with_robust_bound(spec, r, port, max_boxes=bound_boxes) if bound_boxes else r
+
+
 def robust_synthesize(spec: ProblemSpec, port: str | None = None,
                       objective: str | None = None, *,
-                      bound_boxes: int = ROBUST_BOUND_BOXES) -> list[RobustResult]:
+                      bound_boxes: int = ROBUST_BOUND_BOXES, jobs: int = 1) -> list[RobustResult]:
     """:func:`robust_synthesize_structure` for every distinct structure of the spec, each
     certified result with its optimality bound (:func:`with_robust_bound`; ``bound_boxes``
-    0: none)."""
-    out, seen = [], set()
+    0: none); ``jobs`` > 1: the structures in that many worker processes
+    (:func:`synth.synthesis.synthesize.in_workers`, the same results)."""
+    first = {}
     for s in spec.controller.structures():
-        if s.key in seen:
-            continue
-        seen.add(s.key)
-        r = robust_synthesize_structure(spec, s, port, objective)
-        out.append(with_robust_bound(spec, r, port, max_boxes=bound_boxes)
-                   if bound_boxes else r)
-    return out
+        first.setdefault(s.key, s)
+    return list(in_workers(_robust_task, [(spec, s, port, objective, bound_boxes)
+                                          for s in first.values()], jobs))

@@ -1341,19 +1341,19 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _results(tasks: list, jobs: int):
-    """The results of ``tasks`` (:func:`_structure_task` arguments), in order: in this
-    process, or with ``jobs`` > 1 in a pool of spawned worker processes (each structure is
-    independent, so the results are the same; the pool is terminated on any exception,
-    Ctrl-C included)."""
+def in_workers(fn: Callable, tasks: list, jobs: int):
+    """``fn(task)`` of every task, in order: in this process, or with ``jobs`` > 1 in a pool
+    of spawned worker processes (``fn`` a module-level function, tasks and results
+    picklable; for independent tasks the results are the same; the pool is terminated on
+    any exception, Ctrl-C included).  A generator: consume it to the end."""
     if jobs <= 1 or len(tasks) <= 1:
-        yield from map(_structure_task, tasks)
+        yield from map(fn, tasks)
         return
     import multiprocessing
 
     pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks)), _ignore_sigint)
     try:
-        yield from pool.imap(_structure_task, tasks)
+        yield from pool.imap(fn, tasks)
         pool.close()
     except BaseException:
         pool.terminate()
@@ -1369,8 +1369,9 @@ def _synthesize(spec, port, objective, progress, time_limit, on_result,
     first = {}
     for s in structures:  # e.g. none/original is the same loop as none/zero
         first.setdefault(s.key, s)
-    results = _results([(spec, s, port, objective, time_limit, margins, bound_time,
-                         bound_boxes) for s in first.values()], jobs)
+    results = in_workers(_structure_task, [(spec, s, port, objective, time_limit, margins,
+                                            bound_time, bound_boxes) for s in first.values()],
+                         jobs)
     cache: dict[str, StructureResult] = {}
     out = []
     for i, s in enumerate(structures):
