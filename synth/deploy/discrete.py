@@ -362,12 +362,13 @@ def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_sam
 
 def sampled_z_spring(design: Design, omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
                      delay_samples: int = DEFAULT_DELAY_SAMPLES, blocks: DiscreteBlocks | None = None,
-                     aliasing: bool = True, **discretize_options) -> np.ndarray:
-    """Sampled-data Z_s(j omega) [N s/m]: the fundamental of tau_s for w_l = e^{j omega t}."""
+                     aliasing: bool = True, zoh=None, **discretize_options) -> np.ndarray:
+    """Sampled-data Z_s(j omega) [N s/m]: the fundamental of tau_s for w_l = e^{j omega t}
+    (``zoh``: :func:`zoh_plant` of the design's plant at the rate, if already computed)."""
     if blocks is None:
         blocks = discretize(design, sample_rate_hz, **discretize_options)
     ch = discrete_controller_response(blocks, omega)
-    return _z_sampled(design, omega, ch, blocks.sample_rate_hz, delay_samples, aliasing)
+    return _z_sampled(design, omega, ch, blocks.sample_rate_hz, delay_samples, aliasing, zoh)
 
 
 def sampled_re_z_spring(design: Design, omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,

@@ -955,15 +955,48 @@ def discrete_grid(fs: float) -> tuple:
     return tuple(np.geomspace(1e-2, 0.98 * math.pi * fs, 40))
 
 
-def discrete_re(prob: Problem, design: Design, omega) -> np.ndarray:
+def discrete_blocks(prob: Problem, design: Design):
+    """The Tustin controller of ``design`` at ``prob``'s rate (from ``prob.controller_plant``
+    if set: its nominal model, K, N and gain scale)."""
+    from ..deploy.discrete import discretize
+
+    return discretize(replace(design, plant=prob.controller_plant or design.plant),
+                      prob.discrete[0])
+
+
+def discrete_re(prob: Problem, design: Design, omega, blocks=None) -> np.ndarray:
     """The sampled-data condition Re Z_s + shift - margin of ``design`` (single sinusoids)
-    at ``prob``'s rate and delay; the controller from ``prob.controller_plant`` if set."""
-    from ..deploy.discrete import discretize, sampled_z_spring
+    at ``prob``'s rate and delay; the controller ``blocks`` (default
+    :func:`discrete_blocks` of the design)."""
+    from ..deploy.discrete import sampled_z_spring
 
     fs, delay = prob.discrete
-    blocks = None if prob.controller_plant is None else \
-        discretize(replace(design, plant=prob.controller_plant), fs)
-    return sampled_z_spring(design, omega, fs, delay, blocks=blocks).real + prob.shift - prob.margin
+    if blocks is None:
+        blocks = discrete_blocks(prob, design)
+    return sampled_z_spring(design, omega, fs, delay, blocks=blocks,
+                            zoh=_zoh(design.plant, fs)).real + prob.shift - prob.margin
+
+
+@functools.lru_cache(maxsize=64)
+def _zoh(plant: Plant, fs: float) -> tuple:
+    """:func:`synth.deploy.discrete.zoh_plant` (read-only arrays), once per plant and rate:
+    its matrix exponential is most of the cost of a sampled-data check of a design."""
+    from ..deploy.discrete import zoh_plant
+
+    out = tuple(np.array(m, dtype=float) for m in zoh_plant(plant, fs))
+    for m in out:
+        m.flags.writeable = False
+    return out
+
+
+def discrete_affine(prob: Problem, design: Design, omega) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)`` with the sampled-data condition = a + K_imp b at ``omega``: the condition
+    at K_imp = 0 and its change per unit K_imp (it is affine in K_imp; the controller's
+    sections do not depend on K_imp, so they are discretised once)."""
+    blocks = discrete_blocks(prob, design.with_gains(K_imp=0.0))
+    a = discrete_re(prob, design.with_gains(K_imp=0.0), omega, blocks)
+    b = discrete_re(prob, design.with_gains(K_imp=1.0), omega, replace(blocks, K_imp=1.0)) - a
+    return a, b
 
 
 def discrete_violations(prob: Problem, design: Design) -> list[float]:
@@ -986,8 +1019,7 @@ def discrete_kimp_hi(prob: Problem, design: Design) -> float:
     is min over w of -a(w)/b(w) where b < 0 (inf when b >= 0 everywhere).  Numeric."""
     fs, _ = prob.discrete
     w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
-    a = discrete_re(prob, design.with_gains(K_imp=0.0), w)
-    b = discrete_re(prob, design.with_gains(K_imp=1.0), w) - a
+    a, b = discrete_affine(prob, design, w)
     if not np.any(b < 0):
         return math.inf
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -1013,8 +1045,7 @@ def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
         if not chk.stable:
             return None
         wo = np.array([chk.worst_omega])
-        a0 = discrete_re(prob, design.with_gains(K_imp=0.0), wo)[0]
-        b0 = discrete_re(prob, design.with_gains(K_imp=1.0), wo)[0] - a0
+        a0, b0 = (v[0] for v in discrete_affine(prob, design, wo))
         k_new = -a0 / b0 * (1 - 1e-9) if b0 < 0 else k * (1 - 1e-6)
         k = min(k * (1 - 1e-9), k_new)
     return None
