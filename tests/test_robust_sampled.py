@@ -222,3 +222,162 @@ def test_gain_file_records_the_sampled_proof_over_the_set_and_check_reproves_it(
         write_gain_file(tmp_path / "h.gains.yaml", s, d, {}, require_port="load",
                         plant_set=replace(cert, sampled_proof=bad))
     assert not (tmp_path / "h.gains.yaml").exists()
+
+
+# ------------------------------------------------ mean-value form of the stability test
+#: a moderately wide box (relative): the load-free loop's ball test of W fails on it
+MV_REL = {"J_m": 3e-4, "B_m": 2e-2, "K": 2e-3, "N": 1e-4, "J_l": 3e-3, "B_l": 1e-2}
+
+
+def _mv_setup(free, rel=MV_REL):
+    from synth.deploy.robust_sampled import _controller_ss, mean_value_w
+
+    box = _set(**rel).box
+    loop = _plant_loop(SOFT, NOM, FS, 1, "load")
+    ctrl = _controller_ss(loop)
+    return box, loop, ctrl, mean_value_w(loop, box, free, ctrl)
+
+
+def _point_w(loop, ctrl, p, free):
+    """W of one plant by the per-plant path (point balls through the same functions)."""
+    from synth.deploy.robust_sampled import _loop_w, _plant_balls
+
+    pt = {n: (float(getattr(p, n)),) * 2 for n in LOOP_PARAMS + LOAD_PARAMS}
+    return _loop_w(loop, _plant_balls(pt, free), ctrl)
+
+
+def _mv_plants(box, n, seed):
+    """The vertices of the box in its first three varying parameters and random plants."""
+    rng = np.random.default_rng(seed)
+    out = [replace(NOM, **{k: lo if rng.random() < 0.5 else hi for k, (lo, hi) in box.items()})
+           for _ in range(8)]
+    for _ in range(n):
+        out.append(replace(NOM, **{k: rng.uniform(lo, hi) for k, (lo, hi) in box.items()}))
+    return out
+
+
+@pytest.mark.parametrize("free", [False, True])
+def test_mean_value_form_of_w_contains_every_plant_of_the_box(free):
+    """``W(p) in Wc + sum_i (p_i - c_i) D_i`` entrywise, with the exact offsets of each
+    plant: the per-plant W of vertices and random plants of a wide box (the containment the
+    mean-value stability test rests on; a wrong sign of the exponential's derivative or a
+    dropped output-row derivative breaks it, checked by hand)."""
+    from flint import arb, ctx
+
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        box, loop, ctrl, (Wc, D, delta, names) = _mv_setup(free)
+        centre = [dl_c for dl_c in (arb(_ball_mid(box[n])) for n in names)]
+        for p in _mv_plants(box, 16, 5):
+            W = _point_w(loop, ctrl, p, free)
+            enc = Wc
+            for n, c, Di in zip(names, centre, D):
+                enc = enc + Di * (arb(float(getattr(p, n))) - c)
+            for i in range(W.nrows()):
+                for k in range(W.ncols()):
+                    assert enc[i, k].contains(W[i, k]), (i, k, enc[i, k], W[i, k])
+    finally:
+        ctx.prec = old
+
+
+def _ball_mid(lohi):
+    from synth.deploy.robust_sampled import _ball
+
+    return _ball(*lohi).mid()
+
+
+def test_mean_value_q_contains_q_of_every_plant_of_the_box():
+    """The enclosure of ``Q(p) = P(p) - W(p)^T P(p) W(p)`` (``P(p) = Pc + sum_i delta_i
+    P_i``, any float Pc, P_i) contains Q computed directly from the per-plant W of vertices
+    and random plants: with the offsets as the box's balls (the proof's use) and, sharper,
+    as each plant's exact offsets (then the radius comes from D_i's only, and the P_i are
+    taken large, so that a sign error in L_i, a dropped M_ij, M_ii or the third-order term
+    breaks it; checked by hand)."""
+    from flint import arb, arb_mat, ctx
+
+    from synth.deploy.robust_sampled import mean_value_pq
+
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        box, loop, ctrl, (Wc, D, delta, names) = _mv_setup(True)
+        n = Wc.nrows()
+        rng = np.random.default_rng(7)
+        Pc = np.eye(n) + 0.1 * rng.standard_normal((n, n))
+        Pc = Pc + Pc.T
+        Pis = [(lambda X: (X + X.T) * 30.0 / abs(float(d.rad())))(rng.standard_normal((n, n)))
+               for d in delta]
+        _, Q = mean_value_pq(Pc, Pis, Wc, D, delta)
+        for p in _mv_plants(box, 12, 8):
+            dl = [arb(float(getattr(p, k))) - arb(_ball_mid(box[k])) for k in names]
+            Pp = arb_mat(Pc.tolist())
+            for d, Pi in zip(dl, Pis):
+                Pp = Pp + arb_mat(Pi.tolist()) * d
+            W = _point_w(loop, ctrl, p, True)
+            Qp = Pp - W.transpose() * (Pp * W)
+            _, Qd = mean_value_pq(Pc, Pis, Wc, D, dl)
+            for i in range(n):
+                for k in range(n):
+                    assert Q[i][k].contains(Qp[i, k]), (i, k, Q[i][k], Qp[i, k])
+                    assert Qd[i][k].contains(Qp[i, k]), (i, k, Qd[i][k], Qp[i, k])
+    finally:
+        ctx.prec = old
+
+
+def test_mean_value_q_expansion_is_exact_on_point_matrices():
+    """With point (exact) Wc, D_i and offsets delta_i the expansion of
+    :func:`mean_value_pq` is an identity: its balls contain ``P - W^T P W`` of ``W = Wc +
+    sum delta_i D_i``, ``P = Pc + sum delta_i P_i`` with radii at rounding level (any
+    dropped or mis-signed term of any order is seen; checked by hand)."""
+    from flint import arb, arb_mat, ctx
+
+    from synth.deploy.robust_sampled import mean_value_pq
+
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        rng = np.random.default_rng(11)
+        n, k = 5, 3
+        mats = lambda: rng.standard_normal((n, n))          # noqa: E731
+        Wc, D = arb_mat(mats().tolist()), [arb_mat(mats().tolist()) for _ in range(k)]
+        Pc = mats()
+        Pis = [mats() for _ in range(k)]
+        Pc, Pis = Pc + Pc.T, [X + X.T for X in Pis]
+        delta = [arb(float(x)) for x in rng.uniform(-0.5, 0.5, k)]
+        P, Q = mean_value_pq(Pc, Pis, Wc, D, delta)
+        W, Pp = Wc, arb_mat(Pc.tolist())
+        for d, Di, Pi in zip(delta, D, Pis):
+            W, Pp = W + Di * d, Pp + arb_mat(Pi.tolist()) * d
+        Qp = Pp - W.transpose() * (Pp * W)
+        for i in range(n):
+            for c in range(n):
+                assert Q[i][c].contains(Qp[i, c]) and P[i][c].contains(Pp[i, c])
+                assert float(Q[i][c].rad()) < 1e-60 and abs(float((Q[i][c] - Qp[i, c]).mid())) < 1e-60
+    finally:
+        ctx.prec = old
+
+
+def test_mean_value_stability_closes_a_box_the_ball_test_does_not():
+    """On the wide box the load-free and load-fixed loops are proved stable by the
+    mean-value test, where the ball test of W (fixed P) is undecided; every random plant of
+    the box is numerically stable (largest pole modulus < 1)."""
+    from flint import ctx
+
+    from synth.deploy.robust_sampled import (_lyapunov_robust, _mean_value_stable,
+                                             _plant_balls, _loop_w, _stable_box)
+    from synth.deploy.sampled_exact import balanced, numeric_pole_modulus
+
+    box, loop, ctrl, _ = _mv_setup(True)
+    for free in (False, True):
+        assert _stable_box(SOFT, box, FS, 1, free) is True
+        old = ctx.prec
+        ctx.prec = 256
+        try:
+            assert _mean_value_stable(loop, box, free, ctrl)
+            W, Wm = balanced(_loop_w(loop, _plant_balls(box, free), ctrl))
+            assert _lyapunov_robust(W, Wm) is None
+        finally:
+            ctx.prec = old
+    for p in _mv_plants(box, 8, 9):
+        assert numeric_pole_modulus(_plant_loop(SOFT, p, FS, 1, "load")) < 1.0

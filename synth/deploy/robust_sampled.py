@@ -39,7 +39,17 @@ Method (docs/robust.md, "The sampled-data loop over the set").
 * **Stability over a sub-box.**  The one-sample map ``W`` of (plant, controller, delay
   line) is an arb matrix built from the plant balls (the held exponential of the ball
   matrix ``[[A, b], [0, 0]] h``); the controller's float state space is enclosed as in the
-  per-plant test.  ``P`` solves the float Lyapunov equation of the midpoint matrix; if
+  per-plant test.  First the *mean-value test* (:func:`_mean_value_stable`): W over the box
+  as ``Wc + sum_i (p_i - c_i) D_i`` (``Wc`` the centre's W, ``D_i`` encloses ``dW/dp_i`` over
+  the box: the plant matrices' derivatives from first-order jets, the exponential's from
+  its Frechet derivative, Van Loan's block exponential), a parameter-dependent Lyapunov
+  matrix ``P(p) = Pc + sum_i (p_i - c_i) P_i`` whose first-order terms cancel those of W,
+  and ``Q(p) = P(p) - W(p)^T P(p) W(p)`` enclosed by its exact expansion in powers of
+  ``p - c`` (:func:`mean_value_pq`); ``Q`` provably positive definite over the box and
+  ``Pc`` too: no W(p) has an eigenvalue on the unit circle, W(c) is stable, so every W(p)
+  is (continuity over the connected box).  A fixed P cannot do this on wide boxes: the
+  true ``P - W(p)^T P W(p)`` of the centre's P turns indefinite at about K +-1e-3.  Else
+  the ball test: ``P`` solves the float Lyapunov equation of the midpoint matrix; if
   ``Q = P - W^T P W`` is provably positive definite for the ball ``W`` and ``P`` is
   provably positive definite, then every point matrix of the ball is Schur stable (the
   inertia theorem applies to each of them with the same ``P``).
@@ -204,27 +214,225 @@ def _box_loop(design: Design, box: dict, fs: float, d: int, port: str, shift: fl
 
 def _stable_box(design: Design, box: dict, fs: float, d: int, free: bool):
     """True if the sampled loop is proved stable for every plant of ``box`` (load fixed or
-    free), else None (undecided) or False (proved unstable: only for a point box)."""
+    free), else None (undecided) or False (proved unstable: only for a point box).  First
+    the mean-value test (:func:`_mean_value_stable`), then the ball test of W."""
     from flint import ctx
 
-    from .runtime import Controller
-    from .sampled_exact import balanced, closed_loop_arb, held_exponential_arb
+    from .sampled_exact import balanced
 
     loop = _plant_loop(design, design.plant, fs, d, "load")
     old = ctx.prec
     ctx.prec = 256
     try:
-        b = loop.blocks
-        ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, d)
-        Ac, Bc, Cc, Dc = ctrl.state_space()
-        Aa, Ba, Cya = _plant_balls(box, free)
-        E, G1 = held_exponential_arb(loop, Aa, Ba)
-        W, _ = balanced(closed_loop_arb(loop, E, G1, Cya, (Ac, Bc, Cc[0], Dc[0])))
+        ctrl = _controller_ss(loop)
+        if _mean_value_stable(loop, box, free, ctrl):
+            return True
+        W, _ = balanced(_loop_w(loop, _plant_balls(box, free), ctrl))
         n = W.nrows()
         Wm = np.array([[float(W[i, k].mid()) for k in range(n)] for i in range(n)])
         return _lyapunov_robust(W, Wm)
     finally:
         ctx.prec = old
+
+
+def _controller_ss(loop):
+    """(Ac, Bc, Cc row, Dc row): the float state space of the deployed controller."""
+    from .runtime import Controller
+
+    b = loop.blocks
+    Ac, Bc, Cc, Dc = Controller(b.architecture, b.sections, b.K_imp, b.B_imp,
+                                b.sample_rate_hz, loop.d).state_space()
+    return Ac, Bc, Cc[0], Dc[0]
+
+
+def _loop_w(loop, plant, ctrl, E=None):
+    """The one-sample map W (arb_mat, not balanced) of the loop with the plant matrices
+    ``plant = (A, b_u, Cy)`` (:func:`synth.deploy.sampled_exact.plant_arb_values`): the held
+    exponential of ``[[A, b], [0, 0]] h`` (or the given ``E``) closed by
+    :func:`synth.deploy.sampled_exact.closed_loop_arb`, the per-plant test's matrix."""
+    from .sampled_exact import closed_loop_arb, held_exponential_arb
+
+    Aa, Ba, Cya = plant
+    G1 = None
+    if E is None:
+        E, G1 = held_exponential_arb(loop, Aa, Ba)
+    return closed_loop_arb(loop, E, G1, Cya, ctrl)
+
+
+def _jet(x, k: int):
+    """Coefficient k (0 or 1) of a first-order jet (arb_series), or of a constant."""
+    from flint import arb, arb_series
+
+    if isinstance(x, arb_series):
+        return x[k]
+    return arb(x) if k == 0 else arb(0)
+
+
+def _derivative_w(loop, args: list, i: int, free: bool, ctrl, W0):
+    """An enclosure of ``dW/dp_i`` for every plant of the box: ``args`` the six parameter
+    balls (``LOOP_PARAMS + LOAD_PARAMS``), i the index of p_i.  The plant matrices' partial
+    derivatives are the first-order coefficients of
+    :func:`synth.deploy.sampled_exact.plant_arb_values` evaluated on jets (arb_series
+    ``[p_i, 1]``, ball coefficients), the exponential's is its Frechet derivative, the
+    upper right block of ``exp([[M h, M_i h], [0, M h]])`` (Van Loan), and W is affine in
+    (E, Cy) for a delay of at least one sample: ``dW = W(dE, dCy) - W(0, 0)`` (``W0``)."""
+    from flint import arb, arb_mat, arb_series
+
+    from .sampled_exact import plant_arb_values
+
+    jets = [arb_series([v, 1], prec=2) if k == i else v for k, v in enumerate(args)]
+    Aa, Ba, Cya = plant_arb_values(*jets, free=free)
+    n = len(Aa)
+    m = n + 1
+    X = arb_mat(2 * m, 2 * m)
+    hh = 1 / arb(loop.fs)
+    for r in range(n):
+        for c in range(m):
+            x = Aa[r][c] if c < n else Ba[r]
+            X[r, c] = X[m + r, m + c] = _jet(x, 0) * hh
+            X[r, m + c] = _jet(x, 1) * hh
+    X2 = X.exp()
+    dE = arb_mat(m, m)
+    for r in range(m):
+        for c in range(m):
+            dE[r, c] = X2[r, m + c]
+    dC = [[_jet(x, 1) for x in row] for row in Cya]
+    return _loop_w(loop, (None, None, dC), ctrl, E=dE) - W0
+
+
+def mean_value_w(loop, box: dict, free: bool, ctrl):
+    """The mean-value form of the one-sample map over ``box``: ``(Wc, D, delta, names)``
+    with ``Wc`` the ball of W at the centre plant c (the balls' midpoints), ``D[i]`` an
+    enclosure of ``dW/dp_i`` over the whole box (:func:`_derivative_w`) and ``delta[i]``
+    a ball containing ``p_i - c_i`` for every plant of the box, for the parameters
+    ``names`` that vary (those of the loop, and the load's when ``free``).  Mean-value
+    theorem along the coordinates: ``W(p) in Wc + sum_i delta_i D_i`` for every p of the
+    box (entrywise, each with its own point of the box).  Needs a delay >= 1."""
+    from flint import arb, arb_mat
+
+    from .sampled_exact import plant_arb_values
+
+    params = LOOP_PARAMS + LOAD_PARAMS
+    balls = [_ball(*box[n]) for n in params]
+    centre = [arb(b.mid()) for b in balls]
+    plant_c = plant_arb_values(*centre, free=free)
+    Wc = _loop_w(loop, plant_c, ctrl)
+    live = [k for k, n in enumerate(params) if box[n][0] < box[n][1]
+            and (free or n in LOOP_PARAMS)]
+    m = len(plant_c[0]) + 1
+    W0 = _loop_w(loop, (None, None, [[arb(0)] * (m - 1)] * 4), ctrl, E=arb_mat(m, m))
+    D = [_derivative_w(loop, balls, k, free, ctrl, W0) for k in live]
+    delta = [balls[k] - centre[k] for k in live]
+    return Wc, D, delta, [params[k] for k in live]
+
+
+def _mean_value_stable(loop, box: dict, free: bool, ctrl) -> bool:
+    """True if every plant of ``box`` has a Schur stable loop, proved with a
+    parameter-dependent Lyapunov matrix ``P(p) = Pc + sum_i (p_i - c_i) P_i``: Pc from
+    :func:`_robust_p` at the centre c, P_i the float solution of the derivative of the
+    Lyapunov equation, ``P_i - Wc^T P_i Wc = D_i^T Pc Wc + Wc^T Pc D_i``, so that the
+    first-order term of ``Q(p) = P(p) - W(p)^T P(p) W(p)`` nearly cancels.  ``Q(p)`` is
+    enclosed for every plant of the box by :func:`mean_value_pq` from the mean-value form
+    of W (:func:`mean_value_w`).  If that enclosure and Pc are provably positive definite:
+
+    * no W(p) of the box has an eigenvalue on the unit circle (``W x = lambda x``,
+      ``|lambda| = 1`` would give ``x^* Q(p) x = 0``);
+    * the centre's W(c) is Schur stable (inertia theorem: ``Q(c) > 0`` is in the enclosure,
+      ``Pc > 0``);
+    * the eigenvalues of W(p) move continuously over the connected box without crossing
+      the circle, so every W(p) is Schur stable (P(p) itself need not be proved definite).
+
+    False when undecided (or not applicable: no parameter varies, or no delay)."""
+    from flint import arb
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from .sampled_exact import apply_scaling, arb_pd, balance_scaling
+
+    if loop.d < 1 or not any(box[n][0] < box[n][1] for n in
+                             LOOP_PARAMS + (LOAD_PARAMS if free else ())):
+        return False
+    Wc, D, delta, _ = mean_value_w(loop, box, free, ctrl)
+    sc = balance_scaling(_mid(Wc))
+    Wc = apply_scaling(Wc, sc)
+    D = [apply_scaling(Di, sc) for Di in D]
+    Wm = _mid(Wc)
+    Pc = _robust_p(Wm)
+    if Pc is None:
+        return False
+    Pis = []
+    for Di in D:
+        Dm = _mid(Di)
+        S = Dm.T @ Pc @ Wm + Wm.T @ Pc @ Dm
+        try:
+            Pi = solve_discrete_lyapunov(Wm.T, 0.5 * (S + S.T))
+        except (ValueError, np.linalg.LinAlgError):
+            return False
+        Pis.append(0.5 * (Pi + Pi.T))
+    if not all(np.all(np.isfinite(Pi)) for Pi in Pis):
+        return False
+    _, Q = mean_value_pq(Pc, Pis, Wc, D, delta)
+    return arb_pd(Q) and arb_pd([[arb(float(x)) for x in row] for row in Pc])
+
+
+def _mid(W) -> np.ndarray:
+    n = W.nrows()
+    return np.array([[float(W[i, k].mid()) for k in range(W.ncols())] for i in range(n)])
+
+
+def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list):
+    """Enclosures (nested lists of arb) of ``P = Pc + Pi`` and ``Q = P - W^T P W`` for
+    every ``W = Wc + Delta``, ``Delta = sum_i delta_i D_i``, ``Pi = sum_i delta_i P_i``
+    (floats Pc, P_i exact; Wc, D_i, delta_i balls), from the exact expansion in powers of
+    the delta_i::
+
+        Q = (Pc - Wc^T Pc Wc) + sum_i delta_i L_i - sum_ij delta_i delta_j M_ij
+            - Delta^T Pi Delta,
+        L_i = P_i - Wc^T P_i Wc - D_i^T Pc Wc - Wc^T Pc D_i,
+        M_ij = D_i^T Pc D_j + D_i^T P_j Wc + Wc^T P_j D_i.
+
+    The coefficient matrices are formed first and then scaled by the (scalar) products of
+    the delta balls (``delta_i^2 in [0, r_i^2]``), so the cancellations within L_i and
+    M_ij are kept; only the third-order term is a plain ball product."""
+    from flint import arb_mat
+
+    def mat(F):
+        return arb_mat([[float(x) for x in row] for row in F])
+
+    P0 = mat(Pc)
+    Pm = [mat(Pf) for Pf in Pis]
+    WcT = Wc.transpose()
+    PcWc = P0 * Wc
+    Q = P0 - WcT * PcWc
+    n, k = Wc.nrows(), len(D)
+    Delta, Pi = arb_mat(n, n), arb_mat(n, n)
+    for dl, Di, Pi_i in zip(delta, D, Pm):
+        Q = Q + (Pi_i - WcT * (Pi_i * Wc) - Di.transpose() * PcWc - WcT * (P0 * Di)) * dl
+        Delta = Delta + Di * dl
+        Pi = Pi + Pi_i * dl
+
+    def m(i, j):
+        DiT = D[i].transpose()
+        return DiT * (P0 * D[j]) + DiT * (Pm[j] * Wc) + WcT * (Pm[j] * D[i])
+
+    for i in range(k):
+        Q = Q - m(i, i) * _square(delta[i])
+        for j in range(i + 1, k):
+            Q = Q - (m(i, j) + m(j, i)) * (delta[i] * delta[j])
+    Q = Q - Delta.transpose() * (Pi * Delta)
+    P = P0 + Pi
+    return ([[P[i, c] for c in range(n)] for i in range(n)],
+            [[Q[i, c] for c in range(n)] for i in range(n)])
+
+
+def _square(x):
+    """A ball containing ``[0, max x^2]`` for the ball x (arb's ``x**2`` of a ball that
+    contains 0 is not finite; ``x * x`` would be symmetric about 0); ``x * x`` for a point."""
+    from flint import arb
+
+    if x.rad() == 0:
+        return x * x
+    u = (x * x).upper()
+    return arb(u / 2, u / 2)
 
 
 def _robust_p(Wm: np.ndarray):

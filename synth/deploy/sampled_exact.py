@@ -1270,16 +1270,29 @@ def _closed_loop_arb(loop: _Loop, E, G1, Cya, controller):
 def _balanced(W):
     """(W balanced, its float copy): exact power-of-two balancing of the float midpoints
     (a similarity: same eigenvalues, tighter charpoly balls)."""
-    from scipy.linalg import matrix_balance
-
     tot = W.nrows()
     Wf = np.array([[float(W[i, k].mid()) for k in range(tot)] for i in range(tot)])
+    return _apply_scaling(W, _balance_scaling(Wf)), Wf
+
+
+def _balance_scaling(Wf: np.ndarray) -> np.ndarray:
+    """The powers of two ``sc`` of scipy's balancing of the float matrix Wf (no permutation):
+    ``diag(sc)^-1 Wf diag(sc)`` is balanced."""
+    from scipy.linalg import matrix_balance
+
     _, (sc, _perm) = matrix_balance(Wf, permute=False, separate=True)
+    return sc
+
+
+def _apply_scaling(W, sc):
+    """W (arb_mat) replaced in place by ``diag(sc)^-1 W diag(sc)`` (sc powers of two, so the
+    products are exact) and returned."""
+    tot = W.nrows()
     for i in range(tot):
         for k in range(tot):
             if sc[i] != sc[k]:
                 W[i, k] = W[i, k] * (arb(float(sc[k])) / arb(float(sc[i])))
-    return W, Wf
+    return W
 
 
 def sampled_stability(design: Design, sample_rate_hz: float, delay_samples: int, free: bool,
@@ -1872,3 +1885,5 @@ lyapunov_pq = _lyapunov_pq
 held_exponential_arb = _held_exponential_arb
 closed_loop_arb = _closed_loop_arb
 balanced = _balanced
+balance_scaling = _balance_scaling
+apply_scaling = _apply_scaling
