@@ -381,3 +381,17 @@ def test_mean_value_stability_closes_a_box_the_ball_test_does_not():
             ctx.prec = old
     for p in _mv_plants(box, 8, 9):
         assert numeric_pole_modulus(_plant_loop(SOFT, p, FS, 1, "load")) < 1.0
+
+
+def test_split_follows_the_weights_else_the_widest_log_width():
+    """The search's choice only: the heaviest splittable parameter, else the widest."""
+    from synth.deploy.robust_sampled import _split, stability_weights
+
+    box = _set(K=1e-2, J_l=0.3).box
+    a, b = _split(box, LOOP_PARAMS + LOAD_PARAMS)
+    assert a["J_l"][1] == b["J_l"][0] and a["K"] == box["K"]
+    a, b = _split(box, LOOP_PARAMS + LOAD_PARAMS, {"K": 2.0, "J_l": 1.0, "B_l": 9.0})
+    assert a["K"][1] == b["K"][0] and a["J_l"] == box["J_l"]
+    w = stability_weights(SOFT, box, FS, 1, True)
+    assert set(w) == {"K", "J_l"} and all(v > 0 for v in w.values())
+    assert stability_weights(SOFT, box, FS, 0, True) == {}

@@ -344,21 +344,36 @@ def _mean_value_stable(loop, box: dict, free: bool, ctrl) -> bool:
 
     False when undecided (or not applicable: no parameter varies, or no delay)."""
     from flint import arb
+
+    from .sampled_exact import arb_pd
+
+    parts = _mean_value_parts(loop, box, free, ctrl)
+    if parts is None:
+        return False
+    Pc, Pis, Wc, D, delta, _ = parts
+    _, Q = mean_value_pq(Pc, Pis, Wc, D, delta)
+    return arb_pd(Q) and arb_pd([[arb(float(x)) for x in row] for row in Pc])
+
+
+def _mean_value_parts(loop, box: dict, free: bool, ctrl):
+    """``(Pc, [P_i], Wc, [D_i], [delta_i], names)`` of :func:`_mean_value_stable`, W and D_i
+    in the centre's balanced coordinates (an exact power-of-two similarity), or None
+    (no delay, nothing varies, or a float Lyapunov solve failed)."""
     from scipy.linalg import solve_discrete_lyapunov
 
-    from .sampled_exact import apply_scaling, arb_pd, balance_scaling
+    from .sampled_exact import apply_scaling, balance_scaling
 
     if loop.d < 1 or not any(box[n][0] < box[n][1] for n in
                              LOOP_PARAMS + (LOAD_PARAMS if free else ())):
-        return False
-    Wc, D, delta, _ = mean_value_w(loop, box, free, ctrl)
+        return None
+    Wc, D, delta, names = mean_value_w(loop, box, free, ctrl)
     sc = balance_scaling(_mid(Wc))
     Wc = apply_scaling(Wc, sc)
     D = [apply_scaling(Di, sc) for Di in D]
     Wm = _mid(Wc)
     Pc = _robust_p(Wm)
     if Pc is None:
-        return False
+        return None
     Pis = []
     for Di in D:
         Dm = _mid(Di)
@@ -366,12 +381,11 @@ def _mean_value_stable(loop, box: dict, free: bool, ctrl) -> bool:
         try:
             Pi = solve_discrete_lyapunov(Wm.T, 0.5 * (S + S.T))
         except (ValueError, np.linalg.LinAlgError):
-            return False
+            return None
         Pis.append(0.5 * (Pi + Pi.T))
     if not all(np.all(np.isfinite(Pi)) for Pi in Pis):
-        return False
-    _, Q = mean_value_pq(Pc, Pis, Wc, D, delta)
-    return arb_pd(Q) and arb_pd([[arb(float(x)) for x in row] for row in Pc])
+        return None
+    return Pc, Pis, Wc, D, delta, names
 
 
 def _mid(W) -> np.ndarray:
@@ -379,7 +393,8 @@ def _mid(W) -> np.ndarray:
     return np.array([[float(W[i, k].mid()) for k in range(W.ncols())] for i in range(n)])
 
 
-def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list):
+def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list,
+                  sizes: list | None = None):
     """Enclosures (nested lists of arb) of ``P = Pc + Pi`` and ``Q = P - W^T P W`` for
     every ``W = Wc + Delta``, ``Delta = sum_i delta_i D_i``, ``Pi = sum_i delta_i P_i``
     (floats Pc, P_i exact; Wc, D_i, delta_i balls), from the exact expansion in powers of
@@ -392,7 +407,9 @@ def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list):
 
     The coefficient matrices are formed first and then scaled by the (scalar) products of
     the delta balls (``delta_i^2 in [0, r_i^2]``), so the cancellations within L_i and
-    M_ij are kept; only the third-order term is a plain ball product."""
+    M_ij are kept; only the third-order term is a plain ball product.  ``sizes`` (a list),
+    if given, receives per parameter the Frobenius norm of the upper bounds of
+    ``|delta_i L_i| + |delta_i^2 M_ii|`` (for the search's choice of split)."""
     from flint import arb_mat
 
     def mat(F):
@@ -405,8 +422,10 @@ def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list):
     Q = P0 - WcT * PcWc
     n, k = Wc.nrows(), len(D)
     Delta, Pi = arb_mat(n, n), arb_mat(n, n)
+    lin = []
     for dl, Di, Pi_i in zip(delta, D, Pm):
-        Q = Q + (Pi_i - WcT * (Pi_i * Wc) - Di.transpose() * PcWc - WcT * (P0 * Di)) * dl
+        lin.append((Pi_i - WcT * (Pi_i * Wc) - Di.transpose() * PcWc - WcT * (P0 * Di)) * dl)
+        Q = Q + lin[-1]
         Delta = Delta + Di * dl
         Pi = Pi + Pi_i * dl
 
@@ -415,7 +434,12 @@ def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list):
         return DiT * (P0 * D[j]) + DiT * (Pm[j] * Wc) + WcT * (Pm[j] * D[i])
 
     for i in range(k):
-        Q = Q - m(i, i) * _square(delta[i])
+        sq = m(i, i) * _square(delta[i])
+        Q = Q - sq
+        if sizes is not None:
+            sizes.append(math.sqrt(sum(
+                (float(abs(lin[i][r, c]).upper()) + float(abs(sq[r, c]).upper())) ** 2
+                for r in range(n) for c in range(n))))
         for j in range(i + 1, k):
             Q = Q - (m(i, j) + m(j, i)) * (delta[i] * delta[j])
     Q = Q - Delta.transpose() * (Pi * Delta)
@@ -590,14 +614,15 @@ def _scan(search: _Search, pset: PlantSet, d: int, n_random: int, seed: int) -> 
         search.look(search.plant(v), d)
 
 
-def _split(box: dict, names) -> tuple | None:
-    """The two halves of ``box`` along the parameter of ``names`` of widest relative (log)
-    width, or None when none of them can be split."""
-    cand = [(math.log(box[n][1] / box[n][0]), n) for n in names
+def _split(box: dict, names, weights: dict | None = None) -> tuple | None:
+    """The two halves of ``box`` along the parameter of ``names`` of largest weight
+    (``weights``, e.g. :func:`stability_weights`), else of widest relative (log) width, or
+    None when none of them can be split."""
+    cand = [((weights or {}).get(n, 0.0), math.log(box[n][1] / box[n][0]), n) for n in names
             if box[n][0] < box[n][1]]
     if not cand:
         return None
-    _, n = max(cand)
+    *_, n = max(cand)
     lo, hi = box[n]
     m = math.sqrt(lo * hi)
     if not lo < m < hi:
@@ -605,6 +630,26 @@ def _split(box: dict, names) -> tuple | None:
         if not lo < m < hi:
             return None
     return {**box, n: (lo, m)}, {**box, n: (m, hi)}
+
+
+def stability_weights(design: Design, box: dict, fs: float, d: int, free: bool) -> dict:
+    """How much each varying parameter widens the mean-value enclosure of Q over ``box``
+    (the ``sizes`` of :func:`mean_value_pq`), for the split of a box whose stability test
+    failed (a choice of the search, not part of any proof).  Empty when not applicable."""
+    from flint import ctx
+
+    loop = _plant_loop(design, design.plant, fs, d, "load")
+    old = ctx.prec
+    ctx.prec = 64
+    try:
+        parts = _mean_value_parts(loop, box, free, _controller_ss(loop))
+        if parts is None:
+            return {}
+        sizes = []
+        mean_value_pq(*parts[:5], sizes=sizes)
+        return dict(zip(parts[5], sizes))
+    finally:
+        ctx.prec = old
 
 
 class _Budget:
@@ -654,11 +699,14 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
                                   " open)")
         box = stack.pop()
         budget.boxes += 1
+        weights = None
         if part == "free":
             ok, what = (_stable_box(design, box, fs, d, free=True),
                         "loop (load free) stability not proved")
+            weights = ok or stability_weights(design, box, fs, d, True)
         elif not _stable_box(design, box, fs, d, free=False):
             ok, what = False, "loop (load fixed) stability not proved"
+            weights = stability_weights(design, box, fs, d, False)
         else:
             ok, used, _ = prove_theta(_box_loop(design, box, fs, d, port, shift), req,
                                  max_boxes=theta_boxes)
@@ -671,7 +719,7 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
         cex = search.disproof()
         if cex is not None:
             return "not passive", f"a plant of the set is not passive at delay {d}: {cex}"
-        halves = _split(box, names)
+        halves = _split(box, names, weights)
         if halves is None:
             return "not proven", f"{what} on a sub-box that cannot be split (delay {d})"
         stack.extend(halves[::-1])
