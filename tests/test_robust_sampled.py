@@ -395,3 +395,43 @@ def test_split_follows_the_weights_else_the_widest_log_width():
     w = stability_weights(SOFT, box, FS, 1, True)
     assert set(w) == {"K", "J_l"} and all(v > 0 for v in w.values())
     assert stability_weights(SOFT, box, FS, 0, True) == {}
+
+
+# ------------------------------------------ mean-value form of the port condition's inputs
+@pytest.mark.parametrize("lo,hi", [(0.0, 2e-3), (0.3, 0.32)])
+def test_mean_value_taylor_models_contain_every_plant_of_the_box(lo, hi):
+    """The Taylor models of :func:`mean_value_terms` (centre plant plus the jets'
+    derivative parts times the offsets) on a theta box contain the 3x3 test's inputs of
+    random point plants of a wide parameter box at random phases of the theta box, each
+    computed by the per-plant path (``_primitives`` at a point).  Near phi = 0 (the
+    near-0 form of Im X/phi) and away from it.  A dropped derivative of Phi/Gamma or a
+    wrong sign in the jets' quotient rule breaks it (checked by hand)."""
+    from flint import acb, arb, ctx
+
+    from synth.deploy.robust_sampled import mean_value_terms
+    from synth.deploy.sampled_exact import PROOF_PREC, _taylor_enclose
+
+    box = _set(K=3e-3, B_m=1e-2, J_m=1e-3).box
+    terms = mean_value_terms(SOFT, box, FS, 1, "load", 100.0)
+    old, old_cap = ctx.prec, ctx.cap
+    ctx.prec, ctx.cap = PROOF_PREC, 9
+    try:
+        x0 = 0.5 * (lo + hi)
+        r = math.nextafter(0.5 * (hi - lo), math.inf)
+        mu = arb(0.5)
+        point, boxed = terms(None, x0, arb(x0, r), 7, mu, 4, lo == 0.0)
+        rng = np.random.default_rng(13)
+        for _ in range(6):
+            p = replace(NOM, **{n: rng.uniform(*box[n]) for n in LOOP_PARAMS})
+            phi = float(rng.uniform(max(lo, 1e-4), hi))
+            pt = _plant_loop(SOFT, p, FS, 1, "load").as_arb()
+            vals = _primitives(pt, acb(arb(phi)), _ArbOps(), mu, 4)
+            for k, (sp, sb, v) in enumerate(zip(point, boxed, vals)):
+                e = (_taylor_enclose(sp, sb, acb(arb(phi) - x0)) if hasattr(sp, "coeffs")
+                     else acb(sb))
+                if k in (3, 4, 5, 6, 11):             # real quantities
+                    assert e.real.contains(acb(v).real), (k, e, v)
+                else:
+                    assert e.contains(acb(v)), (k, e, v)
+    finally:
+        ctx.prec, ctx.cap = old, old_cap

@@ -276,28 +276,39 @@ def _derivative_w(loop, args: list, i: int, free: bool, ctrl, W0):
     ``[p_i, 1]``, ball coefficients), the exponential's is its Frechet derivative, the
     upper right block of ``exp([[M h, M_i h], [0, M h]])`` (Van Loan), and W is affine in
     (E, Cy) for a delay of at least one sample: ``dW = W(dE, dCy) - W(0, 0)`` (``W0``)."""
-    from flint import arb, arb_mat, arb_series
+    from flint import arb, arb_series
 
     from .sampled_exact import plant_arb_values
 
     jets = [arb_series([v, 1], prec=2) if k == i else v for k, v in enumerate(args)]
     Aa, Ba, Cya = plant_arb_values(*jets, free=free)
+    _, dE = held_exponential_jet(Aa, Ba, 1 / arb(loop.fs))
+    dC = [[_jet(x, 1) for x in row] for row in Cya]
+    return _loop_w(loop, (None, None, dC), ctrl, E=dE) - W0
+
+
+def held_exponential_jet(Aa, Ba, hh):
+    """``(E, dE)``: ``E = exp([[A, b], [0, 0]] h)`` and its derivative in one parameter,
+    from jets (first-order arb_series, or constants) of the entries of A and b: the Frechet
+    derivative of the exponential in the direction of the derivative matrix, the upper
+    right block of ``exp([[M h, M' h], [0, M h]])`` (Van Loan).  Ball entries: both enclose
+    the value for every plant of the balls."""
+    from flint import arb_mat
+
     n = len(Aa)
     m = n + 1
     X = arb_mat(2 * m, 2 * m)
-    hh = 1 / arb(loop.fs)
     for r in range(n):
         for c in range(m):
             x = Aa[r][c] if c < n else Ba[r]
             X[r, c] = X[m + r, m + c] = _jet(x, 0) * hh
             X[r, m + c] = _jet(x, 1) * hh
     X2 = X.exp()
-    dE = arb_mat(m, m)
+    E, dE = arb_mat(m, m), arb_mat(m, m)
     for r in range(m):
         for c in range(m):
-            dE[r, c] = X2[r, m + c]
-    dC = [[_jet(x, 1) for x in row] for row in Cya]
-    return _loop_w(loop, (None, None, dC), ctrl, E=dE) - W0
+            E[r, c], dE[r, c] = X2[r, c], X2[r, m + c]
+    return E, dE
 
 
 def mean_value_w(loop, box: dict, free: bool, ctrl):
@@ -515,6 +526,158 @@ def _plant_balls(box: dict, free: bool):
     return plant_arb_values(*(_ball(*box[n]) for n in LOOP_PARAMS + LOAD_PARAMS), free=free)
 
 
+# --- the port condition over a parameter box: mean-value form of the theta Taylor models ---
+class Jet:
+    """A first-order jet ``v + d e`` (``e^2 = 0``) in one real plant parameter: v the value
+    and d the partial derivative, each an arb/acb ball or an acb_series in theta (a ball
+    arithmetic evaluation on jets encloses both for every plant of the balls)."""
+
+    __slots__ = ("v", "d")
+
+    def __init__(self, v, d):
+        self.v, self.d = v, d
+
+    @staticmethod
+    def of(x):
+        return x if isinstance(x, Jet) else Jet(x, 0)
+
+    def __add__(self, o):
+        o = Jet.of(o)
+        return Jet(self.v + o.v, self.d + o.d)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Jet(-self.v, -self.d)
+
+    def __sub__(self, o):
+        return self + (-Jet.of(o))
+
+    def __rsub__(self, o):
+        return Jet.of(o) + (-self)
+
+    def __mul__(self, o):
+        o = Jet.of(o)
+        return Jet(self.v * o.v, self.d * o.v + self.v * o.d)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        o = Jet.of(o)
+        q = self.v / o.v
+        return Jet(q, (self.d - q * o.d) / o.v)
+
+    def __rtruediv__(self, o):
+        return Jet.of(o) / self
+
+    def __pow__(self, k: int):
+        if k != 2:
+            raise ValueError("Jet: only squares")
+        return self * self
+
+
+def _jet_ops():
+    """:class:`synth.deploy.sampled_exact.SeriesOps` extended to jets: conj, real, imag and
+    the coefficient shift act on value and derivative alike (the parameter is real); exp
+    and sinc are only taken of theta (never of a jet)."""
+    from .sampled_exact import SeriesOps
+
+    class JetOps(SeriesOps):
+        def _both(self, f, x, *a):
+            if isinstance(x, Jet):
+                return Jet(f(x.v, *a), f(x.d, *a) if not _zero(x.d) else 0)
+            return f(x, *a)
+
+        def conj(self, x):
+            return self._both(SeriesOps.conj, x)
+
+        def real(self, x):
+            return self._both(SeriesOps.real, x)
+
+        def imag(self, x):
+            return self._both(SeriesOps.imag, x)
+
+        def shifted(self, x, order):
+            return self._both(SeriesOps.shifted, x, order)
+
+    return JetOps()
+
+
+def _zero(x) -> bool:
+    return isinstance(x, int) and x == 0
+
+
+def mean_value_terms(design: Design, box: dict, fs: float, d: int, port: str, shift: float):
+    """The ``terms`` of :func:`synth.deploy.sampled_exact.prove_theta` for the parameter
+    sub-box ``box``, or None when none of ``J_m, B_m, K, N`` varies.
+
+    Mean-value form of every input q of the 3x3 test: ``q(theta, p) = q(theta, c) + sum_i
+    (p_i - c_i) g_i(theta)`` with ``g_i = int_0^1 dq/dp_i(theta, c + s (p - c)_i) ds`` along
+    the coordinates (c the centre of the balls).  The Taylor models in theta of
+    ``q(., c)`` are those of the centre plant (:func:`synth.deploy.sampled_exact.
+    series_terms` on the point loop); those of g_i have coefficients (and Lagrange
+    remainder) inside the derivative parts of the same series evaluated on parameter jets
+    (:class:`Jet`, the whole sub-box as balls: a ball contains the average over the path),
+    so the sum of the two series, ``delta_i`` a ball of ``p_i - c_i``, is a Taylor model of
+    q for every plant of the sub-box.  The alias tails stay ball expressions of the
+    sub-box (``_tails`` on the box loop)."""
+    from flint import arb, arb_series, ctx
+
+    from .sampled_exact import PROOF_PREC, plant_arb_values, series_terms
+
+    live = [n for n in LOOP_PARAMS if box[n][0] < box[n][1]]
+    if not live:
+        return None
+    old = ctx.prec
+    ctx.prec = PROOF_PREC
+    try:
+        mids = {n: float(_ball(*box[n]).mid()) for n in box}
+        al_c = _box_loop(design, {n: (v, v) for n, v in mids.items()}, fs, d, port,
+                         shift).as_arb()
+        al_b = _box_loop(design, box, fs, d, port, shift).as_arb()
+        balls = [_ball(*box[n]) for n in LOOP_PARAMS]
+        jets = []
+        for n in live:
+            k = LOOP_PARAMS.index(n)
+            jl = _jet_loop(al_b, balls, k, arb_series, plant_arb_values)
+            jets.append((_ball(*box[n]) - arb(mids[n]), jl))
+    finally:
+        ctx.prec = old
+    ops = _jet_ops()
+
+    def terms(al, x0, tbox, order, mu, aliases, near0):
+        out = [list(q) for q in series_terms(al_c, x0, tbox, order, mu, aliases, near0)]
+        for dl, jl in jets:
+            for o, q in zip(out, series_terms(jl, x0, tbox, order, mu, aliases, near0,
+                                              ops=ops)):
+                for k, x in enumerate(q):
+                    if isinstance(x, Jet) and not _zero(x.d):
+                        o[k] = o[k] + x.d * dl
+        return out
+
+    return terms
+
+
+def _jet_loop(al_b, balls, k: int, arb_series, plant_arb_values):
+    """A copy of the ball loop ``al_b`` whose plant numbers are jets in parameter k of
+    ``J_m, B_m, K, N`` (value: the sub-box's ball) and whose ZOH ``Phi, Gamma`` carry their
+    derivative (:func:`held_exponential_jet`)."""
+    import copy
+
+    from flint import arb
+
+    jl = copy.copy(al_b)
+    vals = [Jet(b, arb(1)) if i == k else b for i, b in enumerate(balls)]
+    jl.J_m, jl.B_m, jl.K, jl.N = vals
+    jl._constants()
+    ser = [arb_series([b, 1], prec=2) if i == k else b for i, b in enumerate(balls)]
+    Aa, Ba, _ = plant_arb_values(*ser, arb(0), arb(0), free=False)
+    E, dE = held_exponential_jet(Aa, Ba, jl.h)
+    jl.Phi = tuple(tuple(Jet(E[r, c], dE[r, c]) for c in range(2)) for r in range(2))
+    jl.Gam = (Jet(E[0, 2], dE[0, 2]), Jet(E[1, 2], dE[1, 2]))
+    return jl
+
+
 # --- point plants: numeric margin and the exact per-plant certificate --------------------
 def _numeric(design: Design, plant: Plant, fs: float, d: int, port: str):
     """(numeric margin, worst omega, numerically stable) of the deployed controller on
@@ -686,8 +849,6 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
          part: str):
     """One part of :func:`_prove_delay`: ``port`` (load-fixed stability, then the theta
     proof at ``shift = B_l lo``) or ``free`` (load-free stability) on every sub-box."""
-    from .sampled_exact import prove_theta
-
     design, fs, port, req = search.design, search.fs, search.port, search.req
     shift = float(box0["B_l"][0])
     stack = [box0]
@@ -708,8 +869,7 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
             ok, what = False, "loop (load fixed) stability not proved"
             weights = stability_weights(design, box, fs, d, False)
         else:
-            ok, used, _ = prove_theta(_box_loop(design, box, fs, d, port, shift), req,
-                                 max_boxes=theta_boxes)
+            ok, used = _port_proof(design, box, fs, d, port, shift, req, theta_boxes)
             budget.theta += used
             what = f"port condition not proved in {used} theta boxes"
         if ok:
@@ -724,6 +884,24 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
             return "not proven", f"{what} on a sub-box that cannot be split (delay {d})"
         stack.extend(halves[::-1])
     return "passive", ""
+
+
+def _port_proof(design, box, fs, d, port, shift, req, theta_boxes):
+    """(proved, theta boxes used): the theta proof of the port condition on the parameter
+    sub-box, first with the plant balls (fast, enough on narrow sub-boxes), and when that
+    fails with the mean-value form of :func:`mean_value_terms` (about ten times the cost
+    per theta box, about ten times wider parameter sub-boxes)."""
+    from .sampled_exact import prove_theta
+
+    loop = _box_loop(design, box, fs, d, port, shift)
+    ok, used, _ = prove_theta(loop, req, max_boxes=theta_boxes)
+    if ok:
+        return True, used
+    terms = mean_value_terms(design, box, fs, d, port, shift)
+    if terms is None:
+        return False, used
+    ok, more, _ = prove_theta(loop, req, max_boxes=theta_boxes, terms=terms)
+    return ok, used + more
 
 
 def _coverage(design: Design, pset: PlantSet, port: str) -> tuple[str, bool]:

@@ -212,6 +212,12 @@ class _SeriesOps(_ArbOps):
         return acb(acb(x).imag)
 
     @staticmethod
+    def shifted(x, order: int):
+        """The series of ``(x - x(0))/t`` to length ``order`` (coefficients 1.. of x)."""
+        cs = x.coeffs()[1:]
+        return acb_series((cs + [acb(0)] * order)[:order], prec=order)
+
+    @staticmethod
     def sinc(x):
         """sinc(s) = Si(s)'/s' (no division by s; s must be linear in t, as phi/2 and phi)."""
         e = acb_series(x.coeffs(), prec=x.prec + 1)
@@ -820,19 +826,21 @@ def _alias_series(al: _Loop, phi, n: int, ops, T, kappa):
     if al.rho != 0.0:        # the alias's own part of e^{-j w_n tau}: e^{-j 2 pi n rho}
         A = A * ops.exp((-ops.j) * (al.twopi * (n * al.rho_v)))
     c = (kappa - al.kn * (T[0] * al.kn + T[1] * s) * inv) / (s * al.h)
-    return (al.kn * al.kn / (x * dd), c * _SeriesOps.conj(c), _SeriesOps.conj(A * c),
+    return (al.kn * al.kn / (x * dd), c * ops.conj(c), ops.conj(A * c),
             al.r_num / (al.n2 * dd) + al.shift)
 
 
-def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool):
+def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0: bool,
+                  ops=None):
     """The inputs of the 3x3 test as Taylor series in t (phi = x0 + t), once at the point x0
     and once with the whole box as centre (for the Lagrange remainder).  x0 > 0.
 
     ``near0``: the box series of g = Im X/phi is taken from the series of X over [0, hi]:
     g^(i)(xi)/i! = (i+1) int_0^1 s^i Im X_(i+1)(s xi) ds lies in the hull of the (i+1)-th
-    coefficient of Im X over [0, xi] (X(0) is real), so no division by a box near 0."""
-
-    ops = _SeriesOps()
+    coefficient of Im X over [0, xi] (X(0) is real), so no division by a box near 0.
+    ``ops``: the series back end (:class:`_SeriesOps`, or one whose numbers carry more, as
+    the parameter jets of :mod:`synth.deploy.robust_sampled`)."""
+    ops = _SeriesOps() if ops is None else ops
     outs = []
     for centre in (acb(x0), acb(box)):
         ph = acb_series([centre, 1], prec=order)
@@ -844,8 +852,7 @@ def _series_terms(al: _Loop, x0: float, box, order: int, mu, aliases: int, near0
             ph1 = acb_series([c0, 1], prec=order + 1)
             T1 = _controller_Tk(al, ph1, ops)[0]
             X1 = ops.imag(al.plant(ph1 / al.h, ops)[2] * T1[4] * T1[2])
-            cs = X1.coeffs()[1:]
-            imx = acb_series((cs + [acb(0)] * order)[:order], prec=order)
+            imx = ops.shifted(X1, order)
         else:
             X = al.plant(ph / al.h, ops)[2] * T[4] * T[2]
             imx = ops.imag(X) / ph
@@ -867,7 +874,7 @@ def _taylor_enclose(s_point, s_box, t):
 
 
 def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
-                      order: int = 4) -> bool:
+                      order: int = 4, terms=None) -> bool:
     """True if Herm M(theta) + shift - mu > 0 is proved on phi in [lo, hi] (lo >= 0) with
     Taylor models of order ``order`` of every input of the 3x3 test: each input q is enclosed
     by ``sum_{i<k-1} q_i(x0) t^i + q_{k-1}(box) t^{k-1}`` (Lagrange remainder: the last series
@@ -889,8 +896,8 @@ def _box_check_taylor(al: _Loop, lo: float, hi: float, mu: float, aliases: int,
     old_cap = ctx.cap
     ctx.cap = max(old_cap, order + 2)
     try:
-        point, boxed = _series_terms(al, x0, box, order, mu_b, aliases,
-                                     near0=lo < 4 * (hi - lo))
+        point, boxed = (terms or _series_terms)(al, x0, box, order, mu_b, aliases,
+                                                near0=lo < 4 * (hi - lo))
     except ValueError:              # a denominator series whose leading ball contains 0
         return False
     finally:
@@ -1020,8 +1027,11 @@ def _halfball(t):
 
 
 def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PROOF_BOXES,
-           max_boxes: int = PROOF_MAX_BOXES, order: int = TAYLOR_ORDER):
-    """Branch and bound over phi in [0, pi].  Returns (proved, boxes_used, failing_phi)."""
+           max_boxes: int = PROOF_MAX_BOXES, order: int = TAYLOR_ORDER, terms=None):
+    """Branch and bound over phi in [0, pi].  Returns (proved, boxes_used, failing_phi).
+    ``terms``: the Taylor models of the 3x3 test's inputs on a box (default
+    :func:`_series_terms` of the loop; :mod:`synth.deploy.robust_sampled` passes its
+    mean-value form over a parameter box)."""
     from flint import ctx
 
     old = ctx.prec
@@ -1037,7 +1047,7 @@ def _prove(loop: _Loop, mu: float, aliases: int = PROOF_ALIASES, boxes: int = PR
             used += 1
             if used > max_boxes:
                 return False, used, 0.5 * (lo + hi)
-            if _box_check_taylor(al, lo, hi, mu, aliases, order):
+            if _box_check_taylor(al, lo, hi, mu, aliases, order, terms):
                 continue
             if hi - lo < 1e-9:
                 return False, used, 0.5 * (lo + hi)
@@ -1885,5 +1895,7 @@ lyapunov_pq = _lyapunov_pq
 held_exponential_arb = _held_exponential_arb
 closed_loop_arb = _closed_loop_arb
 balanced = _balanced
+series_terms = _series_terms
+SeriesOps = _SeriesOps
 balance_scaling = _balance_scaling
 apply_scaling = _apply_scaling
