@@ -405,13 +405,19 @@ def test_mean_value_taylor_models_contain_every_plant_of_the_box(lo, hi):
     random point plants of a wide parameter box at random phases of the theta box, each
     computed by the per-plant path (``_primitives`` at a point).  Near phi = 0 (the
     near-0 form of Im X/phi) and away from it.  A dropped derivative of Phi/Gamma or a
-    wrong sign in the jets' quotient rule breaks it (checked by hand)."""
+    wrong sign in the jets' quotient rule breaks it (checked by hand); the narrow box is
+    the sharper check of the derivative parts (their error is of first order in the
+    width, the models' radii of second)."""
+    for rel in ({"K": 3e-3, "B_m": 1e-2, "J_m": 1e-3}, {"K": 1e-4, "B_m": 1e-4, "N": 1e-4}):
+        _check_mean_value_terms(_set(**rel).box, lo, hi)
+
+
+def _check_mean_value_terms(box, lo, hi):
     from flint import acb, arb, ctx
 
     from synth.deploy.robust_sampled import mean_value_terms
     from synth.deploy.sampled_exact import PROOF_PREC, _taylor_enclose
 
-    box = _set(K=3e-3, B_m=1e-2, J_m=1e-3).box
     terms = mean_value_terms(SOFT, box, FS, 1, "load", 100.0)
     old, old_cap = ctx.prec, ctx.cap
     ctx.prec, ctx.cap = PROOF_PREC, 9

@@ -28,6 +28,14 @@ Method (docs/robust.md, "The sampled-data loop over the set").
   test), and the Sylvester minors -- contains the value of every plant of the sub-box, so
   a theta box that passes passes for all of them at once.  Correlations between the balls
   are lost, which costs tightness, never soundness.
+* **Mean-value form of the port condition** (:func:`mean_value_terms`, run when the plain
+  ball proof of a sub-box fails).  Every input q of the 3x3 test is
+  ``q(theta, c) + sum_i (p_i - c_i) g_i(theta)`` (c the centre, g_i the average of
+  ``dq/dp_i`` along the coordinate path): the centre plant's Taylor models plus those of
+  the derivative parts of the same series evaluated on parameter jets (:class:`Jet`, the
+  sub-box as balls, Phi and Gamma with their Frechet derivative), so the dependency of
+  ``h00 = r_0 + Re(a_0 c_0)`` near theta = 0 is seen through a derivative times the width
+  rather than through the balls.
 * **B_l and J_l at the load port.**  The lifted operator is ``M(theta) + B_l I`` with ``M``
   built from ``P11, P12, P21`` (load velocity imposed) and the controller: neither contains
   ``J_l`` or ``B_l`` (the ``J_l s`` term is skew, docs/sampled-data.md).  Hence
@@ -542,7 +550,8 @@ class Jet:
         return x if isinstance(x, Jet) else Jet(x, 0)
 
     def __add__(self, o):
-        o = Jet.of(o)
+        if not isinstance(o, Jet):                 # a constant: no derivative
+            return Jet(self.v + o, self.d)
         return Jet(self.v + o.v, self.d + o.d)
 
     __radd__ = __add__
@@ -557,13 +566,15 @@ class Jet:
         return Jet.of(o) + (-self)
 
     def __mul__(self, o):
-        o = Jet.of(o)
+        if not isinstance(o, Jet):
+            return Jet(self.v * o, self.d * o)
         return Jet(self.v * o.v, self.d * o.v + self.v * o.d)
 
     __rmul__ = __mul__
 
     def __truediv__(self, o):
-        o = Jet.of(o)
+        if not isinstance(o, Jet):
+            return Jet(self.v / o, self.d / o)
         q = self.v / o.v
         return Jet(q, (self.d - q * o.d) / o.v)
 
