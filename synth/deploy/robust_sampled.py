@@ -28,6 +28,14 @@ Method (docs/robust.md, "The sampled-data loop over the set").
   test), and the Sylvester minors -- contains the value of every plant of the sub-box, so
   a theta box that passes passes for all of them at once.  Correlations between the balls
   are lost, which costs tightness, never soundness.
+* **Mean-value form of the port condition** (:func:`mean_value_terms`, run when the plain
+  ball proof of a sub-box fails).  Every input q of the 3x3 test is
+  ``q(theta, c) + sum_i (p_i - c_i) g_i(theta)`` (c the centre, g_i the average of
+  ``dq/dp_i`` along the coordinate path): the centre plant's Taylor models plus those of
+  the derivative parts of the same series evaluated on parameter jets (:class:`Jet`, the
+  sub-box as balls, Phi and Gamma with their Frechet derivative), so the dependency of
+  ``h00 = r_0 + Re(a_0 c_0)`` near theta = 0 is seen through a derivative times the width
+  rather than through the balls.
 * **B_l and J_l at the load port.**  The lifted operator is ``M(theta) + B_l I`` with ``M``
   built from ``P11, P12, P21`` (load velocity imposed) and the controller: neither contains
   ``J_l`` or ``B_l`` (the ``J_l s`` term is skew, docs/sampled-data.md).  Hence
@@ -39,7 +47,17 @@ Method (docs/robust.md, "The sampled-data loop over the set").
 * **Stability over a sub-box.**  The one-sample map ``W`` of (plant, controller, delay
   line) is an arb matrix built from the plant balls (the held exponential of the ball
   matrix ``[[A, b], [0, 0]] h``); the controller's float state space is enclosed as in the
-  per-plant test.  ``P`` solves the float Lyapunov equation of the midpoint matrix; if
+  per-plant test.  First the *mean-value test* (:func:`_mean_value_stable`): W over the box
+  as ``Wc + sum_i (p_i - c_i) D_i`` (``Wc`` the centre's W, ``D_i`` encloses ``dW/dp_i`` over
+  the box: the plant matrices' derivatives from first-order jets, the exponential's from
+  its Frechet derivative, Van Loan's block exponential), a parameter-dependent Lyapunov
+  matrix ``P(p) = Pc + sum_i (p_i - c_i) P_i`` whose first-order terms cancel those of W,
+  and ``Q(p) = P(p) - W(p)^T P(p) W(p)`` enclosed by its exact expansion in powers of
+  ``p - c`` (:func:`mean_value_pq`); ``Q`` provably positive definite over the box and
+  ``Pc`` too: no W(p) has an eigenvalue on the unit circle, W(c) is stable, so every W(p)
+  is (continuity over the connected box).  A fixed P cannot do this on wide boxes: the
+  true ``P - W(p)^T P W(p)`` of the centre's P turns indefinite at about K +-1e-3.  Else
+  the ball test: ``P`` solves the float Lyapunov equation of the midpoint matrix; if
   ``Q = P - W^T P W`` is provably positive definite for the ball ``W`` and ``P`` is
   provably positive definite, then every point matrix of the ball is Schur stable (the
   inertia theorem applies to each of them with the same ``P``).
@@ -204,27 +222,260 @@ def _box_loop(design: Design, box: dict, fs: float, d: int, port: str, shift: fl
 
 def _stable_box(design: Design, box: dict, fs: float, d: int, free: bool):
     """True if the sampled loop is proved stable for every plant of ``box`` (load fixed or
-    free), else None (undecided) or False (proved unstable: only for a point box)."""
+    free), else None (undecided) or False (proved unstable: only for a point box).  First
+    the mean-value test (:func:`_mean_value_stable`), then the ball test of W."""
     from flint import ctx
 
-    from .runtime import Controller
-    from .sampled_exact import balanced, closed_loop_arb, held_exponential_arb
+    from .sampled_exact import balanced
 
     loop = _plant_loop(design, design.plant, fs, d, "load")
     old = ctx.prec
     ctx.prec = 256
     try:
-        b = loop.blocks
-        ctrl = Controller(b.architecture, b.sections, b.K_imp, b.B_imp, b.sample_rate_hz, d)
-        Ac, Bc, Cc, Dc = ctrl.state_space()
-        Aa, Ba, Cya = _plant_balls(box, free)
-        E, G1 = held_exponential_arb(loop, Aa, Ba)
-        W, _ = balanced(closed_loop_arb(loop, E, G1, Cya, (Ac, Bc, Cc[0], Dc[0])))
+        ctrl = _controller_ss(loop)
+        if _mean_value_stable(loop, box, free, ctrl):
+            return True
+        W, _ = balanced(_loop_w(loop, _plant_balls(box, free), ctrl))
         n = W.nrows()
         Wm = np.array([[float(W[i, k].mid()) for k in range(n)] for i in range(n)])
         return _lyapunov_robust(W, Wm)
     finally:
         ctx.prec = old
+
+
+def _controller_ss(loop):
+    """(Ac, Bc, Cc row, Dc row): the float state space of the deployed controller."""
+    from .runtime import Controller
+
+    b = loop.blocks
+    Ac, Bc, Cc, Dc = Controller(b.architecture, b.sections, b.K_imp, b.B_imp,
+                                b.sample_rate_hz, loop.d).state_space()
+    return Ac, Bc, Cc[0], Dc[0]
+
+
+def _loop_w(loop, plant, ctrl, E=None):
+    """The one-sample map W (arb_mat, not balanced) of the loop with the plant matrices
+    ``plant = (A, b_u, Cy)`` (:func:`synth.deploy.sampled_exact.plant_arb_values`): the held
+    exponential of ``[[A, b], [0, 0]] h`` (or the given ``E``) closed by
+    :func:`synth.deploy.sampled_exact.closed_loop_arb`, the per-plant test's matrix."""
+    from .sampled_exact import closed_loop_arb, held_exponential_arb
+
+    Aa, Ba, Cya = plant
+    G1 = None
+    if E is None:
+        E, G1 = held_exponential_arb(loop, Aa, Ba)
+    return closed_loop_arb(loop, E, G1, Cya, ctrl)
+
+
+def _jet(x, k: int):
+    """Coefficient k (0 or 1) of a first-order jet (arb_series), or of a constant."""
+    from flint import arb, arb_series
+
+    if isinstance(x, arb_series):
+        return x[k]
+    return arb(x) if k == 0 else arb(0)
+
+
+def _derivative_w(loop, args: list, i: int, free: bool, ctrl, W0):
+    """An enclosure of ``dW/dp_i`` for every plant of the box: ``args`` the six parameter
+    balls (``LOOP_PARAMS + LOAD_PARAMS``), i the index of p_i.  The plant matrices' partial
+    derivatives are the first-order coefficients of
+    :func:`synth.deploy.sampled_exact.plant_arb_values` evaluated on jets (arb_series
+    ``[p_i, 1]``, ball coefficients), the exponential's is its Frechet derivative, the
+    upper right block of ``exp([[M h, M_i h], [0, M h]])`` (Van Loan), and W is affine in
+    (E, Cy) for a delay of at least one sample: ``dW = W(dE, dCy) - W(0, 0)`` (``W0``)."""
+    from flint import arb, arb_series
+
+    from .sampled_exact import plant_arb_values
+
+    jets = [arb_series([v, 1], prec=2) if k == i else v for k, v in enumerate(args)]
+    Aa, Ba, Cya = plant_arb_values(*jets, free=free)
+    _, dE = held_exponential_jet(Aa, Ba, 1 / arb(loop.fs))
+    dC = [[_jet(x, 1) for x in row] for row in Cya]
+    return _loop_w(loop, (None, None, dC), ctrl, E=dE) - W0
+
+
+def held_exponential_jet(Aa, Ba, hh):
+    """``(E, dE)``: ``E = exp([[A, b], [0, 0]] h)`` and its derivative in one parameter,
+    from jets (first-order arb_series, or constants) of the entries of A and b: the Frechet
+    derivative of the exponential in the direction of the derivative matrix, the upper
+    right block of ``exp([[M h, M' h], [0, M h]])`` (Van Loan).  Ball entries: both enclose
+    the value for every plant of the balls."""
+    from flint import arb_mat
+
+    n = len(Aa)
+    m = n + 1
+    X = arb_mat(2 * m, 2 * m)
+    for r in range(n):
+        for c in range(m):
+            x = Aa[r][c] if c < n else Ba[r]
+            X[r, c] = X[m + r, m + c] = _jet(x, 0) * hh
+            X[r, m + c] = _jet(x, 1) * hh
+    X2 = X.exp()
+    E, dE = arb_mat(m, m), arb_mat(m, m)
+    for r in range(m):
+        for c in range(m):
+            E[r, c], dE[r, c] = X2[r, c], X2[r, m + c]
+    return E, dE
+
+
+def mean_value_w(loop, box: dict, free: bool, ctrl):
+    """The mean-value form of the one-sample map over ``box``: ``(Wc, D, delta, names)``
+    with ``Wc`` the ball of W at the centre plant c (the balls' midpoints), ``D[i]`` an
+    enclosure of ``dW/dp_i`` over the whole box (:func:`_derivative_w`) and ``delta[i]``
+    a ball containing ``p_i - c_i`` for every plant of the box, for the parameters
+    ``names`` that vary (those of the loop, and the load's when ``free``).  Mean-value
+    theorem along the coordinates: ``W(p) in Wc + sum_i delta_i D_i`` for every p of the
+    box (entrywise, each with its own point of the box).  Needs a delay >= 1."""
+    from flint import arb, arb_mat
+
+    from .sampled_exact import plant_arb_values
+
+    params = LOOP_PARAMS + LOAD_PARAMS
+    balls = [_ball(*box[n]) for n in params]
+    centre = [arb(b.mid()) for b in balls]
+    plant_c = plant_arb_values(*centre, free=free)
+    Wc = _loop_w(loop, plant_c, ctrl)
+    live = [k for k, n in enumerate(params) if box[n][0] < box[n][1]
+            and (free or n in LOOP_PARAMS)]
+    m = len(plant_c[0]) + 1
+    W0 = _loop_w(loop, (None, None, [[arb(0)] * (m - 1)] * 4), ctrl, E=arb_mat(m, m))
+    D = [_derivative_w(loop, balls, k, free, ctrl, W0) for k in live]
+    delta = [balls[k] - centre[k] for k in live]
+    return Wc, D, delta, [params[k] for k in live]
+
+
+def _mean_value_stable(loop, box: dict, free: bool, ctrl) -> bool:
+    """True if every plant of ``box`` has a Schur stable loop, proved with a
+    parameter-dependent Lyapunov matrix ``P(p) = Pc + sum_i (p_i - c_i) P_i``: Pc from
+    :func:`_robust_p` at the centre c, P_i the float solution of the derivative of the
+    Lyapunov equation, ``P_i - Wc^T P_i Wc = D_i^T Pc Wc + Wc^T Pc D_i``, so that the
+    first-order term of ``Q(p) = P(p) - W(p)^T P(p) W(p)`` nearly cancels.  ``Q(p)`` is
+    enclosed for every plant of the box by :func:`mean_value_pq` from the mean-value form
+    of W (:func:`mean_value_w`).  If that enclosure and Pc are provably positive definite:
+
+    * no W(p) of the box has an eigenvalue on the unit circle (``W x = lambda x``,
+      ``|lambda| = 1`` would give ``x^* Q(p) x = 0``);
+    * the centre's W(c) is Schur stable (inertia theorem: ``Q(c) > 0`` is in the enclosure,
+      ``Pc > 0``);
+    * the eigenvalues of W(p) move continuously over the connected box without crossing
+      the circle, so every W(p) is Schur stable (P(p) itself need not be proved definite).
+
+    False when undecided (or not applicable: no parameter varies, or no delay)."""
+    from flint import arb
+
+    from .sampled_exact import arb_pd
+
+    parts = _mean_value_parts(loop, box, free, ctrl)
+    if parts is None:
+        return False
+    Pc, Pis, Wc, D, delta, _ = parts
+    _, Q = mean_value_pq(Pc, Pis, Wc, D, delta)
+    return arb_pd(Q) and arb_pd([[arb(float(x)) for x in row] for row in Pc])
+
+
+def _mean_value_parts(loop, box: dict, free: bool, ctrl):
+    """``(Pc, [P_i], Wc, [D_i], [delta_i], names)`` of :func:`_mean_value_stable`, W and D_i
+    in the centre's balanced coordinates (an exact power-of-two similarity), or None
+    (no delay, nothing varies, or a float Lyapunov solve failed)."""
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from .sampled_exact import apply_scaling, balance_scaling
+
+    if loop.d < 1 or not any(box[n][0] < box[n][1] for n in
+                             LOOP_PARAMS + (LOAD_PARAMS if free else ())):
+        return None
+    Wc, D, delta, names = mean_value_w(loop, box, free, ctrl)
+    sc = balance_scaling(_mid(Wc))
+    Wc = apply_scaling(Wc, sc)
+    D = [apply_scaling(Di, sc) for Di in D]
+    Wm = _mid(Wc)
+    Pc = _robust_p(Wm)
+    if Pc is None:
+        return None
+    Pis = []
+    for Di in D:
+        Dm = _mid(Di)
+        S = Dm.T @ Pc @ Wm + Wm.T @ Pc @ Dm
+        try:
+            Pi = solve_discrete_lyapunov(Wm.T, 0.5 * (S + S.T))
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+        Pis.append(0.5 * (Pi + Pi.T))
+    if not all(np.all(np.isfinite(Pi)) for Pi in Pis):
+        return None
+    return Pc, Pis, Wc, D, delta, names
+
+
+def _mid(W) -> np.ndarray:
+    n = W.nrows()
+    return np.array([[float(W[i, k].mid()) for k in range(W.ncols())] for i in range(n)])
+
+
+def mean_value_pq(Pc: np.ndarray, Pis: list, Wc, D: list, delta: list,
+                  sizes: list | None = None):
+    """Enclosures (nested lists of arb) of ``P = Pc + Pi`` and ``Q = P - W^T P W`` for
+    every ``W = Wc + Delta``, ``Delta = sum_i delta_i D_i``, ``Pi = sum_i delta_i P_i``
+    (floats Pc, P_i exact; Wc, D_i, delta_i balls), from the exact expansion in powers of
+    the delta_i::
+
+        Q = (Pc - Wc^T Pc Wc) + sum_i delta_i L_i - sum_ij delta_i delta_j M_ij
+            - Delta^T Pi Delta,
+        L_i = P_i - Wc^T P_i Wc - D_i^T Pc Wc - Wc^T Pc D_i,
+        M_ij = D_i^T Pc D_j + D_i^T P_j Wc + Wc^T P_j D_i.
+
+    The coefficient matrices are formed first and then scaled by the (scalar) products of
+    the delta balls (``delta_i^2 in [0, r_i^2]``), so the cancellations within L_i and
+    M_ij are kept; only the third-order term is a plain ball product.  ``sizes`` (a list),
+    if given, receives per parameter the Frobenius norm of the upper bounds of
+    ``|delta_i L_i| + |delta_i^2 M_ii|`` (for the search's choice of split)."""
+    from flint import arb_mat
+
+    def mat(F):
+        return arb_mat([[float(x) for x in row] for row in F])
+
+    P0 = mat(Pc)
+    Pm = [mat(Pf) for Pf in Pis]
+    WcT = Wc.transpose()
+    PcWc = P0 * Wc
+    Q = P0 - WcT * PcWc
+    n, k = Wc.nrows(), len(D)
+    Delta, Pi = arb_mat(n, n), arb_mat(n, n)
+    lin = []
+    for dl, Di, Pi_i in zip(delta, D, Pm):
+        lin.append((Pi_i - WcT * (Pi_i * Wc) - Di.transpose() * PcWc - WcT * (P0 * Di)) * dl)
+        Q = Q + lin[-1]
+        Delta = Delta + Di * dl
+        Pi = Pi + Pi_i * dl
+
+    def m(i, j):
+        DiT = D[i].transpose()
+        return DiT * (P0 * D[j]) + DiT * (Pm[j] * Wc) + WcT * (Pm[j] * D[i])
+
+    for i in range(k):
+        sq = m(i, i) * _square(delta[i])
+        Q = Q - sq
+        if sizes is not None:
+            sizes.append(math.sqrt(sum(
+                (float(abs(lin[i][r, c]).upper()) + float(abs(sq[r, c]).upper())) ** 2
+                for r in range(n) for c in range(n))))
+        for j in range(i + 1, k):
+            Q = Q - (m(i, j) + m(j, i)) * (delta[i] * delta[j])
+    Q = Q - Delta.transpose() * (Pi * Delta)
+    P = P0 + Pi
+    return ([[P[i, c] for c in range(n)] for i in range(n)],
+            [[Q[i, c] for c in range(n)] for i in range(n)])
+
+
+def _square(x):
+    """A ball containing ``[0, max x^2]`` for the ball x (arb's ``x**2`` of a ball that
+    contains 0 is not finite; ``x * x`` would be symmetric about 0); ``x * x`` for a point."""
+    from flint import arb
+
+    if x.rad() == 0:
+        return x * x
+    u = (x * x).upper()
+    return arb(u / 2, u / 2)
 
 
 def _robust_p(Wm: np.ndarray):
@@ -281,6 +532,161 @@ def _plant_balls(box: dict, free: bool):
     from .sampled_exact import plant_arb_values
 
     return plant_arb_values(*(_ball(*box[n]) for n in LOOP_PARAMS + LOAD_PARAMS), free=free)
+
+
+# --- the port condition over a parameter box: mean-value form of the theta Taylor models ---
+class Jet:
+    """A first-order jet ``v + d e`` (``e^2 = 0``) in one real plant parameter: v the value
+    and d the partial derivative, each an arb/acb ball or an acb_series in theta (a ball
+    arithmetic evaluation on jets encloses both for every plant of the balls)."""
+
+    __slots__ = ("v", "d")
+
+    def __init__(self, v, d):
+        self.v, self.d = v, d
+
+    @staticmethod
+    def of(x):
+        return x if isinstance(x, Jet) else Jet(x, 0)
+
+    def __add__(self, o):
+        if not isinstance(o, Jet):                 # a constant: no derivative
+            return Jet(self.v + o, self.d)
+        return Jet(self.v + o.v, self.d + o.d)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Jet(-self.v, -self.d)
+
+    def __sub__(self, o):
+        return self + (-Jet.of(o))
+
+    def __rsub__(self, o):
+        return Jet.of(o) + (-self)
+
+    def __mul__(self, o):
+        if not isinstance(o, Jet):
+            return Jet(self.v * o, self.d * o)
+        return Jet(self.v * o.v, self.d * o.v + self.v * o.d)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        if not isinstance(o, Jet):
+            return Jet(self.v / o, self.d / o)
+        q = self.v / o.v
+        return Jet(q, (self.d - q * o.d) / o.v)
+
+    def __rtruediv__(self, o):
+        return Jet.of(o) / self
+
+    def __pow__(self, k: int):
+        if k != 2:
+            raise ValueError("Jet: only squares")
+        return self * self
+
+
+def _jet_ops():
+    """:class:`synth.deploy.sampled_exact.SeriesOps` extended to jets: conj, real, imag and
+    the coefficient shift act on value and derivative alike (the parameter is real); exp
+    and sinc are only taken of theta (never of a jet)."""
+    from .sampled_exact import SeriesOps
+
+    class JetOps(SeriesOps):
+        def _both(self, f, x, *a):
+            if isinstance(x, Jet):
+                return Jet(f(x.v, *a), f(x.d, *a) if not _zero(x.d) else 0)
+            return f(x, *a)
+
+        def conj(self, x):
+            return self._both(SeriesOps.conj, x)
+
+        def real(self, x):
+            return self._both(SeriesOps.real, x)
+
+        def imag(self, x):
+            return self._both(SeriesOps.imag, x)
+
+        def shifted(self, x, order):
+            return self._both(SeriesOps.shifted, x, order)
+
+    return JetOps()
+
+
+def _zero(x) -> bool:
+    return isinstance(x, int) and x == 0
+
+
+def mean_value_terms(design: Design, box: dict, fs: float, d: int, port: str, shift: float):
+    """The ``terms`` of :func:`synth.deploy.sampled_exact.prove_theta` for the parameter
+    sub-box ``box``, or None when none of ``J_m, B_m, K, N`` varies.
+
+    Mean-value form of every input q of the 3x3 test: ``q(theta, p) = q(theta, c) + sum_i
+    (p_i - c_i) g_i(theta)`` with ``g_i = int_0^1 dq/dp_i(theta, c + s (p - c)_i) ds`` along
+    the coordinates (c the centre of the balls).  The Taylor models in theta of
+    ``q(., c)`` are those of the centre plant (:func:`synth.deploy.sampled_exact.
+    series_terms` on the point loop); those of g_i have coefficients (and Lagrange
+    remainder) inside the derivative parts of the same series evaluated on parameter jets
+    (:class:`Jet`, the whole sub-box as balls: a ball contains the average over the path),
+    so the sum of the two series, ``delta_i`` a ball of ``p_i - c_i``, is a Taylor model of
+    q for every plant of the sub-box.  The alias tails stay ball expressions of the
+    sub-box (``_tails`` on the box loop)."""
+    from flint import arb, arb_series, ctx
+
+    from .sampled_exact import PROOF_PREC, plant_arb_values, series_terms
+
+    live = [n for n in LOOP_PARAMS if box[n][0] < box[n][1]]
+    if not live:
+        return None
+    old = ctx.prec
+    ctx.prec = PROOF_PREC
+    try:
+        mids = {n: float(_ball(*box[n]).mid()) for n in box}
+        al_c = _box_loop(design, {n: (v, v) for n, v in mids.items()}, fs, d, port,
+                         shift).as_arb()
+        al_b = _box_loop(design, box, fs, d, port, shift).as_arb()
+        balls = [_ball(*box[n]) for n in LOOP_PARAMS]
+        jets = []
+        for n in live:
+            k = LOOP_PARAMS.index(n)
+            jl = _jet_loop(al_b, balls, k, arb_series, plant_arb_values)
+            jets.append((_ball(*box[n]) - arb(mids[n]), jl))
+    finally:
+        ctx.prec = old
+    ops = _jet_ops()
+
+    def terms(al, x0, tbox, order, mu, aliases, near0):
+        out = [list(q) for q in series_terms(al_c, x0, tbox, order, mu, aliases, near0)]
+        for dl, jl in jets:
+            for o, q in zip(out, series_terms(jl, x0, tbox, order, mu, aliases, near0,
+                                              ops=ops)):
+                for k, x in enumerate(q):
+                    if isinstance(x, Jet) and not _zero(x.d):
+                        o[k] = o[k] + x.d * dl
+        return out
+
+    return terms
+
+
+def _jet_loop(al_b, balls, k: int, arb_series, plant_arb_values):
+    """A copy of the ball loop ``al_b`` whose plant numbers are jets in parameter k of
+    ``J_m, B_m, K, N`` (value: the sub-box's ball) and whose ZOH ``Phi, Gamma`` carry their
+    derivative (:func:`held_exponential_jet`)."""
+    import copy
+
+    from flint import arb
+
+    jl = copy.copy(al_b)
+    vals = [Jet(b, arb(1)) if i == k else b for i, b in enumerate(balls)]
+    jl.J_m, jl.B_m, jl.K, jl.N = vals
+    jl._constants()
+    ser = [arb_series([b, 1], prec=2) if i == k else b for i, b in enumerate(balls)]
+    Aa, Ba, _ = plant_arb_values(*ser, arb(0), arb(0), free=False)
+    E, dE = held_exponential_jet(Aa, Ba, jl.h)
+    jl.Phi = tuple(tuple(Jet(E[r, c], dE[r, c]) for c in range(2)) for r in range(2))
+    jl.Gam = (Jet(E[0, 2], dE[0, 2]), Jet(E[1, 2], dE[1, 2]))
+    return jl
 
 
 # --- point plants: numeric margin and the exact per-plant certificate --------------------
@@ -382,14 +788,15 @@ def _scan(search: _Search, pset: PlantSet, d: int, n_random: int, seed: int) -> 
         search.look(search.plant(v), d)
 
 
-def _split(box: dict, names) -> tuple | None:
-    """The two halves of ``box`` along the parameter of ``names`` of widest relative (log)
-    width, or None when none of them can be split."""
-    cand = [(math.log(box[n][1] / box[n][0]), n) for n in names
+def _split(box: dict, names, weights: dict | None = None) -> tuple | None:
+    """The two halves of ``box`` along the parameter of ``names`` of largest weight
+    (``weights``, e.g. :func:`stability_weights`), else of widest relative (log) width, or
+    None when none of them can be split."""
+    cand = [((weights or {}).get(n, 0.0), math.log(box[n][1] / box[n][0]), n) for n in names
             if box[n][0] < box[n][1]]
     if not cand:
         return None
-    _, n = max(cand)
+    *_, n = max(cand)
     lo, hi = box[n]
     m = math.sqrt(lo * hi)
     if not lo < m < hi:
@@ -397,6 +804,26 @@ def _split(box: dict, names) -> tuple | None:
         if not lo < m < hi:
             return None
     return {**box, n: (lo, m)}, {**box, n: (m, hi)}
+
+
+def stability_weights(design: Design, box: dict, fs: float, d: int, free: bool) -> dict:
+    """How much each varying parameter widens the mean-value enclosure of Q over ``box``
+    (the ``sizes`` of :func:`mean_value_pq`), for the split of a box whose stability test
+    failed (a choice of the search, not part of any proof).  Empty when not applicable."""
+    from flint import ctx
+
+    loop = _plant_loop(design, design.plant, fs, d, "load")
+    old = ctx.prec
+    ctx.prec = 64
+    try:
+        parts = _mean_value_parts(loop, box, free, _controller_ss(loop))
+        if parts is None:
+            return {}
+        sizes = []
+        mean_value_pq(*parts[:5], sizes=sizes)
+        return dict(zip(parts[5], sizes))
+    finally:
+        ctx.prec = old
 
 
 class _Budget:
@@ -433,8 +860,6 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
          part: str):
     """One part of :func:`_prove_delay`: ``port`` (load-fixed stability, then the theta
     proof at ``shift = B_l lo``) or ``free`` (load-free stability) on every sub-box."""
-    from .sampled_exact import prove_theta
-
     design, fs, port, req = search.design, search.fs, search.port, search.req
     shift = float(box0["B_l"][0])
     stack = [box0]
@@ -446,14 +871,16 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
                                   " open)")
         box = stack.pop()
         budget.boxes += 1
+        weights = None
         if part == "free":
             ok, what = (_stable_box(design, box, fs, d, free=True),
                         "loop (load free) stability not proved")
+            weights = ok or stability_weights(design, box, fs, d, True)
         elif not _stable_box(design, box, fs, d, free=False):
             ok, what = False, "loop (load fixed) stability not proved"
+            weights = stability_weights(design, box, fs, d, False)
         else:
-            ok, used, _ = prove_theta(_box_loop(design, box, fs, d, port, shift), req,
-                                 max_boxes=theta_boxes)
+            ok, used = _port_proof(design, box, fs, d, port, shift, req, theta_boxes)
             budget.theta += used
             what = f"port condition not proved in {used} theta boxes"
         if ok:
@@ -463,11 +890,29 @@ def _bnb(search: _Search, box0: dict, names, d: int, budget: _Budget, theta_boxe
         cex = search.disproof()
         if cex is not None:
             return "not passive", f"a plant of the set is not passive at delay {d}: {cex}"
-        halves = _split(box, names)
+        halves = _split(box, names, weights)
         if halves is None:
             return "not proven", f"{what} on a sub-box that cannot be split (delay {d})"
         stack.extend(halves[::-1])
     return "passive", ""
+
+
+def _port_proof(design, box, fs, d, port, shift, req, theta_boxes):
+    """(proved, theta boxes used): the theta proof of the port condition on the parameter
+    sub-box, first with the plant balls (fast, enough on narrow sub-boxes), and when that
+    fails with the mean-value form of :func:`mean_value_terms` (about ten times the cost
+    per theta box, about ten times wider parameter sub-boxes)."""
+    from .sampled_exact import prove_theta
+
+    loop = _box_loop(design, box, fs, d, port, shift)
+    ok, used, _ = prove_theta(loop, req, max_boxes=theta_boxes)
+    if ok:
+        return True, used
+    terms = mean_value_terms(design, box, fs, d, port, shift)
+    if terms is None:
+        return False, used
+    ok, more, _ = prove_theta(loop, req, max_boxes=theta_boxes, terms=terms)
+    return ok, used + more
 
 
 def _coverage(design: Design, pset: PlantSet, port: str) -> tuple[str, bool]:
