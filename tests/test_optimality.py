@@ -233,7 +233,7 @@ def test_bernstein_coefficients_enclose_the_range_and_equal_the_vertices():
 
     from flint import fmpq, fmpq_mpoly_ctx
 
-    from synth.certification.bound import _bernstein
+    from synth.certification.bound import bernstein as _bernstein
 
     ctx = fmpq_mpoly_ctx.get(("a", "b", "c"), "lex")
     rnd = random.Random(7)

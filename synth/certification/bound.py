@@ -119,7 +119,7 @@ class OptimalityBound:
                 "relaxation": self.relaxation}
 
 
-def _up(b) -> float:
+def upper_float(b) -> float:
     """A float >= every point of the arb ball ``b`` (inf for an indeterminate ball)."""
     u = float(b.mid()) + float(b.rad())
     if math.isnan(u):
@@ -127,11 +127,11 @@ def _up(b) -> float:
     return math.nextafter(math.nextafter(u, math.inf), math.inf)
 
 
-def _down(b) -> float:
-    return -_up(-b)
+def lower_float(b) -> float:
+    return -upper_float(-b)
 
 
-def _q(v):
+def exact_q(v):
     """A float (or Fraction) as an exact fmpq."""
     from fractions import Fraction
     from flint import fmpq
@@ -166,18 +166,18 @@ class _Bounder:
         gens = self.ctx.gens()
         self.gens = gens
         Kp, Kd, wq, B = gens
-        consts = [_q(v) for v in self.fconsts]
-        f = self.fn(*consts, Kp, Kd, wq, _q(box0["q_damping"][0]))
+        consts = [exact_q(v) for v in self.fconsts]
+        f = self.fn(*consts, Kp, Kd, wq, exact_q(box0["q_damping"][0]))
         one = self.ctx.from_dict({(0, 0, 0, 0): 1})
         f = {k: [c if hasattr(c, "compose") else one * c for c in v] for k, v in f.items()}
-        c = _q(shift) - _q(margin)            # exact
+        c = exact_q(shift) - exact_q(margin)            # exact
         n = max(len(f[k]) for k in ("R_0", "R_B", "D"))
         zero = one * 0
         at = lambda k, i: f[k][i] if i < len(f[k]) else zero  # noqa: E731
         self.A = [at("R_0", i) + B * at("R_B", i) + c * at("D", i) for i in range(n)]
         self.RK = list(f["R_K"])
         self.N0, self.D0 = f["N_ref"][0], f["Delta"][0]
-        k_hi = _q(box0["K_imp"][1])
+        k_hi = exact_q(box0["K_imp"][1])
         if objective == "rendered_stiffness":
             self.cap = (k_hi * self.N0, -self.D0)
         else:
@@ -203,7 +203,7 @@ class _Bounder:
                     a, r = self.A[len(self.RK) - 1], self.RK[-1]
                     pr = (a, r)
             else:
-                xq = _q(x)
+                xq = exact_q(x)
                 pr = (horner(self.A, xq), horner(self.RK, xq))
             if pr is not None and self.objective == "rendered_stiffness":
                 pr = (pr[0] * self.N0, pr[1] * self.D0)
@@ -245,15 +245,15 @@ class _Bounder:
         lohi = {n: b[n] for n in ("K_p", "K_d", "B_imp")}
         fl, fh = b["f_dob_hz"]
         two_pi = 2 * arb.pi()
-        lohi["w_q"] = (_down(two_pi * arb(fl)), _up(two_pi * arb(fh)))
+        lohi["w_q"] = (lower_float(two_pi * arb(fl)), upper_float(two_pi * arb(fh)))
         subs, rad, nat = [], [], []
         for g, n in zip(self.gens, self.VARS):
             lo, hi = lohi[n]
-            c = (_q(lo) + _q(hi)) / 2
+            c = (exact_q(lo) + exact_q(hi)) / 2
             subs.append(g + c)
-            rad.append((0.0, _up(arb((_q(hi) - _q(lo)) / 2))) if lo < hi else (0.0, 0.0))
+            rad.append((0.0, upper_float(arb((exact_q(hi) - exact_q(lo)) / 2))) if lo < hi else (0.0, 0.0))
             nat.append((lo, hi))
-        ends = [(_q(_dyadic(lo, math.floor)), _q(_dyadic(hi, math.ceil))) for lo, hi in nat]
+        ends = [(exact_q(dyadic(lo, math.floor)), exact_q(dyadic(hi, math.ceil))) for lo, hi in nat]
         bern = [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)]
         return [(None, nat, {}), (subs, rad, {}), (_BERN, bern, {})]
 
@@ -266,19 +266,19 @@ class _Bounder:
             return cache[(key, n)]
         Q = self._composed(P, form, key)
         # degree -1 is flint's zero polynomial: one coefficient, 0
-        arr = _bernstein(Q, tuple(max(int(d), 0) for d in Q.degrees()) if n is None else n)
+        arr = bernstein(Q, tuple(max(int(d), 0) for d in Q.degrees()) if n is None else n)
         if key is not None:
             cache[(key, n)] = arr
         return arr
 
     def _bern_float(self, Q, n, form, key):
-        """:func:`_bernstein_float` of the composed ``Q`` at degree n, cached in the form
+        """:func:`bernstein_float` of the composed ``Q`` at degree n, cached in the form
         under ``key`` (the same numbers: a box asks for them more than once)."""
         cache = form[2]
         k = ("F", key, n)
         out = cache.get(k)
         if out is None:
-            out = cache[k] = _bernstein_float(Q, n)
+            out = cache[k] = bernstein_float(Q, n)
         return out
 
     def _composed(self, P, form, key=None):
@@ -320,10 +320,10 @@ class _Bounder:
                     ok = False
                 lo, hi = lo * _ipow(arb(l), e), hi * _ipow(arb(h), e)
         if centred:   # ranges are (0, r): |delta_j| <= r_j
-            M = _up(hi)
+            M = upper_float(hi)
             return arb(0).union(arb(M)) if all(e % 2 == 0 for e in mon) else arb(-M).union(arb(M))
         if ok:
-            return arb(_down(lo)).union(arb(_up(hi)))
+            return arb(lower_float(lo)).union(arb(upper_float(hi)))
         m = arb(1)
         for e, (l, h) in zip(mon, ranges):
             if e:
@@ -332,11 +332,11 @@ class _Bounder:
 
     def _sup_form(self, P, form, key=None) -> float:
         if form[0] is _BERN:
-            return _up(self.arb(np.max(self._bern(P, form, key=key))))
+            return upper_float(self.arb(np.max(self._bern(P, form, key=key))))
         acc = self.arb(0)
         for a, m in self._terms(P, form).values():
             acc = acc + _sup_prod(a, m)
-        return _up(acc)
+        return upper_float(acc)
 
     def bound_pair(self, pr, forms):
         """(t, hint): the smallest t (found in floats, then proved in arb) with
@@ -372,7 +372,7 @@ class _Bounder:
         b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
         if not np.all(b2 < 0):
             return math.inf
-        return max(_up(self.arb(np.max(b1 / (-b2)))), 0.0)
+        return max(upper_float(self.arb(np.max(b1 / (-b2)))), 0.0)
 
     def _bern_hint(self, x, form, b: dict):
         """The gain to split: the bound max_beta b1/(-b2) of the pair of frequency x is
@@ -416,7 +416,7 @@ class _Bounder:
             acc = arb(0)
             for a, bb, m in tab.values():
                 acc = acc + _sup_prod(a + T * bb, m)
-            return _up(acc) < 0
+            return upper_float(acc) < 0
 
         hi = 1.0
         for _ in range(2100):
@@ -482,7 +482,7 @@ class _Bounder:
                 t, h = self.bound_pair(pr, forms)
                 if t < best:
                     best, hint = t, h
-        centre = {**b, **{n: (_mid(*b[n]),) * 2 for n in self.free}}
+        centre = {**b, **{n: (box_mid(*b[n]),) * 2 for n in self.free}}
         if best <= floor:
             return best, hint, [centre]
         k_ub = min(best, self.box0["K_imp"][1]) if self.objective == "k_imp" else self.box0["K_imp"][1]
@@ -498,11 +498,11 @@ class _Bounder:
         k_lo = self.box0["K_imp"][0]
         if not math.isfinite(k_ub) or k_ub < k_lo:
             return not k_ub >= k_lo
-        kq = (_q(k_lo), _q(k_ub))
+        kq = (exact_q(k_lo), exact_q(k_ub))
         for x in list(xs) + self.low_candidates(b, k_ub):
             if x == math.inf:
                 continue
-            xq = _q(x)
+            xq = exact_q(x)
             a, r = horner(self.A, xq), horner(self.RK, xq)
             if all(self._bern_empty(a, r, k, x, forms) for k in kq):
                 return True
@@ -519,7 +519,7 @@ class _Bounder:
                 if not float(np.max(fa + float(k) * fr)) < 0:
                     continue      # the float coefficients show no proof: skip the exact ones
                 ba, br = (self._bern(P, fm, n, (nm, x)) for nm, P in (("A", a), ("R", r)))
-                if _up(self.arb(np.max(ba + k * br))) < 0:
+                if upper_float(self.arb(np.max(ba + k * br))) < 0:
                     return True
         return False
 
@@ -536,7 +536,7 @@ class _Bounder:
     def _numeric(self, b: dict, g: dict | None = None):
         """A, R_K, D and the objective per unit K_imp (floats) at the point ``g`` (default:
         the centre of box b)."""
-        g = g or {n: _mid(*b[n]) for n in GAINS}
+        g = g or {n: box_mid(*b[n]) for n in GAINS}
         f = self.fn(*self.fconsts, g["K_p"], g["K_d"], 2 * math.pi * g["f_dob_hz"],
                     float(b["q_damping"][0]))
         A = [float(_at(f["R_0"], i) + g["B_imp"] * _at(f["R_B"], i) + self.c_f * _at(f["D"], i))
@@ -546,14 +546,7 @@ class _Bounder:
         return A, [float(v) for v in f["R_K"]], [float(v) for v in f["D"]], r
 
     def _points(self, b: dict) -> list[dict]:
-        """The centre and the corners of box b in the free gains (numeric sample points)."""
-        mid = {n: _mid(*b[n]) for n in GAINS}
-        pts = [mid]
-        for corner in itertools.product(*[sorted(set(b[n])) for n in self.free]):
-            pt = {**mid, **dict(zip(self.free, corner))}
-            if pt not in pts:
-                pts.append(pt)
-        return pts
+        return box_points(b, self.free)
 
     # -- candidate frequencies (numeric; they only tighten the bound) ----------------
     def candidates(self, b: dict, k: int = 3) -> list[float]:
@@ -587,7 +580,19 @@ class _Bounder:
         return out
 
 
-def _dyadic(v: float, rnd, bits: int = 24) -> float:
+def box_points(b: dict, free) -> list[dict]:
+    """The centre and the corners of box b in the gains ``free`` (numeric sample points;
+    the centre first)."""
+    mid = {n: box_mid(*b[n]) for n in GAINS}
+    pts = [mid]
+    for corner in itertools.product(*[sorted(set(b[n])) for n in free]):
+        pt = {**mid, **dict(zip(free, corner))}
+        if pt not in pts:
+            pts.append(pt)
+    return pts
+
+
+def dyadic(v: float, rnd, bits: int = 24) -> float:
     """v rounded to a ``bits``-bit mantissa with ``rnd`` (math.floor: down, math.ceil: up):
     the Bernstein form's box ends, a box (slightly) containing the box and short rationals
     to compose with."""
@@ -601,7 +606,7 @@ def _dyadic(v: float, rnd, bits: int = 24) -> float:
 _BERN = "bernstein"
 
 
-def _bernstein(Q, n: tuple):
+def bernstein(Q, n: tuple):
     """Bernstein coefficients on [0, 1]^d, of degree n (>= Q's degrees), of the polynomial
     Q (fmpq_mpoly), exactly: b_beta = sum_{alpha <= beta} prod_j C(beta_j, alpha_j) /
     C(n_j, alpha_j) a_alpha, one exact matrix product (flint fmpq_mat) per variable.  The
@@ -626,8 +631,8 @@ def _bernstein(Q, n: tuple):
     return dense
 
 
-def _bernstein_float(Q, n: tuple) -> np.ndarray:
-    """:func:`_bernstein` in floats (numpy): an estimate, for ranking only."""
+def bernstein_float(Q, n: tuple) -> np.ndarray:
+    """:func:`bernstein` in floats (numpy): an estimate, for ranking only."""
     dense = np.zeros(tuple(d + 1 for d in n))
     mons = Q.monoms()
     if mons:
@@ -704,7 +709,7 @@ def _golden(h, a, c, iters: int = 40):
     return math.exp(x1 if f1 <= f2 else x2)
 
 
-def _mid(lo, hi):
+def box_mid(lo, hi):
     return math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
 
 
@@ -753,11 +758,23 @@ def _bound_box(bd, b: dict, xs, floor: float):
     return ub, hint, xs
 
 
+def _bound_both(bd, sampled, b: dict, xs, floor: float):
+    """(bound, split hint, frequencies) of box b: the continuous bound (:func:`_bound_box`)
+    and, where it is above ``floor``, the smaller of it and ``sampled``'s (a box is
+    discarded when either condition proves it at most the incumbent); >= 0."""
+    ub, hint, xs = _bound_box(bd, b, xs, floor)
+    if sampled is not None and ub > floor:
+        ub_s, hint_s = sampled.bound(b, floor)
+        if ub_s < ub:
+            ub, hint = ub_s, hint_s
+    return max(ub, 0.0), hint, xs
+
+
 def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, margin: float,
                      objective: str, value: float, seeds=(), gap_target: float = 1e-3,
                      time_limit: float | None = 10.0, max_boxes: int = 20000,
                      on_box=None, relaxed_value: float | None = None,
-                     plants: tuple = ()) -> OptimalityBound:
+                     plants: tuple = (), sampled=None) -> OptimalityBound:
     """Upper bound on ``objective`` (rendered_stiffness or k_imp) over every design in
     ``box`` passive at ``port`` with ``margin``; ``value`` is the incumbent (a certified
     design's objective), ``seeds`` frequencies x = w^2 to try in every box (e.g. the
@@ -778,7 +795,11 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     ``plants``: more plants every design must be passive for (robust synthesis); a box's
     bound is then the least over ``plant`` and ``plants`` (:class:`_Joint`).  The caller
     makes sure the objective allows it: the same function of the gains at every plant, or
-    the least over the plants (``min_p k(d, p) <= k(d, p_i)`` for each)."""
+    the least over the plants (``min_p k(d, p) <= k(d, p_i)`` for each).
+
+    ``sampled``: a second necessary condition (:class:`synth.deploy.sampled_bound.
+    SampledBounder`): ``bound(box, floor)`` gives (bound, split hint) of the box's designs
+    meeting it, ``condition`` names it.  A box's bound is the smaller of the two."""
     if objective not in ("rendered_stiffness", "k_imp"):
         raise ValueError(f"objective: no upper bound for {objective!r}")
     t0 = time.perf_counter()
@@ -794,11 +815,13 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     heap: list = []
     tick = 0
 
+    def bound_of(b, xs):
+        return _bound_both(bd, sampled, b, list(xs) + seeds, floor)
+
     def push(b, xs):
         nonlocal n_boxes, tick
         n_boxes += 1
-        ub, hint, xs = _bound_box(bd, b, list(xs) + seeds, floor)
-        ub = max(ub, 0.0)
+        ub, hint, xs = bound_of(b, xs)
         if ub <= floor:
             return
         if on_box is not None:
@@ -828,13 +851,13 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
             n = hint
         if n is None:
             # nothing to split: this box is one point of the free gains, its bound stands
-            heapq.heappush(heap, (-max(bd.bound(b, xs)[0], 0.0), tick, b, xs, None))
+            heapq.heappush(heap, (-bound_of(b, xs)[0], tick, b, xs, None))
             reason = "a box of zero width still above the gap target"
             break
         lo, hi = b[n]
-        m = _mid(lo, hi)
+        m = box_mid(lo, hi)
         if not lo < m < hi:
-            heapq.heappush(heap, (-max(bd.bound(b, xs)[0], 0.0), tick, b, xs, None))
+            heapq.heappush(heap, (-bound_of(b, xs)[0], tick, b, xs, None))
             reason = f"{n} box too small to split at [{lo!r}, {hi!r}]"
             break
         push({**b, n: (lo, m)}, xs)
@@ -842,7 +865,8 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     U = max(-heap[0][0], floor) if heap else floor
     gap = (U - value) / U if 0 < U < math.inf else (0.0 if U <= 0 else math.inf)
     top = tuple((-e[0], e[2]) for e in heapq.nsmallest(8, heap))
-    return OptimalityBound(U, value, gap, n_boxes, time.perf_counter() - t0, reason, top)
+    return OptimalityBound(U, value, gap, n_boxes, time.perf_counter() - t0, reason, top,
+                           RELAXATION + ("" if sampled is None else "; " + sampled.condition))
 
 
 def _rel_width(bd: _Bounder, n, b) -> float:

@@ -298,11 +298,13 @@ def zoh_delay(omega, sample_rate_hz: float, delay_samples: int):
     return zoh * np.exp(-1j * wT * delay_samples)
 
 
-def plant_input_matrices(plant):
-    """(A, b) of the plant x = (w_m, tau_s) driven by the motor command u: x' = A x + b u."""
-    p = plant
-    return (np.array([[-p.B_m / p.J_m, -p.N / p.J_m], [p.K * p.N, 0.0]]),
-            np.array([1.0 / p.J_m, 0.0]))
+def plant_input_matrices(plant, num=float):
+    """(A, b) of the plant x = (w_m, tau_s) driven by the motor command u: x' = A x + b u.
+    ``num`` converts each plant parameter first (``float``; ``flint.arb`` gives balls, an
+    object array)."""
+    J, B, K, N = (num(v) for v in (plant.J_m, plant.B_m, plant.K, plant.N))
+    zero = num(0.0)
+    return (np.array([[-B / J, -N / J], [K * N, zero]]), np.array([1 / J, zero]))
 
 
 def zoh_plant_span(plant, t: float):
@@ -355,9 +357,22 @@ def _z_sampled(design: Design, omega, ch: dict, sample_rate_hz: float, delay_sam
         a_t, a_m = sampled_plant(Phi, Gam, z, z ** (-delay_samples))
     else:
         a_t, a_m = h0 * pu_t, h0 * pu_m
+    kpw, ka = sampled_loop_terms(ch, pw_t, pw_m, s, a_t, a_m)
+    return pw_t + pu_t * h0 * kpw / (1.0 - ka)
+
+
+def sampled_loop_terms(ch: dict, pw_t, pw_m, s, a_t, a_m):
+    """``(K P_w, K z^-d G)`` of the sampled loop at one frequency: the controller's output per
+    unit load velocity through the plant's load responses (``P_w,tau``, ``P_w,m``, and
+    theta_l = w_l/s, omega_l = w_l), and its loop gain through the delayed sampled plant
+    (``a_t``, ``a_m`` = z^-d G_tau, z^-d G_m).  ``ch`` the controller channels
+    (:func:`channel_gains`).  The fundamental of tau_s per unit w_l is then
+    ``P_w,tau + P_u,tau H0 z^-d K P_w / (1 - K z^-d G)`` (:func:`_z_sampled`); K_imp enters
+    only through ``ch["theta_l"]``, so only the first term, and affinely.  Any arithmetic
+    (numpy, :class:`Cx` of floats, CasADi or ball polynomials)."""
     kpw = ch["tau_s"] * pw_t + ch["omega_m"] * pw_m + ch["theta_l"] / s + ch["omega_l"]
     ka = ch["tau_s"] * a_t + ch["omega_m"] * a_m
-    return pw_t + pu_t * h0 * kpw / (1.0 - ka)
+    return kpw, ka
 
 
 def sampled_z_spring(design: Design, omega, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
@@ -526,11 +541,14 @@ def discrete_check(design: Design, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_H
 
 # --- the same sampled-data Re Z_s in real arithmetic, for CasADi -----------------------
 def _cx_eval(num, den, s):
-    """num(s)/den(s) of ascending coefficient lists at a :class:`Cx` point (Horner; the
+    """num(s)/den(s) of ascending coefficient lists at a :class:`Cx` point."""
+    return cx_polyval(num, s) / cx_polyval(den, s)
+
+
+def cx_polyval(c, s):
+    """An ascending coefficient list at a :class:`Cx` point, a :class:`Cx` (Horner; the
     leading coefficient made a :class:`Cx`, so a constant is one too)."""
-    def ev(c):
-        return horner(list(c[:-1]) + [Cx.of(c[-1])], s)
-    return ev(num) / ev(den)
+    return horner(list(c[:-1]) + [Cx.of(c[-1])], s)
 
 
 class Cx:
@@ -647,9 +665,7 @@ def sampled_re_z_spring_rows(plant, structure, K_p, K_d, f_dob_hz, K_imp, B_imp,
             q_den = _cx_eval(qd, [1], s_q)
             ch = channel_gains(arch, C, cff, _cx_eval(qn, [1], s_q) / q_den, _cx_eval(*bl["F"], s_q),
                                K_imp, B_imp, one_minus_q=_cx_eval(q_rest, [1], s_q) / q_den)
-        g_t, g_m = ch["tau_s"], ch["omega_m"]
-        kpw = g_t * pw_t + g_m * pw_m + ch["theta_l"] / s + ch["omega_l"]
-        ka = g_t * a_t + g_m * a_m
+        kpw, ka = sampled_loop_terms(ch, pw_t, pw_m, s, a_t, a_m)
         zs = pw_t + pu_h0 * kpw / (1.0 - ka)
         out.append(zs.re)
     return out

@@ -629,10 +629,17 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
         return r   # not in the relaxation's set: U would bound nothing about it
     w = r.certificate.worst_omega if r.certificate is not None else math.nan
     seeds = [w * w] if w is not None and math.isfinite(w) else []
+    sampled = None
+    if prob.discrete is not None:
+        from ..deploy.sampled_bound import SampledBounder
+
+        fs, delay = prob.discrete
+        ws = [c.worst_omega for c in (r.sampled,) if c is not None and math.isfinite(c.worst_omega)]
+        sampled = SampledBounder(prob.plant, prob.structure, gain_box(prob), prob.port,
+                                 spec.safety.margin, r.objective, fs, delay, seeds=ws)
     b = optimality_bound(prob.plant, prob.structure, gain_box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
-                         time_limit=time_limit, max_boxes=max_boxes,
-                         relaxed_value=_relaxed_value(prob, spec, r))
+                         time_limit=time_limit, max_boxes=max_boxes, sampled=sampled)
     if prob.discrete is not None:
         b = replace(b, relaxation=b.relaxation + SAMPLED_NOTE)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
