@@ -319,9 +319,11 @@ def test_designs_above_a_box_bound_are_rejected_by_certify(label):
 
 
 def test_relaxation_is_named_and_sampled_bounds_need_the_continuous_certificate():
-    """U bounds the continuous relaxation; on a sampled-data spec with_bound says so, and
-    gives no bound to a result whose continuous certificate does not pass (it would not
-    be in the set U bounds)."""
+    """U bounds the continuous relaxation; on a sampled-data spec with_bound adds the
+    sampled-data necessary condition and says so, and gives no bound to a result whose
+    continuous certificate does not pass (it would not be in the set U bounds).  (The
+    continuous optimum r is not sampled-data feasible, so U is not compared with it here:
+    tests/test_sampled_bound.py checks U against sampled-certified designs.)"""
     from dataclasses import replace
 
     from synth.certification.bound import RELAXATION, SAMPLED_NOTE
@@ -336,8 +338,8 @@ def test_relaxation_is_named_and_sampled_bounds_need_the_continuous_certificate(
     sampled = load_spec(ROOT / "problems" / "rfsea_icra2020.yaml")
     assert sampled.export.sample_rate_hz
     s = with_bound(sampled, r, 30.0, max_boxes=5)
-    assert s.bound.relaxation == RELAXATION + SAMPLED_NOTE
-    assert s.upper_bound >= r.rendered_stiffness
+    assert s.bound.relaxation.startswith(RELAXATION + "; and the sampled-data necessary")
+    assert s.bound.relaxation.endswith(SAMPLED_NOTE) and "1000 Hz" in s.bound.relaxation
     failing = replace(r, certificate=replace(r.certificate, passive=False))
     assert with_bound(sampled, failing, 30.0, max_boxes=5).bound is None
 

@@ -268,7 +268,7 @@ class SampledBounder:
         """(P1, P2) as BallPoly at the exact t = tan(w T/2): P1 + t P2 <= 0 on a box bounds
         the objective by t there (module docstring).  Cached."""
         if t not in self._pairs:
-            p = self.parts(t)
+            p = self._parts_cached(t)
             A, R = p["A_s"], p["R_s"]
             if self.objective == "rendered_stiffness":
                 A, R = A * BallPoly(self.N0), R * BallPoly(self.D0)
@@ -410,7 +410,46 @@ class SampledBounder:
                 best, hint = ub, self._hint(beta, n, b)
             if best <= floor:
                 break
+        if best > floor and self.empty(b, ts):
+            return 0.0, None
         return best, hint
+
+    def empty(self, b: dict, ts) -> bool:
+        """True when no K_imp of the box's range meets the condition anywhere in box b: at
+        some frequency (``ts`` and :meth:`low_frequencies`) A_s + K_imp R_s (affine in
+        K_imp) has a negative upper bound on the box at both ends of the K_imp range
+        (Bernstein form of the midpoint plus the radius; the float form screens)."""
+        ks = [exact_q(v) for v in self.box0["K_imp"]]
+        fm = self._forms(b)
+        for t in list(ts) + [self.snap(w) for w in self.low_frequencies(b)]:
+            p = self._parts_cached(t)
+            ok = True
+            for k in ks:
+                P = p["A_s"] + p["R_s"] * k
+                Q = P.mid.compose(*fm["subs"])
+                n = tuple(max(int(d), 0) for d in Q.degrees())
+                e = P.upper_at(fm["corner"])
+                if not float(np.max(bernstein_float(Q, n))) + float(e) < 0 or \
+                        not all(v + e < 0 for v in bernstein(Q, n).ravel()):
+                    ok = False
+                    break
+            if ok:
+                return True
+        return False
+
+    def _parts_cached(self, t):
+        if ("parts", t) not in self._pairs:
+            self._pairs[("parts", t)] = self.parts(t)
+        return self._pairs[("parts", t)]
+
+    def low_frequencies(self, b: dict, n: int = 2) -> list[float]:
+        """Frequencies [rad/s] where Re Z_s + shift - margin at the box centre is most
+        negative at both ends of the K_imp range (numeric: emptiness candidates)."""
+        w = np.geomspace(SCAN_LOW, math.pi * self.fs * (1 - 1e-6), SCAN_POINTS)
+        a, r_k = self._numeric(box_points(b, self.free)[0], w)[:2]
+        v = np.max([a + k * r_k for k in self.box0["K_imp"]], axis=0)
+        order = np.argsort(v)[:n]
+        return [float(w[i]) for i in order if v[i] < 0]
 
     def _hint(self, beta, n, b: dict):
         """The free gain along which the bound's maximising multi-index is interior (the
@@ -436,6 +475,12 @@ class SampledBounder:
         """r (Re Z_s + shift - margin) / (-R_s) at the gains ``g`` (K_imp aside) on the
         frequencies w (numeric, :func:`~synth.deploy.discrete.sampled_z_spring`): the
         objective's sampled-data limit at each w (inf where R_s >= 0)."""
+        a, r_k, r = self._numeric(g, w)
+        with np.errstate(all="ignore"):
+            return np.where(r_k < 0, r * a / -r_k, np.inf)
+
+    def _numeric(self, g: dict, w):
+        """(Re Z_s + shift - margin at K_imp = 0, its K_imp slope, r) at gains g (floats)."""
         gains = Gains(K_p=g["K_p"], K_d=g["K_d"], f_dob_hz=g["f_dob_hz"], K_imp=0.0,
                       B_imp=g["B_imp"], q_damping=self.box0["q_damping"][0])
         d0 = Design(self.plant, self.structure, gains)
@@ -450,8 +495,7 @@ class SampledBounder:
         cq = 2 * math.pi * g["f_dob_hz"] / math.tan(math.pi * g["f_dob_hz"] * self.T)
         args = pt + [exact_q(cq), exact_q(math.tan(math.pi * g["f_dob_hz"] * self.T)), exact_q(g["B_imp"])]
         r = float(self.N0(*args)) / float(self.D0(*args)) if self.objective == "rendered_stiffness" else 1.0
-        with np.errstate(all="ignore"):
-            return np.where(r_k < 0, r * a / -r_k, np.inf)
+        return a, r_k, r
 
     def candidates(self, b: dict) -> list[float]:
         """Frequencies [rad/s]: the best :data:`MAX_CANDIDATES` local minima on a log scan
