@@ -10,13 +10,16 @@ K_imp in ``[K_imp lo, K_imp hi]`` and
 port, 0 at the spring port; the condition of :mod:`synth.certification.infeasibility`).
 Only that condition is used, at finitely many frequencies x_i and as x -> inf (P's top
 coefficient >= 0).  Internal stability (Routh of Delta), the residue and properness
-conditions and, where synthesis enforces it, the sampled-data certificate are *dropped*:
-the bound holds for the larger set, so for every design :func:`~synth.certification.certify.certify`
-passes (``passive`` requires ``real_part_ok``).  On a sampled-data problem U is an upper
-bound because synthesis accepts a design there only when the continuous certificate also
-passes (:func:`synth.synthesis.synthesize._certify_best` certifies every winner with
-``certify``); it is then a bound on the continuous relaxation, which can be far above the
-sampled optimum (the gap then measures that relaxation too: :data:`RELAXATION`).
+conditions are *dropped*: the bound holds for the larger set, so for every design
+:func:`~synth.certification.certify.certify` passes (``passive`` requires
+``real_part_ok``).  On a sampled-data problem the caller adds a second necessary
+condition (``sampled``: :class:`synth.deploy.sampled_bound.SampledBounder`, the real part
+of the sampled loop's fundamental at finitely many frequencies below Nyquist, which the
+lifted sampled-data certificate implies); the continuous one stays, because synthesis
+accepts a design there only when the continuous certificate also passes
+(:func:`synth.synthesis.synthesize._certify_best` certifies every winner with
+``certify``).  A box's bound is then the smaller of the two (:data:`RELAXATION` and the
+condition's name in ``OptimalityBound.relaxation``).
 
 **One frequency, one box.**  P is affine in K_imp, so at any x_i where ``R_K(x_i) < 0``,
 ``K_imp <= A(x_i) / (-R_K(x_i))``; the same from the top coefficients; and ``K_imp <=
@@ -51,11 +54,10 @@ gain along which the Bernstein bound's maximising multi-index is interior (the w
 gain, unless another is more than 1/``HINT_WIDTH`` times wider; else the widest gain), and
 boxes whose bound is at most the incumbent (a certified design's objective) are discarded.
 U is the largest bound of a box not discarded (or the incumbent), and
-``gap = (U - value) / U``.  On a sampled-data problem the boxes are discarded, and the
-search stops, against ``relaxed_value`` instead: a design of the relaxation above the
-sampled incumbent (its gains with the top of their exact continuous K_imp interval); U =
+``gap = (U - value) / U``.  With ``relaxed_value`` (a design of the relaxation above the
+incumbent) the boxes are discarded, and the search stops, against it instead; U =
 max(open bounds, relaxed_value) is still an upper bound, and the gap is reported against
-the sampled incumbent.  Candidate frequencies (numeric: x = 0, x = inf, the local
+the incumbent.  Candidate frequencies (numeric: x = 0, x = inf, the local
 minima over w of the largest, over the box's centre and corners, of r A/(-R_K), the ends of
 its sublevel runs at :data:`RISES` times the best, the minima at the centre, the parent's
 and the incumbent's worst frequencies) decide only how tight the bound is, never whether
@@ -89,11 +91,11 @@ RISES = (1.5, 4.0)
 HINT_WIDTH = 0.5
 #: the relaxation U is an upper bound for (OptimalityBound.relaxation)
 RELAXATION = ("continuous-time real-part passivity at the port (P(x) >= 0 on x = w^2 >= 0), "
-              "gains and K_imp in the box; stability, residue, properness and any "
-              "sampled-data condition dropped")
-#: added on a sampled-data problem (synth.synthesis.synthesize.with_bound)
-SAMPLED_NOTE = ("; a bound on the sampled-data problem because synthesis accepts a design "
-                "there only when the continuous certificate passes too")
+              "gains and K_imp in the box; stability, residue and properness dropped")
+#: added on a sampled-data problem (synth.synthesis.synthesize.with_bound), after the
+#: sampled-data condition's name
+SAMPLED_NOTE = ("; the continuous condition is kept there because synthesis accepts a design "
+                "on a sampled-data problem only when the continuous certificate passes too")
 
 
 @dataclass(frozen=True)
@@ -786,8 +788,8 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     solves from the best boxes).
 
     ``relaxed_value``: the objective of a design of the relaxation (P >= 0) above ``value``
-    (on a sampled-data problem: the incumbent's gains with the top of their exact
-    continuous K_imp interval).  Boxes are discarded below it and the search stops when U
+    (e.g. the incumbent's gains with the top of their exact continuous K_imp interval, when
+    the incumbent meets more than the relaxation).  Boxes are discarded below it and the search stops when U
     is within ``gap_target`` of it: U = max(open bounds, relaxed_value) is still an upper
     bound (a discarded box's designs are below it), the gap is reported against
     ``value``.

@@ -619,9 +619,12 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     ``time_limit`` seconds, whichever comes first.
 
     U bounds the continuous-time relaxation (``bound.RELAXATION``).  Where the sampled-data
-    condition is enforced, that is an upper bound on the sampled-data problem only because
-    :func:`_certify_best` accepts a design there only when the continuous certificate
-    passes too; a result without a passing continuous certificate gets no bound."""
+    condition is enforced, the bound adds its necessary condition at the fundamental
+    (:class:`synth.deploy.sampled_bound.SampledBounder`, seeded with the exact
+    certificate's worst frequency) and discards boxes against the sampled incumbent; it
+    keeps the continuous condition because :func:`_certify_best` accepts a design there
+    only when the continuous certificate passes too, so a result without a passing
+    continuous certificate gets no bound."""
     from ..certification.bound import SAMPLED_NOTE, optimality_bound
 
     prob = _problem(spec, r.structure, r.port, r.objective, None)
@@ -643,21 +646,6 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     if prob.discrete is not None:
         b = replace(b, relaxation=b.relaxation + SAMPLED_NOTE)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
-
-
-def _relaxed_value(prob: Problem, spec: ProblemSpec, r: StructureResult) -> float | None:
-    """On a sampled-data problem, the objective of the incumbent's gains with the top of
-    their exact continuous K_imp interval (in the box): a design of the relaxation the
-    bound solves, above the sampled incumbent, for the branch-and-bound to discard boxes
-    and stop against (:func:`synth.certification.bound.optimality_bound`).  None in
-    continuous time (the incumbent is already that)."""
-    if prob.discrete is None:
-        return None
-    iv = kimp_interval(r.design.with_gains(K_imp=0.0), prob.port, spec.safety.margin)
-    k = min(iv.hi, spec.controller.K_imp.hi)
-    if not (iv.feasible and math.isfinite(k) and k >= max(iv.lo, spec.controller.K_imp.lo)):
-        return None
-    return k * iv.ratio if r.objective == "rendered_stiffness" else k
 
 
 def _synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, objective: str,
