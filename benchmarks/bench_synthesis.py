@@ -13,8 +13,9 @@ stopped, synthesis time (without the bound), bound time, DE time and DE value.
 The bound's budget is ``--boxes N`` boxes a structure (default: synthesis's BOUND_BOXES,
 the CLI default) with a cap of ``--bound S`` seconds.  ``--plant paper_1kHz`` runs the
 README's main job (problems/rfsea_icra2020.yaml: the sampled-data condition at 1 kHz
-enforced); its U bounds the continuous relaxation (OptimalityBound.relaxation), and DE is
-not run there (de_optimum has no sampled-data condition).
+enforced); its U bounds the designs meeting the continuous condition and the sampled-data
+necessary condition (OptimalityBound.relaxation), and DE is not run there (de_optimum has
+no sampled-data condition).
 
 Targets (issue 13): gap <= 1e-3 on every structure; value >= DE's; 20x faster than DE.
 Prints a table and writes benchmarks/results/synthesis.json (synthesis_<plant>.json with
