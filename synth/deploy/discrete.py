@@ -47,6 +47,7 @@ runtime difference equations, the delay): the eigenvalues of the closed loop.  N
 from __future__ import annotations
 
 from dataclasses import dataclass, asdict
+import functools
 import math
 import warnings
 
@@ -162,8 +163,7 @@ def tustin(tf: TF, c: float) -> SOS:
         # sum_k a_k c^k (z-1)^k (z+1)^(n-k), as descending coefficients in z
         acc = np.zeros(n + 1)
         for k, a in enumerate(coeffs):
-            term = np.polymul(_binom_pow([1.0, -1.0], k), _binom_pow([1.0, 1.0], n - k))
-            acc += a * c**k * term
+            acc += a * c**k * np.array(_tustin_term(n, k))
         return acc
 
     bn, an = mapped(num), mapped(den)
@@ -173,6 +173,13 @@ def tustin(tf: TF, c: float) -> SOS:
     bn = list(bn) + [0.0] * (3 - len(bn))
     an = list(an) + [0.0] * (3 - len(an))
     return SOS(float(bn[0]), float(bn[1]), float(bn[2]), float(an[1]), float(an[2]))
+
+
+@functools.lru_cache(maxsize=None)
+def _tustin_term(n: int, k: int) -> tuple:
+    """(z - 1)^k (z + 1)^(n - k), descending coefficients (cached: :func:`tustin` is called
+    for every block of every design the bound's candidate scan discretises)."""
+    return tuple(np.polymul(_binom_pow([1.0, -1.0], k), _binom_pow([1.0, 1.0], n - k)))
 
 
 def _binom_pow(p, k):

@@ -44,6 +44,7 @@ sections the runtime uses differ from it by rounding (relative 1e-16).
 """
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -484,11 +485,10 @@ class SampledBounder:
         gains = Gains(K_p=g["K_p"], K_d=g["K_d"], f_dob_hz=g["f_dob_hz"], K_imp=0.0,
                       B_imp=g["B_imp"], q_damping=self.box0["q_damping"][0])
         d0 = Design(self.plant, self.structure, gains)
-        z = []
-        for k in (0.0, 1.0):
-            d = d0.with_gains(K_imp=k)
-            z.append(sampled_z_spring(d, w, self.fs, self.delay, blocks=discretize(d, self.fs),
-                                      zoh=self._zoh).real)
+        blocks = discretize(d0, self.fs)          # K_imp only weighs theta_l: the same sections
+        z = [sampled_z_spring(d0.with_gains(K_imp=k), w, self.fs, self.delay,
+                              blocks=replace(blocks, K_imp=k), zoh=self._zoh).real
+             for k in (0.0, 1.0)]
         a = z[0] + self.shift - self.margin
         r_k = z[1] - z[0]
         pt = [exact_q(g[n]) for n in ("K_p", "K_d")]
