@@ -62,13 +62,22 @@ def test_every_problem_runs_through_the_cli(path, tmp_path, request):
         assert r.returncode == 2 and "export.sample_rate_hz is not set" in r.stderr, r.stderr
         assert not (tmp_path / "out").exists()
     else:
-        r = synth("synthesize", path, "--json", "-o", tmp_path / "out")
+        # the optimality bound with a small budget here (its default budget and gap target:
+        # test_synthesis.py, test_optimality.py, test_sampled_bound.py)
+        r = synth("synthesize", path, "--json", "-o", tmp_path / "out", "--bound-boxes", "20")
         assert r.returncode in (0, 1), r.stderr
         doc = json.loads(r.stdout)
         assert set(doc) == {"spec", "port", "objective", "results"}
         files = list((tmp_path / "out").iterdir())
         certified = [x for x in doc["results"] if x["status"] == "certified"]
         assert len(files) == len(certified) > 0
+        # each gain file records its design's optimality bound, as the JSON reports it
+        import yaml
+        by_file = {f.name: yaml.safe_load(f.read_text()).get("optimality") for f in files}
+        for x in certified:
+            o = next(v for k, v in by_file.items()
+                     if k.endswith(f".{x['architecture']}-{x['feedforward']}.gains.yaml"))
+            assert o is not None and o["upper_bound"] == x["upper_bound"] and o["gap"] == x["gap"]
         assert (r.returncode == 0) == all(x["status"] in ("certified", "infeasible")
                                           for x in doc["results"])
         for x in certified:
