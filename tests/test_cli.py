@@ -236,7 +236,7 @@ def test_synthesize_and_check_report_proved_margins(tmp_path):
     spec = tmp_path / "dobt.yaml"
     spec.write_text(yaml.safe_dump(d, sort_keys=False))
     out = tmp_path / "o"
-    r = synth("synthesize", spec, "--margins", "--json", "-o", out)
+    r = synth("synthesize", spec, "--margins", "--json", "-o", out, "--bound-boxes", "10")
     assert r.returncode == 0, r.stderr
     m = json.loads(r.stdout)["results"][0]["margins"]
     assert m["max_delay_samples"] >= 1 and m["max_delay_samples_fail"] > m["max_delay_samples"]

@@ -329,7 +329,8 @@ def test_synthesize_outdir_files_verify_and_load(tmp_path):
 
     # 1 kHz, 1 sample, three structures (the main job runs in test_cli already)
     spec_path = ROOT / "problems" / "rfsea_1khz.yaml"
-    res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json"])
+    res = CliRunner().invoke(app, ["synthesize", str(spec_path), "-o", str(tmp_path), "--json",
+                                   "--bound-boxes", "10"])   # (the bound: test_synthesis.py)
     assert res.exit_code in (0, 1), res.output
     files = sorted(tmp_path.glob("*.yaml"))
     certified = [r for r in json.loads(res.stdout)["results"] if r["status"] == "certified"]

@@ -124,7 +124,9 @@ def test_report_of_the_main_job_renders(tmp_path):
     spec.write_text(yaml.safe_dump(d))
     gdir = tmp_path / "out"
     runner = CliRunner()
-    r = runner.invoke(app, ["synthesize", str(spec), "-o", str(gdir)])
+    # a small optimality-bound budget: the report does not show the bound (its own tests:
+    # test_synthesis.py, test_sampled_bound.py)
+    r = runner.invoke(app, ["synthesize", str(spec), "-o", str(gdir), "--bound-boxes", "10"])
     assert r.exit_code == 0, r.output
     out = tmp_path / "main.html"
     r = runner.invoke(app, ["report", str(spec), "--gains", str(gdir), "-o", str(out)])
