@@ -505,12 +505,18 @@ def synthesize_structure(spec: ProblemSpec, structure: Structure, port: str, obj
                          bound_boxes: int = BOUND_BOXES) -> StructureResult:
     """Solve, refine and certify one structure (see the module docstring); with
     ``bound_time`` (seconds, None or 0: no bound) and ``bound_boxes`` the certified optimum
-    gets its optimality certificate (:func:`with_bound`)."""
+    gets its optimality certificate (:func:`with_bound`); when its gap is above
+    :data:`SEED_GAP`, the centres of the bound's boxes are tried too
+    (:func:`seed_from_boxes`)."""
     r = _synthesize_structure(spec, structure, port, objective, time_limit)
     if r.status == "certified" and objective in ("rendered_stiffness", "k_imp"):
         r = first_order_check(spec, r)
         if bound_time and bound_boxes:
-            r = with_bound(spec, r, bound_time, max_boxes=bound_boxes)
+            kept: list = []
+            r = with_bound(spec, r, bound_time, max_boxes=bound_boxes,
+                           on_box=lambda b, ub: kept.append((ub, b)))
+            if r.bound is not None and r.gap > SEED_GAP:
+                r = seed_from_boxes(spec, r, kept, bound_boxes)
     return r
 
 
@@ -611,8 +617,9 @@ def objective_of(r: StructureResult) -> float:
     return r.rendered_stiffness if r.objective == "rendered_stiffness" else r.design.gains.K_imp
 
 
-def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
-               gap_target: float = GAP_TARGET, max_boxes: int = BOUND_BOXES) -> StructureResult:
+def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float | None,
+               gap_target: float = GAP_TARGET, max_boxes: int = BOUND_BOXES,
+               on_box=None) -> StructureResult:
     """``r`` with its optimality certificate: a rigorous upper bound on the objective over
     the spec's whole gain box (:func:`synth.certification.bound.optimality_bound`), the
     branch-and-bound stopped at ``gap_target``, after ``max_boxes`` boxes or after
@@ -624,7 +631,8 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
     certificate's worst frequency) and discards boxes against the sampled incumbent; it
     keeps the continuous condition because :func:`_certify_best` accepts a design there
     only when the continuous certificate passes too, so a result without a passing
-    continuous certificate gets no bound."""
+    continuous certificate gets no bound.  ``on_box(box, bound)`` is called for every box
+    the branch-and-bound keeps open (:func:`seed_from_boxes`)."""
     from ..certification.bound import SAMPLED_NOTE, optimality_bound
 
     prob = _problem(spec, r.structure, r.port, r.objective, None)
@@ -642,7 +650,8 @@ def with_bound(spec: ProblemSpec, r: StructureResult, time_limit: float,
                                  spec.safety.margin, r.objective, fs, delay, seeds=ws)
     b = optimality_bound(prob.plant, prob.structure, gain_box(prob), prob.port, spec.safety.margin,
                          r.objective, objective_of(r), seeds=seeds, gap_target=gap_target,
-                         time_limit=time_limit, max_boxes=max_boxes, sampled=sampled)
+                         time_limit=time_limit, max_boxes=max_boxes, sampled=sampled,
+                         on_box=on_box)
     if prob.discrete is not None:
         b = replace(b, relaxation=b.relaxation + SAMPLED_NOTE)
     return replace(r, bound=b, seconds=r.seconds + b.seconds)
@@ -750,6 +759,164 @@ def _seed_from_bound(prob: Problem, spec: ProblemSpec, k_index: int, x_grid, zl,
                            f"(no start certified; found from a box of the branch-and-bound, "
                            f"{len(cands)} seeded solve(s))")
     return None
+
+
+#: the search from the optimality bound's boxes after a certified result (:func:`seed_from_boxes`):
+#: the gap above which it runs, how many of the boxes the bound kept (in the order it kept
+#: them) have their centres ranked, and how many of the best-ranked centres are polished
+#: and certified
+SEED_GAP = 0.1
+SEED_KEPT = 60
+SEED_TRIES = 3
+
+
+def centre_estimate(prob: Problem, vals: dict):
+    """Numeric estimate at the gains ``vals`` (K_imp aside) of the best objective of a passive
+    design: the top of the dense-grid intersection of the exact continuous K_imp interval,
+    the box and, where enforced, the sampled-data single-sinusoid interval
+    (:func:`discrete_affine`; it is affine in K_imp).  ``(objective, K_imp lo, K_imp hi)``
+    or None when the intersection is empty."""
+    d = prob.design({**prob.fixed, **vals, "K_imp": 0.0})
+    iv = kimp_interval(d, prob.port, prob.margin)
+    if not iv.feasible:
+        return None
+    lo = max(iv.lo, prob.scaling.lo[prob.scaling.names.index("K_imp")])
+    hi = min(iv.hi, prob.scaling.hi[prob.scaling.names.index("K_imp")])
+    if prob.discrete is not None:
+        w = np.geomspace(1e-3, 0.999 * math.pi * prob.discrete[0], 4000)
+        a, b = discrete_affine(prob, d, w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h = -a / b
+        if np.any((b == 0) & (a < 0)):
+            return None
+        hi = min(hi, float(np.min(h[b < 0])) if np.any(b < 0) else math.inf)
+        lo = max(lo, float(np.max(h[b > 0])) if np.any(b > 0) else -math.inf)
+    if not (lo <= hi and math.isfinite(hi)):
+        return None
+    if prob.objective == "rendered_stiffness":
+        return max(iv.ratio * lo, iv.ratio * hi), lo, hi
+    return hi, lo, hi
+
+
+def interior_kimp(prob: Problem, design: Design, lo: float, hi: float, steps: int = 16) -> float:
+    """The K_imp in ``[lo, hi]`` of the largest numeric lifted sampled-data margin
+    (:func:`synth.deploy.sampled_exact.numeric_margin`, concave in K_imp) by golden-section
+    search: a point inside the passive interval when that does not reach down to ``lo``, as
+    :func:`exact_backoff` needs at its lower end.  Numeric; it only chooses where the proof
+    starts."""
+    from ..deploy.sampled_exact import numeric_margin
+
+    fs, delay = prob.discrete
+
+    def m(k):
+        return numeric_margin(design.with_gains(K_imp=k), fs, delay, prob.port)[0]
+
+    g = (math.sqrt(5) - 1) / 2
+    a, b = lo, hi
+    c, d = b - g * (b - a), a + g * (b - a)
+    mc, md = m(c), m(d)
+    for _ in range(steps):
+        if mc >= md:
+            b, d, md = d, c, mc
+            c = b - g * (b - a)
+            mc = m(c)
+        else:
+            a, c, mc = c, d, md
+            d = a + g * (b - a)
+            md = m(d)
+    return c if mc >= md else d
+
+
+def _seed_certified(prob: Problem, spec: ProblemSpec, vals: dict, lo: float, hi: float):
+    """The design at the gains ``vals`` with K_imp at ``hi``, polished (:func:`polish`) and
+    certified (:func:`_certified_exactly`: continuous certificate, and the exact sampled-data
+    certificate from a K_imp inside the lifted passive interval, :func:`interior_kimp`):
+    ``(objective, design, certificate, sampled-data certificate or None, adjustment)`` or None."""
+    names = prob.scaling.names
+    z = prob.scaling.to_scaled([{**vals, "K_imp": hi}[n] for n in names])
+    why: list = []
+    res = polish(prob, spec, z, why)
+    if res is None:
+        return None
+    _, design, discrete, adj = res
+    if discrete is not None:
+        k_in = interior_kimp(prob, design, max(lo, discrete[1]), design.gains.K_imp)
+        discrete = (discrete[0], max(k_in, discrete[1]))
+    got = _certified_exactly(prob, spec, design, discrete, adj, why)
+    if got is None:
+        return None
+    design, cert, exact, adj = got
+    return _objective(prob, design), design, cert, exact, adj
+
+
+def seed_from_boxes(spec: ProblemSpec, r: StructureResult, kept: list,
+                    bound_boxes: int) -> StructureResult:
+    """A certified result far below its optimality bound (gap > :data:`SEED_GAP`): rank the
+    centres of the first :data:`SEED_KEPT` boxes the bound kept open (``kept``: (bound,
+    box) in the order kept) by :func:`centre_estimate`, polish and certify the best
+    :data:`SEED_TRIES` of those above the result (:func:`_seed_certified`), continue each
+    certified one by :func:`first_order_check`, and return the best, else ``r``.  Nothing is polished
+    unless the best estimate is above ``value / (1 - SEED_GAP)``.
+
+    The result does not depend on the clock.  The boxes the bound keeps come in the same
+    order on every run, so the first :data:`SEED_KEPT` do not either: when the bound stopped
+    at its time cap before keeping that many, it is run again without the cap
+    (``bound_boxes`` boxes; its bound replaces the capped one).  The gap (which the cap can change) only decides whether the
+    estimates are computed: where the uncapped bound's gap is <= SEED_GAP no estimate
+    passes the test (an estimate is at most U, up to its grid), and a capped bound's U is
+    not below the uncapped one's (U does not rise as boxes are split; observed, not
+    proved for every form).  U stays the bound's (an upper bound over the whole box; its
+    boxes were discarded against the lower old value); the gap is recomputed against the
+    new value.
+
+    Parameters
+    ----------
+    spec : ProblemSpec
+    r : StructureResult
+        A certified result with its optimality bound.
+    kept : list
+        ``(bound, box)`` of the boxes the bound kept open, in the order it kept them
+        (``with_bound(..., on_box=...)``).
+    bound_boxes : int
+        The bound's box budget (for the run without the time cap)."""
+    from ..certification.bound import box_mid
+
+    t0 = time.perf_counter()
+    if len(kept) < SEED_KEPT and r.bound.reason.startswith("time limit"):
+        kept = []
+        r = with_bound(spec, r, None, max_boxes=bound_boxes,
+                       on_box=lambda b, ub: kept.append((ub, b)))
+    prob = _problem(spec, r.structure, r.port, r.objective, None)
+    free = [n for n in prob.scaling.names if n != "K_imp"]
+    old = objective_of(r)
+    ranked = []
+    for ub, b in kept[:SEED_KEPT]:
+        vals = {n: box_mid(*b[n]) for n in free}
+        est = centre_estimate(prob, vals)
+        if est is not None and est[0] > old * (1 + 1e-3):
+            ranked.append((-est[0], len(ranked), vals, est[1], est[2]))
+    ranked.sort(key=lambda t: t[:2])
+    if not ranked or -ranked[0][0] <= old / (1 - SEED_GAP):
+        return replace(r, seconds=r.seconds + time.perf_counter() - t0)
+    found = [got for _, _, vals, lo, hi in ranked[:SEED_TRIES]
+             if (got := _seed_certified(prob, spec, vals, lo, hi)) is not None]
+    found = [f for f in found if f[0] > old]
+    if not found:
+        return replace(r, seconds=r.seconds + time.perf_counter() - t0)
+    msg = (f"found from the centre of a box of the optimality bound (gap {r.gap:.3g} at "
+           f"{old:.6g}; {len(found)} of {min(len(ranked), SEED_TRIES)} centres certified)")
+    outs = []
+    for obj, design, cert, exact, adj in found:
+        out = _finish(prob, spec, (design, cert), t0, r.starts, r.starts_agreed, 0, adj, msg,
+                      math.nan, math.nan)
+        if exact is not None:
+            out = replace(out, sampled_data=DISCRETE_METHOD, sampled=exact)
+        outs.append(first_order_check(spec, out))
+    out = max(outs, key=objective_of)
+    U = r.bound.upper
+    new = objective_of(out)
+    bound = replace(r.bound, value=new, gap=(U - new) / U if 0 < U < math.inf else r.bound.gap)
+    return replace(out, bound=bound, seconds=r.seconds + time.perf_counter() - t0)
 
 
 def _problem(spec: ProblemSpec, structure: Structure, port: str, objective: str,
