@@ -8,7 +8,8 @@ bound (``--bound S`` seconds per structure, default 20) and, in the same run, sc
 differential evolution over the same box with the exact polish and certificate
 (``synth.synthesis.baseline.de_optimum``; popsize 10, 40 generations, sobol init, as the
 issue states).  Per structure: value, upper bound U, gap = (U - value)/U, where the bound
-stopped, synthesis time (without the bound), bound time, DE time and DE value.
+stopped, synthesis time (without the bound; with the search from the bound's open boxes
+that a gap above synthesize.SEED_GAP starts), bound time, DE time and DE value.
 
 The bound's budget is ``--boxes N`` boxes a structure (default: synthesis's BOUND_BOXES,
 the CLI default) with a cap of ``--bound S`` seconds.  ``--plant paper_1kHz`` runs the
@@ -38,7 +39,7 @@ sys.path.insert(0, str(ROOT))
 
 from synth.spec.problem import load_spec  # noqa: E402
 from synth.synthesis.baseline import de_optimum  # noqa: E402
-from synth.synthesis.synthesize import BOUND_BOXES, synthesize, with_bound  # noqa: E402
+from synth.synthesis.synthesize import BOUND_BOXES, synthesize  # noqa: E402
 
 PLANTS = {
     "paper": ROOT / "problems" / "rfsea_icra2020_continuous.yaml",
@@ -57,7 +58,10 @@ def run_plant(name: str, path: Path, bound_s: float, quick: bool, boxes: int) ->
     spec = load_spec(path)
     K = spec.plant.K
     t0 = time.perf_counter()
-    res = synthesize(spec, port="load", objective="rendered_stiffness", bound_time=None)
+    # the bound inside synthesis, as the CLI runs it (a large gap starts the search from
+    # the bound's open boxes, synthesize.seed_from_boxes); t [s] is the rest of the time
+    res = synthesize(spec, port="load", objective="rendered_stiffness", bound_time=bound_s,
+                     bound_boxes=boxes)
     synth_total = time.perf_counter() - t0
     rows, seen = [], set()
     for r in res.results:
@@ -65,9 +69,10 @@ def run_plant(name: str, path: Path, bound_s: float, quick: bool, boxes: int) ->
             continue
         seen.add(r.structure.key)
         row = {"plant": name, "structure": r.structure.label, "status": str(r.status),
-               "seconds": r.seconds, "spec_synthesis_seconds": synth_total}
-        if r.status == "certified":
-            b = with_bound(spec, r, bound_s, max_boxes=boxes)
+               "seconds": r.seconds - (r.bound.seconds if r.bound is not None else 0.0),
+               "spec_synthesis_seconds": synth_total}
+        if r.status == "certified" and r.bound is not None:
+            b = r
             row.update(value_over_K=r.rendered_stiffness / K, upper_over_K=b.upper_bound / K,
                        gap=b.gap, bound_seconds=b.bound.seconds, bound_boxes=b.bound.boxes,
                        bound_stop=b.bound.reason, bound_relaxation=b.bound.relaxation,
