@@ -774,7 +774,7 @@ def centre_estimate(prob: Problem, vals: dict):
     """Numeric estimate at the gains ``vals`` (K_imp aside) of the best objective of a passive
     design: the top of the dense-grid intersection of the exact continuous K_imp interval,
     the box and, where enforced, the sampled-data single-sinusoid interval
-    (:func:`discrete_affine`; it is affine in K_imp).  ``(objective, K_imp lo, K_imp hi)``
+    (:func:`discrete_kimp_limits`).  ``(objective, K_imp lo, K_imp hi)``
     or None when the intersection is empty."""
     d = prob.design({**prob.fixed, **vals, "K_imp": 0.0})
     iv = kimp_interval(d, prob.port, prob.margin)
@@ -783,14 +783,10 @@ def centre_estimate(prob: Problem, vals: dict):
     lo = max(iv.lo, prob.scaling.lo[prob.scaling.names.index("K_imp")])
     hi = min(iv.hi, prob.scaling.hi[prob.scaling.names.index("K_imp")])
     if prob.discrete is not None:
-        w = np.geomspace(1e-3, 0.999 * math.pi * prob.discrete[0], 4000)
-        a, b = discrete_affine(prob, d, w)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h = -a / b
-        if np.any((b == 0) & (a < 0)):
+        s_lo, s_hi, ok = discrete_kimp_limits(prob, d)
+        if not ok:
             return None
-        hi = min(hi, float(np.min(h[b < 0])) if np.any(b < 0) else math.inf)
-        lo = max(lo, float(np.max(h[b > 0])) if np.any(b > 0) else -math.inf)
+        lo, hi = max(lo, s_lo), min(hi, s_hi)
     if not (lo <= hi and math.isfinite(hi)):
         return None
     if prob.objective == "rendered_stiffness":
@@ -1175,17 +1171,26 @@ def discrete_violations(prob: Problem, design: Design) -> list[float]:
     return out
 
 
-def discrete_kimp_hi(prob: Problem, design: Design) -> float:
-    """The largest K_imp the sampled-data condition (single sinusoids) allows for the
-    design's other gains on a dense grid below Nyquist: it is affine in K_imp, so the limit
-    is min over w of -a(w)/b(w) where b < 0 (inf when b >= 0 everywhere).  Numeric."""
+def discrete_kimp_limits(prob: Problem, design: Design) -> tuple[float, float, bool]:
+    """``(lo, hi, ok)``: the K_imp interval the sampled-data condition (single sinusoids)
+    allows for the design's other gains on a dense grid below Nyquist.  It is affine in
+    K_imp, a + K_imp b, so hi is min over w of -a/b where b < 0 (inf when b >= 0
+    everywhere) and lo is max of -a/b where b > 0 (-inf when b <= 0 everywhere); ``ok`` is
+    False when some frequency has b = 0 and a < 0 (no K_imp passes there).  Numeric."""
     fs, _ = prob.discrete
     w = np.geomspace(1e-3, 0.999 * math.pi * fs, 4000)
     a, b = discrete_affine(prob, design, w)
-    if not np.any(b < 0):
-        return math.inf
     with np.errstate(divide="ignore", invalid="ignore"):
-        return float(np.min((-a / b)[b < 0]))
+        h = -a / b
+    hi = float(np.min(h[b < 0])) if np.any(b < 0) else math.inf
+    lo = float(np.max(h[b > 0])) if np.any(b > 0) else -math.inf
+    return lo, hi, not np.any((b == 0) & (a < 0))
+
+
+def discrete_kimp_hi(prob: Problem, design: Design) -> float:
+    """The upper end of :func:`discrete_kimp_limits`: the largest K_imp the sampled-data
+    condition allows for the design's other gains.  Numeric."""
+    return discrete_kimp_limits(prob, design)[1]
 
 
 def _discrete_backoff(prob: Problem, design: Design, k_lo: float):
