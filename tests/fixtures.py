@@ -23,6 +23,10 @@ RFSEA_PARAMS = {k: getattr(RFSEA, k) for k in ("J_m", "B_m", "J_l", "B_l", "K", 
 RFSEA_MISMATCH = replace(RFSEA, Jh_m=RFSEA.J_m * 1.2, Bh_m=RFSEA.B_m * 0.7)
 # Nominal model off by 10 % / 20 %, so Jh_m/Bh_m cannot be confused with J_m/B_m.
 RFSEA_OFF = replace(RFSEA, Jh_m=7.04e-6, Bh_m=7.2e-5)
+# The controller's whole model off: motor as RFSEA_MISMATCH, spring +15 %, gearing -10 %
+# (Kh, Nh: DOBt's Pt^-1, the feedforwards and the gain scale), so that no controller block
+# can be confused with the plant's K, N.
+RFSEA_MODEL_OFF = replace(RFSEA_MISMATCH, Kh=RFSEA.K * 1.15, Nh=RFSEA.N * 0.9)
 
 # The seven distinct loops (none/original and dobm/original are none/zero and dobm/zero).
 STRUCTURES = [("none", "zero"), ("none", "proposed"), ("dobm", "zero"), ("dobm", "proposed"),

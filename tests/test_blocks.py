@@ -18,14 +18,13 @@ from numpy.testing import assert_allclose
 
 from synth.model import blocks as blk
 from synth.model import generated as gen
-from synth.model.core import Design, Gains, PortModel, Structure
+from synth.model.core import Design, Gains, PortModel, Structure, model_params
 from synth.model.structures import STRUCTURE_KEYS
-from tests.fixtures import PAPER_SPEC, RFSEA, RFSEA_MISMATCH
+from tests.fixtures import PAPER_SPEC, RFSEA, RFSEA_MODEL_OFF
 
 
 def _params(plant, g, K_p, K_d, w_q, zeta, cv):
-    return blk.Params(*(cv(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
-                                        plant.N, g, K_p, K_d, w_q, zeta)))
+    return blk.Params(*(cv(v) for v in (*model_params(plant), g, K_p, K_d, w_q, zeta)))
 
 
 @pytest.mark.parametrize("key", STRUCTURE_KEYS)
@@ -33,7 +32,7 @@ def test_port_forms_from_the_table_equal_the_generated_module(key):
     """Exact: the polynomial determinant of blocks.loop_matrix on Fractions equals the
     sympy-derived generated polynomials (expanded, then evaluated) coefficient by coefficient."""
     arch, ff = key.split("_")
-    p = _params(RFSEA_MISMATCH, RFSEA_MISMATCH.N, 2.5, 0.03, 2 * math.pi * 37.0, 0.8, Fraction)
+    p = _params(RFSEA_MODEL_OFF, RFSEA_MODEL_OFF.Nh, 2.5, 0.03, 2 * math.pi * 37.0, 0.8, Fraction)
     ours = blk.port_forms(arch, ff, p)
     ref = gen.COEFFS[key](*p)
     for name, coeffs in ref.items():

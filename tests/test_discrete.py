@@ -1,4 +1,5 @@
 """synth.deploy.discrete: block transfer functions, Tustin sections, sampled-data re-check."""
+from dataclasses import replace
 import math
 import warnings
 
@@ -18,8 +19,9 @@ from tests.fixtures import RFSEA, RFSEA_OFF
 
 # The RFSEA of problems/rfsea_icra2020_continuous.yaml (the paper's Table sys_params, spring coordinates).
 PLANT = RFSEA
-# Nominal model deliberately off by 10 %/20 % so Jh_m/Bh_m cannot be confused with J_m/B_m.
-PLANT_OFF = RFSEA_OFF
+# Nominal model deliberately off by 10 %/20 % so Jh_m/Bh_m cannot be confused with J_m/B_m,
+# and the controller's K, N off by +15 % / -10 % so Kh/Nh cannot be confused with K/N.
+PLANT_OFF = replace(RFSEA_OFF, Kh=RFSEA.K * 1.15, Nh=RFSEA.N * 0.9)
 STRUCTS = [("none", "zero"), ("none", "original"), ("none", "proposed"), ("dobm", "zero"),
            ("dobm", "original"), ("dobm", "proposed"), ("dobt", "zero"), ("dobt", "original"),
            ("dobt", "proposed")]
@@ -36,7 +38,8 @@ def test_feedforward_matches_derive(arch, ff):
     d = design(arch, ff)
     p, g = d.plant, d.gains
     subs = {derive.P["K"]: p.K, derive.P["N"]: p.N, derive.P["Jh_m"]: p.Jh_m,
-            derive.P["Bh_m"]: p.Bh_m, derive.P["w_q"]: g.w_q, derive.P["zeta"]: g.q_damping}
+            derive.P["Bh_m"]: p.Bh_m, derive.P["Kh"]: p.Kh, derive.P["Nh"]: p.Nh,
+            derive.P["w_q"]: g.w_q, derive.P["zeta"]: g.q_damping}
     cn, cd = derive.feedforward_polys(arch, ff)
     s_vals = 1j * np.array([0.3, 7.0, 120.0, 900.0, 4000.0])
     ref = [complex(sp.N((cn / cd).subs(subs).subs(derive.s, v))) for v in s_vals]
@@ -58,7 +61,7 @@ def test_nominal_inverse_blocks():
     b = continuous_blocks(d)
     s = 1j * np.array([1.0, 300.0])
     p = d.plant
-    assert_allclose(b["P_inv"](s), (s * (p.Jh_m * s + p.Bh_m) + p.K * p.N**2) / (p.K * p.N))
+    assert_allclose(b["P_inv"](s), (s * (p.Jh_m * s + p.Bh_m) + p.Kh * p.Nh**2) / (p.Kh * p.Nh))
     assert_allclose(b["F"](s), b["Q"](s) * b["P_inv"](s), rtol=1e-13)
     dm = continuous_blocks(design("dobm", "zero"))
     assert_allclose(dm["F"](s), dm["Q"](s) * (p.Jh_m * s + p.Bh_m), rtol=1e-13)

@@ -520,3 +520,43 @@ def test_writer_refuses_an_inconsistent_optimality_block(tmp_path, spec, results
         write_gain_file(tmp_path / "o.gains.yaml", spec, r.design,
                         {"spring": r.spring, "load": r.load}, optimality=block)
     assert not (tmp_path / "o.gains.yaml").exists()
+
+
+def test_controller_model_of_k_and_n_round_trips_and_is_checked(tmp_path):
+    """``plant.nominal.K`` / ``.N`` (the controller's own spring and gearing, docs/spec.md)
+    reach the design (Kh, Nh), the blocks (DOBt's Pt^-1 = (s (Jh s + Bh) + Kh Nh^2)/(Kh Nh),
+    the gain scale g = Nh) and the gain file (written only where they differ from the
+    plant's), which reads back to the same design and verifies against its spec."""
+    raw = yaml.safe_load(FIXED.read_text())
+    raw["controller"].update(architecture="dobt", feedforward="proposed")
+    K, N = raw["plant"]["K"], raw["plant"]["N"]
+    raw["plant"]["nominal"] = {"K": 1.1 * K, "N": 0.95 * N}
+    path = tmp_path / "model.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    spec = load_spec(path)
+    (r,) = check(spec)
+    assert (r.design.plant.Kh, r.design.plant.Nh) == (1.1 * K, 0.95 * N)
+    assert (r.design.plant.K, r.design.plant.N) == (K, N)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DiscretePassivityWarning)
+        p = write_gain_file(tmp_path / "g.yaml", spec, r.design, {"spring": r.spring, "load": r.load})
+    doc = _yaml(p)
+    assert doc["plant"]["nominal"]["K"] == 1.1 * K and doc["plant"]["nominal"]["N"] == 0.95 * N
+    assert doc["gains"]["g"] == 0.95 * N
+    pinv = doc["continuous"]["blocks"]["P_inv"]
+    assert pinv["den"] == [pytest.approx(1.1 * K * 0.95 * N, rel=1e-15)]
+    gf = read_gain_file(p)
+    assert gf.design == r.design
+    verify_gain_file(spec, p)
+    # the same file against the spec without the model error: refused, naming the field
+    del raw["plant"]["nominal"]
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(raw))
+    with pytest.raises(GainFileError, match="sha256"):
+        verify_gain_file(load_spec(other), p)
+    assert gfm.plant_mismatch(gf.plant, load_spec(other).plant_model).startswith("plant.nominal.K:")
+    # a file without the keys (every file of a spec without plant.nominal.K/N) has none
+    (r0,) = check(load_spec(other))
+    doc0 = gfm.gain_document(load_spec(other), r0.design, {"spring": r0.spring, "load": r0.load},
+                             warn=False)
+    assert set(doc0["plant"]["nominal"]) == {"J_m", "B_m"}

@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 from numpy.testing import assert_allclose
 
-from tests.fixtures import RFSEA, RFSEA_MISMATCH, ROOT, STRUCTURES, make_design
+from tests.fixtures import RFSEA, RFSEA_MISMATCH, RFSEA_MODEL_OFF, ROOT, STRUCTURES, make_design
 from synth.model.core import PortModel
 
 OMEGA = np.geomspace(1e-3, 1e5, 400)
@@ -22,7 +22,7 @@ def block_solve_tau_s(design, omega):
     (docs/model.md): unknowns [w_m, tau_s, u, dhat, tau_ref, f], input w_l = 1.
     """
     p, g, st = design.plant, design.gains, design.structure
-    gain = p.N if st.gain_convention == "normalized" else 1.0
+    gain = p.Nh if st.gain_convention == "normalized" else 1.0   # the controller's N
     wq, z = 2 * math.pi * g.f_dob_hz, g.q_damping
     out = []
     for w in omega:
@@ -31,10 +31,11 @@ def block_solve_tau_s(design, omega):
         C = gain * (g.K_p + g.K_d * s)
         I = g.K_imp / s + g.B_imp
         Pm_inv = p.Jh_m * s + p.Bh_m
-        Pt_inv = (s * (p.Jh_m * s + p.Bh_m) + p.K * p.N**2) / (p.K * p.N)
-        Cff = {"none_zero": 0.0, "none_proposed": p.N, "dobm_zero": 0.0,
-               "dobm_proposed": p.N * (1 - Q), "dobt_zero": 0.0, "dobt_original": Pt_inv * Q,
-               "dobt_proposed": Pt_inv * Q + p.N * (1 - Q)}[st.key]
+        # the controller's model of the torque plant: its own Jh_m, Bh_m, Kh, Nh
+        Pt_inv = (s * (p.Jh_m * s + p.Bh_m) + p.Kh * p.Nh**2) / (p.Kh * p.Nh)
+        Cff = {"none_zero": 0.0, "none_proposed": p.Nh, "dobm_zero": 0.0,
+               "dobm_proposed": p.Nh * (1 - Q), "dobt_zero": 0.0, "dobt_original": Pt_inv * Q,
+               "dobt_proposed": Pt_inv * Q + p.Nh * (1 - Q)}[st.key]
         A = np.zeros((6, 6), complex)
         b = np.zeros(6, complex)
         # motor: J_m s w_m = u - B_m w_m - N tau_s
@@ -59,7 +60,8 @@ def block_solve_tau_s(design, omega):
 
 
 @pytest.mark.parametrize("arch,ff", STRUCTURES)
-@pytest.mark.parametrize("plant", [RFSEA, RFSEA_MISMATCH], ids=["nominal", "mismatch"])
+@pytest.mark.parametrize("plant", [RFSEA, RFSEA_MISMATCH, RFSEA_MODEL_OFF],
+                         ids=["nominal", "mismatch", "model-off"])
 @pytest.mark.parametrize("convention", ["normalized", "raw"])
 def test_closed_form_matches_block_solve(arch, ff, plant, convention):
     gains = dict(K_p=2.0, K_d=0.03, f_dob_hz=40.0, K_imp=1.3 * plant.K, B_imp=20.0)
@@ -124,11 +126,13 @@ def test_generated_module_matches_fresh_derivation():
 
 # --------------------------------------------------------------------------- paper
 def _ours(arch, ff):
-    """Our symbolic Z_s with I = K_imp/s + B_imp, as a sympy expression in s."""
+    """Our symbolic Z_s with I = K_imp/s + B_imp, as a sympy expression in s, with the
+    controller's K and N (Kh, Nh) those of the plant, as the paper's rows take them."""
     from synth.model import derive as dv
     Delta, N_w, N_ref, _ = dv.port_polynomials(arch, ff)
     I = dv.K_imp / dv.s + dv.B_imp
-    return (N_w + N_ref * I) / Delta
+    same = {dv.P["Kh"]: dv.P["K"], dv.P["Nh"]: dv.P["N"]}
+    return ((N_w + N_ref * I) / Delta).subs(same)
 
 
 def _paper_symbols():
@@ -140,7 +144,8 @@ def _paper_symbols():
     Q = w_q**2 / (s**2 + 2 * zeta * w_q * s + w_q**2)
     C = P["g"] * (P["K_p"] + P["K_d"] * s)
     I = dv.K_imp / s + dv.B_imp
-    Pt_inv = dv.pt_inv_num() / (P["K"] * P["N"])
+    # the paper's Pt^-1 takes the plant's K and N (the controller's Kh, Nh set equal)
+    Pt_inv = dv.pt_inv_num().subs({P["Kh"]: P["K"], P["Nh"]: P["N"]}) / (P["K"] * P["N"])
     return dv, P, s, M, Mh, Q, C, I, Pt_inv
 
 

@@ -22,9 +22,8 @@ import yaml
 
 from synth.certification.certify import certify
 from synth.certification.interval import kimp_interval
-from synth.certification.robust import FORM_PARAMS, Iv, IvAD, robust_certify
+from synth.certification.robust import FORM_PARAMS, Iv, IvAD, controller_tied, robust_certify
 from synth.errors import SpecError
-from synth.model.blocks import forms_function
 from synth.model.core import Design, Gains, PortModel, Structure
 from synth.model.generated import COEFFS
 from synth.spec.problem import PLANT_SET_PARAMS, load_spec, parse_yaml_text, spec_from_dict
@@ -68,6 +67,26 @@ def test_interval_spec_nominal_is_the_midpoint_and_the_set_is_the_box():
     assert s.plant_set.contains(s.plant_model)
 
 
+def test_controller_model_of_k_and_n_in_the_spec_and_the_set():
+    """``plant.nominal.K`` / ``.N``: a number is the controller's fixed K, N (the set's Kh,
+    Nh); an interval makes them coordinates of the box, proven over in continuous time
+    (BoxForms takes them) and named as not covered at the rate."""
+    raw = parse_yaml_text(EXAMPLE.read_text())
+    K = raw["plant"]["K"]
+    raw["plant"]["nominal"] = {"K": [0.9 * K[0], 1.1 * K[1]], "N": 1.25e-4}
+    s = spec_from_dict(raw)
+    assert s.plant_set.box["Kh"] == (0.9 * K[0], 1.1 * K[1])
+    assert s.plant_model.Kh == 0.5 * (0.9 * K[0] + 1.1 * K[1]) and s.plant_model.Nh == 1.25e-4
+    assert s.plant_set.box["Nh"] == (1.25e-4, 1.25e-4) and "Kh" in s.plant_set.uncertain_names
+    d = Design(s.plant_model, Structure("dobt", "proposed"), Gains(1.0, 0.05, 50.0, 1e4))
+    from synth.certification.robust import BoxForms
+    assert "Kh" in BoxForms(d, s.plant_set).names and "Nh" not in BoxForms(d, s.plant_set).names
+    from synth.deploy.robust_sampled import MODEL_PARAMS
+    assert "Kh" in MODEL_PARAMS and "Nh" in MODEL_PARAMS
+    with pytest.raises(SpecError, match="nominal.K"):
+        spec_from_dict({**raw, "plant": {**raw["plant"], "nominal": {"K": -1.0}}})
+
+
 def test_number_only_spec_is_unchanged_and_a_point_set():
     s = load_spec(FIXED)
     assert not s.plant.uncertain and s.plant.intervals == {}
@@ -103,7 +122,7 @@ def test_generated_forms_do_not_depend_on_the_load():
     for key, fn in COEFFS.items():
         params = list(inspect.signature(fn).parameters)
         assert "J_l" not in params and "B_l" not in params, key
-        assert params[:6] == ["J_m", "B_m", "Jh_m", "Bh_m", "K", "N"]
+        assert params[:8] == ["J_m", "B_m", "Jh_m", "Bh_m", "Kh", "Nh", "K", "N"]
     s = _example()
     w = np.geomspace(1e-2, 1e5, 50)
     for arch, ff in [("none", "zero"), ("dobm", "proposed"), ("dobt", "original")]:
@@ -211,30 +230,51 @@ def test_time_limit_is_not_proven_never_passive():
     assert rc.verdict == "not proven" and not rc.passive and rc.margin_lower_bound is None
 
 
-def test_a_parameter_the_controller_uses_is_never_certified_over_the_set():
-    """What runs: Pt^-1 and C_ff of DOBt use K and N, the gain scale and C_ff use N; in
-    the deployed controller those are the nominal values, fixed.  Over an uncertain K the
-    forms would tie the controller's K to the plant's, so DOBt is "not proven" there (a
-    design the per-plant certificate passes at every vertex included), while none/dobm,
-    whose controller does not use K, are still decided."""
+def test_the_controller_keeps_its_model_of_k_and_n_over_the_set():
+    """What runs: Pt^-1 and C_ff of DOBt use K and N, the gain scale and C_ff use N; in the
+    deployed controller those are its own model (Kh, Nh: the nominal plant's), fixed, while
+    the plant's K varies over the set.  The set holds Kh, Nh fixed, no structure is refused
+    as tied to the plant, and the certificate's worst plant is one where the controller's K
+    differs from the plant's: certified there with Kh = K (a controller that follows the
+    plant) its margin is another number."""
     s = _example()
-    assert s.plant_set.box["K"][0] < s.plant_set.box["K"][1]
-    for arch, ff, tied in [("dobt", "proposed", True), ("dobt", "zero", True),
-                           ("dobm", "proposed", False), ("none", "zero", False)]:
-        d = Design(s.plant_model, Structure(arch, ff), Gains(3.0, 0.03, 30.0, 1.0))
-        rc = robust_certify(d, s.plant_set, "spring", 0.0, time_limit=30)
-        if tied:
-            assert rc.verdict == "not proven" and "K" in rc.reason and not rc.passive
-        else:
-            assert "controller's blocks" not in rc.reason
-    # an uncertain N: the normalised gain scale g = N is in every controller
-    d = yaml.safe_load(FIXED.read_text())
-    n = d["plant"]["N"]
-    d["plant"]["N"] = [0.9 * n, 1.1 * n]
-    s2 = spec_from_dict(d)
-    des = Design(s2.plant_model, Structure("none", "zero"), Gains(1.0, 0.05, 50.0, 1.0))
+    box = s.plant_set.box
+    K0 = s.plant_model.K
+    assert box["K"][0] < box["K"][1] and box["Kh"] == (K0, K0)
+    assert box["Nh"] == (s.plant_model.N,) * 2
+    d = Design(s.plant_model, Structure("dobt", "proposed"), Gains(1.0, 0.05, 50.0, 0.9 * K0))
+    assert controller_tied(d, s.plant_set, s.plant_set.uncertain_names) == []
+    rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=30)
+    assert rc.verdict == "not passive" and rc.worst_plant["Kh"] == K0
+    wp = replace(s.plant_model, **rc.worst_plant)
+    assert wp.K != wp.Kh
+    deployed = certify(replace(d, plant=wp), "load")
+    follows = certify(replace(d, plant=replace(wp, Kh=wp.K)), "load")
+    assert deployed.margin == rc.worst_sampled_margin < 0
+    assert abs(follows.margin - deployed.margin) > 1e-6 * abs(deployed.margin)
+    # an uncertain N: the controller keeps its gain scale g = Nh, and the set is decided
+    raw = yaml.safe_load(FIXED.read_text())
+    n = raw["plant"]["N"]
+    raw["plant"]["N"] = [0.9 * n, 1.1 * n]
+    s2 = spec_from_dict(raw)
+    des = Design(s2.plant_model, Structure("none", "zero"), Gains(1.0, 0.05, 50.0, 0.5e5))
     rc = robust_certify(des, s2.plant_set, "load", 0.0)
-    assert rc.verdict == "not proven" and "N" in rc.reason
+    assert rc.verdict in ("passive", "not passive"), rc.reason
+
+
+@pytest.mark.slow
+def test_robust_passive_dobt_design_over_an_uncertain_k_survives_1000_sampled_plants():
+    """DOBt over the issue's set with K +-20 %: a design of robust synthesis (dobt/zero,
+    K_imp backed off to 0.8) is proven passive over the set, and 1,000 plants drawn from the
+    set, each with the deployed controller's Kh, Nh, pass the exact per-plant certificate."""
+    s = _example()
+    d = Design(s.plant_model, Structure("dobt", "zero"), Gains(0.1013, 0.01399, 11.65, 0.8 * 360281.0))
+    rc = robust_certify(d, s.plant_set, "load", 0.0, time_limit=60)
+    assert rc.verdict == "passive", rc.reason
+    plants = _sample_plants(s.plant_set, 1000, 16)
+    assert all(p.Kh == s.plant_model.K for p in plants)
+    bad = [p for p in plants if not certify(replace(d, plant=p), "load").passive]
+    assert not bad, bad[:3]
 
 
 def test_spring_port_and_a_point_set_agree_with_the_exact_certificate():
@@ -404,8 +444,7 @@ def test_margin_figure_marks_the_worst_plant():
 
 
 def test_dobt_over_a_set_with_k_and_n_fixed_is_decided():
-    """DOBt is refused over an uncertain K or N (the controller holds their nominal values),
-    not over the rest: with K and N fixed, the issue's set (J_m's nominal +-30 %, B_m +-50 %,
+    """DOBt with K and N fixed: the issue's set (J_m's nominal +-30 %, B_m +-50 %,
     J_l, B_l) is proven for DOBt/proposed at K_imp = 0.9 K at the load port, and 200 plants
     drawn from the set pass the exact per-plant certificate (a second method); at 0.3 K a
     plant of the set is exhibited that is not passive."""

@@ -100,9 +100,12 @@ def test_sweep_spec_errors_name_the_field(tmp_path):
         load_spec(write_spec(tmp_path, {"plant": {"N": ["x"]}}))
     with pytest.raises(SpecError, match="sweep: motors and plant.J_m both set"):
         load_spec(write_spec(tmp_path, {"plant": {"J_m": [1e-5]}, "motors": "motors.csv"}))
-    with pytest.raises(SpecError, match="plant.nominal is set"):
+    with pytest.raises(SpecError, match="plant.nominal.J_m is set, but the sweep changes J_m"):
         load_spec(write_spec(tmp_path, {"motors": "motors.csv"},
                              plant={**BASE["plant"], "nominal": {"J_m": 1e-5}}))
+    with pytest.raises(SpecError, match="plant.nominal.K is set, but the sweep changes K"):
+        load_spec(write_spec(tmp_path, {"plant": {"K": [1e5, 2e5]}},
+                             plant={**BASE["plant"], "nominal": {"K": 1.5e5}}))
     with pytest.raises(SpecError, match="sweep: missing"):
         load_plan(ROOT / "problems" / "rfsea_icra2020_continuous.yaml")
 

@@ -1,6 +1,5 @@
 """Synthesis: every answer certified, independently re-checked, and globally optimal
 against a differential-evolution search over the same box."""
-import math
 
 import numpy as np
 import pytest

@@ -75,7 +75,7 @@ import time
 import numpy as np
 
 from ..model.blocks import forms_function
-from ..model.core import Plant, Structure, c_scale, horner, polyval_asc
+from ..model.core import Plant, Structure, c_scale, horner, model_params, polyval_asc
 
 #: gains the bound branches over (K_imp is bounded in closed form; q_damping is fixed)
 GAINS = ("K_p", "K_d", "f_dob_hz", "B_imp")
@@ -157,8 +157,7 @@ class _Bounder:
         self.plant, self.structure, self.box0 = plant, structure, box0
         self.objective = objective
         self.fn = forms_function(structure.key)
-        self.fconsts = [float(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m,
-                                           plant.K, plant.N, c_scale(plant, structure))]
+        self.fconsts = [float(v) for v in (*model_params(plant), c_scale(plant, structure))]
         shift = plant.B_l if port == "load" else 0.0
         self.c_f = shift - margin
         self.free = [n for n in GAINS if box0[n][0] < box0[n][1]]

@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from ..model.core import Design, Gains, Plant, PortModel, Structure, c_scale, polyval_asc
+from ..model.core import Design, Gains, Plant, PortModel, Structure, c_scale, model_params, polyval_asc
 from ..model.blocks import forms_function
 
 #: frequencies scanned at each box centre for candidate violations [rad/s] (and w = 0)
@@ -70,8 +70,7 @@ class _BoxProver:
         self.c = iv.mpf(shift) - iv.mpf(margin)  # exact enclosure (a float difference rounds)
         self.c_f = shift - margin  # for the numeric scan only
         self.fn = forms_function(structure.key)
-        self.consts = [iv.mpf(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K,
-                                           plant.N, c_scale(plant, structure))]
+        self.consts = [iv.mpf(v) for v in (*model_params(plant), c_scale(plant, structure))]
 
     def width(self, n, b) -> float:
         """Relative width of gain ``n`` in box ``b`` (log scale for a positive range)."""

@@ -1,11 +1,12 @@
 """Robust certificate: one fixed design, passive and stable for every plant of a box.
 
 Method (``docs/robust.md``).  A plant set is a box of the parameters
-``J_m, B_m, J_l, B_l, K, N`` and the DOB's nominal model ``Jh_m, Bh_m``
-(:class:`synth.spec.problem.PlantSet`).
+``J_m, B_m, J_l, B_l, K, N`` and the controller's model ``Jh_m, Bh_m, Kh, Nh``
+(:class:`synth.spec.problem.PlantSet`; the model is fixed at the nominal plant's unless the
+spec makes it an interval: the controller that runs holds one model while the plant varies).
 
 * ``J_l`` and ``B_l`` do not enter ``Z_s`` at all: the generated coefficient forms
-  (``synth/model/generated.py``) are functions of ``J_m, B_m, Jh_m, Bh_m, K, N`` and the
+  (``synth/model/generated.py``) are functions of ``J_m, B_m, Jh_m, Bh_m, Kh, Nh, K, N`` and the
   gains only, because ``Z_s`` is derived with the load velocity imposed (the load's
   equation is not in the block system).  So ``Delta`` (stability), the residue, the
   properness and ``Re Z_s`` are the same for every ``J_l, B_l``; the spring-port
@@ -54,7 +55,7 @@ from ..units import units_of
 from .certify import PORTS, certify, routh_hurwitz
 
 #: parameters of the generated forms that may be uncertain (J_l, B_l do not enter Z_s)
-FORM_PARAMS = ("J_m", "B_m", "Jh_m", "Bh_m", "K", "N")
+FORM_PARAMS = ("J_m", "B_m", "Jh_m", "Bh_m", "Kh", "Nh", "K", "N")  # blocks.PARAM_NAMES order
 #: initial frequency edges [rad/s] of the branch-and-bound (then 0 below, the tail above)
 W_EDGES = np.geomspace(1e-2, 1e6, 17)
 #: pieces examined at most per certificate
@@ -374,11 +375,10 @@ class BoxForms:
                 args[n] = v
             else:
                 args[n] = float(self.pset.box[n][0])
-        # the gain scale g of C = g (K_p + K_d s) is the plant's N (synth.model.core.c_scale)
-        g = args["N"] if self.normalized else 1.0
+        # the gain scale g of C = g (K_p + K_d s) is the controller's N (core.c_scale)
+        g = args["Nh"] if self.normalized else 1.0
         with np.errstate(all="ignore"):
-            return self.fn(args["J_m"], args["B_m"], args["Jh_m"], args["Bh_m"], args["K"],
-                           args["N"], g, *self.gains)
+            return self.fn(*(args[n] for n in FORM_PARAMS), g, *self.gains)
 
 
 def _combine_raw(f: dict, K_imp: float, B_imp: float, c) -> list:
@@ -673,7 +673,7 @@ def controller_tied(design: Design, pset: PlantSet, names) -> list[str]:
     g = design.gains
     tied = []
     for n in names:
-        if n not in ("J_m", "B_m", "K", "N"):   # Jh_m, Bh_m: the controller's own model
+        if n not in ("J_m", "B_m", "K", "N"):   # Jh_m, ..., Nh: the controller's own model
             continue
         ends = [structure_blocks(replace(pset.nominal, **{n: float(v)}), design.structure,
                                  g.K_p, g.K_d, g.w_q, g.q_damping) for v in pset.box[n]]

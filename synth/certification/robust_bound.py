@@ -159,10 +159,9 @@ def _constant_ratio(design: Design, pset: PlantSet, names: list):
     gens = dict(zip(names, ctx.gens()))
     a = {n: gens[n] if n in gens else ctx.constant(q(pset.box[n][0])) for n in FORM_PARAMS}
     g = design.gains
-    scale = a["N"] if design.structure.gain_convention == "normalized" else ctx.constant(1)
-    f = forms_function(design.structure.key)(a["J_m"], a["B_m"], a["Jh_m"], a["Bh_m"], a["K"],
-                                             a["N"], scale, q(g.K_p), q(g.K_d), q(g.w_q),
-                                             q(g.q_damping))
+    scale = a["Nh"] if design.structure.gain_convention == "normalized" else ctx.constant(1)
+    f = forms_function(design.structure.key)(*(a[n] for n in FORM_PARAMS), scale, q(g.K_p),
+                                             q(g.K_d), q(g.w_q), q(g.q_damping))
     n0, d0 = f["N_ref"][0], f["Delta"][0]
     if not hasattr(n0, "gcd") or n0 == 0 or d0 == 0:
         return None

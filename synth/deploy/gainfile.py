@@ -59,6 +59,13 @@ MARGIN_KEYS = ("port", "sample_rate_hz", "delay_samples", "required_margin",
 PLANT_SET_KEYS = ("box", "port", "required_margin", "verdict", "margin_lower_bound",
                   "worst_sampled_margin", "worst_omega", "worst_plant", "method", "sampled")
 PLANT_SET_BOX = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
+#: optional coordinates of the box (the controller's K and N; absent in files written
+#: before they existed: then fixed at the file plant's ``nominal.K``, ``nominal.N``)
+PLANT_SET_OPTIONAL = ("Kh", "Nh")
+#: ``plant.nominal``: the controller's model; J_m, B_m always written, K and N only where
+#: the controller's differs from the plant's (files stay as they were)
+NOMINAL_KEYS = ("J_m", "B_m")
+NOMINAL_OPTIONAL = ("K", "N")
 #: the optional ``optimality`` block: synthesis' rigorous upper bound on its objective over
 #: the spec's gain box (docs/synthesis.md, "Optimality certificate"); checked on read for
 #: schema and consistency with the design, not re-proved (the bound costs seconds)
@@ -94,6 +101,9 @@ def _ext(fmt):
 def _plant_dict(p: Plant) -> dict:
     d = {n: float(getattr(p, n)) for n in PLANT_NAMES}
     d["nominal"] = {"J_m": float(p.Jh_m), "B_m": float(p.Bh_m)}
+    for n, own in (("K", p.Kh), ("N", p.Nh)):
+        if own != getattr(p, n):
+            d["nominal"][n] = float(own)
     if p.kind != "linear":   # written only for a rotary SEA: linear files stay as they were
         d["kind"] = p.kind
     return d
@@ -106,10 +116,10 @@ def plant_mismatch(file_plant: Plant, spec_plant: Plant) -> str | None:
     for n in PLANT_NAMES:
         if mine[n] != theirs[n]:
             return f"plant.{n}: {mine[n]!r} in the gain file, {theirs[n]!r} in the spec"
-    for n in ("J_m", "B_m"):
-        if mine["nominal"][n] != theirs["nominal"][n]:
-            return (f"plant.nominal.{n}: {mine['nominal'][n]!r} in the gain file, "
-                    f"{theirs['nominal'][n]!r} in the spec")
+    for n in NOMINAL_KEYS + NOMINAL_OPTIONAL:
+        a, b = (d["nominal"].get(n, d.get(n)) for d in (mine, theirs))
+        if a != b:
+            return f"plant.nominal.{n}: {a!r} in the gain file, {b!r} in the spec"
     if file_plant.kind != spec_plant.kind:
         return f"plant.kind: {file_plant.kind!r} in the gain file, {spec_plant.kind!r} in the spec"
     return None
@@ -448,7 +458,8 @@ class GainFile:
     def plant(self) -> Plant:
         p = self.data["plant"]
         return Plant(**{n: p[n] for n in PLANT_NAMES}, Jh_m=p["nominal"]["J_m"],
-                     Bh_m=p["nominal"]["B_m"], kind=p.get("kind", "linear"))
+                     Bh_m=p["nominal"]["B_m"], Kh=p["nominal"].get("K"),
+                     Nh=p["nominal"].get("N"), kind=p.get("kind", "linear"))
 
     @property
     def gains(self) -> Gains:
@@ -630,9 +641,10 @@ def _validate_plant_set(doc) -> None:
     the box (its nominal plant). The proof itself is re-run by :func:`verify_gain_file`."""
     w = "plant_set"
     ps = _map(doc["plant_set"], w, PLANT_SET_KEYS)
-    box = _map(ps["box"], f"{w}.box", PLANT_SET_BOX)
+    box = _map(ps["box"], f"{w}.box", PLANT_SET_BOX, strict=False)
+    _known(box, f"{w}.box", PLANT_SET_BOX + PLANT_SET_OPTIONAL)
     plant = doc["plant"]
-    for n in PLANT_SET_BOX:
+    for n in [k for k in PLANT_SET_BOX + PLANT_SET_OPTIONAL if k in box]:
         v = box[n]
         if not isinstance(v, list) or len(v) != 2:
             _fail(f"{w}.box.{n}", "must be [lo, hi]")
@@ -640,7 +652,7 @@ def _validate_plant_set(doc) -> None:
         hi = _num(v[1], f"{w}.box.{n}", positive=True, ranged=True)
         if lo > hi:
             _fail(f"{w}.box.{n}", f"lo > hi ({lo:g} > {hi:g})")
-        own = plant["nominal"][n[0] + "_m"] if n in ("Jh_m", "Bh_m") else plant[n]
+        own = _file_value(plant, n)
         if isinstance(own, (int, float)) and not lo <= own <= hi:
             _fail(f"{w}.box.{n}", f"the gain file's plant value {own:g} is outside [{lo:g}, {hi:g}]")
     _str(ps["port"], f"{w}.port", PORTS)
@@ -653,15 +665,31 @@ def _validate_plant_set(doc) -> None:
                                          f"worst_sampled_margin] = [{ps['required_margin']:g}, {ub:g}]")
     if ps["worst_omega"] is not None:
         _num(ps["worst_omega"], f"{w}.worst_omega", nonneg=True)
-    wp = _map(ps["worst_plant"], f"{w}.worst_plant", PLANT_SET_BOX)
-    for n in PLANT_SET_BOX:
+    wp = _map(ps["worst_plant"], f"{w}.worst_plant", PLANT_SET_BOX, strict=False)
+    _known(wp, f"{w}.worst_plant", PLANT_SET_BOX + PLANT_SET_OPTIONAL)
+    for n in [k for k in PLANT_SET_BOX + PLANT_SET_OPTIONAL if k in wp]:
         v = _num(wp[n], f"{w}.worst_plant.{n}", positive=True, ranged=True)
-        if not box[n][0] <= v <= box[n][1]:
+        lo, hi = box[n] if n in box else (_file_value(plant, n),) * 2
+        if not lo <= v <= hi:
             _fail(f"{w}.worst_plant.{n}", f"{v:g} is outside the box")
     _str(ps["method"], f"{w}.method")
     _str(ps["sampled"], f"{w}.sampled")
 
 
+
+
+def _known(d: dict, where: str, keys) -> None:
+    for k in d:
+        if k not in keys:
+            _fail(f"{where}.{k}", "unknown key")
+
+
+def _file_value(plant: dict, n: str):
+    """A plant-set coordinate's value in a (validated) gain file's ``plant`` block."""
+    model = {"Jh_m": "J_m", "Bh_m": "B_m", "Kh": "K", "Nh": "N"}
+    if n in model:
+        return plant["nominal"].get(model[n], plant[model[n]])
+    return plant[n]
 
 
 def _validate_plant(doc) -> None:
@@ -673,8 +701,9 @@ def _validate_plant(doc) -> None:
         _fail("plant.kind", f"must be 'rotary' (a linear SEA has no kind key), got {_short(p['kind'])}")
     for n in PLANT_NAMES:
         p[n] = _num(p[n], f"plant.{n}", positive=True, ranged=True)
-    nom = _map(p["nominal"], "plant.nominal", ("J_m", "B_m"))
-    for n in ("J_m", "B_m"):
+    nom = _map(p["nominal"], "plant.nominal", NOMINAL_KEYS, strict=False)
+    _known(nom, "plant.nominal", NOMINAL_KEYS + NOMINAL_OPTIONAL)
+    for n in [k for k in NOMINAL_KEYS + NOMINAL_OPTIONAL if k in nom]:
         nom[n] = _num(nom[n], f"plant.nominal.{n}", positive=True, ranged=True)
     doc["rendered_stiffness_N_per_m"] = _num(doc["rendered_stiffness_N_per_m"],
                                              "rendered_stiffness_N_per_m", nonneg=True)
@@ -868,7 +897,8 @@ def _consistent(doc) -> None:
                                                                 design.gains.f_dob_hz):
         _fail("discrete.prewarp_hz", "must equal gains.f_dob_hz (the Q cutoff) or be null")
     if not _close(doc["gains"]["g"], c_scale(design.plant, design.structure)):
-        _fail("gains.g", "does not match the gain convention and plant.N")
+        _fail("gains.g", "does not match the gain convention and the controller's N "
+                         "(plant.nominal.N, else plant.N)")
     for k, sec in blocks.sections.items():
         if sec is None:
             continue
@@ -1025,8 +1055,9 @@ def _verify_plant_set(gf: "GainFile", spec, where: str) -> None:
         raise GainFileError(f"{where}: plant_set: missing; the spec describes a set of plants "
                             "and this gain file is not certified over it")
     box = spec.plant_set.to_dict()
-    for n in PLANT_SET_BOX:
-        if [float(v) for v in rec["box"][n]] != box[n]:
+    for n in PLANT_SET_BOX + PLANT_SET_OPTIONAL:
+        own = rec["box"].get(n, [_file_value(gf.data["plant"], n)] * 2)
+        if [float(v) for v in own] != box[n]:
             raise GainFileError(f"{where}: plant_set.box.{n}: {rec['box'][n]} in the gain file, "
                                 f"{box[n]} in the spec")
     from ..certification.robust import robust_certify

@@ -78,7 +78,7 @@ Method (docs/robust.md, "The sampled-data loop over the set").
   margin; the lowest is the reported worst plant (with its frequency and numeric margin),
   and it is tried first by the exact per-plant certificate when it looks not passive.
 
-What is *not* covered: the DOB's nominal model ``Jh_m, Bh_m`` as an interval.  The
+What is *not* covered: the controller's own model ``Jh_m, Bh_m, Kh, Nh`` as an interval.  The
 controller that runs holds one model (the design's); over an interval of nominal models
 the sampled proof covers only the deployed one, and the certificate says so
 (``covers_model_interval`` False, and ``covered``).
@@ -101,6 +101,8 @@ from ..units import units_of
 LOOP_PARAMS = ("J_m", "B_m", "K", "N")
 #: and the load, which enters the load-free stability loop only
 LOAD_PARAMS = ("J_l", "B_l")
+#: the controller's own model (fixed in what runs; an interval is covered in continuous time)
+MODEL_PARAMS = ("Jh_m", "Bh_m", "Kh", "Nh")
 #: parameter sub-boxes at most, over all delays
 MAX_BOXES = 256
 #: theta boxes at most per sub-box proof (the per-plant proof uses 600-1300 on the paper plant)
@@ -918,13 +920,13 @@ def _port_proof(design, box, fs, d, port, shift, req, theta_boxes):
 def _coverage(design: Design, pset: PlantSet, port: str) -> tuple[str, bool]:
     """(what the sampled proof covers, in words; whether the nominal-model interval too)."""
     unc = [n for n in LOOP_PARAMS + LOAD_PARAMS if pset.box[n][0] < pset.box[n][1]]
-    model = [n for n in ("Jh_m", "Bh_m") if pset.box[n][0] < pset.box[n][1]]
+    model = [n for n in MODEL_PARAMS if pset.box[n][0] < pset.box[n][1]]
     p = design.plant
     where = (f"every plant of the box ({', '.join(unc) or 'a point'}"
              + ("; B_l >= lo is the worst case of the port condition, J_l does not enter it, "
                 "both enter the load-free stability test" if port == "load" else "") + ")")
-    txt = (f"{where}, with the deployed controller (nominal model Jh_m={p.Jh_m:g}, "
-           f"Bh_m={p.Bh_m:g}; K={p.K:g}, N={p.N:g} in the controller)")
+    txt = (f"{where}, with the deployed controller (its model Jh_m={p.Jh_m:g}, "
+           f"Bh_m={p.Bh_m:g}, Kh={p.Kh:g}, Nh={p.Nh:g})")
     if model:
         txt += (f"; the nominal-model interval of {', '.join(model)} is NOT covered at the "
                 "rate (continuous time only): the controller runs one model")

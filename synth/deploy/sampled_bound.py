@@ -52,7 +52,7 @@ import numpy as np
 from ..certification.bound import (bernstein, bernstein_float, box_points, dyadic, exact_q,
                                    lower_float, upper_float)
 from ..model.blocks import forms_function, poly_add, poly_neg
-from ..model.core import Design, Gains, Plant, Structure, c_scale, structure_blocks
+from ..model.core import Design, Gains, Plant, Structure, c_scale, model_params, structure_blocks
 from .discrete import (ROLLOFF_PER_SAMPLE_RATE, TF, Cx, channel_gains, cx_polyval,
                        discretize, plant_input_matrices, plant_response, rolloff,
                        sampled_loop_terms, sampled_plant, sampled_z_spring, zoh_plant)
@@ -246,8 +246,7 @@ class SampledBounder:
         self.gens = self.ctx.gens()
         Kp, Kd, cq, tau, _ = self.gens
         fn = forms_function(structure.key)
-        consts = [exact_q(v) for v in (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m,
-                                        plant.K, plant.N, c_scale(plant, structure))]
+        consts = [exact_q(v) for v in (*model_params(plant), c_scale(plant, structure))]
         f = fn(*consts, Kp, Kd, cq * tau, exact_q(box0["q_damping"][0]))
         one = self.ctx.from_dict({(0,) * len(VARS): 1})
         self.N0, self.D0 = one * f["N_ref"][0], one * f["Delta"][0]

@@ -31,9 +31,12 @@ from fractions import Fraction
 
 from .structures import FEEDFORWARDS as BUILTIN_FEEDFORWARDS
 
-PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "K", "N", "g", "K_p", "K_d", "w_q", "zeta")
+PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "Kh", "Nh", "K", "N", "g", "K_p", "K_d", "w_q",
+               "zeta")
 
-#: The parameters a block may use: plant (J_m, B_m, K, N), nominal motor (Jh_m, Bh_m), the
+#: The parameters a block may use: plant (J_m, B_m, K, N: the physics, in the loop's first
+#: two rows only), the controller's own model of it (Jh_m, Bh_m, Kh, Nh: what the controller
+#: blocks are built from, equal to the plant's unless the spec sets ``plant.nominal``), the
 #: scale g of C = g (K_p + K_d s), the gains K_p, K_d, the Q cutoff w_q [rad/s] and damping.
 Params = namedtuple("Params", PARAM_NAMES)
 
@@ -42,7 +45,7 @@ Params = namedtuple("Params", PARAM_NAMES)
 ARCHITECTURE_TABLE = {
     "none": None,
     "dobm": ("omega_m", lambda p: ([p.Bh_m, p.Jh_m], [1])),                 # Jh s + Bh
-    "dobt": ("tau_s", lambda p: ([p.K * p.N**2, p.Bh_m, p.Jh_m], [p.K * p.N])),  # Pt^-1
+    "dobt": ("tau_s", lambda p: ([p.Kh * p.Nh**2, p.Bh_m, p.Jh_m], [p.Kh * p.Nh])),  # Pt^-1
 }
 
 
@@ -61,21 +64,21 @@ def _ff_zero(p):
 
 
 def _ff_n(p):                       # N (1 - Q) in the limit Q -> 0 (no DOB)
-    return [p.N], [1]
+    return [p.Nh], [1]
 
 
 def _ff_n_one_minus_q(p):           # N (1 - Q) = N (q_d - q_n) / q_d, q_n cancelled exactly
-    return [0, p.N * (2 * p.zeta * p.w_q), p.N * 1], [p.w_q**2, 2 * p.zeta * p.w_q, 1]
+    return [0, p.Nh * (2 * p.zeta * p.w_q), p.Nh * 1], [p.w_q**2, 2 * p.zeta * p.w_q, 1]
 
 
 def _ff_pt_inv_q(p):                # Pt^-1 Q
-    kn = p.K * p.N
-    return ([p.w_q**2 * (p.K * p.N**2), p.w_q**2 * p.Bh_m, p.w_q**2 * p.Jh_m],
+    kn = p.Kh * p.Nh
+    return ([p.w_q**2 * (p.Kh * p.Nh**2), p.w_q**2 * p.Bh_m, p.w_q**2 * p.Jh_m],
             [kn * p.w_q**2, kn * (2 * p.zeta * p.w_q), kn * 1])
 
 
 def _ff_pt_inv_q_plus_n(p):         # Pt^-1 Q + N (1 - Q)
-    kn, kn2 = p.K * p.N, p.K * p.N**2
+    kn, kn2 = p.Kh * p.Nh, p.Kh * p.Nh**2
     return ([p.w_q**2 * kn2, p.w_q**2 * p.Bh_m + kn2 * (2 * p.zeta * p.w_q),
              p.w_q**2 * p.Jh_m + kn2 * 1],
             [kn * p.w_q**2, kn * (2 * p.zeta * p.w_q), kn * 1])
@@ -292,7 +295,8 @@ def is_generated(key: str) -> bool:
 
 
 def forms_function(key: str):
-    """``fn(J_m, B_m, Jh_m, Bh_m, K, N, g, K_p, K_d, w_q, zeta) -> forms`` of a structure key.
+    """``fn(J_m, B_m, Jh_m, Bh_m, Kh, Nh, K, N, g, K_p, K_d, w_q, zeta) -> forms`` of a
+    structure key.
 
     Built-in keys use the generated module (derived from this table in sympy, expanded);
     a registered feedforward evaluates :func:`port_forms` on the arguments' number type.

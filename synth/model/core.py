@@ -29,7 +29,11 @@ class Plant:
     J_m [kg m^2], B_m [N m s/rad] motor; K [N/m] spring; N [m/rad] motor angle to
     spring deflection (the inverse gear ratio); J_l [kg], B_l [N s/m] load.  A rotary SEA
     (``kind="rotary"``): K [N m/rad], N [rad/rad], J_l [kg m^2], B_l [N m s/rad].
-    ``Jh_m``, ``Bh_m`` are the nominal motor parameters the DOB inverts.
+    ``Jh_m``, ``Bh_m``, ``Kh``, ``Nh`` are the controller's own model of the plant: the
+    nominal motor the DOB inverts, and the spring and gearing the controller's blocks are
+    built from (DOBt's Pt^-1, the feedforwards, the gain scale g = N); each defaults to the
+    plant's value.  Under model error (or over a plant set) the plant's J_m, B_m, K, N vary
+    while the controller keeps its model.
     """
 
     J_m: float
@@ -40,6 +44,8 @@ class Plant:
     N: float
     Jh_m: float | None = None
     Bh_m: float | None = None
+    Kh: float | None = None
+    Nh: float | None = None
     #: ``linear`` (K in N/m, ...) or ``rotary`` (K in N m/rad, ...): names the units only,
     #: the model is the same (:mod:`synth.units`)
     kind: str = "linear"
@@ -49,6 +55,10 @@ class Plant:
             object.__setattr__(self, "Jh_m", self.J_m)
         if self.Bh_m is None:
             object.__setattr__(self, "Bh_m", self.B_m)
+        if self.Kh is None:
+            object.__setattr__(self, "Kh", self.K)
+        if self.Nh is None:
+            object.__setattr__(self, "Nh", self.N)
 
 
 @dataclass(frozen=True)
@@ -110,17 +120,23 @@ class Design:
 
 
 def c_scale(plant: Plant, structure: Structure, exact: bool = False):
-    """g in C = g (K_p + K_d s): N for the normalised convention, 1 for raw."""
+    """g in C = g (K_p + K_d s): the controller's N (``Nh``) for the normalised convention,
+    1 for raw."""
     one = Fraction(1) if exact else 1.0
     if structure.gain_convention == "normalized":
-        return Fraction(plant.N) if exact else plant.N
+        return Fraction(plant.Nh) if exact else plant.Nh
     return one
 
 
 def block_params(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta) -> "blk.Params":
     """The parameters of the block table for floats or symbols (gains may be CasADi)."""
-    return blk.Params(plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K, plant.N,
-                      c_scale(plant, structure), K_p, K_d, w_q, zeta)
+    return blk.Params(*model_params(plant), c_scale(plant, structure), K_p, K_d, w_q, zeta)
+
+
+def model_params(plant: Plant) -> tuple:
+    """The plant's entries of :data:`synth.model.blocks.PARAM_NAMES`, in order:
+    ``(J_m, B_m, Jh_m, Bh_m, Kh, Nh, K, N)`` (the arguments before ``g``)."""
+    return (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.Kh, plant.Nh, plant.K, plant.N)
 
 
 def structure_blocks(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta) -> dict:
@@ -171,15 +187,13 @@ def _exact_forms(plant: Plant, key: str, convention: str, K_p, K_d, w_q, zeta, r
 def _forms(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta, exact):
     fn = blk.forms_function(structure.key)
     if exact:
-        args = (Fraction(plant.J_m), Fraction(plant.B_m), Fraction(plant.Jh_m),
-                Fraction(plant.Bh_m), Fraction(plant.K), Fraction(plant.N),
+        args = (*(Fraction(v) for v in model_params(plant)),
                 c_scale(plant, structure, True), Fraction(K_p), Fraction(K_d),
                 Fraction(w_q), Fraction(zeta))
         if blk.is_generated(structure.key):
             return _generated_exact(fn, args)
     else:
-        args = (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.K, plant.N,
-                c_scale(plant, structure), K_p, K_d, w_q, zeta)
+        args = (*model_params(plant), c_scale(plant, structure), K_p, K_d, w_q, zeta)
     return fn(*args)
 
 

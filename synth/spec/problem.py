@@ -133,18 +133,25 @@ class _WithIntervals(_Strict):
 
 
 class Nominal(_WithIntervals):
-    _UNCERTAIN = ("J_m", "B_m")
+    """The controller's own model of the plant (each defaults to the plant's value): the
+    motor the DOB inverts, and the spring and gearing the controller's blocks are built
+    from (DOBt's Pt^-1, the feedforwards, the gain scale g = N)."""
+    _UNCERTAIN = ("J_m", "B_m", "K", "N")
     J_m: float | None = Field(None, description="nominal motor inertia [kg m^2], or an "
                               "interval [lo, hi] (the DOB's model is uncertain)")
     B_m: float | None = Field(None, description="nominal motor damping [N m s/rad], or an "
                               "interval [lo, hi]")
+    K: float | None = Field(None, description="the controller's spring stiffness [N/m] (DOBt's "
+                            "Pt^-1, the dobt feedforwards), or an interval [lo, hi]")
+    N: float | None = Field(None, description="the controller's inverse gear ratio [m/rad] "
+                            "(Pt^-1, the feedforwards, the gain scale g), or an interval")
 
-    @field_validator("J_m", "B_m", mode="before")
+    @field_validator("J_m", "B_m", "K", "N", mode="before")
     @classmethod
     def _num(cls, v):
         return _number_or_interval(v)
 
-    @field_validator("J_m", "B_m")
+    @field_validator("J_m", "B_m", "K", "N")
     @classmethod
     def _pos(cls, v):
         return _positive_or_none(v)
@@ -192,9 +199,10 @@ class PlantSpec(_WithIntervals):
         return _supported(v)
 
     def to_plant(self) -> Plant:
-        """The nominal plant: every interval at its midpoint (the DOB's model too)."""
+        """The nominal plant: every interval at its midpoint (the controller's model too)."""
         return Plant(J_m=self.J_m, B_m=self.B_m, J_l=self.J_l, B_l=self.B_l, K=self.K, N=self.N,
-                     Jh_m=self.nominal.J_m, Bh_m=self.nominal.B_m, kind=self.kind)
+                     Jh_m=self.nominal.J_m, Bh_m=self.nominal.B_m, Kh=self.nominal.K,
+                     Nh=self.nominal.N, kind=self.kind)
 
     @property
     def uncertain(self) -> bool:
@@ -205,21 +213,25 @@ class PlantSpec(_WithIntervals):
         """The box of plants: every parameter as ``(lo, hi)`` (a number as ``(v, v)``)."""
         nominal = self.to_plant()
         box = {n: self.intervals.get(n, (getattr(self, n),) * 2) for n in UNCERTAIN_PARAMS}
-        box["Jh_m"] = self.nominal.intervals.get("J_m", (nominal.Jh_m,) * 2)
-        box["Bh_m"] = self.nominal.intervals.get("B_m", (nominal.Bh_m,) * 2)
+        for n, own in MODEL_OF.items():   # the controller's model: fixed unless an interval
+            box[own] = self.nominal.intervals.get(n, (getattr(nominal, own),) * 2)
         return PlantSet(box=box, nominal=nominal)
 
 
 #: the coordinates of a plant set, in the order of :class:`synth.model.core.Plant`
-PLANT_SET_PARAMS = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")
+PLANT_SET_PARAMS = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m", "Kh", "Nh")
+#: ``plant.nominal`` key -> the controller-model coordinate of a plant set
+MODEL_OF = {"J_m": "Jh_m", "B_m": "Bh_m", "K": "Kh", "N": "Nh"}
 
 
 class PlantSet(BaseModel):
     """A box of plants: ``box[name] = (lo, hi)`` for every name in ``PLANT_SET_PARAMS``
-    (``Jh_m``, ``Bh_m``: the DOB's nominal model), and the nominal plant (the midpoints).
+    (``Jh_m``, ``Bh_m``, ``Kh``, ``Nh``: the controller's model), and the nominal plant (the
+    midpoints).
 
-    A parameter given as a number is fixed (lo == hi); the DOB's nominal model, when not
-    given, is the nominal plant's J_m and B_m (fixed: the controller runs one model)."""
+    A parameter given as a number is fixed (lo == hi); the controller's model, when not
+    given, is the nominal plant's J_m, B_m, K and N, fixed: the controller runs one model,
+    so over an interval of K it keeps the nominal K while the plant's K varies."""
 
     model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
     box: dict[str, tuple[float, float]]

@@ -118,15 +118,18 @@ class SweepSpec(_Section):
     def check_plant(self, plant: Any) -> "SweepSpec":
         """``self`` if every swept value is valid for ``plant``'s schema (the spec's
         ``PlantSpec``: positive, inside the supported range), else a ValueError naming the
-        entry.  With ``plant.nominal`` set, J_m and B_m may not be swept (the DOB's nominal
-        model would not follow the motor)."""
+        entry.  A parameter the sweep changes may not be set in ``plant.nominal`` (the
+        controller's model of it would not follow the hardware)."""
         if plant is None:
             return self
         nominal = getattr(plant, "nominal", None)
-        moves_motor = self.motors is not None or any(k in self.plant.lists() for k in ("J_m", "B_m"))
-        if moves_motor and nominal is not None and (nominal.J_m is not None or nominal.B_m is not None):
-            raise ValueError("plant.nominal is set, but the sweep changes J_m or B_m; the "
-                             "nominal model would not follow the motor (remove plant.nominal)")
+        swept = set(self.plant.lists()) | ({"J_m", "B_m"} if self.motors is not None else set())
+        fixed = [k for k in ("J_m", "B_m", "K", "N")
+                 if k in swept and nominal is not None and getattr(nominal, k) is not None]
+        if fixed:
+            raise ValueError(f"plant.nominal.{fixed[0]} is set, but the sweep changes "
+                             f"{fixed[0]}; the controller's model would not follow the "
+                             "hardware (remove plant.nominal)")
         base = plant.model_dump()
         for key, values in self.plant.lists().items():
             for i, x in enumerate(values):

@@ -22,7 +22,7 @@ from ..certification.certify import certify
 from ..certification.interval import kimp_interval
 from ..certification.robust import FORM_PARAMS, RobustCertificate, robust_certify
 from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
-from ..spec.problem import FREE_PARAMS, PlantSet, ProblemSpec
+from ..spec.problem import FREE_PARAMS, PLANT_SET_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
 from .synthesize import (DISCRETE_ROOM, Problem, Scaling, discrete_grid, discrete_kimp_hi,
@@ -200,8 +200,9 @@ class _ScenarioNLP:
         """(constraints, parameters) of the sampled-data condition at every scenario and
         delay: one synthesis :class:`Problem` each (its mapped CasADi function of the gains
         and a frequency's numbers, :meth:`Problem.sampled_constraints`), the scenario's
-        plant in the loop and the deployed controller: the nominal plant's ``K``, ``N`` and
-        gain scale, the scenario's nominal model ``Jh_m, Bh_m``.  Margin as the continuous
+        plant in the loop and the deployed controller: built from the scenario's controller
+        model ``Jh_m, Bh_m, Kh, Nh`` (the nominal plant's unless the set makes the model an
+        interval).  Margin as the continuous
         constraints (with the slack)."""
         import casadi as ca
 
@@ -216,7 +217,8 @@ class _ScenarioNLP:
                 prob = Problem(p, self.structure, self.fixed, self.scaling, self.port,
                                self.objective, self.margin + SLACK * self.b_ref,
                                self.spec.solver.name, self.options,
-                               controller_plant=replace(self.nominal, Jh_m=p.Jh_m, Bh_m=p.Bh_m))
+                               controller_plant=replace(self.nominal, Jh_m=p.Jh_m, Bh_m=p.Bh_m,
+                                                        Kh=p.Kh, Nh=p.Nh))
                 prob.discrete, prob.discrete_omega, prob.discrete_capacity = \
                     (fs, d), self.discrete_omega, cap
                 g_d, dp = prob.sampled_constraints(z, v)
@@ -490,7 +492,7 @@ def lifted_backoff(design: Design, plant: Plant, fs: float, delay: int, port: st
 
 
 def _pd(p: Plant) -> dict:
-    return {n: float(getattr(p, n)) for n in ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m")}
+    return {n: float(getattr(p, n)) for n in PLANT_SET_PARAMS}
 
 
 #: the robust optimality bound's budget: boxes (each costs one bound per scenario plant;
