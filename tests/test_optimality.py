@@ -123,9 +123,11 @@ def test_box_budget_makes_the_bound_reproducible():
 
 
 def test_time_limit_reports_the_gap_reached():
+    # 0.1 s: the bound reaches its gap target here in about 0.45 s (45 boxes, after the
+    # earlier tests warmed up the process), so the time limit is what stops it
     spec = load_spec(PAPER)
     r = synthesize_structure(spec, Structure("dobm", "zero"), "load", "rendered_stiffness",
-                             bound_time=0.5, bound_boxes=20000)
+                             bound_time=0.1, bound_boxes=20000)
     assert r.status == "certified" and r.bound is not None
     assert r.bound.reason.startswith("time limit")
     assert r.upper_bound >= r.rendered_stiffness and 0 <= r.gap <= 1

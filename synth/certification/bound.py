@@ -188,6 +188,8 @@ class _Bounder:
         top = len(self.RK) - 1
         self.top_ok = all(a.is_zero() for a in self.A[top + 1:])
         self._pairs = {}
+        self._at_x = {}
+        self._overflow, self._mags, self._points_cache = {}, None, {}
         self._last_forms = (None, None)
         self.signs = {"-D0": -self.D0, "-N0": -self.N0}
 
@@ -205,14 +207,22 @@ class _Bounder:
                     a, r = self.A[len(self.RK) - 1], self.RK[-1]
                     pr = (a, r)
             else:
-                xq = exact_q(x)
-                pr = (horner(self.A, xq), horner(self.RK, xq))
+                pr = self._at(x)
             if pr is not None and self.objective == "rendered_stiffness":
                 pr = (pr[0] * self.N0, pr[1] * self.D0)
         if pr is not None:
             pr = self._reduced(pr)
         self._pairs[x] = pr
         return pr
+
+    def _at(self, x):
+        """(A(x), R_K(x)), exact polynomials in the gains (x a float, exactly); cached (the
+        pairs and the emptiness test ask for the same frequencies)."""
+        out = self._at_x.get(x)
+        if out is None:
+            xq = exact_q(x)
+            out = self._at_x[x] = (horner(self.A, xq), horner(self.RK, xq))
+        return out
 
     def _reduced(self, pr):
         """(P1, P2) divided by their common monomial factor in the gains whose whole box is
@@ -257,7 +267,7 @@ class _Bounder:
             nat.append((lo, hi))
         ends = [(exact_q(dyadic(lo, math.floor)), exact_q(dyadic(hi, math.ceil))) for lo, hi in nat]
         bern = [g * (h - l) + l for g, (l, h) in zip(self.gens, ends)]
-        return [(None, nat, {}), (subs, rad, {}), (_BERN, bern, {})]
+        return [(None, nat, {}), (subs, rad, {}), (_BERN, bern, {_LOW: [l for l, _ in ends]})]
 
     def _bern(self, P, form, n=None, key=None):
         """The exact Bernstein coefficients (an object array of fmpq, shape n + 1) of P on
@@ -367,14 +377,106 @@ class _Bounder:
         a bound."""
         Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
         n = tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
-        if not exact:
-            b1, b2 = (self._bern_float(q, n, form, (key, i)) for i, q in enumerate(Q))
+        if not exact:   # b2 first: b1 is not needed where some b2 >= 0
+            b2 = self._bern_float(Q[1], n, form, (key, 1))
+            if not (b2 < 0).all():
+                return math.inf
+            b1 = self._bern_float(Q[0], n, form, (key, 0))
             with np.errstate(all="ignore"):
-                return max(float(np.max(b1 / -b2)), 0.0) if np.all(b2 < 0) else math.inf
+                return max(float((b1 / -b2).max()), 0.0)
         b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
         if not np.all(b2 < 0):
             return math.inf
         return max(upper_float(self.arb(np.max(b1 / (-b2)))), 0.0)
+
+    def _ranked(self, xs, pairs, form, inside: bool = False):
+        """The indices of ``pairs`` (of the frequencies ``xs``) by their float Bernstein
+        estimates (:meth:`_bern_t` with ``exact`` False), lowest first and ties by index
+        (``sorted``'s order), up to the first estimate that is inf.  An estimate is computed
+        only where it may come next: it is at least :meth:`_low_ratio`, so no pair whose
+        (lower bound, index) exceeds a known (estimate, index) precedes that one.  Unless
+        the box is ``inside`` the gain box and no pair's float coefficients can overflow
+        there (:meth:`_may_overflow`; a nan estimate has no lower bound), every estimate
+        is computed and sorted."""
+        est = {}
+
+        def estimate(i):
+            if i not in est:
+                est[i] = self._bern_t(pairs[i], form, ("pair", xs[i]), exact=False)
+            return est[i]
+        if not inside or any(self._may_overflow(x) for x in xs):
+            for i in sorted(range(len(xs)), key=estimate):
+                if not math.isfinite(est[i]):
+                    return
+                yield i
+            return
+        low = [self._low_ratio(pr, form) for pr in pairs]
+        left = sorted(range(len(xs)), key=lambda i: (low[i], i))
+        while left:
+            best = (math.inf, len(xs))
+            for i in left:
+                if (low[i], i) > best:
+                    break
+                best = min(best, (estimate(i), i))
+            if not math.isfinite(best[0]):
+                return
+            yield best[1]
+            left.remove(best[1])
+
+    def _inside(self, b: dict) -> bool:
+        """Whether box b lies in the gain box (so :meth:`_may_overflow` speaks for it)."""
+        return all(self.box0[n][0] <= b[n][0] and b[n][1] <= self.box0[n][1] for n in GAINS)
+
+    def _low_ratio(self, pr, form) -> float:
+        """A lower bound on pair pr's float estimate max(0, max_beta b1/(-b2)) (b2 < 0): its
+        term at the box's lowest corner, where b1 and b2 are the floats of P1's and P2's
+        exact values (row 0 of every Bernstein matrix is (1, 0, ..., 0), and the float
+        coefficients are finite: :meth:`_may_overflow`); inf where that b2 is not < 0
+        (so is the estimate)."""
+        lo = form[2][_LOW]
+        b2 = float(pr[1](*lo))
+        if not b2 < 0:
+            return math.inf
+        return max(float(pr[0](*lo)) / -b2, 0.0)
+
+    def _may_overflow(self, x) -> bool:
+        """False when no float Bernstein coefficient of pair x on any box inside the gain
+        box can overflow (so none is nan): each coefficient of P composed onto a box is at
+        most sum |c_alpha| prod_j L_j^alpha_j, L_j >= |lo_j| + |hi_j - lo_j| (the
+        weighted l1 norm :func:`_weighted_l1`, submultiplicative: bounded through P's
+        factors), and the float coefficients grow by at most prod_j (n_j + 1) (the
+        Bernstein matrices' entries are in [0, 1]); with a margin of 2^100 over the float
+        range for the norms' own rounding.  Cached."""
+        out = self._overflow.get(x)
+        if out is None:
+            pr = self.pair(x)
+            m = self._magnitudes()
+            fN, fD = (m["N0"], m["D0"]) if self.objective == "rendered_stiffness" else (1.0, 1.0)
+            if x == "cap":
+                big = max(abs(self.box0["K_imp"][1]) * fN, fD)
+            elif x == math.inf:
+                big = max(m["A"][len(self.RK) - 1] * fN, m["RK"][-1] * fD)
+            else:
+                ax = abs(float(x))
+                big = max(horner(m["A"], ax) * fN, horner(m["RK"], ax) * fD)
+            amp = math.prod(max(int(a), int(b), 0) + 1
+                            for a, b in zip(pr[0].degrees(), pr[1].degrees()))
+            out = self._overflow[x] = not big * amp < 2.0 ** 900
+        return out
+
+    def _magnitudes(self) -> dict:
+        """:func:`_weighted_l1` of each A_i, R_K_i, N_ref(0) and Delta(0), with L_j =
+        2 (max(|lo_j|, |hi_j|) + hi_j - lo_j) + 1 over the gain box (w_q's from 7 f_dob)."""
+        if self._mags is None:
+            L = []
+            for n in self.VARS:
+                lo, hi = self.box0["f_dob_hz" if n == "w_q" else n]
+                f = 7.0 if n == "w_q" else 1.0
+                L.append(2 * f * (max(abs(lo), abs(hi)) + hi - lo) + 1)
+            self._mags = {"A": [_weighted_l1(a, L) for a in self.A],
+                          "RK": [_weighted_l1(r, L) for r in self.RK],
+                          "N0": _weighted_l1(self.N0, L), "D0": _weighted_l1(self.D0, L)}
+        return self._mags
 
     def _bern_hint(self, x, form, b: dict):
         """The gain to split: the bound max_beta b1/(-b2) of the pair of frequency x is
@@ -385,8 +487,7 @@ class _Bounder:
         n = next((k[1] for k in form[2] if k[0] == (key, 1)), None)
         if n is None:
             return None
-        f = np.vectorize(float)
-        r = f(form[2][((key, 0), n)]) / -f(form[2][((key, 1), n)])
+        r = _floats(form[2][((key, 0), n)]) / -_floats(form[2][((key, 1), n)])
         beta = np.unravel_index(int(np.argmax(r)), r.shape)
         best, hint = -1.0, None
         for j, name in enumerate(self.VARS):
@@ -470,11 +571,8 @@ class _Bounder:
         bern = forms[-1]
         # float Bernstein coefficients rank the frequencies; the best that the exact
         # coefficients prove is the box's bound
-        est = [self._bern_t(pr, bern, ("pair", x), exact=False) for x, pr in zip(xs, pairs)]
         best, hint = math.inf, None
-        for i in sorted(range(len(xs)), key=lambda i: est[i]):
-            if not math.isfinite(est[i]):
-                break
+        for i in self._ranked(xs, pairs, bern, self._inside(b)):
             best = self._bern_t(pairs[i], bern, ("pair", xs[i]))
             if math.isfinite(best):
                 hint = self._bern_hint(xs[i], bern, b)
@@ -504,16 +602,22 @@ class _Bounder:
         for x in list(xs) + self.low_candidates(b, k_ub):
             if x == math.inf:
                 continue
-            xq = exact_q(x)
-            a, r = horner(self.A, xq), horner(self.RK, xq)
+            a, r = self._at(x)
             if all(self._bern_empty(a, r, k, x, forms) for k in kq):
                 return True
         return False
 
     def _bern_empty(self, a, r, k, x, forms) -> bool:
-        """sup (a + k r) < 0 on the box by the Bernstein form (linear: b_a + k b_r)."""
+        """sup (a + k r) < 0 on the box by the Bernstein form (linear: b_a + k b_r).  The
+        float coefficients' test first, and of it first the coefficient at the box's lowest
+        corner: there the float Bernstein coefficient is the float of P's exact value
+        (row 0 of every Bernstein matrix is (1, 0, ..., 0)), so where that value is not < 0
+        the test fails without composing P (the same outcome, sooner)."""
         for fm in forms:
             if fm[0] is _BERN:
+                fa0, fr0 = self._low_corner(a, r, x, fm)
+                if not fa0 + float(k) * fr0 < 0:
+                    continue
                 Q = [self._composed(P, fm, (nm, x)) for nm, P in (("A", a), ("R", r))]
                 n = tuple(max(int(u), int(v), 0) for u, v in zip(Q[0].degrees(), Q[1].degrees()))
                 fa, fr = (self._bern_float(q, n, fm, (nm, x))
@@ -524,6 +628,16 @@ class _Bounder:
                 if upper_float(self.arb(np.max(ba + k * br))) < 0:
                     return True
         return False
+
+    def _low_corner(self, a, r, x, form):
+        """(float(a), float(r)) at the lowest corner of the Bernstein form's box (the
+        constant coefficients of a and r composed onto it), cached in the form."""
+        cache = form[2]
+        out = cache.get((_LOW, x))
+        if out is None:
+            lo = cache[_LOW]
+            out = cache[(_LOW, x)] = (float(a(*lo)), float(r(*lo)))
+        return out
 
     def low_candidates(self, b: dict, k: float, n: int = 2) -> list[float]:
         """x where (A + k R_K)/D is most negative at the box centre (numeric)."""
@@ -537,10 +651,21 @@ class _Bounder:
 
     def _numeric(self, b: dict, g: dict | None = None):
         """A, R_K, D and the objective per unit K_imp (floats) at the point ``g`` (default:
-        the centre of box b)."""
+        the centre of box b).  Cached by the point (neighbouring boxes share corners)."""
         g = g or {n: box_mid(*b[n]) for n in GAINS}
+        key = tuple(repr(v) for v in (g["K_p"], g["K_d"], g["f_dob_hz"], g["B_imp"],
+                                      b["q_damping"][0]))   # repr: -0.0 is not 0.0
+        out = self._points_cache.get(key)
+        if out is None:
+            if len(self._points_cache) >= 20000:
+                self._points_cache.clear()
+            out = self._points_cache[key] = self._numeric_at(g, b["q_damping"][0])
+        return out
+
+    def _numeric_at(self, g: dict, q_damping: float):
+        """:meth:`_numeric` at the point ``g`` (computed)."""
         f = self.fn(*self.fconsts, g["K_p"], g["K_d"], 2 * math.pi * g["f_dob_hz"],
-                    float(b["q_damping"][0]))
+                    float(q_damping))
         A = [float(_at(f["R_0"], i) + g["B_imp"] * _at(f["R_B"], i) + self.c_f * _at(f["D"], i))
              for i in range(max(len(f["R_0"]), len(f["R_B"]), len(f["D"])))]
         r = (float(f["N_ref"][0]) / float(f["Delta"][0])
@@ -557,28 +682,19 @@ class _Bounder:
         R_K >= 0 at any of them): an estimate of the bound a frequency proves on the whole
         box (at the centre alone the minimum sits where R_K changes sign, which no box
         around it proves)."""
-        rows = [self._numeric(b, g) for g in self._points(b)]
-
-        def h(w):
-            x = np.asarray(w, dtype=float) ** 2
-            out = np.full(np.shape(x), -np.inf)
-            with np.errstate(all="ignore"):
-                for A, RK, _, r in rows:
-                    rk = polyval_asc(RK, x)
-                    v = np.where(rk < 0, -r * polyval_asc(A, x) / rk, np.inf)
-                    out = np.maximum(out, np.where(np.isnan(v), np.inf, v))
-            return out
-
+        h = _MaxRatio([self._numeric(b, g) for g in self._points(b)])
         w = _SCAN_W
-        hv = h(w)
-        out = [0.0, math.inf]
-        idx = [i for i in range(1, len(w) - 1) if np.isfinite(hv[i])
-               and hv[i] <= hv[i - 1] and hv[i] <= hv[i + 1]]
-        idx.sort(key=lambda i: hv[i])
-        for i in idx[:k]:
-            out.append(float(_golden(h, w[i - 1], w[i + 1])) ** 2)
+        with np.errstate(all="ignore"):
+            hv = h(w)
+            inner = hv[1:-1]
+            idx = (np.flatnonzero(np.isfinite(inner) & (inner <= hv[:-2]) & (inner <= hv[2:]))
+                   + 1).tolist()
+            hl = hv.tolist()
+            idx.sort(key=hl.__getitem__)
+            mins = _golden(h.at, [(w[i - 1], w[i + 1]) for i in idx[:k]])
+        out = [0.0, math.inf] + [float(v) ** 2 for v in mins]
         if idx:
-            out += [float(w[j]) ** 2 for j in _sublevel_ends(hv, idx[0], RISES)]
+            out += [float(w[j]) ** 2 for j in _sublevel_ends(hl, idx[0], RISES)]
         return out
 
 
@@ -606,6 +722,8 @@ def dyadic(v: float, rnd, bits: int = 24) -> float:
 
 #: the Bernstein range form's marker in a form tuple
 _BERN = "bernstein"
+#: the key of the Bernstein form's lower box ends (exact) in its cache
+_LOW = ("low",)
 
 
 def bernstein(Q, n: tuple):
@@ -634,15 +752,43 @@ def bernstein(Q, n: tuple):
 
 
 def bernstein_float(Q, n: tuple) -> np.ndarray:
-    """:func:`bernstein` in floats (numpy): an estimate, for ranking only."""
-    dense = np.zeros(tuple(d + 1 for d in n))
+    """:func:`bernstein` in floats (numpy): an estimate, for ranking only.  Each variable's
+    product is :func:`_axis_product` (the numbers numpy.tensordot gives)."""
+    shape = tuple(d + 1 for d in n)
+    dense = np.zeros(shape)
     mons = Q.monoms()
     if mons:
-        dense[tuple(np.array(mons, dtype=np.int64).T)] = [float(c) for c in Q.coeffs()]
+        e = np.fromiter(itertools.chain.from_iterable(mons), dtype=np.int64,
+                        count=len(mons) * len(shape)).reshape(len(mons), len(shape))
+        dense.put(e @ _c_strides(shape), [float(c) for c in Q.coeffs()])
     for j, nj in enumerate(n):
         if nj:
-            dense = np.moveaxis(np.tensordot(_bern_matrix_float(nj), dense, axes=([1], [j])), 0, j)
+            dense = _axis_product(_bern_matrix_float(nj), dense, j)
     return dense
+
+
+def _c_strides(shape: tuple) -> np.ndarray:
+    """The element strides of a C-ordered array of ``shape`` (flat index = e @ strides)."""
+    return np.array([math.prod(shape[j + 1:]) for j in range(len(shape))], dtype=np.int64)
+
+
+def _axis_product(M: np.ndarray, X: np.ndarray, j: int) -> np.ndarray:
+    """``np.moveaxis(np.tensordot(M, X, axes=([1], [j])), 0, j)``: M applied along axis j
+    of X, by the np.dot of the same two arrays tensordot passes it (so the same numbers),
+    without tensordot's and moveaxis's argument handling."""
+    sh = X.shape
+    others, back = _axis_perms(X.ndim, j)
+    bt = X.transpose([j] + others).reshape(sh[j], math.prod(sh[k] for k in others))
+    return np.dot(M, bt).reshape([M.shape[0]] + [sh[k] for k in others]).transpose(back)
+
+
+@functools.lru_cache(maxsize=None)
+def _axis_perms(nd: int, j: int):
+    """(the axes other than j, the permutation that moves axis 0 to position j)."""
+    others = [k for k in range(nd) if k != j]
+    back = list(range(1, nd))
+    back.insert(j, 0)
+    return others, back
 
 
 @functools.lru_cache(maxsize=None)
@@ -680,6 +826,29 @@ def _sublevel_ends(hv, i0: int, rises) -> list[int]:
     return out
 
 
+def _weighted_l1(P, L) -> float:
+    """sum over P's terms of |c_alpha| prod_j L_j^alpha_j in floats (inf on overflow), for
+    an fmpq_mpoly P (or a number)."""
+    if not hasattr(P, "terms"):
+        return abs(float(P))
+    total = 0.0
+    for mon, c in P.terms():
+        try:
+            v = abs(float(c))
+        except OverflowError:
+            return math.inf
+        for e, w in zip(mon, L):
+            for _ in range(int(e)):
+                v *= w
+        total += v
+    return total
+
+
+def _floats(a: np.ndarray) -> np.ndarray:
+    """An object array of exact numbers as floats (each rounded by ``float``)."""
+    return np.array([float(v) for v in a.ravel()], dtype=float).reshape(a.shape)
+
+
 def _ipow(r, e: int):
     """r**e by repeated products (arb's power of a ball that contains 0 is indeterminate)."""
     out = r
@@ -693,22 +862,99 @@ def _sup_prod(a, m):
     return a * m
 
 
-def _golden(h, a, c, iters: int = 40):
-    """Minimiser of h on [a, c] (log w), golden section."""
-    la, lc = math.log(a), math.log(c)
+class _MaxRatio:
+    """H(w) = max over ``rows`` ((A, R_K, D, r) of :meth:`_Bounder._numeric`) of -r A/R_K
+    at x = w^2 where R_K < 0, +inf where R_K >= 0 (or the ratio is nan).  Called with an
+    array of w (floating-point errors ignored: inside ``np.errstate(all="ignore")``), every
+    row's A and R_K by one Horner scheme (:func:`_horner_rows`); :meth:`at` gives the same
+    numbers for a few w in plain floats (faster there than numpy's per-call overhead)."""
+
+    def __init__(self, rows):
+        self.C = _coefficient_rows([A for A, *_ in rows] + [R for _, R, *_ in rows])
+        self.m = len(rows)
+        self.neg_r = -np.array([[r] for *_, r in rows], dtype=float)
+        top = [c[::-1] for c in self.C.tolist()]          # highest coefficient first
+        self.rows = list(zip(top[:self.m], top[self.m:], self.neg_r[:, 0].tolist()))
+
+    def __call__(self, w):
+        v = _horner_rows(self.C, np.asarray(w, dtype=float) ** 2)
+        rk = v[self.m:]
+        t = self.neg_r * v[:self.m] / rk
+        return np.where((rk < 0) & ~np.isnan(t), t, np.inf).max(axis=0)
+
+    def at(self, ws) -> list:
+        """H at each float of ``ws``: the operations of ``__call__`` in the same order on
+        Python floats (A only where R_K < 0), so the same numbers."""
+        out = []
+        for w in ws:
+            x = w * w
+            best = -math.inf
+            for ca, cr, nr in self.rows:
+                rk = cr[0] + x * 0
+                for c in cr[1:]:
+                    rk = rk * x + c
+                t = math.inf
+                if rk < 0:
+                    pa = ca[0] + x * 0
+                    for c in ca[1:]:
+                        pa = pa * x + c
+                    t = nr * pa / rk
+                    if t != t:
+                        t = math.inf
+                if t > best:
+                    best = t
+            out.append(best)
+        return out
+
+
+def _coefficient_rows(cs) -> np.ndarray:
+    """Ascending coefficient lists as the rows of one array (the shorter padded with
+    zeros at the top: Horner's scheme gives the same numbers at a finite x)."""
+    out = np.zeros((len(cs), max(len(c) for c in cs)))
+    for i, c in enumerate(cs):
+        out[i, :len(c)] = c
+    return out
+
+
+def _horner_rows(C: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Each row of C (ascending coefficients) at each x: shape (rows, len(x)); the
+    operations of :func:`~synth.model.core.polyval_asc` (numpy's polyval), elementwise."""
+    acc = C[:, -1:] + x * 0
+    for i in range(C.shape[1] - 2, -1, -1):
+        acc *= x
+        acc += C[:, i:i + 1]
+    return acc
+
+
+def _golden(h, brackets, iters: int = 40) -> list:
+    """Minimiser of h on each [a, c] of ``brackets`` (log w), golden section; the searches
+    run side by side, h taking a list of w and giving a list (one call a step for all of
+    them), each with the points and values it has alone."""
     r = (math.sqrt(5) - 1) / 2
-    x1, x2 = lc - r * (lc - la), la + r * (lc - la)
-    f1, f2 = float(h(math.exp(x1))), float(h(math.exp(x2)))
+    st = []
+    for a, c in brackets:
+        la, lc = math.log(a), math.log(c)
+        st.append([la, lc, lc - r * (lc - la), la + r * (lc - la)])
+    if not st:
+        return []
+    f = h([math.exp(s[2]) for s in st] + [math.exp(s[3]) for s in st])
+    for s, f1, f2 in zip(st, f[:len(st)], f[len(st):]):
+        s += [f1, f2]
     for _ in range(iters):
-        if f1 <= f2:
-            lc, x2, f2 = x2, x1, f1
-            x1 = lc - r * (lc - la)
-            f1 = float(h(math.exp(x1)))
-        else:
-            la, x1, f1 = x1, x2, f2
-            x2 = la + r * (lc - la)
-            f2 = float(h(math.exp(x2)))
-    return math.exp(x1 if f1 <= f2 else x2)
+        for s in st:
+            la, lc, x1, x2, f1, f2 = s
+            if f1 <= f2:
+                lc, x2, f2 = x2, x1, f1
+                x1 = lc - r * (lc - la)
+                s[:] = [la, lc, x1, x2, None, f2]
+            else:
+                la, x1, f1 = x1, x2, f2
+                x2 = la + r * (lc - la)
+                s[:] = [la, lc, x1, x2, f1, None]
+        f = h([math.exp(s[2] if s[4] is None else s[3]) for s in st])
+        for s, v in zip(st, f):
+            s[4 if s[4] is None else 5] = v
+    return [math.exp(s[2] if s[4] <= s[5] else s[3]) for s in st]
 
 
 def box_mid(lo, hi):
