@@ -387,7 +387,7 @@ class _Bounder:
         b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
         if not np.all(b2 < 0):
             return math.inf
-        return max(upper_float(self.arb(np.max(b1 / (-b2)))), 0.0)
+        return max(upper_float(self.arb(_exact_max_ratio(b1, b2))), 0.0)
 
     def _ranked(self, xs, pairs, form, inside: bool = False):
         """The indices of ``pairs`` (of the frequencies ``xs``) by their float Bernstein
@@ -729,15 +729,66 @@ _LOW = ("low",)
 def bernstein(Q, n: tuple):
     """Bernstein coefficients on [0, 1]^d, of degree n (>= Q's degrees), of the polynomial
     Q (fmpq_mpoly), exactly: b_beta = sum_{alpha <= beta} prod_j C(beta_j, alpha_j) /
-    C(n_j, alpha_j) a_alpha, one exact matrix product (flint fmpq_mat) per variable.  The
+    C(n_j, alpha_j) a_alpha, a linear map (the Kronecker product of one matrix per
+    variable) applied with exact matrix products (flint fmpq_mat): the variables in two
+    groups, ``K_1 X K_2^T`` with X the coefficients as a matrix (rows: the first group's
+    exponents), or one product per variable where a group's matrix would be large.  The
     polynomial's range on the unit box lies in [min b, max b]."""
     from flint import fmpq, fmpq_mat
 
-    dense = np.empty(tuple(d + 1 for d in n), dtype=object)
-    dense.fill(fmpq(0))
+    shape = tuple(d + 1 for d in n)
+    flat = [fmpq(0)] * math.prod(shape)
     mons = Q.monoms()
     if mons:
-        dense[tuple(np.array(mons, dtype=np.int64).T)] = Q.coeffs()
+        for i, c in zip(_flat_index(mons, shape).tolist(), Q.coeffs()):
+            flat[i] = c
+    s = min(range(len(n) + 1), key=lambda s: max(math.prod(shape[:s]), math.prod(shape[s:])))
+    r1, r2 = math.prod(shape[:s]), math.prod(shape[s:])
+    if not any(n) or max(r1, r2) > _KRON_MAX:
+        return _bernstein_axes(flat, n)
+    R = _kron_bern(n[:s]) * fmpq_mat(r1, r2, flat) * _kron_bern(n[s:]).transpose()
+    out = np.empty(len(flat), dtype=object)
+    out[:] = R.entries()
+    return out.reshape(shape)
+
+
+#: the largest Kronecker factor (rows) :func:`bernstein` builds (cached, a few per shape)
+_KRON_MAX = 128
+
+
+def _flat_index(mons, shape: tuple) -> np.ndarray:
+    """The flat (C-order) indices in an array of ``shape`` of the exponent tuples ``mons``."""
+    e = np.fromiter(itertools.chain.from_iterable(mons), dtype=np.int64,
+                    count=len(mons) * len(shape)).reshape(len(mons), len(shape))
+    return e @ _c_strides(shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _kron_bern(ns: tuple):
+    """The Kronecker product of the Bernstein matrices (:func:`_bern_matrix`) of degrees
+    ``ns`` (fmpq_mat; 1 x 1 for none): C-order multi-indices, the first variable slowest."""
+    from flint import fmpq, fmpq_mat
+
+    mats = [_bern_matrix(nj) for nj in ns]
+    idx = list(itertools.product(*[range(nj + 1) for nj in ns]))
+    ent = []
+    for bi in idx:
+        for ai in idx:
+            v = fmpq(1)
+            for m, b, a in zip(mats, bi, ai):
+                v = v * m[b, a]
+            ent.append(v)
+    return fmpq_mat(len(idx), len(idx), ent)
+
+
+def _bernstein_axes(flat: list, n: tuple):
+    """:func:`bernstein` of the coefficients ``flat`` (C order, shape n + 1) by one exact
+    matrix product per variable."""
+    from flint import fmpq_mat
+
+    dense = np.empty(len(flat), dtype=object)
+    dense[:] = flat
+    dense = dense.reshape(tuple(d + 1 for d in n))
     for j, nj in enumerate(n):
         if nj == 0:
             continue
@@ -758,9 +809,7 @@ def bernstein_float(Q, n: tuple) -> np.ndarray:
     dense = np.zeros(shape)
     mons = Q.monoms()
     if mons:
-        e = np.fromiter(itertools.chain.from_iterable(mons), dtype=np.int64,
-                        count=len(mons) * len(shape)).reshape(len(mons), len(shape))
-        dense.put(e @ _c_strides(shape), [float(c) for c in Q.coeffs()])
+        dense.put(_flat_index(mons, shape), [float(c) for c in Q.coeffs()])
     for j, nj in enumerate(n):
         if nj:
             dense = _axis_product(_bern_matrix_float(nj), dense, j)
@@ -824,6 +873,19 @@ def _sublevel_ends(hv, i0: int, rises) -> list[int]:
             hi += 1
         out += [j for j in (lo, hi) if j != i0 and j not in out]
     return out
+
+
+def _exact_max_ratio(b1, b2):
+    """max over the elements of b1 / (-b2) (arrays of fmpq, b2 < 0), exactly.  The ratios
+    in ball arithmetic (arb) first; only those whose ball reaches the largest lower end can
+    be the maximum, and only they are divided exactly."""
+    from flint import arb
+
+    p, q = b1.ravel().tolist(), b2.ravel().tolist()
+    balls = [arb(a) / -arb(b) for a, b in zip(p, q)]
+    # lower() and upper() are exact balls; a comparison with a nan one is False (kept)
+    top = max(v.lower() for v in balls)
+    return max(p[i] / -q[i] for i, v in enumerate(balls) if not v.upper() < top)
 
 
 def _weighted_l1(P, L) -> float:
