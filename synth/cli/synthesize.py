@@ -27,7 +27,7 @@ def synthesize(spec: Path = typer.Argument(..., help="YAML problem spec"),
                time_limit: Optional[float] = typer.Option(None, "--time-limit",
                                                           help="seconds of multi-start per structure"),
                force: bool = typer.Option(False, "--force", help="overwrite existing gain files"),
-               bound_time: float = typer.Option(30.0, "--bound-time",
+               bound_time: float = typer.Option(60.0, "--bound-time",   # = BOUND_TIME
                                                 help="wall-clock cap [s] of the optimality "
                                                      "bound per structure (0: no bound)"),
                bound_boxes: Optional[int] = typer.Option(

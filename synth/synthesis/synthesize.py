@@ -491,10 +491,11 @@ def _violations(prob: Problem, design: Design, tol: float) -> list[float]:
 
 #: default budget of the optimality bound's branch-and-bound per structure: boxes (the
 #: limit that binds on a normal machine, so the same spec gives the same bound and gap on
-#: every run: 0.25-3.3 s CPU a structure of the paper spec, docs/synthesis.md), and a
-#: wall-clock cap [s] besides
-BOUND_BOXES = 150
-BOUND_TIME = 30.0
+#: every run; most structures stop earlier, at GAP_TARGET: the continuous paper spec's
+#: hardest, dobm/proposed, at 133 boxes, 2.0 s; the main job's dobt/proposed at 313,
+#: about 40 s, docs/synthesis.md), and a wall-clock cap [s] besides
+BOUND_BOXES = 400
+BOUND_TIME = 60.0
 #: the gap at which the branch-and-bound stops
 GAP_TARGET = 1e-3
 
