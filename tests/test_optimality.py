@@ -122,6 +122,21 @@ def test_box_budget_makes_the_bound_reproducible():
     assert rs[0].upper_bound >= rs[0].rendered_stiffness
 
 
+def test_stall_rule_projects_the_last_boxes_rate_over_the_budget_left():
+    """The stall rule, S = bound.STALL_BOXES, budget 4 S: with the excess (U - value)/U
+    going from 8.1e-3 to 8.0e-3 over S boxes, the 2 S boxes left would reach 7.8e-3, above a
+    1e-3 target: stalled.  From 5e-3 to 2e-3 they would reach -4e-3: not stalled.  Nothing
+    recorded S boxes back: never stalled."""
+    from synth.certification.bound import STALL_BOXES as S, _stalled
+
+    slow, fast = {}, {}
+    assert not _stalled(slow, S, 8.1e-3, 1e-3, 4 * S)       # nothing S boxes back yet
+    assert _stalled(slow, 2 * S, 8.0e-3, 1e-3, 4 * S)
+    assert not _stalled(fast, S, 5e-3, 1e-3, 4 * S)
+    assert not _stalled(fast, 2 * S, 2e-3, 1e-3, 4 * S)
+    assert not _stalled({}, 5 * S, math.inf, 1e-3, 4 * S)
+
+
 def test_time_limit_reports_the_gap_reached():
     # 0.1 s: the bound reaches its gap target here in about 0.45 s (45 boxes, after the
     # earlier tests warmed up the process), so the time limit is what stops it

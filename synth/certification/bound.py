@@ -89,6 +89,10 @@ RISES = (1.5, 4.0)
 #: the split gain named by the Bernstein form is split unless another gain is wider than
 #: it by more than 1/HINT_WIDTH (relative widths, log for gains > 0)
 HINT_WIDTH = 0.5
+#: stall rule: after STALL_BOXES boxes, the search stops when the gap's decrease over the
+#: last STALL_BOXES boxes, kept up for the rest of the budget, would not reach the target
+#: (counted in boxes, so as reproducible as the budget itself)
+STALL_BOXES = 100
 #: the relaxation U is an upper bound for (OptimalityBound.relaxation)
 RELAXATION = ("continuous-time real-part passivity at the port (P(x) >= 0 on x = w^2 >= 0), "
               "gains and K_imp in the box; stability, residue and properness dropped")
@@ -1018,6 +1022,35 @@ def _golden(h, brackets, iters: int = 40) -> list:
     return [math.exp(s[2] if s[4] <= s[5] else s[3]) for s in st]
 
 
+def _stop(U, floor, gap_target, elapsed, time_limit, n_boxes, max_boxes, history):
+    """Why the branch-and-bound stops now: ``""`` at the gap target, a reason at the time
+    limit, the box budget or a stall (:func:`_stalled`); None to go on."""
+    if math.isfinite(U) and (U - floor) <= gap_target * U:
+        return ""
+    if time_limit is not None and elapsed > time_limit:
+        return f"time limit {time_limit:g} s"
+    if n_boxes >= max_boxes:
+        return f"budget of {max_boxes} boxes spent"
+    excess = (U - floor) / U if math.isfinite(U) and U > 0 else math.inf
+    if _stalled(history, n_boxes, excess, gap_target, max_boxes):
+        return (f"stalled after {n_boxes} boxes: at the last {STALL_BOXES} boxes' rate the "
+                f"budget of {max_boxes} would not reach the gap target")
+    return None
+
+
+def _stalled(history: dict, n: int, excess: float, target: float, budget: int) -> bool:
+    """The stall rule (STALL_BOXES): record ``excess`` at ``n`` boxes and say whether its
+    decrease since ``n - STALL_BOXES`` boxes, kept up for the ``budget - n`` boxes left,
+    falls short of ``target``."""
+    history.setdefault(n, excess)
+    before = [k for k in history if k <= n - STALL_BOXES]
+    if not before or not math.isfinite(excess):
+        return False
+    then = history[max(before)]
+    rate = (then - excess) / (n - max(before))
+    return excess - rate * (budget - n) > target
+
+
 def box_mid(lo, hi):
     return math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
 
@@ -1142,15 +1175,12 @@ def optimality_bound(plant: Plant, structure: Structure, box: dict, port: str, m
     push(box0, [])
     reason = "gap target reached" if floor == value else \
         "the relaxation's gap target reached (the rest is the sampled-data condition)"
+    history: dict[int, float] = {}     # boxes -> relative excess (U - floor)/U
     while heap:
-        U = max(-heap[0][0], floor)
-        if math.isfinite(U) and (U - floor) <= gap_target * U:
-            break
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            reason = f"time limit {time_limit:g} s"
-            break
-        if n_boxes >= max_boxes:
-            reason = f"budget of {max_boxes} boxes spent"
+        why = _stop(max(-heap[0][0], floor), floor, gap_target, time.perf_counter() - t0,
+                    time_limit, n_boxes, max_boxes, history)
+        if why is not None:
+            reason = why or reason
             break
         _, _, b, xs, hint = heapq.heappop(heap)
         # the gain of the largest mean-value slack, unless another is much wider (a bound
