@@ -150,3 +150,21 @@ def test_report_bad_input_is_one_line(tmp_path):
     free = ROOT / "problems" / "rfsea_icra2020.yaml"
     r = runner.invoke(app, ["report", str(free), "-o", str(tmp_path / "y.html")])
     assert r.exit_code == 2 and "controller." in r.output and "fixed value" in r.output
+
+
+def test_report_names_the_controllers_own_model_of_the_plant():
+    """A spec with ``plant.nominal`` (the controller's model differs from the plant, or is an
+    interval) says so in the page's plant line; one without it does not."""
+    import html
+
+    from synth.report.html import _page
+    from synth.spec.problem import parse_yaml_text, spec_from_dict
+
+    root = Path(__file__).resolve().parents[1]
+    raw = parse_yaml_text((root / "problems" / "robust_example.yaml").read_text())
+    raw["plant"]["nominal"]["K"] = 150000.0
+    page = html.unescape(_page(spec_from_dict(raw), "synthesis", [], [], ["load"], []))
+    assert "the controller's model: J_m [4.48e-06, 8.32e-06], K 150000" in page
+    del raw["plant"]["nominal"]
+    assert "the controller's model" not in _page(spec_from_dict(raw), "synthesis", [], [],
+                                                 ["load"], [])

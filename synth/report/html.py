@@ -210,6 +210,11 @@ def _page(ps: ProblemSpec, sources: str, results, sections, ports, failing) -> s
     plant = (f"{p.kind} SEA: J_m {p.J_m:g} kg m^2, B_m {p.B_m:g} N m s/rad, J_l {p.J_l:g} "
              f"{u.inertia}, B_l {p.B_l:g} {u.damping}, K {p.K:g} {u.stiffness}, N {p.N:g} "
              f"{u.ratio} (spring coordinates)")
+    model = {n: v for n, v in p.nominal.model_dump().items() if v is not None}
+    if model:   # the controller's own model of the plant (plant.nominal), where it is set
+        plant += "; the controller's model: " + ", ".join(
+            f"{n} [{v[0]:g}, {v[1]:g}]" if isinstance(v, list) else f"{n} {v:g}"
+            for n, v in model.items())
     return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>synth report: {_e(ps.name)}</title><style>{CSS}</style></head><body>"
             f"<h1>synth report: {_e(ps.name)}</h1>"
