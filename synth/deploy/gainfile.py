@@ -1058,7 +1058,7 @@ def _verify_plant_set(gf: "GainFile", spec, where: str) -> None:
     for n in PLANT_SET_BOX + PLANT_SET_OPTIONAL:
         own = rec["box"].get(n, [_file_value(gf.data["plant"], n)] * 2)
         if [float(v) for v in own] != box[n]:
-            raise GainFileError(f"{where}: plant_set.box.{n}: {rec['box'][n]} in the gain file, "
+            raise GainFileError(f"{where}: plant_set.box.{n}: {own} in the gain file, "
                                 f"{box[n]} in the spec")
     from ..certification.robust import robust_certify
 
