@@ -48,14 +48,14 @@ import time
 import numpy as np
 
 from ..display import fmt
-from ..model.blocks import forms_function
+from ..model.blocks import PLANT_PARAMS, forms_function
 from ..model.core import Design, Plant, PortModel, structure_blocks
 from ..spec.problem import PLANT_SET_PARAMS, PlantSet
 from ..units import units_of
 from .certify import PORTS, certify, routh_hurwitz
 
 #: parameters of the generated forms that may be uncertain (J_l, B_l do not enter Z_s)
-FORM_PARAMS = ("J_m", "B_m", "Jh_m", "Bh_m", "Kh", "Nh", "K", "N")  # blocks.PARAM_NAMES order
+FORM_PARAMS = PLANT_PARAMS   # the plant arguments of the generated forms, in order
 #: initial frequency edges [rad/s] of the branch-and-bound (then 0 below, the tail above)
 W_EDGES = np.geomspace(1e-2, 1e6, 17)
 #: pieces examined at most per certificate

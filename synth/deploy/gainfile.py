@@ -32,8 +32,8 @@ from .discrete import (SOS, SOS_CONVENTION, DiscretePassivityWarning, continuous
 from ..errors import GainFileError, NotCertifiedError, OutputExistsError, SpecError
 from .writer import write_atomic  # the one writer (re-exported: gain files are written here)
 from ..spec.validation import is_number, short_repr
-from ..spec.problem import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, SUPPORTED_MAX, SUPPORTED_MIN,
-                            check_name, read_input_file, supported_range_text)
+from ..spec.problem import (MAX_DELAY_SAMPLES, MAX_INT_DIGITS, MODEL_OF, SUPPORTED_MAX,
+                            SUPPORTED_MIN, check_name, read_input_file, supported_range_text)
 from ..model.core import (ARCHITECTURES, FEEDFORWARDS, GAIN_CONVENTIONS, Design, Gains, Plant,
                     PortModel, Structure, c_scale)
 from ..units import units_of
@@ -686,7 +686,7 @@ def _known(d: dict, where: str, keys) -> None:
 
 def _file_value(plant: dict, n: str):
     """A plant-set coordinate's value in a (validated) gain file's ``plant`` block."""
-    model = {"Jh_m": "J_m", "Bh_m": "B_m", "Kh": "K", "Nh": "N"}
+    model = {own: key for key, own in MODEL_OF.items()}   # Jh_m -> J_m, ...
     if n in model:
         return plant["nominal"].get(model[n], plant[model[n]])
     return plant[n]

@@ -94,7 +94,7 @@ import numpy as np
 
 from ..display import fmt
 from ..model.core import Design, Plant
-from ..spec.problem import PLANT_SET_PARAMS, PlantSet
+from ..spec.problem import MODEL_OF, PLANT_SET_PARAMS, PlantSet
 from ..units import units_of
 
 #: plant parameters of the sampled loop (the controller's Jh_m, Bh_m are the deployed ones)
@@ -102,7 +102,7 @@ LOOP_PARAMS = ("J_m", "B_m", "K", "N")
 #: and the load, which enters the load-free stability loop only
 LOAD_PARAMS = ("J_l", "B_l")
 #: the controller's own model (fixed in what runs; an interval is covered in continuous time)
-MODEL_PARAMS = ("Jh_m", "Bh_m", "Kh", "Nh")
+MODEL_PARAMS = tuple(MODEL_OF.values())
 #: parameter sub-boxes at most, over all delays
 MAX_BOXES = 256
 #: theta boxes at most per sub-box proof (the per-plant proof uses 600-1300 on the paper plant)

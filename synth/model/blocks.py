@@ -39,6 +39,9 @@ PARAM_NAMES = ("J_m", "B_m", "Jh_m", "Bh_m", "Kh", "Nh", "K", "N", "g", "K_p", "
 #: blocks are built from, equal to the plant's unless the spec sets ``plant.nominal``), the
 #: scale g of C = g (K_p + K_d s), the gains K_p, K_d, the Q cutoff w_q [rad/s] and damping.
 Params = namedtuple("Params", PARAM_NAMES)
+#: the entries that come from a plant (its physics and the controller's model of it), in
+#: order: the arguments of a generated form before ``g``
+PLANT_PARAMS = PARAM_NAMES[:PARAM_NAMES.index("g")]
 
 #: The disturbance observer of each architecture: the measured signal its nominal
 #: inverse acts on (None: no DOB) and that inverse P^-1 = num/den.

@@ -134,9 +134,10 @@ def block_params(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta) -> "bl
 
 
 def model_params(plant: Plant) -> tuple:
-    """The plant's entries of :data:`synth.model.blocks.PARAM_NAMES`, in order:
-    ``(J_m, B_m, Jh_m, Bh_m, Kh, Nh, K, N)`` (the arguments before ``g``)."""
-    return (plant.J_m, plant.B_m, plant.Jh_m, plant.Bh_m, plant.Kh, plant.Nh, plant.K, plant.N)
+    """The plant's entries of :data:`synth.model.blocks.PARAM_NAMES`, in order
+    (:data:`synth.model.blocks.PLANT_PARAMS`: ``J_m, B_m, Jh_m, Bh_m, Kh, Nh, K, N``, the
+    arguments before ``g``)."""
+    return tuple(getattr(plant, n) for n in blk.PLANT_PARAMS)
 
 
 def structure_blocks(plant: Plant, structure: Structure, K_p, K_d, w_q, zeta) -> dict:
