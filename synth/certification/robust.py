@@ -53,6 +53,7 @@ from ..model.core import Design, Plant, PortModel, structure_blocks
 from ..spec.problem import PLANT_SET_PARAMS, PlantSet
 from ..units import units_of
 from .certify import PORTS, certify, routh_hurwitz
+from .monomials import MonomialForms, supported
 
 #: parameters of the generated forms that may be uncertain (J_l, B_l do not enter Z_s)
 FORM_PARAMS = PLANT_PARAMS   # the plant arguments of the generated forms, in order
@@ -242,29 +243,57 @@ def _taylor_shift(coeffs, x0: Iv):
     return d
 
 
+def _taylor_form(coeffs, a, b, n, lower_only: bool):
+    """The power form and the Taylor form ``sum d_k t^k``, ``t in [a - x0, b - x0]`` (``d_k``
+    the interval Taylor coefficients at the centre ``x0``) of ``sum c_k x^k`` over
+    ``[a, b]``, ``0 <= a <= b`` finite: ``(power form, Taylor form, d_0)``.  With
+    ``lower_only`` the even terms use ``t^k >= 0`` (only the negative part of ``d_k`` lowers
+    the bound; the upper end is then not an enclosure)."""
+    pf = _power_form(coeffs, a, b, n)
+    x0 = 0.5 * (a + b)
+    d = _taylor_shift(coeffs, Iv(x0))
+    r = np.maximum(np.nextafter(b - x0, _POS), np.nextafter(x0 - a, _POS))
+    acc = d[0]
+    rk = np.ones(n)
+    for k in range(1, len(d)):
+        rk = np.nextafter(rk * r, _POS)
+        t = np.nextafter(np.maximum(np.abs(d[k].lo), np.abs(d[k].hi)) * rk, _POS)
+        if k % 2 or not lower_only:
+            acc = acc + Iv(-t, t)
+        else:
+            acc = acc + Iv(np.nextafter(np.minimum(d[k].lo, 0.0) * rk, _NEG), t)
+    return pf, acc, d[0]
+
+
 def _enclose(coeffs, a, b, n):
     """(lower bound of sum c_k x^k over [a, b] with 0 <= a <= b finite, lower bound at the
-    centre x0): the larger of the power form and the Taylor form
-    sum d_k t^k, t in [a - x0, b - x0] (d_k the interval Taylor coefficients at x0)."""
+    centre x0): the larger of the power form and the Taylor form (:func:`_taylor_form`)."""
     with np.errstate(all="ignore"):
-        pf = _power_form(coeffs, a, b, n)
-        x0 = 0.5 * (a + b)
-        d = _taylor_shift(coeffs, Iv(x0))
-        r = np.maximum(np.nextafter(b - x0, _POS), np.nextafter(x0 - a, _POS))
-        acc = d[0]
-        rk = np.ones(n)
-        for k in range(1, len(d)):
-            rk = np.nextafter(rk * r, _POS)
-            m = np.maximum(np.abs(d[k].lo), np.abs(d[k].hi))
-            t = np.nextafter(m * rk, _POS)
-            if k % 2:
-                acc = acc + Iv(-t, t)
-            else:  # t^k >= 0: only the negative part of d_k lowers the bound
-                acc = acc + Iv(np.nextafter(np.minimum(d[k].lo, 0.0) * rk, _NEG), t)
+        pf, acc, d0 = _taylor_form(coeffs, a, b, n, lower_only=True)
         lo = np.maximum(pf.lo, acc.lo)
-        p0lo = d[0].lo
     lo = np.where(np.isnan(lo), -np.inf, lo)
-    return lo, np.where(np.isnan(p0lo), -np.inf, p0lo)
+    return lo, np.where(np.isnan(d0.lo), -np.inf, d0.lo)
+
+
+def _range(coeffs, a, b, n):
+    """(enclosure of sum c_k x^k over [a, b] with 0 <= a <= b finite, enclosure at the
+    centre x0), both as :class:`Iv`: the power form intersected with the Taylor form."""
+    with np.errstate(all="ignore"):
+        pf, acc, d0 = _taylor_form(coeffs, a, b, n, lower_only=False)
+        lo, hi = np.maximum(pf.lo, acc.lo), np.minimum(pf.hi, acc.hi)
+    return Iv(lo, np.maximum(lo, hi)), d0
+
+
+def _centred_lower(Pm, G, dev, a, b, n):
+    """(lower bound over [a, b], lower bound at the centre) of the centred form
+    ``P(x; m) + sum_i G_i(x) (p_i - m_i)`` (:func:`_gradient_polys`); NaN becomes -inf."""
+    lo, c = _enclose(Pm, a, b, n)
+    with np.errstate(all="ignore"):
+        for Gi, di in zip(G, dev):
+            over, at = _range(Gi, a, b, n)
+            lo = (Iv(lo) + over * di).lo
+            c = (Iv(c) + at * di).lo
+    return np.where(np.isnan(lo), -np.inf, lo), np.where(np.isnan(c), -np.inf, c)
 
 
 @dataclass(frozen=True)
@@ -359,10 +388,38 @@ class BoxForms:
         g = design.gains
         self.gains = (g.K_p, g.K_d, g.w_q, g.q_damping)
         self.normalized = design.structure.gain_convention == "normalized"
+        self.table = self._table()
+
+    def _table(self):
+        """The monomial table of the forms (:mod:`synth.certification.monomials`), or None
+        (a registered structure, a negative parameter end, or a term near underflow: then
+        the forms are evaluated in interval arithmetic)."""
+        if not supported(self.design.structure.key) or any(
+                self.pset.box[n][0] < 0 for n in self.names):
+            return None
+        values = [None if n in self.names else float(self.pset.box[n][0]) for n in FORM_PARAMS]
+        gi = len(FORM_PARAMS)
+        alias = {}
+        if self.normalized and "Nh" in self.names:
+            values.append(None)
+            alias[gi] = FORM_PARAMS.index("Nh")
+        else:
+            values.append(values[FORM_PARAMS.index("Nh")] if self.normalized else 1.0)
+        values += list(self.gains)
+        try:
+            return MonomialForms(self.design.structure.key, values,
+                                 [FORM_PARAMS.index(n) for n in self.names], alias)
+        except ArithmeticError:
+            return None
 
     def evaluate(self, lo: np.ndarray, hi: np.ndarray, ad: bool = False) -> dict:
         """Interval forms over boxes (rows of lo/hi over ``self.names``); with ``ad``, as
         :class:`IvAD` (value and gradient over the box)."""
+        if self.table is not None:
+            try:
+                return self.table.evaluate(lo, hi, ad, Iv, IvAD)
+            except ArithmeticError:
+                pass
         args = {}
         d = len(self.names)
         for n in FORM_PARAMS:
@@ -595,6 +652,31 @@ def _grid_boxes(lo: np.ndarray, hi: np.ndarray):
             np.array(rows_hi, dtype=float).reshape(-1, d))
 
 
+def _cat(a: list, b: list) -> list:
+    """Two lists of :class:`Iv` (over boxes) joined box-wise."""
+    return [Iv(np.concatenate([x.lo, y.lo]), np.concatenate([x.hi, y.hi])) for x, y in zip(a, b)]
+
+
+def _gradient_polys(raw_a: list, raw_m: list, lo, hi, m, n: int, length: int, j: int):
+    """``(Pm, G, dev)`` of the centred form of the whole polynomial,
+    ``P(x; p) in P(x; m) + sum_i G_i(x) (p_i - m_i)`` with ``G_i(x) = sum_k g_ki x^k`` and
+    ``g_ki`` enclosing ``dc_k/dp_i`` over the box (mean-value theorem along the segment from
+    ``m`` to ``p``, inside the box): ``Pm`` the coefficients at the centre, ``G`` per
+    parameter, ``dev`` the intervals ``box_i - m_i``; every list has P's ``length``
+    coefficients after x^j is divided out.  It keeps the correlation between the
+    coefficients that the coefficient-wise enclosure loses (their parameter errors largely
+    cancel where the terms of different degree are comparable)."""
+    d = lo.shape[1]
+    Pm = [_full(v, n) for v in raw_m[j:j + length]]
+    G = []
+    for i in range(d):
+        G.append([_full(a.g[i], n) if isinstance(a, IvAD) and not _zero(a.g[i])
+                  else Iv(np.zeros(n)) for a in raw_a[j:j + length]])
+    dev = [Iv(np.nextafter(lo[:, i] - m[:, i], _NEG), np.nextafter(hi[:, i] - m[:, i], _POS))
+           for i in range(d)]
+    return Pm, G, dev
+
+
 class _Table:
     """Parameter boxes and the interval coefficients of P (x^j divided out) and D on each."""
 
@@ -603,6 +685,9 @@ class _Table:
         d = len(forms.names)
         self.lo, self.hi = np.zeros((0, d)), np.zeros((0, d))
         self.P, self.D = None, None
+        # the polynomial-level centred form: P at the box centre and, per parameter, the
+        # polynomial of dP/dp_i over the box, with the deviations box_i - m_i
+        self.Pm, self.G, self.dev = None, None, None
         self.j = 0
         self.n_top = 0  # degree of P before x^j is divided out
         self.n_d = 0
@@ -616,21 +701,32 @@ class _Table:
         fa = self.forms.evaluate(lo, hi, ad=True)
         fm = self.forms.evaluate(m, m)
         g = self.design.gains
-        P, j = _strip(_centred(_combine_raw(fa, g.K_imp, g.B_imp, self.c),
-                               _combine_raw(fm, g.K_imp, g.B_imp, self.c), lo, hi, m, n), n)
+        raw_a = _combine_raw(fa, g.K_imp, g.B_imp, self.c)
+        raw_m = _combine_raw(fm, g.K_imp, g.B_imp, self.c)
+        P, j = _strip(_centred(raw_a, raw_m, lo, hi, m, n), n)
         D, _ = _strip(_centred(list(fa["D"]), list(fm["D"]), lo, hi, m, n), n)
         if _ != 0:
             D = [Iv(np.zeros(n))] * _ + D
+        Pm, G, dev = _gradient_polys(raw_a, raw_m, lo, hi, m, n, len(P), j)
         if self.P is None:
             self.P, self.D, self.j = P, D, j
+            self.Pm, self.G, self.dev = Pm, G, dev
             self.n_top, self.n_d = len(P) - 1 + j, len(D) - 1
         else:
-            self.P = [Iv(np.concatenate([a.lo, b.lo]), np.concatenate([a.hi, b.hi]))
-                      for a, b in zip(self.P, P)]
-            self.D = [Iv(np.concatenate([a.lo, b.lo]), np.concatenate([a.hi, b.hi]))
-                      for a, b in zip(self.D, D)]
+            self.P, self.D, self.Pm = _cat(self.P, P), _cat(self.D, D), _cat(self.Pm, Pm)
+            self.G = [_cat(a, b) for a, b in zip(self.G, G)]
+            self.dev = _cat(self.dev, dev)
         self.lo, self.hi = np.concatenate([self.lo, lo]), np.concatenate([self.hi, hi])
         return first
+
+    def _centred(self, pid, a, b, reverse: bool):
+        """Lower bounds (over [a, b], at its centre) of the centred form on the pieces; in
+        ``y = 1/x`` (reversed coefficients) on the tail."""
+        def take(cs):
+            cs = [c.take(pid) for c in cs]
+            return cs[::-1] if reverse else cs
+        return _centred_lower(take(self.Pm), [take(g) for g in self.G],
+                              [d.take(pid) for d in self.dev], a, b, len(pid))
 
     def bounds(self, pid, xa, xb):
         """Per piece: lower bound of P, lower bound at the centre frequency, and a lower
@@ -646,6 +742,8 @@ class _Table:
         if fin.size:
             Pf = [cc.take(fin) for cc in P]
             lf, cf = _enclose(Pf, xa[fin], xb[fin], fin.size)
+            lc, cc_ = self._centred(pid[fin], xa[fin], xb[fin], reverse=False)
+            lf, cf = np.maximum(lf, lc), np.maximum(cf, cc_)
             lower[fin], centre[fin] = lf, cf
             with np.errstate(all="ignore"):
                 dh = _power_form([cc.take(fin) for cc in D], xa[fin], xb[fin], fin.size).hi
@@ -658,6 +756,8 @@ class _Table:
             with np.errstate(divide="ignore"):
                 yb = np.nextafter(1.0 / xa[tl], _POS)
             lt, ct = _enclose([cc.take(tl) for cc in P[::-1]], ya, yb, tl.size)
+            lc, cc_ = self._centred(pid[tl], ya, yb, reverse=True)
+            lt, ct = np.maximum(lt, lc), np.maximum(ct, cc_)
             lower[tl], centre[tl] = lt, ct
             if self.n_top == self.n_d:  # P/D = Q(y)/Dr(y) on the tail
                 with np.errstate(all="ignore"):
