@@ -404,3 +404,44 @@ def test_relaxed_value_discards_and_stops_soundly():
     high = optimality_bound(spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness", v,
                             relaxed_value=1.5 * r.rendered_stiffness, max_boxes=20, time_limit=None)
     assert high.upper == 1.5 * r.rendered_stiffness
+
+
+def test_surrogate_of_two_binding_frequencies_is_sound_and_tighter():
+    """A box of the ball-screw SEA's dobt/zero (benchmarks/specs) where K_imp binds at
+    w ~ 28 rad/s at most points and at w ~ 124 rad/s at the others: the best single
+    frequency bounds the box at about 1.229 K, while the exact K_imp interval at 300
+    random points of the box gives at most about 1.161 K.  The surrogate of the two binding
+    frequencies (any weights >= 0: every passive design meets both) must stay above every
+    sampled design's exact objective and come below the single-frequency bound."""
+    import itertools
+
+    from synth.certification.bound import _Bounder
+
+    spec = load_spec(ROOT / "benchmarks" / "specs" / "ballscrew_sea.yaml")
+    st_ = Structure("dobt", "zero")
+    box = {"K_p": (5.232991146814946, 5.829415347136073),
+           "K_d": (0.06493816315762113, 0.08058421877614819),
+           "f_dob_hz": (5.623413251903491, 8.659643233600654), "K_imp": (0.0, 5.0e6),
+           "B_imp": (0.0, 0.0), "q_damping": (1.0, 1.0)}
+    bd = _Bounder(spec.plant_model, st_, box, "load", 0.0, "rendered_stiffness")
+    bern = bd._forms(box)[-1]
+    binding = bd.binding(box)
+    assert len(binding) >= 2
+    singles = [bd._bern_t(bd.pair(x), bern, ("pair", x)) for x in bd.candidates(box) + binding
+               if bd.pair(x) is not None]
+    single = min(singles)
+    best = math.inf
+    for xa, xb in itertools.combinations(binding, 2):
+        est = bd._surrogate_est(xa, xb, bern, single)
+        if est is not None:
+            best = min(best, bd._surrogate_prove(est, bern))
+    assert best < 0.99 * single
+    rng = np.random.default_rng(3)
+    design = Design(spec.plant_model, st_, Gains(K_p=1.0, K_d=0.01, f_dob_hz=10.0, K_imp=1.0))
+    top = 0.0
+    for _ in range(300):
+        g = {k: math.exp(rng.uniform(*np.log(box[k]))) for k in ("K_p", "K_d", "f_dob_hz")}
+        iv = kimp_interval(design.with_gains(**g), "load", 0.0)
+        if iv.feasible:
+            top = max(top, iv.hi * iv.ratio)
+    assert 0 < top <= best

@@ -93,6 +93,17 @@ HINT_WIDTH = 0.5
 #: last STALL_BOXES boxes, kept up for the rest of the budget, would not reach the target
 #: (counted in boxes, so as reproducible as the budget itself)
 STALL_BOXES = 100
+#: grids (of SURROGATE_GRID points, each around the best of the last) for a surrogate's
+#: weight
+SURROGATE_STEPS, SURROGATE_GRID = 4, 17
+#: frequencies (the next-ranked after the one that proves a box's bound) tried as the
+#: second frequency of a surrogate (:meth:`_Bounder._surrogate_est`)
+PARTNERS = 2
+#: binding frequencies of the box's points tried in surrogates (:meth:`_Bounder.binding`)
+MAX_BINDING = 4
+#: a surrogate is proved exactly only where its float estimate is below the proved bound
+#: by at least this share
+SURROGATE_GAIN = 1e-6
 #: the relaxation U is an upper bound for (OptimalityBound.relaxation)
 RELAXATION = ("continuous-time real-part passivity at the port (P(x) >= 0 on x = w^2 >= 0), "
               "gains and K_imp in the box; stability, residue and properness dropped")
@@ -392,6 +403,87 @@ class _Bounder:
             return math.inf
         return max(upper_float(self.arb(_exact_max_ratio(b1, b2))), 0.0)
 
+    def _degree(self, x, form) -> tuple:
+        """The common Bernstein degree of the pair of frequency x on the form's box."""
+        key = ("pair", x)
+        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(self.pair(x))]
+        return tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+
+    def _arrays(self, x, n, form, exact: bool):
+        """(b1, b2): the Bernstein coefficients of the pair of frequency x at degree n,
+        exact (fmpq object arrays) or floats."""
+        key = ("pair", x)
+        if exact:
+            return tuple(self._bern(P, form, n, (key, i)) for i, P in enumerate(self.pair(x)))
+        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(self.pair(x))]
+        return tuple(self._bern_float(Q[i], n, form, (key, i)) for i in range(2))
+
+    def _surrogate_est(self, xa, xb, form, best: float):
+        """The float estimate of the bound of a *surrogate* of two frequencies, as
+        ``(t, xa, xb, n, w_a, w_b)``, or None where no weight improves on ``best`` (a bound
+        already proved).
+
+        Every passive design has ``P(xa) >= 0`` and ``P(xb) >= 0``, hence ``w_a P(xa) +
+        w_b P(xb) >= 0`` for any weights ``w >= 0``: again ``A + K_imp R_K >= 0`` with the
+        combined A and R_K, whose pair (P1, P2) is the same combination of the two
+        frequencies' pairs, and so are its Bernstein coefficients (a linear map).  Where
+        the frequency that binds K_imp moves across the box (:meth:`binding`), one
+        frequency bounds the box by the designs that violate the other; the surrogate
+        does not.  The weight is found in floats: the weights that keep every coefficient
+        of P2 < 0 form an interval, on which the estimate max_beta b1/(-b2) is quasiconvex
+        (nested grids); :meth:`_surrogate_prove` proves the bound with the exact
+        coefficients."""
+        n = tuple(max(u, v) for u, v in zip(self._degree(xa, form), self._degree(xb, form)))
+        a1, a2 = self._arrays(xa, n, form, exact=False)
+        c1, c2 = self._arrays(xb, n, form, exact=False)
+        sa, sc = float(np.max(np.abs(a2))), float(np.max(np.abs(c2)))
+        if not (sa > 0 and sc > 0 and math.isfinite(sa * sc)):
+            return None
+        A1, A2, C1, C2 = (v.ravel() for v in (a1 / sa, a2 / sa, c1 / sc, c2 / sc))
+        # the weights lam in [0, 1] with lam A2 + (1 - lam) C2 < 0 everywhere (a margin)
+        d = A2 - C2
+        with np.errstate(all="ignore"):
+            r = -C2 / d
+        if np.any((d == 0) & (C2 >= 0)):
+            return None
+        lo = float(np.max(r[d < 0], initial=0.0))
+        hi = float(np.min(r[d > 0], initial=1.0))
+        pad = 1e-9 * (hi - lo)
+        lo, hi = lo + pad, hi - pad
+        if not lo < hi:
+            return None
+
+        def t_of(lams):   # per weight, max over the coefficients of P1/(-P2) of the mix
+            L = lams[:, None]
+            with np.errstate(all="ignore"):
+                v = np.max((L * A1 + (1 - L) * C1) / -(L * A2 + (1 - L) * C2), axis=1)
+            return np.where(np.isnan(v), np.inf, v)
+        # t(lam) is quasiconvex (a maximum of linear-fractional functions, each monotone):
+        # grids of SURROGATE_GRID weights, each around the best of the last
+        for _ in range(SURROGATE_STEPS):
+            lams = np.linspace(lo, hi, SURROGATE_GRID)
+            tv = t_of(lams)
+            k = int(np.argmin(tv))
+            t, lam = float(tv[k]), float(lams[k])
+            lo, hi = lams[max(k - 1, 0)], lams[min(k + 1, SURROGATE_GRID - 1)]
+        if not t < best * (1 - SURROGATE_GAIN):
+            return None
+        return max(t, 0.0), xa, xb, n, lam / sa, (1 - lam) / sc
+
+    def _surrogate_prove(self, est, form) -> float:
+        """The bound of the surrogate ``est`` (:meth:`_surrogate_est`) proved with the exact
+        Bernstein coefficients of the combination (weights: the exact rationals of the
+        float weights; any weights >= 0 give a valid surrogate); inf where its P2 is not
+        proved < 0."""
+        _, xa, xb, n, wa, wb = est
+        wa, wb = exact_q(wa), exact_q(wb)
+        e1, e2 = self._arrays(xa, n, form, exact=True)
+        f1, f2 = self._arrays(xb, n, form, exact=True)
+        b1, b2 = wa * e1 + wb * f1, wa * e2 + wb * f2
+        if not np.all(b2 < 0):
+            return math.inf
+        return max(upper_float(self.arb(_exact_max_ratio(b1, b2))), 0.0)
+
     def _ranked(self, xs, pairs, form, inside: bool = False):
         """The indices of ``pairs`` (of the frequencies ``xs``) by their float Bernstein
         estimates (:meth:`_bern_t` with ``exact`` False), lowest first and ties by index
@@ -558,12 +650,13 @@ class _Bounder:
                         big, hint = v, self.VARS[mon.index(1)]
         return max(t, 0.0), ("f_dob_hz" if hint == "w_q" else hint)
 
-    def bound(self, b: dict, xs, floor: float = -math.inf):
+    def bound(self, b: dict, xs, floor: float = -math.inf, surrogate: bool = True):
         """(upper bound over box b, split hint, points for more candidate frequencies).
         The bound of the frequency whose float Bernstein estimate is lowest, proved by the
-        exact Bernstein coefficients (the next-ranked where that fails); every frequency's
-        from the natural and centred forms where the Bernstein form proves none.  A bound
-        at most ``floor`` (the incumbent) skips the emptiness test."""
+        exact Bernstein coefficients (the next-ranked where that fails), then lowered by
+        surrogates of two frequencies (``surrogate``; :meth:`_surrogate_est`); every
+        frequency's from the natural and centred forms where the Bernstein form proves
+        none.  A bound at most ``floor`` (the incumbent) skips the emptiness test."""
         forms = self._forms(b)
         # Delta(0) > 0 and, for the rendered stiffness, N_ref(0) > 0 on the box
         for k in ("-D0", "-N0") if self.objective == "rendered_stiffness" else ("-D0",):
@@ -575,10 +668,23 @@ class _Bounder:
         # float Bernstein coefficients rank the frequencies; the best that the exact
         # coefficients prove is the box's bound
         best, hint = math.inf, None
-        for i in self._ranked(xs, pairs, bern, self._inside(b)):
+        ranked = self._ranked(xs, pairs, bern, self._inside(b))
+        for i in ranked:
             best = self._bern_t(pairs[i], bern, ("pair", xs[i]))
             if math.isfinite(best):
                 hint = self._bern_hint(xs[i], bern, b)
+                # surrogates where the binding frequency moves across the box
+                # surrogates with the next-ranked frequencies and the binding ones
+                trials = []
+                if surrogate and best > floor:
+                    partners = [xs[j] for j in itertools.islice(ranked, PARTNERS)]
+                    binding = self.binding(b)
+                    trials = [(xs[i], x) for x in _dedupe(binding + partners) if x != xs[i]]
+                    trials += list(itertools.combinations(binding, 2))
+                for xa, xb in trials:
+                    est = self._surrogate_est(xa, xb, bern, best)
+                    if est is not None:
+                        best = min(best, self._surrogate_prove(est, bern))
                 break
         if not math.isfinite(best):
             for pr in pairs:
@@ -677,6 +783,29 @@ class _Bounder:
 
     def _points(self, b: dict) -> list[dict]:
         return box_points(b, self.free)
+
+    def binding(self, b: dict, spread: float = 1.02) -> list[float]:
+        """x = w^2 where each point of b (centre, corners) has its least ratio r A/(-R_K)
+        (the frequency that binds K_imp there; golden section in log w from the scan),
+        those within a factor ``spread`` in w merged, at most :data:`MAX_BINDING` (the
+        lowest first).  Where the binding frequency moves across the box, no single
+        frequency bounds it tightly, a surrogate of two of these does
+        (:meth:`_surrogate_est`)."""
+        w = _SCAN_W
+        found = []
+        for g in self._points(b):
+            h = _MaxRatio([self._numeric(b, g)])
+            with np.errstate(all="ignore"):
+                hv = h(w)
+            i = int(np.argmin(hv))
+            if not math.isfinite(hv[i]) or i == 0 or i == len(w) - 1:
+                continue
+            found.append(float(_golden(h.at, [(w[i - 1], w[i + 1])], iters=15)[0]))
+        out = []
+        for v in sorted(found):
+            if not out or v > out[-1] * spread:
+                out.append(v)
+        return [v * v for v in out[:MAX_BINDING]]
 
     # -- candidate frequencies (numeric; they only tighten the bound) ----------------
     def candidates(self, b: dict, k: int = 3) -> list[float]:
@@ -1084,16 +1213,17 @@ class _Joint:
         return best
 
 
-def _bound_box(bd, b: dict, xs, floor: float):
+def _bound_box(bd, b: dict, xs, floor: float, surrogate: bool = True):
     """(bound of box b, split hint, the frequencies used): ``bd``'s bound from its
     candidates for b and ``xs``, tried again with the candidates of the points the first
-    bound returns where they add frequencies."""
+    bound returns where they add frequencies (``surrogate``: :meth:`_Bounder.bound`)."""
     xs = _dedupe(bd.candidates(b) + list(xs))
-    ub, hint, corners = bd.bound(b, xs, floor)
+    kw = {"surrogate": surrogate} if isinstance(bd, _Bounder) else {}
+    ub, hint, corners = bd.bound(b, xs, floor, **kw)
     if math.isfinite(ub) and corners:
         more = _dedupe([x for c in corners for x in bd.candidates(c)] + xs)
         if len(more) > len(xs):
-            ub2, hint2, _ = bd.bound(b, more, floor)
+            ub2, hint2, _ = bd.bound(b, more, floor, **kw)
             if ub2 < ub:
                 ub, hint = ub2, hint2
             xs = more
@@ -1104,11 +1234,19 @@ def _bound_both(bd, sampled, b: dict, xs, floor: float):
     """(bound, split hint, frequencies) of box b: the continuous bound (:func:`_bound_box`)
     and, where it is above ``floor``, the smaller of it and ``sampled``'s (a box is
     discarded when either condition proves it at most the incumbent); >= 0."""
-    ub, hint, xs = _bound_box(bd, b, xs, floor)
-    if sampled is not None and ub > floor:
+    if sampled is None:
+        ub, hint, xs = _bound_box(bd, b, xs, floor)
+        return max(ub, 0.0), hint, xs
+    # the surrogates (costly) only where the continuous condition is the tighter one
+    ub, hint, xs = _bound_box(bd, b, xs, floor, surrogate=False)
+    if ub > floor:
         ub_s, hint_s = sampled.bound(b, floor)
         if ub_s < ub:
             ub, hint = ub_s, hint_s
+        elif isinstance(bd, _Bounder):
+            ub2, hint2, _ = bd.bound(b, xs, floor)
+            if ub2 < ub:
+                ub, hint = ub2, hint2
     return max(ub, 0.0), hint, xs
 
 
