@@ -48,7 +48,7 @@ import time
 import numpy as np
 
 from ..display import fmt
-from ..model.blocks import PLANT_PARAMS, forms_function
+from ..model.blocks import PLANT_PARAMS, forms_function, is_zero as _zero
 from ..model.core import Design, Plant, PortModel, structure_blocks
 from ..spec.problem import PLANT_SET_PARAMS, PlantSet
 from ..units import units_of
@@ -200,10 +200,6 @@ class IvAD:
             return self
         vn1 = self.v ** (n - 1)
         return IvAD(self.v ** n, [0 if _zero(a) else a * vn1 * float(n) for a in self.g])
-
-
-def _zero(a) -> bool:
-    return isinstance(a, (int, float)) and a == 0
 
 
 def _take(v, idx):

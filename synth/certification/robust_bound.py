@@ -48,9 +48,10 @@ import math
 
 import numpy as np
 
-from ..model.blocks import forms_function
+from ..model.blocks import forms_function, is_zero as _is_zero
 from ..model.core import Design, PortModel
 from ..spec.problem import PlantSet
+from .bound import exact_q
 from .robust import FORM_PARAMS, BoxForms, Iv, IvAD
 
 #: boxes of the worst-case stiffness branch-and-bound at most, and its relative bracket
@@ -147,21 +148,18 @@ def _constant_ratio(design: Design, pset: PlantSet, names: list):
     their gcd, both constant.  None otherwise (or when a form is 0)."""
     from fractions import Fraction
 
-    from flint import fmpq, fmpq_mpoly_ctx
-
-    def q(x):
-        f = Fraction(float(x))
-        return fmpq(f.numerator, f.denominator)
+    from flint import fmpq_mpoly_ctx
 
     if not names:
         return None
     ctx = fmpq_mpoly_ctx.get(tuple(names), "lex")
     gens = dict(zip(names, ctx.gens()))
-    a = {n: gens[n] if n in gens else ctx.constant(q(pset.box[n][0])) for n in FORM_PARAMS}
+    a = {n: gens[n] if n in gens else ctx.constant(exact_q(float(pset.box[n][0])))
+         for n in FORM_PARAMS}
     g = design.gains
     scale = a["Nh"] if design.structure.gain_convention == "normalized" else ctx.constant(1)
-    f = forms_function(design.structure.key)(*(a[n] for n in FORM_PARAMS), scale, q(g.K_p),
-                                             q(g.K_d), q(g.w_q), q(g.q_damping))
+    gains = (exact_q(float(v)) for v in (g.K_p, g.K_d, g.w_q, g.q_damping))
+    f = forms_function(design.structure.key)(*(a[n] for n in FORM_PARAMS), scale, *gains)
     n0, d0 = f["N_ref"][0], f["Delta"][0]
     if not hasattr(n0, "gcd") or n0 == 0 or d0 == 0:
         return None
@@ -172,10 +170,6 @@ def _constant_ratio(design: Design, pset: PlantSet, names: list):
     r = Fraction(int(nr.coeffs()[0].p), int(nr.coeffs()[0].q)) / \
         Fraction(int(dr.coeffs()[0].p), int(dr.coeffs()[0].q))
     return float(r)
-
-
-def _is_zero(a) -> bool:
-    return isinstance(a, (int, float)) and a == 0
 
 
 def worst_rendered_stiffness(design: Design, pset: PlantSet, rtol: float = WORST_RTOL,

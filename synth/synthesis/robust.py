@@ -25,8 +25,9 @@ from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
 from ..spec.problem import FREE_PARAMS, PLANT_SET_PARAMS, PlantSet, ProblemSpec
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
+from .workers import in_workers
 from .synthesize import (DISCRETE_ROOM, Problem, Scaling, discrete_grid, discrete_kimp_hi,
-                         discrete_violations, finite_or_none, gain_box, in_workers, nlpsol)
+                         discrete_violations, finite_or_none, gain_box, nlpsol)
 
 #: relative slack of the NLP's real-part constraints (of the reference damping): a design
 #: exactly at the margin (a tangency) cannot be proven by interval bounds
@@ -548,7 +549,7 @@ def robust_synthesize(spec: ProblemSpec, port: str | None = None,
     """:func:`robust_synthesize_structure` for every distinct structure of the spec, each
     certified result with its optimality bound (:func:`with_robust_bound`; ``bound_boxes``
     0: none); ``jobs`` > 1: the structures in that many worker processes
-    (:func:`synth.synthesis.synthesize.in_workers`, the same results)."""
+    (:func:`synth.synthesis.workers.in_workers`, the same results)."""
     first = {}
     for s in spec.controller.structures():
         first.setdefault(s.key, s)

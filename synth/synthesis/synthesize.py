@@ -63,6 +63,7 @@ from ..model.core import (Design, Gains, Plant, PortModel, Structure, coefficien
                           horner)
 from ..spec.problem import FREE_PARAMS, SOLVER_FIXED_OPTIONS, ProblemSpec
 from . import interrupts, present
+from .workers import in_workers
 from ..status import SolverStatus, SynthesisStatus, from_ipopt
 from ..units import units_of
 
@@ -569,14 +570,14 @@ def first_order_check(spec: ProblemSpec, r: StructureResult) -> StructureResult:
         for j, n in zip(idx, names):
             h0 = PROBE_STEP * (zu[j] - zl[j])
             for sgn in (1.0, -1.0):
-                h, zt = h0, None
+                h, zt, vt = h0, None, v_best
                 while True:
                     cand = z_best.copy()
                     cand[j] = min(max(cand[j] + sgn * h, zl[j]), zu[j])
                     if cand[j] == z_best[j] if zt is None else cand[j] == zt[j]:
                         break
                     v = value(cand)
-                    if v > (v_best if zt is None else vt) * (1 + PROBE_RISE):
+                    if v > vt * (1 + PROBE_RISE):
                         zt, vt = cand, v
                         h *= 2
                     else:
@@ -1531,34 +1532,6 @@ def _structure_task(args) -> StructureResult:
     r = synthesize_structure(spec, s, port, objective, time_limit, bound_time=bound_time,
                              bound_boxes=bound_boxes)
     return winner_margins(spec, r) if margins else r
-
-
-def _ignore_sigint() -> None:
-    """Worker initialiser: Ctrl-C is the parent's to handle (it terminates the pool)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def in_workers(fn: Callable, tasks: list, jobs: int):
-    """``fn(task)`` of every task, in order: in this process, or with ``jobs`` > 1 in a pool
-    of spawned worker processes (``fn`` a module-level function, tasks and results
-    picklable; for independent tasks the results are the same; the pool is terminated on
-    any exception, Ctrl-C included).  A generator: consume it to the end."""
-    if jobs <= 1 or len(tasks) <= 1:
-        yield from map(fn, tasks)
-        return
-    import multiprocessing
-
-    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks)), _ignore_sigint)
-    try:
-        yield from pool.imap(fn, tasks)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
 
 
 def _synthesize(spec, port, objective, progress, time_limit, on_result,
