@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from synth.certification.monomials import MonomialForms, gamma, term_table
-from synth.certification.robust import FORM_PARAMS, Iv, IvAD
+from synth.certification.robust import FORM_PARAMS, Iv, IvAD, tabulated
 from synth.model.generated import COEFFS
 
 #: a nominal plant and gains of the paper's scale (linear SEA, N/m, kg)
@@ -66,7 +66,7 @@ def test_enclosures_contain_the_exact_values_and_satisfy_the_mean_value_theorem(
     names = [n for i, n in enumerate(FORM_PARAMS) if which >> i & 1]
     lo = np.array([[POINT[n] * (1 - width) for n in names]])
     hi = np.array([[POINT[n] * (1 + width) for n in names]])
-    f = _forms(key, names, normalized).evaluate(lo, hi, True, Iv, IvAD)
+    f = tabulated(_forms(key, names, normalized), lo, hi, True)
     p = dict(POINT)
     q = dict(POINT)
     for i, n in enumerate(names):
@@ -104,7 +104,7 @@ def test_tables_are_no_wider_than_the_interval_evaluation(key):
     base = np.array([POINT[n] for n in names])
     lo = base * (1 - 0.3 * rng.random((40, 3)))
     hi = lo * (1 + 0.2 * rng.random((40, 3)))
-    new = _forms(key, names, True).evaluate(lo, hi, True, Iv, IvAD)
+    new = tabulated(_forms(key, names, True), lo, hi, True)
     args = []
     for n in FORM_PARAMS:
         if n in names:

@@ -344,7 +344,7 @@ class _Bounder:
             if e:
                 if not centred and l < 0:
                     ok = False
-                lo, hi = lo * _ipow(arb(l), e), hi * _ipow(arb(h), e)
+                lo, hi = lo * ipow(arb(l), e), hi * ipow(arb(h), e)
         if centred:   # ranges are (0, r): |delta_j| <= r_j
             M = upper_float(hi)
             return arb(0).union(arb(M)) if all(e % 2 == 0 for e in mon) else arb(-M).union(arb(M))
@@ -353,7 +353,7 @@ class _Bounder:
         m = arb(1)
         for e, (l, h) in zip(mon, ranges):
             if e:
-                m = m * _ipow(arb(l).union(arb(h)), e)
+                m = m * ipow(arb(l).union(arb(h)), e)
         return m
 
     def _sup_form(self, P, form, key=None) -> float:
@@ -389,8 +389,7 @@ class _Bounder:
         every b2 < 0 (sup P2 < 0); inf otherwise.  ``key`` names the pair.  With ``exact``
         False, the same from float coefficients: an estimate that ranks frequencies, never
         a bound."""
-        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
-        n = tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+        Q, n = self._pair_composed(pr, form, key)
         if not exact:   # b2 first: b1 is not needed where some b2 >= 0
             b2 = self._bern_float(Q[1], n, form, (key, 1))
             if not (b2 < 0).all():
@@ -398,16 +397,18 @@ class _Bounder:
             b1 = self._bern_float(Q[0], n, form, (key, 0))
             with np.errstate(all="ignore"):
                 return max(float((b1 / -b2).max()), 0.0)
-        b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
-        if not np.all(b2 < 0):
-            return math.inf
-        return max(upper_float(self.arb(_exact_max_ratio(b1, b2))), 0.0)
+        cache = form[2]
+        if ("T", key) not in cache:     # the box's bound() may ask again (sampled problems)
+            b1, b2 = (self._bern(P, form, n, (key, i)) for i, P in enumerate(pr))
+            cache[("T", key)] = (max(upper_float(self.arb(_exact_max_ratio(b1, b2))), 0.0)
+                                 if np.all(b2 < 0) else math.inf)
+        return cache[("T", key)]
 
-    def _degree(self, x, form) -> tuple:
-        """The common Bernstein degree of the pair of frequency x on the form's box."""
-        key = ("pair", x)
-        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(self.pair(x))]
-        return tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
+    def _pair_composed(self, pr, form, key):
+        """(P1 and P2 of the pair ``pr`` composed onto the Bernstein form's box, their
+        common degree); ``key`` names the pair in the form's cache."""
+        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(pr)]
+        return Q, tuple(max(int(a), int(b), 0) for a, b in zip(Q[0].degrees(), Q[1].degrees()))
 
     def _arrays(self, x, n, form, exact: bool):
         """(b1, b2): the Bernstein coefficients of the pair of frequency x at degree n,
@@ -415,8 +416,22 @@ class _Bounder:
         key = ("pair", x)
         if exact:
             return tuple(self._bern(P, form, n, (key, i)) for i, P in enumerate(self.pair(x)))
-        Q = [self._composed(P, form, (key, i)) for i, P in enumerate(self.pair(x))]
+        Q, _ = self._pair_composed(self.pair(x), form, key)
         return tuple(self._bern_float(Q[i], n, form, (key, i)) for i in range(2))
+
+    def _surrogates(self, b: dict, x0, partners: list, form, best: float) -> float:
+        """``best`` (the bound frequency ``x0`` proves on box b) lowered by the surrogates
+        (:meth:`_surrogate_est`) of ``x0`` with each of ``partners`` (the next-ranked
+        frequencies) and the box's binding frequencies (:meth:`binding`), and of the
+        binding ones pairwise, each proved exactly, one after the other."""
+        binding = self.binding(b)
+        trials = [(x0, x) for x in _dedupe(binding + partners) if x != x0]
+        trials += list(itertools.combinations(binding, 2))
+        for xa, xb in trials:
+            est = self._surrogate_est(xa, xb, form, best)
+            if est is not None:
+                best = min(best, self._surrogate_prove(est, form))
+        return best
 
     def _surrogate_est(self, xa, xb, form, best: float):
         """The float estimate of the bound of a *surrogate* of two frequencies, as
@@ -433,7 +448,8 @@ class _Bounder:
         of P2 < 0 form an interval, on which the estimate max_beta b1/(-b2) is quasiconvex
         (nested grids); :meth:`_surrogate_prove` proves the bound with the exact
         coefficients."""
-        n = tuple(max(u, v) for u, v in zip(self._degree(xa, form), self._degree(xb, form)))
+        (_, na), (_, nb) = (self._pair_composed(self.pair(x), form, ("pair", x)) for x in (xa, xb))
+        n = tuple(max(u, v) for u, v in zip(na, nb))
         a1, a2 = self._arrays(xa, n, form, exact=False)
         c1, c2 = self._arrays(xb, n, form, exact=False)
         sa, sc = float(np.max(np.abs(a2))), float(np.max(np.abs(c2)))
@@ -673,18 +689,9 @@ class _Bounder:
             best = self._bern_t(pairs[i], bern, ("pair", xs[i]))
             if math.isfinite(best):
                 hint = self._bern_hint(xs[i], bern, b)
-                # surrogates where the binding frequency moves across the box
-                # surrogates with the next-ranked frequencies and the binding ones
-                trials = []
                 if surrogate and best > floor:
                     partners = [xs[j] for j in itertools.islice(ranked, PARTNERS)]
-                    binding = self.binding(b)
-                    trials = [(xs[i], x) for x in _dedupe(binding + partners) if x != xs[i]]
-                    trials += list(itertools.combinations(binding, 2))
-                for xa, xb in trials:
-                    est = self._surrogate_est(xa, xb, bern, best)
-                    if est is not None:
-                        best = min(best, self._surrogate_prove(est, bern))
+                    best = self._surrogates(b, xs[i], partners, bern, best)
                 break
         if not math.isfinite(best):
             for pr in pairs:
@@ -707,14 +714,12 @@ class _Bounder:
         k_lo = self.box0["K_imp"][0]
         if not math.isfinite(k_ub) or k_ub < k_lo:
             return not k_ub >= k_lo
-        kq = (exact_q(k_lo), exact_q(k_ub))
-        for x in list(xs) + self.low_candidates(b, k_ub):
-            if x == math.inf:
-                continue
-            a, r = self._at(x)
-            if all(self._bern_empty(a, r, k, x, forms) for k in kq):
-                return True
-        return False
+        cache, key = forms[-1][2], ("empty", k_ub, tuple(xs))
+        if key not in cache:            # the box's bound() may ask again (sampled problems)
+            kq = (exact_q(k_lo), exact_q(k_ub))
+            cache[key] = any(all(self._bern_empty(*self._at(x), k, x, forms) for k in kq)
+                             for x in list(xs) + self.low_candidates(b, k_ub) if x != math.inf)
+        return cache[key]
 
     def _bern_empty(self, a, r, k, x, forms) -> bool:
         """sup (a + k r) < 0 on the box by the Bernstein form (linear: b_a + k b_r).  The
@@ -1043,8 +1048,9 @@ def _floats(a: np.ndarray) -> np.ndarray:
     return np.array([float(v) for v in a.ravel()], dtype=float).reshape(a.shape)
 
 
-def _ipow(r, e: int):
-    """r**e by repeated products (arb's power of a ball that contains 0 is indeterminate)."""
+def ipow(r, e: int):
+    """r**e by e - 1 repeated products, e >= 1 (arb's power of a ball that contains 0 is
+    indeterminate; for floats, the rounding count the monomial tables' bounds assume)."""
     out = r
     for _ in range(e - 1):
         out = out * r

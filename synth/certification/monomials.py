@@ -37,6 +37,8 @@ import math
 
 import numpy as np
 
+from .bound import ipow
+
 
 #: unit roundoff of IEEE double, round to nearest
 U = 2.0 ** -53
@@ -148,7 +150,7 @@ class MonomialForms:
                         if s in col:
                             alpha[col[s]] += int(e)
                         else:
-                            v *= _power(float(values[s]), int(e))
+                            v *= ipow(float(values[s]), int(e))
                             r += int(e)
                     if not math.isfinite(v) or (v != 0 and abs(v) < TINY):
                         raise ArithmeticError("a term of the forms under- or overflows")
@@ -229,10 +231,11 @@ class MonomialForms:
                 np.nextafter(hi + 2 * e_hi, np.inf) + TINY)
 
 
-    def evaluate(self, lo: np.ndarray, hi: np.ndarray, ad: bool, Iv, IvAD) -> dict:
-        """The forms over boxes as :class:`~synth.certification.robust.Iv` coefficient lists
-        (exact ``0`` for a structural zero); with ``ad``, a coefficient that depends on the
-        box is an ``IvAD`` with its gradient enclosures (``0`` for a zero derivative)."""
+    def enclose(self, lo: np.ndarray, hi: np.ndarray, ad: bool):
+        """Over boxes ``lo, hi``: ``(vlo, vhi)`` (n x rows) of every coefficient (row
+        :attr:`index` ``[(form, k)]``), and with ``ad`` per uncertain parameter ``(glo, ghi,
+        nonzero)`` of its derivative (``nonzero`` per row: the derivative is not
+        structurally 0); ``depends`` per row: the coefficient varies over the box."""
         mlo, mhi = self.monomials(lo, hi)
         vlo, vhi = self.combine(self.mid, self.rad, mlo, mhi)
         grads = []
@@ -240,30 +243,8 @@ class MonomialForms:
             for gm, gr in self.grad:
                 glo, ghi = self.combine(gm, gr, mlo, mhi)
                 grads.append((glo, ghi, np.any(gm != 0, axis=1) | np.any(gr != 0, axis=1)))
-        dep = ((self.mid != 0) | (self.rad != 0))[:, self.depends].any(axis=1)
-        out = {}
-        for name, ks in self.forms.items():
-            row = []
-            for k in ks:
-                if k is None:
-                    row.append(0)
-                    continue
-                i = self.index[(name, k)]
-                v = Iv(vlo[:, i], vhi[:, i])
-                if ad and dep[i]:
-                    v = IvAD(v, [Iv(glo[:, i], ghi[:, i]) if nz[i] else 0
-                                 for glo, ghi, nz in grads])
-                row.append(v)
-            out[name] = tuple(row)
-        return out
-
-
-def _power(x: float, e: int) -> float:
-    """``x**e`` by ``e - 1`` multiplications (the rounding count the bound assumes)."""
-    out = x
-    for _ in range(e - 1):
-        out *= x
-    return out
+        depends = ((self.mid != 0) | (self.rad != 0))[:, self.depends].any(axis=1)
+        return vlo, vhi, grads, depends
 
 
 def supported(key: str) -> bool:

@@ -413,7 +413,7 @@ class BoxForms:
         :class:`IvAD` (value and gradient over the box)."""
         if self.table is not None:
             try:
-                return self.table.evaluate(lo, hi, ad, Iv, IvAD)
+                return tabulated(self.table, lo, hi, ad)
             except ArithmeticError:
                 pass
         args = {}
@@ -432,6 +432,28 @@ class BoxForms:
         g = args["Nh"] if self.normalized else 1.0
         with np.errstate(all="ignore"):
             return self.fn(*(args[n] for n in FORM_PARAMS), g, *self.gains)
+
+
+def tabulated(table: MonomialForms, lo: np.ndarray, hi: np.ndarray, ad: bool) -> dict:
+    """The forms over boxes ``lo, hi`` from a monomial table, as :meth:`BoxForms.evaluate`
+    gives them: :class:`Iv` coefficient lists (exact ``0`` for a structural zero); with
+    ``ad``, a coefficient that varies over the box is an :class:`IvAD` with its gradient
+    enclosures (``0`` for a structurally zero derivative)."""
+    vlo, vhi, grads, depends = table.enclose(lo, hi, ad)
+    out = {}
+    for name, ks in table.forms.items():
+        row = []
+        for k in ks:
+            if k is None:
+                row.append(0)
+                continue
+            i = table.index[(name, k)]
+            v = Iv(vlo[:, i], vhi[:, i])
+            if ad and depends[i]:
+                v = IvAD(v, [Iv(glo[:, i], ghi[:, i]) if nz[i] else 0 for glo, ghi, nz in grads])
+            row.append(v)
+        out[name] = tuple(row)
+    return out
 
 
 def _combine_raw(f: dict, K_imp: float, B_imp: float, c) -> list:
@@ -456,13 +478,17 @@ def _combine(f: dict, K_imp: float, B_imp: float, c, n: int):
     return _strip(_combine_raw(f, K_imp, B_imp, c), n)
 
 
-def _centred(ad: list, mid: list, lo: np.ndarray, hi: np.ndarray, m: np.ndarray, n: int) -> list:
+def _deviations(lo: np.ndarray, hi: np.ndarray, m: np.ndarray) -> list:
+    """Per parameter, the interval ``box_i - m_i`` (outward rounded) of boxes about ``m``."""
+    return [Iv(np.nextafter(lo[:, i] - m[:, i], _NEG), np.nextafter(hi[:, i] - m[:, i], _POS))
+            for i in range(lo.shape[1])]
+
+
+def _centred(ad: list, mid: list, dev: list, n: int) -> list:
     """Per coefficient, the natural enclosure (``ad[k].v``) intersected with the centred
-    form ``mid[k] + sum_i grad_i (box_i - m_i)`` (both contain the exact range)."""
+    form ``mid[k] + sum_i grad_i (box_i - m_i)`` (``dev``: :func:`_deviations`; both contain
+    the exact range)."""
     out = []
-    d = lo.shape[1]
-    dl = [np.nextafter(lo[:, i] - m[:, i], _NEG) for i in range(d)]
-    dh = [np.nextafter(hi[:, i] - m[:, i], _POS) for i in range(d)]
     for a, b in zip(ad, mid):
         if not isinstance(a, IvAD):
             out.append(a)
@@ -470,7 +496,7 @@ def _centred(ad: list, mid: list, lo: np.ndarray, hi: np.ndarray, m: np.ndarray,
         acc = _full(b, n)
         for i, gi in enumerate(a.g):
             if not _zero(gi):
-                acc = acc + _full(gi, n) * Iv(dl[i], dh[i])
+                acc = acc + _full(gi, n) * dev[i]
         v = _full(a.v, n)
         lo_, hi_ = np.maximum(acc.lo, v.lo), np.minimum(acc.hi, v.hi)
         out.append(Iv(lo_, np.maximum(hi_, lo_)))
@@ -653,24 +679,22 @@ def _cat(a: list, b: list) -> list:
     return [Iv(np.concatenate([x.lo, y.lo]), np.concatenate([x.hi, y.hi])) for x, y in zip(a, b)]
 
 
-def _gradient_polys(raw_a: list, raw_m: list, lo, hi, m, n: int, length: int, j: int):
-    """``(Pm, G, dev)`` of the centred form of the whole polynomial,
+def _gradient_polys(raw_a: list, raw_m: list, d: int, n: int, length: int, j: int):
+    """``(Pm, G)`` of the centred form of the whole polynomial,
     ``P(x; p) in P(x; m) + sum_i G_i(x) (p_i - m_i)`` with ``G_i(x) = sum_k g_ki x^k`` and
     ``g_ki`` enclosing ``dc_k/dp_i`` over the box (mean-value theorem along the segment from
     ``m`` to ``p``, inside the box): ``Pm`` the coefficients at the centre, ``G`` per
-    parameter, ``dev`` the intervals ``box_i - m_i``; every list has P's ``length``
+    parameter (``d`` of them; the deviations ``p_i - m_i`` are :func:`_deviations`); every
+    list has P's ``length``
     coefficients after x^j is divided out.  It keeps the correlation between the
     coefficients that the coefficient-wise enclosure loses (their parameter errors largely
     cancel where the terms of different degree are comparable)."""
-    d = lo.shape[1]
     Pm = [_full(v, n) for v in raw_m[j:j + length]]
     G = []
     for i in range(d):
         G.append([_full(a.g[i], n) if isinstance(a, IvAD) and not _zero(a.g[i])
                   else Iv(np.zeros(n)) for a in raw_a[j:j + length]])
-    dev = [Iv(np.nextafter(lo[:, i] - m[:, i], _NEG), np.nextafter(hi[:, i] - m[:, i], _POS))
-           for i in range(d)]
-    return Pm, G, dev
+    return Pm, G
 
 
 class _Table:
@@ -699,11 +723,12 @@ class _Table:
         g = self.design.gains
         raw_a = _combine_raw(fa, g.K_imp, g.B_imp, self.c)
         raw_m = _combine_raw(fm, g.K_imp, g.B_imp, self.c)
-        P, j = _strip(_centred(raw_a, raw_m, lo, hi, m, n), n)
-        D, _ = _strip(_centred(list(fa["D"]), list(fm["D"]), lo, hi, m, n), n)
+        dev = _deviations(lo, hi, m)
+        P, j = _strip(_centred(raw_a, raw_m, dev, n), n)
+        D, _ = _strip(_centred(list(fa["D"]), list(fm["D"]), dev, n), n)
         if _ != 0:
             D = [Iv(np.zeros(n))] * _ + D
-        Pm, G, dev = _gradient_polys(raw_a, raw_m, lo, hi, m, n, len(P), j)
+        Pm, G = _gradient_polys(raw_a, raw_m, len(dev), n, len(P), j)
         if self.P is None:
             self.P, self.D, self.j = P, D, j
             self.Pm, self.G, self.dev = Pm, G, dev
