@@ -50,7 +50,7 @@ import numpy as np
 from ..display import fmt
 from ..model.blocks import PLANT_PARAMS, forms_function, is_zero as _zero
 from ..model.core import Design, Plant, PortModel, structure_blocks
-from ..spec.problem import PLANT_SET_PARAMS, PlantSet
+from ..spec.problem import MODEL_OF, PlantSet, set_coordinates
 from ..units import units_of
 from .certify import PORTS, certify, routh_hurwitz
 from .monomials import MonomialForms, supported
@@ -611,10 +611,6 @@ def _plant_at(pset: PlantSet, names, values, port) -> Plant:
     return replace(pset.nominal, **kw)
 
 
-def _plant_dict(p: Plant) -> dict:
-    return {n: float(getattr(p, n)) for n in PLANT_SET_PARAMS}
-
-
 class _Sampler:
     """Float margins of point plants (for the worst sampled plant and counterexamples)."""
 
@@ -794,7 +790,7 @@ def controller_tied(design: Design, pset: PlantSet, names) -> list[str]:
     g = design.gains
     tied = []
     for n in names:
-        if n not in ("J_m", "B_m", "K", "N"):   # Jh_m, ..., Nh: the controller's own model
+        if n not in MODEL_OF:   # Jh_m, ..., Nh: the controller's own model
             continue
         ends = [structure_blocks(replace(pset.nominal, **{n: float(v)}), design.structure,
                                  g.K_p, g.K_d, g.w_q, g.q_damping) for v in pset.box[n]]
@@ -857,7 +853,7 @@ def robust_certify(design: Design, plant_set: PlantSet, port: str = "load",
             port=port, verdict=verdict, required_margin=m, margin_lower_bound=lower,
             worst_sampled_margin=cert.margin if cert else math.nan,
             worst_omega=cert.worst_omega if cert else math.nan,
-            worst_plant=_plant_dict(wp) if wp is not None else {}, stable=stable,
+            worst_plant=set_coordinates(wp) if wp is not None else {}, stable=stable,
             pieces=pieces, stability_boxes=sboxes, seconds=time.perf_counter() - t0,
             reason=reason, plant_set=pset.to_dict(),
             sampled="continuous time only: the sampled-data loop over the set is not proven")

@@ -94,7 +94,7 @@ import numpy as np
 
 from ..display import fmt
 from ..model.core import Design, Plant
-from ..spec.problem import MODEL_OF, PLANT_SET_PARAMS, PlantSet
+from ..spec.problem import MODEL_OF, PlantSet, set_coordinates
 from ..units import units_of
 
 #: plant parameters of the sampled loop (the controller's Jh_m, Bh_m are the deployed ones)
@@ -979,7 +979,7 @@ def robust_sampled_certify(design: Design, plant_set: PlantSet, sample_rate_hz: 
         return RobustSampledCertificate(
             port=port, verdict=verdict, required_margin=req, sample_rate_hz=fs, delays=ds,
             margin_lower_bound=req if verdict == "passive" else None, worst_margin=float(m),
-            worst_omega=float(w), worst_plant={n: float(getattr(p, n)) for n in PLANT_SET_PARAMS},
+            worst_omega=float(w), worst_plant=set_coordinates(p),
             worst_delay=ds[0] if d is None else d, boxes=budget.boxes, theta_boxes=budget.theta,
             seconds=time.perf_counter() - budget.t0, covered=covered,
             covers_model_interval=model_ok, reason=reason, plant_set=plant_set.to_dict(),

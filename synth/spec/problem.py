@@ -224,6 +224,11 @@ PLANT_SET_PARAMS = ("J_m", "B_m", "J_l", "B_l", "K", "N", "Jh_m", "Bh_m", "Kh", 
 MODEL_OF = {"J_m": "Jh_m", "B_m": "Bh_m", "K": "Kh", "N": "Nh"}
 
 
+def set_coordinates(p: Plant) -> dict:
+    """The plant ``p`` as a point of a plant set: its :data:`PLANT_SET_PARAMS`, as floats."""
+    return {n: float(getattr(p, n)) for n in PLANT_SET_PARAMS}
+
+
 class PlantSet(BaseModel):
     """A box of plants: ``box[name] = (lo, hi)`` for every name in ``PLANT_SET_PARAMS``
     (``Jh_m``, ``Bh_m``, ``Kh``, ``Nh``: the controller's model), and the nominal plant (the

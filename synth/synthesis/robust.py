@@ -22,7 +22,7 @@ from ..certification.certify import certify
 from ..certification.interval import kimp_interval
 from ..certification.robust import FORM_PARAMS, RobustCertificate, robust_certify
 from ..model.core import Design, Gains, Plant, PortModel, Structure, polyval_asc
-from ..spec.problem import FREE_PARAMS, PLANT_SET_PARAMS, PlantSet, ProblemSpec
+from ..spec.problem import FREE_PARAMS, MODEL_OF, PlantSet, ProblemSpec, set_coordinates
 from ..status import SynthesisStatus
 from ..certification.robust_bound import worst_rendered_stiffness
 from .workers import in_workers
@@ -218,8 +218,8 @@ class _ScenarioNLP:
                 prob = Problem(p, self.structure, self.fixed, self.scaling, self.port,
                                self.objective, self.margin + SLACK * self.b_ref,
                                self.spec.solver.name, self.options,
-                               controller_plant=replace(self.nominal, Jh_m=p.Jh_m, Bh_m=p.Bh_m,
-                                                        Kh=p.Kh, Nh=p.Nh))
+                               controller_plant=replace(self.nominal, **{
+                                   n: getattr(p, n) for n in MODEL_OF.values()}))
                 prob.discrete, prob.discrete_omega, prob.discrete_capacity = \
                     (fs, d), self.discrete_omega, cap
                 g_d, dp = prob.sampled_constraints(z, v)
@@ -341,7 +341,7 @@ def robust_synthesize_structure(spec: ProblemSpec, structure: Structure,
         rs = _rendered(design, scenarios) if design is not None else (math.nan, math.nan)
         nom = replace(design, plant=spec.plant_model) if design is not None else None
         return RobustResult(structure, status, nom, rs[0], rs[1], cert,
-                            [_pd(p) for p in scenarios], rounds, backoffs,
+                            [set_coordinates(p) for p in scenarios], rounds, backoffs,
                             time.perf_counter() - t0, objective, message)
 
     for rounds in range(1, spec.robust.max_rounds + 1):
@@ -492,10 +492,6 @@ def lifted_backoff(design: Design, plant: Plant, fs: float, delay: int, port: st
     return None
 
 
-def _pd(p: Plant) -> dict:
-    return {n: float(getattr(p, n)) for n in PLANT_SET_PARAMS}
-
-
 #: the robust optimality bound's budget: boxes (each costs one bound per scenario plant;
 #: 20 boxes took 3.7-8.1 CPU s on problems/robust_example.yaml), and a wall-clock cap [s]
 #: that does not bind on a quiet machine (so the same spec gives the same gap)
@@ -532,7 +528,7 @@ def with_robust_bound(spec: ProblemSpec, r: RobustResult, port: str | None = Non
     b = optimality_bound(p_star, r.structure, box, port, spec.safety.margin,
                          "rendered_stiffness", value, time_limit=time_limit,
                          max_boxes=max_boxes, plants=joint)
-    return replace(r, worst=worst, bound=b, bound_plant=_pd(p_star),
+    return replace(r, worst=worst, bound=b, bound_plant=set_coordinates(p_star),
                    seconds=r.seconds + b.seconds)
 
 
